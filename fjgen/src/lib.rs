@@ -1,0 +1,2 @@
+//! fjgen — the fj generator.
+pub mod sym;

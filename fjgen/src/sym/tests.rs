@@ -1,0 +1,70 @@
+use super::*;
+
+#[test]
+fn hash_consing_and_canonical_order() {
+    let mut g = Graph::new();
+    let x = g.symbol("x");
+    let y = g.symbol("y");
+    let a = g.add(x, y);
+    let b = g.add(y, x);
+    assert_eq!(a, b);
+    let n = g.len();
+    let _ = g.add(x, y);
+    assert_eq!(g.len(), n, "no new node for an existing expression");
+}
+
+#[test]
+fn simplifications() {
+    let mut g = Graph::new();
+    let x = g.symbol("x");
+    let zero = g.num(0.0);
+    let one = g.num(1.0);
+    assert_eq!(g.add(x, zero), x);
+    assert_eq!(g.mul(x, one), x);
+    assert_eq!(g.mul(x, zero), zero);
+    assert_eq!(g.sub(x, x), zero);
+    let nx = g.neg(x);
+    assert_eq!(g.neg(nx), x);
+    let xx = g.add(x, x);
+    assert_eq!(g.display(xx), "2.0*x");
+    let x2 = g.mul(x, x);
+    assert_eq!(g.display(x2), "x^2.0");
+    let three = g.num(3.0);
+    let two = g.num(2.0);
+    let s = g.add(three, two);
+    assert_eq!(g.as_const(s), Some(5.0));
+    let sx = g.sin(x);
+    let t1 = g.scale(2.0, sx);
+    let t2 = g.scale(3.0, sx);
+    let t = g.add(t1, t2);
+    assert_eq!(g.display(t), "5.0*sin(x)");
+}
+
+#[test]
+fn derivative_of_product_and_chain() {
+    let mut g = Graph::new();
+    let x = g.symbol("x");
+    let y = g.symbol("y");
+    let sx = g.sin(x);
+    let f = g.product([x, y, sx]);
+    let dfx = g.partial(&[f], x)[0];
+    let v = g.eval(&[dfx], &[0.7f64, 1.3]);
+    let expect = 1.3 * (0.7f64.sin() + 0.7 * 0.7f64.cos());
+    assert!((v[0] - expect).abs() < 1e-14);
+}
+
+#[test]
+fn christoffel_style_equality_needs_expansion() {
+    let mut g = Graph::new();
+    let a = g.symbol("a");
+    let b = g.symbol("b");
+    let c = g.symbol("c");
+    let ab = g.mul(a, b);
+    let ac = g.mul(a, c);
+    let lhs = g.add(ab, ac);
+    let bc = g.add(b, c);
+    let rhs = g.mul(a, bc);
+    assert_ne!(lhs, rhs);
+    assert!(g.provably_equal(lhs, rhs));
+    assert!(!g.provably_equal(lhs, ab));
+}
