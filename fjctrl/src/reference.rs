@@ -19,7 +19,7 @@
 //! ]);
 //! assert!(r.validate().is_ok());
 //! let s = r.sample(1.0);
-//! let _ = (s.q1d, s.dq1d, s.ddq1d, s.d3q1d, s.d4q1d);
+//! let _ = (s.q1d, s.q1d_dot, s.q1d_ddot, s.q1d_d3, s.q1d_d4);
 //! ```
 
 /// Value and first four time derivatives of one joint's reference at one instant.
@@ -259,13 +259,13 @@ pub struct ReferenceSample<const N: usize> {
     /// Reference positions `q1d`.
     pub q1d: [f64; N],
     /// First derivatives `q̇1d`.
-    pub dq1d: [f64; N],
+    pub q1d_dot: [f64; N],
     /// Second derivatives `q̈1d`.
-    pub ddq1d: [f64; N],
+    pub q1d_ddot: [f64; N],
     /// Third derivatives `q1d⁽³⁾`.
-    pub d3q1d: [f64; N],
+    pub q1d_d3: [f64; N],
     /// Fourth derivatives `q1d⁽⁴⁾`.
-    pub d4q1d: [f64; N],
+    pub q1d_d4: [f64; N],
 }
 
 impl<const N: usize> Default for ReferenceSample<N> {
@@ -273,10 +273,10 @@ impl<const N: usize> Default for ReferenceSample<N> {
     fn default() -> Self {
         Self {
             q1d: [0.0; N],
-            dq1d: [0.0; N],
-            ddq1d: [0.0; N],
-            d3q1d: [0.0; N],
-            d4q1d: [0.0; N],
+            q1d_dot: [0.0; N],
+            q1d_ddot: [0.0; N],
+            q1d_d3: [0.0; N],
+            q1d_d4: [0.0; N],
         }
     }
 }
@@ -310,10 +310,10 @@ impl<const N: usize> Reference<N> {
         for (i, joint) in self.joints.iter().enumerate() {
             let s = joint.sample(t);
             out.q1d[i] = s.q;
-            out.dq1d[i] = s.dq;
-            out.ddq1d[i] = s.ddq;
-            out.d3q1d[i] = s.d3q;
-            out.d4q1d[i] = s.d4q;
+            out.q1d_dot[i] = s.dq;
+            out.q1d_ddot[i] = s.ddq;
+            out.q1d_d3[i] = s.d3q;
+            out.q1d_d4[i] = s.d4q;
         }
         out
     }
@@ -798,16 +798,16 @@ mod tests {
             for (i, j) in joints.iter().enumerate() {
                 let js = j.sample(t);
                 assert_eq!(s.q1d[i], js.q);
-                assert_eq!(s.dq1d[i], js.dq);
-                assert_eq!(s.ddq1d[i], js.ddq);
-                assert_eq!(s.d3q1d[i], js.d3q);
-                assert_eq!(s.d4q1d[i], js.d4q);
+                assert_eq!(s.q1d_dot[i], js.dq);
+                assert_eq!(s.q1d_ddot[i], js.ddq);
+                assert_eq!(s.q1d_d3[i], js.d3q);
+                assert_eq!(s.q1d_d4[i], js.d4q);
             }
         }
         // Midpoint of the point-to-point joint at t = 1.5.
         let s = r.sample(1.5);
         assert!(close(s.q1d[1], 0.0, 1e-12));
-        assert!(close(s.dq1d[1], 315.0 / 128.0, 1e-12));
+        assert!(close(s.q1d_dot[1], 315.0 / 128.0, 1e-12));
 
         let bad = Reference::new([
             JointReference::Constant { value: 0.0 },
@@ -839,13 +839,13 @@ mod tests {
         .sample(0.9);
         for i in 0..4 {
             assert_eq!(s.q1d[i], one.q);
-            assert_eq!(s.d4q1d[i], one.d4q);
+            assert_eq!(s.q1d_d4[i], one.d4q);
         }
         assert!(close(one.q, -0.1 + 0.3 * libm::sin(1.55), 1e-15));
 
         let z = ReferenceSample::<40>::default();
-        assert!(z.q1d.iter().chain(&z.d4q1d).all(|&v| v == 0.0));
-        assert_eq!(z.dq1d, [0.0; 40]);
+        assert!(z.q1d.iter().chain(&z.q1d_d4).all(|&v| v == 0.0));
+        assert_eq!(z.q1d_dot, [0.0; 40]);
         let e = Reference::<0>::new([]);
         assert_eq!(e.validate(), Ok(()));
         assert_eq!(e.sample(1.0), ReferenceSample::<0>::default());

@@ -1,0 +1,243 @@
+//! The run-time controller: observer states, reset, sampled-data step.
+//!
+//! Everything here is fixed-size (`[T; N]`), allocation-free and
+//! panic-free; the generated model modules supply the law itself through
+//! [`ArmModel`].
+
+use crate::Real;
+use crate::reference::ReferenceSample;
+
+/// The paper's design constants (section 3). Run-time values: changing a
+/// gain never needs regeneration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains<T = f64> {
+    /// λ1 > 0, the filtered-error slope (`r1 = ė1 + λ1 e1`).
+    pub lambda1: T,
+    /// kd > 0, the link damping gain of α1 (eq 9).
+    pub kd: T,
+    /// l1 > 0, the link velocity observer gain (eqs 10–11).
+    pub l1: T,
+    /// k1 > 0, the z1 gain of α2 (eq 21).
+    pub k1: T,
+    /// k2 > 0, the z2 gain of u (eq 28).
+    pub k2: T,
+    /// l2 > 0, the actuator velocity observer gain (eqs 23–24).
+    pub l2: T,
+}
+
+impl Gains<f64> {
+    /// The same gains in another scalar type.
+    pub fn cast<T: Real>(&self) -> Gains<T> {
+        Gains {
+            lambda1: T::from(self.lambda1),
+            kd: T::from(self.kd),
+            l1: T::from(self.l1),
+            k1: T::from(self.k1),
+            k2: T::from(self.k2),
+            l2: T::from(self.l2),
+        }
+    }
+
+    /// True when every gain is finite and positive.
+    pub fn is_valid(&self) -> bool {
+        [self.lambda1, self.kd, self.l1, self.k1, self.k2, self.l2]
+            .iter()
+            .all(|g| g.is_finite() && *g > 0.0)
+    }
+}
+
+/// Everything the law reads at one instant: measurements, observer states
+/// and the reference with four derivatives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawInputs<T, const N: usize> {
+    /// Measured link positions q1.
+    pub q1: [T; N],
+    /// Measured actuator positions x1.
+    pub x1: [T; N],
+    /// Link velocity observer state p1 (eq 10).
+    pub p1: [T; N],
+    /// Actuator velocity observer state p2 (eq 23).
+    pub p2: [T; N],
+    /// Reference q1d.
+    pub q1d: [T; N],
+    /// q̇1d.
+    pub q1d_dot: [T; N],
+    /// q̈1d.
+    pub q1d_ddot: [T; N],
+    /// q1d⁽³⁾.
+    pub q1d_d3: [T; N],
+    /// q1d⁽⁴⁾.
+    pub q1d_d4: [T; N],
+}
+
+impl<const N: usize> LawInputs<f64, N> {
+    /// Assembles the inputs from measurements, states and a reference sample.
+    pub fn new(q1: [f64; N], x1: [f64; N], p1: [f64; N], p2: [f64; N], r: &ReferenceSample<N>) -> Self {
+        LawInputs {
+            q1,
+            x1,
+            p1,
+            p2,
+            q1d: r.q1d,
+            q1d_dot: r.q1d_dot,
+            q1d_ddot: r.q1d_ddot,
+            q1d_d3: r.q1d_d3,
+            q1d_d4: r.q1d_d4,
+        }
+    }
+}
+
+/// The law's outputs: the torque u (eq 28) and the observer state
+/// derivatives ṗ1 (eq 11), ṗ2 (eq 24).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOutput<T, const N: usize> {
+    /// Actuator torques u.
+    pub u: [T; N],
+    /// ṗ1.
+    pub p1_dot: [T; N],
+    /// ṗ2.
+    pub p2_dot: [T; N],
+}
+
+/// What a generated model module provides (implemented by the `Model`
+/// type of every `fjctrl::models::<name>`).
+pub trait ArmModel<const N: usize> {
+    /// The model's name.
+    const NAME: &'static str;
+    /// The model file's default gains.
+    const DEFAULT_GAINS: Gains<f64>;
+    /// K, the joint stiffness diagonal.
+    const STIFFNESS: [f64; N];
+    /// J, the actuator inertia diagonal.
+    const ACTUATOR_INERTIA: [f64; N];
+    /// B, the actuator damping diagonal.
+    const ACTUATOR_DAMPING: [f64; N];
+    /// u, ṗ1, ṗ2 by the fast path (directional derivatives).
+    fn control(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> ControlOutput<f64, N>;
+}
+
+/// Why a [`Controller::step`] or [`Controller::reset`] was refused. The
+/// controller's state is left unchanged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepError {
+    /// A measurement (q1 or x1) is NaN or infinite.
+    NonFiniteMeasurement,
+    /// A reference value is NaN or infinite.
+    NonFiniteReference,
+    /// `dt` is not a finite positive number.
+    BadTimeStep,
+    /// The law produced a non-finite torque or state derivative.
+    NonFiniteOutput,
+}
+
+impl core::fmt::Display for StepError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            StepError::NonFiniteMeasurement => "a measurement is not finite",
+            StepError::NonFiniteReference => "a reference value is not finite",
+            StepError::BadTimeStep => "the time step is not a finite positive number",
+            StepError::NonFiniteOutput => "the control law produced a non-finite value",
+        })
+    }
+}
+
+fn all_finite<const N: usize>(v: &[f64; N]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn reference_finite<const N: usize>(r: &ReferenceSample<N>) -> bool {
+    all_finite(&r.q1d) && all_finite(&r.q1d_dot) && all_finite(&r.q1d_ddot) && all_finite(&r.q1d_d3) && all_finite(&r.q1d_d4)
+}
+
+/// The paper's position-only controller for the arm `M`: observer states
+/// p1 and p2 and run-time gains.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controller<M: ArmModel<N>, const N: usize> {
+    /// Gains in use; may be changed between steps.
+    pub gains: Gains<f64>,
+    /// Link velocity observer state.
+    pub p1: [f64; N],
+    /// Actuator velocity observer state.
+    pub p2: [f64; N],
+    model: core::marker::PhantomData<M>,
+}
+
+impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
+    /// A controller with the given gains and zero observer states; call
+    /// [`Controller::reset`] with the first measurement before stepping.
+    pub fn new(gains: Gains<f64>) -> Self {
+        Controller { gains, p1: [0.0; N], p2: [0.0; N], model: core::marker::PhantomData }
+    }
+
+    /// A controller with the model file's default gains.
+    pub fn with_default_gains() -> Self {
+        Self::new(M::DEFAULT_GAINS)
+    }
+
+    /// Starts the observers from the first measurement, assuming the arm is
+    /// at rest (control-law.md, "Observer start"): `r̂1(0) = λ1 e1(0) − q̇1d(0)`,
+    /// so `p1(0) = r̂1(0) − l1 e1(0)`; `x̂2(0) = 0`, so `p2(0) = −l2 x1(0)`.
+    pub fn reset(&mut self, q1: &[f64; N], x1: &[f64; N], r: &ReferenceSample<N>) -> Result<(), StepError> {
+        if !all_finite(q1) || !all_finite(x1) {
+            return Err(StepError::NonFiniteMeasurement);
+        }
+        if !reference_finite(r) {
+            return Err(StepError::NonFiniteReference);
+        }
+        let g = &self.gains;
+        for i in 0..N {
+            let e1 = q1[i] - r.q1d[i];
+            let r1_hat = g.lambda1 * e1 - r.q1d_dot[i];
+            self.p1[i] = r1_hat - g.l1 * e1;
+            self.p2[i] = -g.l2 * x1[i];
+        }
+        Ok(())
+    }
+
+    /// The continuous-time law at the current state: (u, ṗ1, ṗ2).
+    pub fn derivative(&self, q1: &[f64; N], x1: &[f64; N], r: &ReferenceSample<N>) -> ControlOutput<f64, N> {
+        M::control(&LawInputs::new(*q1, *x1, self.p1, self.p2, r), &self.gains)
+    }
+
+    /// One sampled-data step: computes u from the measurements, then
+    /// advances p1 and p2 over `dt` seconds by forward Euler with u held
+    /// (zero-order hold). Returns the torque to apply until the next sample.
+    /// On error nothing changes.
+    pub fn step(&mut self, dt: f64, q1: &[f64; N], x1: &[f64; N], r: &ReferenceSample<N>) -> Result<[f64; N], StepError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(StepError::BadTimeStep);
+        }
+        if !all_finite(q1) || !all_finite(x1) {
+            return Err(StepError::NonFiniteMeasurement);
+        }
+        if !reference_finite(r) {
+            return Err(StepError::NonFiniteReference);
+        }
+        let out = self.derivative(q1, x1, r);
+        if !all_finite(&out.u) || !all_finite(&out.p1_dot) || !all_finite(&out.p2_dot) {
+            return Err(StepError::NonFiniteOutput);
+        }
+        for i in 0..N {
+            self.p1[i] += dt * out.p1_dot[i];
+            self.p2[i] += dt * out.p2_dot[i];
+        }
+        Ok(out.u)
+    }
+}
+
+/// A model file's default simulation scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scenario<const N: usize> {
+    /// Seconds.
+    pub duration: f64,
+    /// Initial link positions.
+    pub q1: [f64; N],
+    /// Initial link velocities.
+    pub dq1: [f64; N],
+    /// Initial actuator positions.
+    pub x1: [f64; N],
+    /// Initial actuator velocities.
+    pub x2: [f64; N],
+    /// Reference trajectory per joint.
+    pub reference: crate::reference::Reference<N>,
+}

@@ -1,0 +1,293 @@
+//! The scalar type the generated controllers are generic over.
+//!
+//! Every function fj emits is written against [`Real`]: plain `f64` in
+//! production, or — with the `dual` feature — any num-dual number, so that
+//! automatic derivatives of the emitted code can be compared with the
+//! symbolic derivatives the generator emitted.
+//!
+//! Binary operators with an `f64` take the `Real` value on the left
+//! (`x * 2.5`, `x + 1.0`); the emitted code always writes them that way.
+//!
+//! Without the `dual` feature, `f64` implements `Real` with the inherent
+//! `f64` methods (feature `std`) or with [`libm`] (no `std`). With `dual`,
+//! one blanket impl covers every `num_dual::DualNum<Primitive = f64>`,
+//! `f64` included.
+
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// A real scalar: arithmetic, arithmetic with `f64` constants, and the
+/// elementary functions the generator emits.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+    + From<f64>
+{
+    /// Sine.
+    fn sin(self) -> Self;
+    /// Cosine.
+    fn cos(self) -> Self;
+    /// Sine and cosine together, `(sin x, cos x)`.
+    fn sin_cos(self) -> (Self, Self);
+    /// Tangent.
+    fn tan(self) -> Self;
+    /// Exponential `e^x`.
+    fn exp(self) -> Self;
+    /// Natural logarithm.
+    fn ln(self) -> Self;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// Reciprocal `1/x`.
+    fn recip(self) -> Self;
+    /// Integer power `x^n`.
+    fn powi(self, n: i32) -> Self;
+    /// Real power with a constant exponent `x^e`.
+    fn powf(self, e: f64) -> Self;
+    /// Real power with a variable exponent `x^e`.
+    fn powd(self, e: Self) -> Self;
+}
+
+#[cfg(all(not(feature = "dual"), feature = "std"))]
+impl Real for f64 {
+    #[inline]
+    fn sin(self) -> Self {
+        f64::sin(self)
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        f64::cos(self)
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
+    }
+    #[inline]
+    fn tan(self) -> Self {
+        f64::tan(self)
+    }
+    #[inline]
+    fn exp(self) -> Self {
+        f64::exp(self)
+    }
+    #[inline]
+    fn ln(self) -> Self {
+        f64::ln(self)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        f64::recip(self)
+    }
+    #[inline]
+    fn powi(self, n: i32) -> Self {
+        f64::powi(self, n)
+    }
+    #[inline]
+    fn powf(self, e: f64) -> Self {
+        f64::powf(self, e)
+    }
+    #[inline]
+    fn powd(self, e: Self) -> Self {
+        f64::powf(self, e)
+    }
+}
+
+#[cfg(all(not(feature = "dual"), not(feature = "std")))]
+impl Real for f64 {
+    #[inline]
+    fn sin(self) -> Self {
+        libm::sin(self)
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        libm::cos(self)
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        libm::sincos(self)
+    }
+    #[inline]
+    fn tan(self) -> Self {
+        libm::tan(self)
+    }
+    #[inline]
+    fn exp(self) -> Self {
+        libm::exp(self)
+    }
+    #[inline]
+    fn ln(self) -> Self {
+        libm::log(self)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        libm::sqrt(self)
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+    #[inline]
+    fn powi(self, n: i32) -> Self {
+        powi_by_squaring(self, n)
+    }
+    #[inline]
+    fn powf(self, e: f64) -> Self {
+        libm::pow(self, e)
+    }
+    #[inline]
+    fn powd(self, e: Self) -> Self {
+        libm::pow(self, e)
+    }
+}
+
+/// `x^n` by repeated squaring; a negative `n` takes the reciprocal of `x^|n|`.
+#[cfg(all(not(feature = "dual"), not(feature = "std")))]
+fn powi_by_squaring(x: f64, n: i32) -> f64 {
+    let mut base = x;
+    let mut k = n.unsigned_abs();
+    let mut acc = 1.0;
+    while k > 0 {
+        if k & 1 == 1 {
+            acc *= base;
+        }
+        k >>= 1;
+        if k > 0 {
+            base *= base;
+        }
+    }
+    if n < 0 { 1.0 / acc } else { acc }
+}
+
+#[cfg(feature = "dual")]
+impl<D> Real for D
+where
+    D: num_dual::DualNum<Primitive = f64> + Copy,
+{
+    #[inline]
+    fn sin(self) -> Self {
+        num_dual::DualNum::sin(&self)
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        num_dual::DualNum::cos(&self)
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        num_dual::DualNum::sin_cos(&self)
+    }
+    #[inline]
+    fn tan(self) -> Self {
+        num_dual::DualNum::tan(&self)
+    }
+    #[inline]
+    fn exp(self) -> Self {
+        num_dual::DualNum::exp(&self)
+    }
+    #[inline]
+    fn ln(self) -> Self {
+        num_dual::DualNum::ln(&self)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        num_dual::DualNum::sqrt(&self)
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        num_dual::DualNum::recip(&self)
+    }
+    #[inline]
+    fn powi(self, n: i32) -> Self {
+        num_dual::DualNum::powi(&self, n)
+    }
+    #[inline]
+    fn powf(self, e: f64) -> Self {
+        num_dual::DualNum::powf(&self, e)
+    }
+    #[inline]
+    fn powd(self, e: Self) -> Self {
+        num_dual::DualNum::powd(&self, e)
+    }
+}
+
+#[cfg(all(test, not(feature = "dual")))]
+mod tests {
+    use super::Real;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-14 * (1.0 + b.abs())
+    }
+
+    /// Uses only the trait, as emitted code does.
+    fn poly<T: Real>(x: T) -> T {
+        let (s, c) = x.sin_cos();
+        (x * 2.0 + 1.0 - 0.5) / 4.0 * s - c + T::from(3.0) - x.recip()
+    }
+
+    #[test]
+    fn elementary_functions() {
+        let x = 0.7_f64;
+        assert!(close(Real::sin(x), 0.644_217_687_237_691_1));
+        assert!(close(Real::cos(x), 0.764_842_187_284_488_4));
+        let (s, c) = Real::sin_cos(x);
+        assert!(close(s, Real::sin(x)) && close(c, Real::cos(x)));
+        assert!(close(Real::tan(x), 0.842_288_380_463_079_4));
+        assert!(close(Real::exp(x), 2.013_752_707_470_476_6));
+        assert!(close(Real::ln(x), -0.356_674_943_938_732_4));
+        assert!(close(Real::sqrt(x), 0.836_660_026_534_075_5));
+        assert!(close(Real::recip(x), 1.0 / 0.7));
+        assert!(close(Real::powf(x, 1.5), 0.585_662_018_573_852_9));
+        assert!(close(Real::powd(x, 1.5), 0.585_662_018_573_852_9));
+    }
+
+    #[test]
+    fn integer_powers() {
+        let x = 1.3_f64;
+        let mut p = 1.0;
+        for n in 0..12 {
+            assert!(close(Real::powi(x, n), p), "n = {n}");
+            assert!(close(Real::powi(x, -n), 1.0 / p), "n = -{n}");
+            p *= x;
+        }
+        assert_eq!(Real::powi(0.0_f64, 0), 1.0);
+        assert_eq!(Real::powi(2.0_f64, 10), 1024.0);
+        assert_eq!(Real::powi(2.0_f64, -2), 0.25);
+        assert_eq!(Real::powi(-3.0_f64, 3), -27.0);
+    }
+
+    #[test]
+    fn generic_use() {
+        let x = 0.3_f64;
+        let expect = (x * 2.0 + 0.5) / 4.0 * x.sin() - x.cos() + 3.0 - 1.0 / x;
+        assert!(close(poly(x), expect));
+    }
+}
+
+#[cfg(all(test, feature = "dual"))]
+mod dual_tests {
+    use super::Real;
+    use num_dual::Dual64;
+
+    fn f<T: Real>(x: T) -> T {
+        let (s, c) = x.sin_cos();
+        s * c * 2.0 + x.powi(3) - x.recip() + x.powf(1.5)
+    }
+
+    #[test]
+    fn derivative_through_the_trait() {
+        let x = 0.4_f64;
+        let d = f(Dual64::new(x, 1.0));
+        let expect = 2.0 * (2.0 * x).cos() + 3.0 * x * x + 1.0 / (x * x) + 1.5 * x.sqrt();
+        assert!((d.eps - expect).abs() < 1e-12);
+        assert!((d.re - f(x)).abs() < 1e-15);
+    }
+}
