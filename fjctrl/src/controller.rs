@@ -72,7 +72,13 @@ pub struct LawInputs<T, const N: usize> {
 
 impl<const N: usize> LawInputs<f64, N> {
     /// Assembles the inputs from measurements, states and a reference sample.
-    pub fn new(q1: [f64; N], x1: [f64; N], p1: [f64; N], p2: [f64; N], r: &ReferenceSample<N>) -> Self {
+    pub fn new(
+        q1: [f64; N],
+        x1: [f64; N],
+        p1: [f64; N],
+        p2: [f64; N],
+        r: &ReferenceSample<N>,
+    ) -> Self {
         LawInputs {
             q1,
             x1,
@@ -146,7 +152,11 @@ fn all_finite<const N: usize>(v: &[f64; N]) -> bool {
 }
 
 fn reference_finite<const N: usize>(r: &ReferenceSample<N>) -> bool {
-    all_finite(&r.q1d) && all_finite(&r.q1d_dot) && all_finite(&r.q1d_ddot) && all_finite(&r.q1d_d3) && all_finite(&r.q1d_d4)
+    all_finite(&r.q1d)
+        && all_finite(&r.q1d_dot)
+        && all_finite(&r.q1d_ddot)
+        && all_finite(&r.q1d_d3)
+        && all_finite(&r.q1d_d4)
 }
 
 /// The paper's position-only controller for the arm `M`: observer states
@@ -166,7 +176,12 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     /// A controller with the given gains and zero observer states; call
     /// [`Controller::reset`] with the first measurement before stepping.
     pub fn new(gains: Gains<f64>) -> Self {
-        Controller { gains, p1: [0.0; N], p2: [0.0; N], model: core::marker::PhantomData }
+        Controller {
+            gains,
+            p1: [0.0; N],
+            p2: [0.0; N],
+            model: core::marker::PhantomData,
+        }
     }
 
     /// A controller with the model file's default gains.
@@ -177,7 +192,12 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     /// Starts the observers from the first measurement, assuming the arm is
     /// at rest (control-law.md, "Observer start"): `r̂1(0) = λ1 e1(0) − q̇1d(0)`,
     /// so `p1(0) = r̂1(0) − l1 e1(0)`; `x̂2(0) = 0`, so `p2(0) = −l2 x1(0)`.
-    pub fn reset(&mut self, q1: &[f64; N], x1: &[f64; N], r: &ReferenceSample<N>) -> Result<(), StepError> {
+    pub fn reset(
+        &mut self,
+        q1: &[f64; N],
+        x1: &[f64; N],
+        r: &ReferenceSample<N>,
+    ) -> Result<(), StepError> {
         if !all_finite(q1) || !all_finite(x1) {
             return Err(StepError::NonFiniteMeasurement);
         }
@@ -195,7 +215,12 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     }
 
     /// The continuous-time law at the current state: (u, ṗ1, ṗ2).
-    pub fn derivative(&self, q1: &[f64; N], x1: &[f64; N], r: &ReferenceSample<N>) -> ControlOutput<f64, N> {
+    pub fn derivative(
+        &self,
+        q1: &[f64; N],
+        x1: &[f64; N],
+        r: &ReferenceSample<N>,
+    ) -> ControlOutput<f64, N> {
         M::control(&LawInputs::new(*q1, *x1, self.p1, self.p2, r), &self.gains)
     }
 
@@ -203,7 +228,13 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     /// advances p1 and p2 over `dt` seconds by forward Euler with u held
     /// (zero-order hold). Returns the torque to apply until the next sample.
     /// On error nothing changes.
-    pub fn step(&mut self, dt: f64, q1: &[f64; N], x1: &[f64; N], r: &ReferenceSample<N>) -> Result<[f64; N], StepError> {
+    pub fn step(
+        &mut self,
+        dt: f64,
+        q1: &[f64; N],
+        x1: &[f64; N],
+        r: &ReferenceSample<N>,
+    ) -> Result<[f64; N], StepError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(StepError::BadTimeStep);
         }

@@ -17,3 +17,7 @@ pub mod reference;
 pub use controller::{ArmModel, ControlOutput, Controller, Gains, LawInputs, Scenario, StepError};
 pub use real::Real;
 
+/// The generated controllers, one module per model file.
+pub mod models {
+    include!(concat!(env!("OUT_DIR"), "/models.rs"));
+}

@@ -1,2 +1,8 @@
 //! fjgen — the fj generator.
+pub mod build;
+pub mod dynamics;
+pub mod emit;
+pub mod generate;
+pub mod law;
+pub mod model;
 pub mod sym;

@@ -309,11 +309,15 @@ impl Graph {
             }
         }
         let mut ops: Vec<Id> = Vec::with_capacity(collected.len() + 1);
+        let mut resimplify = false;
         for (base, c) in collected {
             if c == 0.0 {
                 continue;
             }
             if c == 1.0 {
+                // A base can be a sum (from terms `c·(a + b)`) whose
+                // coefficients add up to 1: it must be flattened.
+                resimplify |= matches!(self.node(base), Node::Add(_));
                 ops.push(base);
             } else {
                 let cid = self.num(c);
@@ -322,6 +326,9 @@ impl Graph {
         }
         if constant != 0.0 || ops.is_empty() {
             ops.push(self.num(constant));
+        }
+        if resimplify {
+            return self.sum(ops);
         }
         if ops.len() == 1 {
             return ops[0];

@@ -1,0 +1,250 @@
+//! Physical checks of an arm: D symmetric and positive definite, a given C
+//! of Christoffel form (Property P3, which the stability proof relies on).
+
+use super::{Arm, CoriolisSource, christoffel};
+use crate::model::{InertiaForm, Model, ModelError, ModelErrors};
+use crate::sym::{Graph, Id, Tape};
+
+/// Configurations sampled when a check needs numbers.
+pub const SAMPLES: usize = 256;
+
+/// Relative tolerance of numerical comparisons.
+const REL_TOL: f64 = 1e-9;
+
+/// A small deterministic generator (SplitMix64), so that checks and their
+/// messages are the same on every run.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Joint configurations within the limits (±π where none are given): the
+/// corners' midpoint, the limits themselves, then seeded random points.
+pub fn sample_configurations(arm: &Arm, count: usize) -> Vec<Vec<f64>> {
+    let bounds: Vec<(f64, f64)> = arm
+        .limits
+        .clone()
+        .unwrap_or_else(|| vec![(-std::f64::consts::PI, std::f64::consts::PI); arm.n]);
+    let mut out = Vec::with_capacity(count);
+    out.push(bounds.iter().map(|(l, u)| 0.5 * (l + u)).collect());
+    out.push(bounds.iter().map(|(l, _)| *l).collect());
+    out.push(bounds.iter().map(|(_, u)| *u).collect());
+    let mut rng = SplitMix(0x5EED_F1E7);
+    while out.len() < count {
+        out.push(
+            bounds
+                .iter()
+                .map(|(l, u)| l + (u - l) * rng.next_f64())
+                .collect(),
+        );
+    }
+    out
+}
+
+/// Cholesky factorisation in place; `Err(k)` when the k-th pivot is not
+/// positive (or not finite).
+fn cholesky(a: &mut [Vec<f64>]) -> Result<(), usize> {
+    let n = a.len();
+    for j in 0..n {
+        let mut d = a[j][j];
+        for k in 0..j {
+            d -= a[j][k] * a[j][k];
+        }
+        if !(d > 0.0) || !d.is_finite() {
+            return Err(j);
+        }
+        let d = d.sqrt();
+        a[j][j] = d;
+        for i in j + 1..n {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= a[i][k] * a[j][k];
+            }
+            a[i][j] = s / d;
+        }
+    }
+    Ok(())
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= REL_TOL * a.abs().max(b.abs()).max(1.0)
+}
+
+fn fmt_vec(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+struct Evaluator {
+    tape: Tape,
+    values: Vec<f64>,
+    q: Vec<usize>,
+    dq: Vec<usize>,
+}
+
+impl Evaluator {
+    fn new(g: &Graph, arm: &Arm, outputs: &[Id]) -> Self {
+        let mut values = vec![0.0; g.symbol_count()];
+        for (_, s, v) in &arm.params {
+            values[g.symbol_of(*s).unwrap_or(0) as usize] = *v;
+        }
+        let idx = |ids: &[Id]| {
+            ids.iter()
+                .map(|&s| g.symbol_of(s).unwrap_or(0) as usize)
+                .collect()
+        };
+        Evaluator {
+            tape: Tape::new(g, outputs),
+            values,
+            q: idx(&arm.q),
+            dq: idx(&arm.dq),
+        }
+    }
+
+    fn eval(&mut self, q: &[f64], dq: &[f64]) -> Vec<f64> {
+        for (k, &i) in self.q.iter().enumerate() {
+            self.values[i] = q[k];
+        }
+        for (k, &i) in self.dq.iter().enumerate() {
+            self.values[i] = dq[k];
+        }
+        self.tape.eval(&self.values)
+    }
+}
+
+/// Runs every physical check of the arm of `model`; all failures are
+/// reported, each pointing at the entry of the file it is about.
+pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErrors> {
+    let n = arm.n;
+    let mut errors: Vec<ModelError> = Vec::new();
+    let configs = sample_configurations(arm, SAMPLES);
+    let mut rng = SplitMix(0xC0FF_EE00);
+    let velocities: Vec<Vec<f64>> = configs
+        .iter()
+        .map(|_| (0..n).map(|_| 4.0 * rng.next_f64() - 2.0).collect())
+        .collect();
+
+    // D symmetric: proven by expansion, else compared at samples.
+    if model.inertia_form == InertiaForm::Full {
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (arm.inertia[i][j], arm.inertia[j][i]);
+                if g.provably_equal(a, b) {
+                    continue;
+                }
+                let mut ev = Evaluator::new(g, arm, &[a, b]);
+                let bad = configs.iter().find_map(|q| {
+                    let v = ev.eval(q, &vec![0.0; n]);
+                    (!close(v[0], v[1])).then(|| (q.clone(), v))
+                });
+                if let Some((q, v)) = bad {
+                    errors.push(
+                        model
+                            .error(
+                                model.inertia[j][i].span.clone(),
+                                format!("inertia matrix D is not symmetric: D[{}][{}] ≠ D[{}][{}]", j + 1, i + 1, i + 1, j + 1),
+                                format!("D[{}][{}] = {:.6} at q = {}", j + 1, i + 1, v[1], fmt_vec(&q)),
+                            )
+                            .with_secondary(model.inertia[i][j].span.clone(), format!("D[{}][{}] = {:.6} there", i + 1, j + 1, v[0]))
+                            .with_help("a link inertia matrix is symmetric; give the upper triangle only (rows of lengths n, n−1, …, 1) to have it mirrored"),
+                    );
+                }
+            }
+        }
+    }
+
+    // D positive definite at sampled configurations within the limits.
+    if errors.is_empty() {
+        let flat: Vec<Id> = arm.inertia.iter().flatten().copied().collect();
+        let mut ev = Evaluator::new(g, arm, &flat);
+        let zero = vec![0.0; n];
+        for q in &configs {
+            let v = ev.eval(q, &zero);
+            let mut m: Vec<Vec<f64>> = v.chunks(n).map(<[f64]>::to_vec).collect();
+            // symmetrise from the upper triangle, as the controller will see it
+            for i in 0..n {
+                for j in 0..i {
+                    m[i][j] = m[j][i];
+                }
+            }
+            if let Err(k) = cholesky(&mut m) {
+                let where_ = if model.limits.is_some() {
+                    "within the joint limits"
+                } else {
+                    "within ±π (no limits given)"
+                };
+                errors.push(
+                    model
+                        .error(model.spans.inertia.clone(), "inertia matrix D(q) is not positive definite", format!("not positive definite at q = {}", fmt_vec(q)))
+                        .with_note(format!(
+                            "checked at {SAMPLES} configurations {where_}; the leading {}×{} block fails (Cholesky pivot {} is not positive)",
+                            k + 1,
+                            k + 1,
+                            k + 1
+                        ))
+                        .with_help("D(q) must be symmetric positive definite for every reachable q (Property P1): check masses, inertias and signs"),
+                );
+                break;
+            }
+        }
+    }
+
+    // A given C must be the Christoffel form of D (Property P3).
+    if arm.coriolis_source == CoriolisSource::Given
+        && let Some(src) = &model.coriolis
+    {
+        let expected = christoffel(g, &arm.inertia, &arm.q, &arm.dq);
+        for k in 0..n {
+            for j in 0..n {
+                let (given, want) = (arm.coriolis[k][j], expected[k][j]);
+                if g.provably_equal(given, want) {
+                    continue;
+                }
+                let mut ev = Evaluator::new(g, arm, &[given, want]);
+                let bad = configs.iter().zip(&velocities).find_map(|(q, dq)| {
+                    let v = ev.eval(q, dq);
+                    (!close(v[0], v[1])).then(|| (q.clone(), dq.clone(), v))
+                });
+                if let Some((q, dq, v)) = bad {
+                    let num = arm.numeric_expr(g, want);
+                    errors.push(
+                        model
+                            .error(
+                                src[k][j].span.clone(),
+                                format!("coriolis entry C[{}][{}] is not the Christoffel form of D", k + 1, j + 1),
+                                format!("this is {:.6} at q = {}, dq = {}", v[0], fmt_vec(&q), fmt_vec(&dq)),
+                            )
+                            .with_note(format!("the Christoffel form is {} = {:.6} there", g.display(num).replace("q1_", "q").replace("dq1_", "dq"), v[1]))
+                            .with_note("C_kj = Σ_i ½ (∂D_kj/∂q_i + ∂D_ki/∂q_j − ∂D_ij/∂q_k) dq_i; joints are 0-based in this note, 1-based in the file")
+                            .with_help("the stability proof needs this C (Property P3); remove `coriolis` to have it derived from D"),
+                    );
+                }
+            }
+        }
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(ModelErrors::new(errors))
+    }
+}
+
+impl Arm {
+    /// One expression with the parameters' values substituted.
+    pub fn numeric_expr(&self, g: &mut Graph, id: Id) -> Id {
+        let map = self
+            .params
+            .iter()
+            .map(|(_, s, v)| (*s, g.num(*v)))
+            .collect();
+        g.substitute(&[id], &map)[0]
+    }
+}

@@ -1,0 +1,378 @@
+//! The paper's control law on the graph, in the order of
+//! `shared/design/control-law.md` (eqs 9–11, 19, 21, 23–24, 28 and the v
+//! after 29).
+//!
+//! Every quantity is a graph node, a function of the law's inputs: link and
+//! actuator positions `q1`, `x1`, observer states `p1`, `p2`, the reference
+//! `q1d … q1d⁽⁴⁾`, and the gains, which stay symbols so that they remain
+//! tunable at run time. Physical parameters are folded in as constants.
+
+use crate::dynamics::{Arm, NumericArm};
+use crate::sym::{Graph, Id};
+
+/// The law's input symbols.
+#[derive(Clone, Debug)]
+pub struct Inputs {
+    /// Measured link positions.
+    pub q1: Vec<Id>,
+    /// Measured actuator positions.
+    pub x1: Vec<Id>,
+    /// Link velocity observer state (eq 10).
+    pub p1: Vec<Id>,
+    /// Actuator velocity observer state (eq 23).
+    pub p2: Vec<Id>,
+    /// Reference and its derivatives: `q1d, q̇1d, q̈1d, q1d⁽³⁾, q1d⁽⁴⁾`.
+    pub q1d: Vec<Id>,
+    /// `q̇1d`.
+    pub q1d_dot: Vec<Id>,
+    /// `q̈1d`.
+    pub q1d_ddot: Vec<Id>,
+    /// `q1d⁽³⁾`.
+    pub q1d_d3: Vec<Id>,
+    /// `q1d⁽⁴⁾`.
+    pub q1d_d4: Vec<Id>,
+    /// Gains `λ1, kd, l1, k1, k2, l2`, in that order.
+    pub gains: [Id; 6],
+}
+
+/// Names of the gains, in [`Inputs::gains`] order.
+pub const GAIN_NAMES: [&str; 6] = ["lambda1", "kd", "l1", "k1", "k2", "l2"];
+
+/// The input vectors, with their names, in a fixed order.
+impl Inputs {
+    /// `(name, symbols)` for each input vector.
+    pub fn vectors(&self) -> [(&'static str, &[Id]); 9] {
+        [
+            ("q1", &self.q1),
+            ("x1", &self.x1),
+            ("p1", &self.p1),
+            ("p2", &self.p2),
+            ("q1d", &self.q1d),
+            ("q1d_dot", &self.q1d_dot),
+            ("q1d_ddot", &self.q1d_ddot),
+            ("q1d_d3", &self.q1d_d3),
+            ("q1d_d4", &self.q1d_d4),
+        ]
+    }
+}
+
+/// The control law of one arm, every quantity a vector of graph nodes.
+#[derive(Clone, Debug)]
+pub struct Law {
+    /// Joints.
+    pub n: usize,
+    /// Input symbols.
+    pub inputs: Inputs,
+    /// Link velocity symbols used by `coriolis` (not a controller input).
+    pub dq1: Vec<Id>,
+    /// D(q1), C(q1, dq1), g(q1) with constants folded.
+    pub arm: NumericArm,
+    /// K, J, B diagonals.
+    pub stiffness: Vec<f64>,
+    /// J diagonal.
+    pub actuator_inertia: Vec<f64>,
+    /// B diagonal.
+    pub actuator_damping: Vec<f64>,
+    /// `e1 = q1 − q1d`.
+    pub e1: Vec<Id>,
+    /// `r̂1 = p1 + l1 e1` (eq 10).
+    pub r1_hat: Vec<Id>,
+    /// `v1 = q̇1d − λ1 e1`.
+    pub v1: Vec<Id>,
+    /// `q̂̇1 = r̂1 + v1`.
+    pub q1_dot_hat: Vec<Id>,
+    /// α1 (eq 9, typo 1 corrected).
+    pub alpha1: Vec<Id>,
+    /// `ṗ1 = −l1 r̂1 + l1 λ1 e1` (eq 11).
+    pub p1_dot: Vec<Id>,
+    /// `z1 = x1 − α1`.
+    pub z1: Vec<Id>,
+    /// ρ1 (after eq 19).
+    pub rho1: Vec<Id>,
+    /// α2 (eq 21).
+    pub alpha2: Vec<Id>,
+    /// `x̂2 = p2 + l2 x1` (eq 23).
+    pub x2_hat: Vec<Id>,
+    /// `z2 = x̂2 − α2`.
+    pub z2: Vec<Id>,
+    /// `v = z1 − ∂α2/∂x1 z2 + l2 z2` (after eq 29).
+    pub v: Vec<Id>,
+    /// ρ2 (after eq 27).
+    pub rho2: Vec<Id>,
+    /// u (eq 28), computed with directional derivatives.
+    pub u: Vec<Id>,
+    /// ṗ2 (eq 24).
+    pub p2_dot: Vec<Id>,
+}
+
+/// An explicit Jacobian of α1 or α2: its name (`dalpha1_dq1`), the
+/// argument it is taken with respect to, and the matrix (row i, column j =
+/// `∂α_i/∂arg_j`).
+#[derive(Clone, Debug)]
+pub struct Partial {
+    /// e.g. `dalpha2_dx1`.
+    pub name: String,
+    /// e.g. `x1`.
+    pub wrt: &'static str,
+    /// Which virtual control: 1 or 2.
+    pub alpha: u8,
+    /// Row-major n×n.
+    pub matrix: Vec<Vec<Id>>,
+}
+
+fn vec_syms(g: &mut Graph, name: &str, n: usize) -> Vec<Id> {
+    (0..n).map(|i| g.symbol(&format!("{name}_{i}"))).collect()
+}
+
+/// Pairs (symbol, direction) for [`Graph::jvp`].
+fn seeds(pairs: &[(&[Id], &[Id])]) -> Vec<(Id, Id)> {
+    pairs
+        .iter()
+        .flat_map(|(s, t)| s.iter().copied().zip(t.iter().copied()))
+        .collect()
+}
+
+impl Law {
+    /// Builds the law for `arm` on `g`.
+    pub fn build(g: &mut Graph, arm: &Arm) -> Law {
+        let n = arm.n;
+        let numeric = arm.numeric(g);
+        let inputs = Inputs {
+            q1: arm.q.clone(),
+            x1: vec_syms(g, "x1", n),
+            p1: vec_syms(g, "p1", n),
+            p2: vec_syms(g, "p2", n),
+            q1d: vec_syms(g, "q1d", n),
+            q1d_dot: vec_syms(g, "q1d_dot", n),
+            q1d_ddot: vec_syms(g, "q1d_ddot", n),
+            q1d_d3: vec_syms(g, "q1d_d3", n),
+            q1d_d4: vec_syms(g, "q1d_d4", n),
+            gains: GAIN_NAMES.map(|name| g.symbol(name)),
+        };
+        let [lambda1, kd, l1, k1, k2, l2] = inputs.gains;
+        let x = &inputs;
+        let k_inv: Vec<f64> = arm.stiffness.iter().map(|k| 1.0 / k).collect();
+        let j_inv: Vec<f64> = arm.actuator_inertia.iter().map(|j| 1.0 / j).collect();
+
+        let e1: Vec<Id> = (0..n).map(|i| g.sub(x.q1[i], x.q1d[i])).collect();
+        let r1_hat: Vec<Id> = (0..n)
+            .map(|i| {
+                let t = g.mul(l1, e1[i]);
+                g.add(x.p1[i], t)
+            })
+            .collect();
+        let v1: Vec<Id> = (0..n)
+            .map(|i| {
+                let t = g.mul(lambda1, e1[i]);
+                g.sub(x.q1d_dot[i], t)
+            })
+            .collect();
+        let q1_dot_hat: Vec<Id> = (0..n).map(|i| g.add(r1_hat[i], v1[i])).collect();
+
+        // a = q̈1d − λ1 r̂1 + λ1² e1
+        let lambda1_sq = g.powi(lambda1, 2);
+        let a: Vec<Id> = (0..n)
+            .map(|i| {
+                let t1 = g.mul(lambda1, r1_hat[i]);
+                let t2 = g.mul(lambda1_sq, e1[i]);
+                let s = g.sub(x.q1d_ddot[i], t1);
+                g.add(s, t2)
+            })
+            .collect();
+        // C(q1, q̂̇1): substitute the velocity symbols by the estimate.
+        let c_flat: Vec<Id> = numeric.coriolis.iter().flatten().copied().collect();
+        let map = arm
+            .dq
+            .iter()
+            .copied()
+            .zip(q1_dot_hat.iter().copied())
+            .collect();
+        let c_hat = g.substitute(&c_flat, &map);
+        let alpha1: Vec<Id> = (0..n)
+            .map(|i| {
+                let mut terms = Vec::with_capacity(2 * n + 2);
+                for j in 0..n {
+                    terms.push(g.mul(numeric.inertia[i][j], a[j]));
+                    terms.push(g.mul(c_hat[i * n + j], v1[j]));
+                }
+                terms.push(numeric.gravity[i]);
+                let t = g.mul(kd, r1_hat[i]);
+                terms.push(g.neg(t));
+                let bracket = g.sum(terms);
+                let scaled = g.scale(k_inv[i], bracket);
+                g.add(x.q1[i], scaled)
+            })
+            .collect();
+        let l1_lambda1 = g.mul(l1, lambda1);
+        let p1_dot: Vec<Id> = (0..n)
+            .map(|i| {
+                let t1 = g.mul(l1, r1_hat[i]);
+                let t2 = g.mul(l1_lambda1, e1[i]);
+                g.sub(t2, t1)
+            })
+            .collect();
+        let z1: Vec<Id> = (0..n).map(|i| g.sub(x.x1[i], alpha1[i])).collect();
+
+        // ρ1 = ∂α1/∂q1 v1 + ∂α1/∂q1d q̇1d + ∂α1/∂q̇1d q̈1d + ∂α1/∂q̈1d q1d⁽³⁾ + ∂α1/∂p1 ṗ1
+        let ref_dirs1: [(&[Id], &[Id]); 4] = [
+            (&x.q1d, &x.q1d_dot),
+            (&x.q1d_dot, &x.q1d_ddot),
+            (&x.q1d_ddot, &x.q1d_d3),
+            (&x.p1, &p1_dot),
+        ];
+        let mut s = seeds(&ref_dirs1);
+        s.extend(seeds(&[(&x.q1, &v1)]));
+        let rho1 = g.jvp(&alpha1, &s);
+        // ∂α1/∂q1 r̂1 + ρ1: the same derivative along q̂̇1 = r̂1 + v1, one sweep.
+        let mut s = seeds(&ref_dirs1);
+        s.extend(seeds(&[(&x.q1, &q1_dot_hat)]));
+        let dalpha1_along = g.jvp(&alpha1, &s);
+        let alpha2: Vec<Id> = (0..n)
+            .map(|i| {
+                let t = g.mul(k1, z1[i]);
+                let nr = g.neg(r1_hat[i]);
+                let s = g.sub(nr, t);
+                g.add(s, dalpha1_along[i])
+            })
+            .collect();
+
+        let x2_hat: Vec<Id> = (0..n)
+            .map(|i| {
+                let t = g.mul(l2, x.x1[i]);
+                g.add(x.p2[i], t)
+            })
+            .collect();
+        let z2: Vec<Id> = (0..n).map(|i| g.sub(x2_hat[i], alpha2[i])).collect();
+        // ∂α2/∂x1 z2, by a directional derivative (it simplifies to −k1 z2).
+        let dalpha2_dx1_z2 = g.jvp(&alpha2, &seeds(&[(&x.x1, &z2)]));
+        let v: Vec<Id> = (0..n)
+            .map(|i| {
+                let t = g.mul(l2, z2[i]);
+                let s = g.sub(z1[i], dalpha2_dx1_z2[i]);
+                g.add(s, t)
+            })
+            .collect();
+
+        let ref_dirs2: [(&[Id], &[Id]); 5] = [
+            (&x.q1d, &x.q1d_dot),
+            (&x.q1d_dot, &x.q1d_ddot),
+            (&x.q1d_ddot, &x.q1d_d3),
+            (&x.q1d_d3, &x.q1d_d4),
+            (&x.p1, &p1_dot),
+        ];
+        // J⁻¹K(x1 − q1) + J⁻¹B x̂2
+        let actuator: Vec<Id> = (0..n)
+            .map(|i| {
+                let d = g.sub(x.x1[i], x.q1[i]);
+                let t1 = g.scale(j_inv[i] * arm.stiffness[i], d);
+                let t2 = g.scale(j_inv[i] * arm.actuator_damping[i], x2_hat[i]);
+                g.add(t1, t2)
+            })
+            .collect();
+        let mut s = seeds(&ref_dirs2);
+        s.extend(seeds(&[(&x.q1, &v1)]));
+        let rho2_deriv = g.jvp(&alpha2, &s);
+        let rho2: Vec<Id> = (0..n)
+            .map(|i| {
+                let s = g.sub(actuator[i], v[i]);
+                g.add(s, rho2_deriv[i])
+            })
+            .collect();
+
+        // ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2 = actuator − v + (derivative of α2
+        // along q̂̇1, x̂2 and the reference): one sweep.
+        let mut s = seeds(&ref_dirs2);
+        s.extend(seeds(&[(&x.q1, &q1_dot_hat), (&x.x1, &x2_hat)]));
+        let dalpha2_along = g.jvp(&alpha2, &s);
+        let u: Vec<Id> = (0..n)
+            .map(|i| {
+                let t = g.mul(k2, z2[i]);
+                let mut b = g.neg(z1[i]);
+                b = g.sub(b, t);
+                b = g.sub(b, v[i]);
+                b = g.add(b, actuator[i]);
+                b = g.add(b, dalpha2_along[i]);
+                g.scale(arm.actuator_inertia[i], b)
+            })
+            .collect();
+        // ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹u + v
+        let p2_dot: Vec<Id> = (0..n)
+            .map(|i| {
+                let d = g.sub(x.q1[i], x.x1[i]);
+                let t1 = g.scale(j_inv[i] * arm.stiffness[i], d);
+                let jb = g.num(j_inv[i] * arm.actuator_damping[i]);
+                let c = g.add(jb, l2);
+                let t2 = g.mul(c, x2_hat[i]);
+                let t3 = g.scale(j_inv[i], u[i]);
+                let s = g.sub(t1, t2);
+                let s = g.add(s, t3);
+                g.add(s, v[i])
+            })
+            .collect();
+        Law {
+            n,
+            dq1: arm.dq.clone(),
+            arm: numeric,
+            stiffness: arm.stiffness.clone(),
+            actuator_inertia: arm.actuator_inertia.clone(),
+            actuator_damping: arm.actuator_damping.clone(),
+            inputs,
+            e1,
+            r1_hat,
+            v1,
+            q1_dot_hat,
+            alpha1,
+            p1_dot,
+            z1,
+            rho1,
+            alpha2,
+            x2_hat,
+            z2,
+            v,
+            rho2,
+            u,
+            p2_dot,
+        }
+    }
+
+    /// The explicit partials of α1 (w.r.t. q1, q1d, q̇1d, q̈1d, p1) and α2
+    /// (w.r.t. q1, x1, q1d, q̇1d, q̈1d, q1d⁽³⁾, p1), each an n×n Jacobian.
+    /// For diagnostics, bounds and checks; the control path never forms them.
+    pub fn partials(&self, g: &mut Graph) -> Vec<Partial> {
+        let x = &self.inputs;
+        let a1: [(&'static str, &[Id]); 5] = [
+            ("q1", &x.q1),
+            ("q1d", &x.q1d),
+            ("q1d_dot", &x.q1d_dot),
+            ("q1d_ddot", &x.q1d_ddot),
+            ("p1", &x.p1),
+        ];
+        let a2: [(&'static str, &[Id]); 7] = [
+            ("q1", &x.q1),
+            ("x1", &x.x1),
+            ("q1d", &x.q1d),
+            ("q1d_dot", &x.q1d_dot),
+            ("q1d_ddot", &x.q1d_ddot),
+            ("q1d_d3", &x.q1d_d3),
+            ("p1", &x.p1),
+        ];
+        let mut out = Vec::new();
+        for (wrt, syms) in a1 {
+            out.push(Partial {
+                name: format!("dalpha1_d{wrt}"),
+                wrt,
+                alpha: 1,
+                matrix: g.jacobian(&self.alpha1, syms),
+            });
+        }
+        for (wrt, syms) in a2 {
+            out.push(Partial {
+                name: format!("dalpha2_d{wrt}"),
+                wrt,
+                alpha: 2,
+                matrix: g.jacobian(&self.alpha2, syms),
+            });
+        }
+        out
+    }
+}

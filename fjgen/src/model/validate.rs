@@ -1,0 +1,1148 @@
+//! File-level validation: from the serde view of the file ([`file::RawModel`])
+//! to a [`Model`], collecting every error found on the way.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use toml::Spanned;
+
+use super::diag::{self, FileSpan, ModelError, SecondaryLabel};
+use super::expr::{self, Expr, ExprKind, Func};
+use super::file::{self, RawEntry, RawMatrix, RawModel, RawNumbers, RawReference, RawVector};
+use super::{
+    ConstExpr, EvalError, Gains, InertiaForm, Limits, MAX_JOINTS, Model, ModelSpans, Reference,
+    Scenario, SrcExpr, eval_f64,
+};
+
+/// Checks everything the file alone can tell; `Ok` only if nothing is wrong.
+pub(super) fn validate(
+    file: &str,
+    source: &Arc<str>,
+    raw: RawModel,
+) -> Result<Model, Vec<ModelError>> {
+    let mut v = Validator {
+        file,
+        source,
+        errors: Vec::new(),
+    };
+    let model = v.model(raw);
+    match model {
+        Some(model) if v.errors.is_empty() => Ok(model),
+        // A `None` always comes with an error; keep one just in case.
+        _ if v.errors.is_empty() => Err(vec![ModelError::new(
+            file,
+            source.clone(),
+            0..0,
+            "invalid model file",
+            "",
+        )]),
+        _ => Err(v.errors),
+    }
+}
+
+/// Names that cannot be parameters.
+fn reserved_reason(name: &str) -> Option<&'static str> {
+    let indexed = |prefix: &str| {
+        name.strip_prefix(prefix)
+            .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+    };
+    if name == "pi" {
+        Some("`pi` is the built-in constant π")
+    } else if Func::from_name(name).is_some() {
+        Some("it is a function name")
+    } else if indexed("q") {
+        Some("`q<i>` names the link positions")
+    } else if indexed("dq") {
+        Some("`dq<i>` names the link velocities")
+    } else if RUST_KEYWORDS.contains(&name) {
+        Some("it is a Rust keyword")
+    } else {
+        None
+    }
+}
+
+const RUST_KEYWORDS: &[&str] = &[
+    "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum", "extern",
+    "false", "fn", "for", "gen", "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut",
+    "pub", "ref", "return", "self", "Self", "static", "struct", "super", "trait", "true", "type",
+    "unsafe", "use", "where", "while", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "try", "typeof", "unsized", "virtual", "yield",
+];
+
+fn is_identifier(s: &str, upper_ok: bool) -> bool {
+    let mut bytes = s.bytes();
+    let Some(first) = bytes.next() else {
+        return false;
+    };
+    let ok_first =
+        first == b'_' || first.is_ascii_lowercase() || (upper_ok && first.is_ascii_uppercase());
+    ok_first
+        && s != "_"
+        && bytes.all(|b| {
+            b == b'_'
+                || b.is_ascii_lowercase()
+                || b.is_ascii_digit()
+                || (upper_ok && b.is_ascii_uppercase())
+        })
+}
+
+/// A snake_case identifier close to `s`.
+fn to_identifier(s: &str) -> String {
+    let mut out: String = s
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if out.is_empty() || out.starts_with(|c: char| c.is_ascii_digit()) || out == "_" {
+        out.insert(0, 'm');
+        if out.len() > 1 && !out[1..].starts_with('_') {
+            out.insert(1, '_');
+        }
+    }
+    if RUST_KEYWORDS.contains(&out.as_str()) {
+        out.push_str("_arm");
+    }
+    out
+}
+
+/// Which symbols an expression may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Scope {
+    /// Parameters, `pi`, `q1..qn`.
+    Positions,
+    /// Also `dq1..dqn` (only `coriolis`).
+    Velocities,
+    /// Parameters and `pi` only (K, J, B).
+    Constants,
+}
+
+struct Validator<'a> {
+    file: &'a str,
+    source: &'a Arc<str>,
+    errors: Vec<ModelError>,
+}
+
+/// What the validator knows about the parameters.
+struct Params {
+    /// Every declared name (also those with a bad value, to avoid cascades).
+    names: Vec<String>,
+    /// Finite values.
+    values: HashMap<String, f64>,
+}
+
+impl Validator<'_> {
+    fn err(
+        &mut self,
+        span: FileSpan,
+        message: impl Into<String>,
+        label: impl Into<String>,
+    ) -> &mut ModelError {
+        self.errors.push(ModelError::new(
+            self.file,
+            self.source.clone(),
+            span,
+            message,
+            label,
+        ));
+        self.errors.last_mut().expect("just pushed")
+    }
+
+    fn model(&mut self, raw: RawModel) -> Option<Model> {
+        // Name.
+        let name = raw.name.get_ref().clone();
+        if !is_identifier(&name, false) || RUST_KEYWORDS.contains(&name.as_str()) {
+            let why = if RUST_KEYWORDS.contains(&name.as_str()) {
+                "is a Rust keyword"
+            } else {
+                "is not an identifier"
+            };
+            let suggestion = to_identifier(&name);
+            self.err(
+                raw.name.span(),
+                format!("model name `{name}` {why}"),
+                "expected [a-z_][a-z0-9_]*",
+            )
+            .with_help_mut(format!("try `name = \"{suggestion}\"`"))
+            .notes
+            .push("the name becomes a Rust module name".to_owned());
+        }
+
+        // Joint count.
+        let joints = *raw.joints.get_ref();
+        let n = usize::try_from(joints)
+            .ok()
+            .filter(|n| (1..=MAX_JOINTS).contains(n));
+        if n.is_none() {
+            self.err(
+                raw.joints.span(),
+                format!("`joints` must be between 1 and {MAX_JOINTS}"),
+                format!("found {joints}"),
+            );
+        }
+        // Symbols are checked against the largest arm if the count is bad.
+        let n_sym = n.unwrap_or(MAX_JOINTS);
+
+        let params = self.parameters(raw.parameters.as_ref());
+
+        // Dynamics.
+        let dy = raw.dynamics.into_inner();
+        let inertia_span = dy.inertia.span();
+        let inertia_rows =
+            self.matrix_entries(&dy.inertia, "inertia", Scope::Positions, &params, n_sym);
+        let gravity = self.vector_entries(&dy.gravity, "gravity", Scope::Positions, &params, n_sym);
+        let coriolis = dy
+            .coriolis
+            .as_ref()
+            .map(|c| self.matrix_entries(c, "coriolis", Scope::Velocities, &params, n_sym));
+        let stiffness =
+            self.vector_entries(&dy.stiffness, "stiffness", Scope::Constants, &params, n_sym);
+        let act_inertia = self.vector_entries(
+            &dy.actuator_inertia,
+            "actuator_inertia",
+            Scope::Constants,
+            &params,
+            n_sym,
+        );
+        let act_damping = self.vector_entries(
+            &dy.actuator_damping,
+            "actuator_damping",
+            Scope::Constants,
+            &params,
+            n_sym,
+        );
+        let stiffness = self.positive_constants(stiffness, "stiffness", "K", &params);
+        let act_inertia = self.positive_constants(act_inertia, "actuator_inertia", "J", &params);
+        let act_damping = self.positive_constants(act_damping, "actuator_damping", "B", &params);
+
+        let mut inertia = None;
+        let mut coriolis_full = None;
+        let mut gravity_ok = None;
+        let (mut k_ok, mut j_ok, mut b_ok) = (None, None, None);
+        if let Some(n) = n {
+            inertia = self.inertia_shape(&dy.inertia, inertia_rows, n);
+            if let Some(c) = dy.coriolis.as_ref().zip(coriolis) {
+                coriolis_full = self.full_shape(c.0, c.1, n, "coriolis").map(Some);
+            } else {
+                coriolis_full = Some(None);
+            }
+            gravity_ok = self.vector_len(&dy.gravity, gravity, n, "gravity");
+            k_ok = self.vector_len(&dy.stiffness, stiffness, n, "stiffness");
+            j_ok = self.vector_len(&dy.actuator_inertia, act_inertia, n, "actuator_inertia");
+            b_ok = self.vector_len(&dy.actuator_damping, act_damping, n, "actuator_damping");
+        }
+
+        let (gains, gain_spans) = self.gains(raw.gains.get_ref());
+        let limits = raw
+            .limits
+            .as_ref()
+            .and_then(|l| self.limits(l.get_ref(), &params, n_sym, n));
+        let scenario = self.scenario(raw.scenario.get_ref(), n, limits.as_ref());
+
+        let description = raw.description.map(Spanned::into_inner);
+        let spans = ModelSpans {
+            name: raw.name.span(),
+            joints: raw.joints.span(),
+            parameters: raw
+                .parameters
+                .as_ref()
+                .map(|p| p.get_ref().0.iter().map(|(k, _)| k.span()).collect())
+                .unwrap_or_default(),
+            inertia: inertia_span,
+            gravity: dy.gravity.span(),
+            coriolis: dy.coriolis.as_ref().map(Spanned::span),
+            stiffness: dy.stiffness.span(),
+            actuator_inertia: dy.actuator_inertia.span(),
+            actuator_damping: dy.actuator_damping.span(),
+            gains: gain_spans,
+        };
+        let (inertia, inertia_form) = inertia?;
+        Some(Model {
+            name,
+            description,
+            n: n?,
+            parameters: raw
+                .parameters
+                .map(|p| {
+                    p.into_inner()
+                        .0
+                        .into_iter()
+                        .map(|(k, v)| (k.into_inner(), v.into_inner()))
+                        .collect()
+                })
+                .unwrap_or_default(),
+            inertia,
+            inertia_form,
+            gravity: gravity_ok?,
+            coriolis: coriolis_full?,
+            stiffness: k_ok?,
+            actuator_inertia: j_ok?,
+            actuator_damping: b_ok?,
+            gains,
+            limits,
+            scenario: scenario?,
+            spans,
+            file: self.file.to_owned(),
+            source: self.source.clone(),
+        })
+    }
+
+    fn parameters(&mut self, raw: Option<&Spanned<file::RawParameters>>) -> Params {
+        let mut params = Params {
+            names: Vec::new(),
+            values: HashMap::new(),
+        };
+        let Some(raw) = raw else { return params };
+        let mut seen: HashMap<&str, FileSpan> = HashMap::new();
+        for (key, value) in &raw.get_ref().0 {
+            let name = key.get_ref().as_str();
+            if !is_identifier(name, true) {
+                self.err(
+                    key.span(),
+                    format!("parameter name `{name}` is not an identifier"),
+                    "expected [A-Za-z_][A-Za-z0-9_]*",
+                )
+                .with_help_mut(format!("try `{}`", to_identifier(name)));
+                continue;
+            }
+            if let Some(why) = reserved_reason(name) {
+                self.err(
+                    key.span(),
+                    format!("parameter name `{name}` is reserved"),
+                    "reserved name",
+                )
+                .notes
+                .push(format!("`{name}` cannot be a parameter: {why}"));
+                continue;
+            }
+            if let Some(first) = seen.get(name) {
+                let first = first.clone();
+                self.err(
+                    key.span(),
+                    format!("parameter `{name}` is defined twice"),
+                    "second definition",
+                )
+                .secondary
+                .push(SecondaryLabel {
+                    span: first,
+                    message: "first defined here".to_owned(),
+                });
+                continue;
+            }
+            seen.insert(name, key.span());
+            params.names.push(name.to_owned());
+            if self.finite(value, &format!("parameter `{name}`")) {
+                params.values.insert(name.to_owned(), *value.get_ref());
+            }
+        }
+        params
+    }
+
+    /// Reports a non-finite number; true if finite.
+    fn finite(&mut self, value: &Spanned<f64>, what: &str) -> bool {
+        let x = *value.get_ref();
+        if x.is_finite() {
+            return true;
+        }
+        self.err(
+            value.span(),
+            format!("{what} is not a finite number"),
+            format!("found {x}"),
+        )
+        .with_help_mut("use a finite number".to_owned());
+        false
+    }
+
+    /// Parses and checks one entry; `None` if it has errors (reported).
+    fn entry(
+        &mut self,
+        raw: &Spanned<RawEntry>,
+        field: &str,
+        scope: Scope,
+        params: &Params,
+        n: usize,
+    ) -> Option<SrcExpr> {
+        let span = raw.span();
+        let src = match raw.get_ref() {
+            RawEntry::Number(x) => {
+                let text = self.source.get(span.clone()).unwrap_or("").to_owned();
+                if !x.is_finite() {
+                    self.err(
+                        span,
+                        format!("entry of `{field}` is not a finite number"),
+                        format!("found {x}"),
+                    );
+                    return None;
+                }
+                SrcExpr {
+                    expr: Expr {
+                        kind: ExprKind::Num(*x),
+                        span: 0..text.len(),
+                    },
+                    text,
+                    span: span.clone(),
+                    content_start: Some(span.start),
+                }
+            }
+            RawEntry::Text(text) => {
+                let content_start = string_content_start(self.source, &span, text);
+                match expr::parse(text) {
+                    Ok(expr) => SrcExpr {
+                        expr,
+                        text: text.clone(),
+                        span,
+                        content_start,
+                    },
+                    Err(pe) => {
+                        let tmp = SrcExpr {
+                            expr: Expr {
+                                kind: ExprKind::Num(0.0),
+                                span: 0..0,
+                            },
+                            text: text.clone(),
+                            span,
+                            content_start,
+                        };
+                        let at = tmp.file_span(&pe.span);
+                        let at = if at.is_empty() && content_start.is_some() {
+                            // Point at one character (or the closing quote).
+                            at.start..(at.start + 1).min(tmp.span.end)
+                        } else {
+                            at
+                        };
+                        let e = self.err(
+                            at,
+                            format!("invalid expression in `{field}`: {}", pe.message),
+                            if pe.expected.is_empty() {
+                                pe.message.clone()
+                            } else {
+                                format!("expected {}", pe.expected)
+                            },
+                        );
+                        e.help = pe.help.clone();
+                        if content_start.is_none() {
+                            e.notes.push(format!("in the expression \"{text}\""));
+                        }
+                        return None;
+                    }
+                }
+            }
+        };
+        let before = self.errors.len();
+        self.check_symbols(&src, field, scope, params, n);
+        (self.errors.len() == before).then_some(src)
+    }
+
+    fn check_symbols(
+        &mut self,
+        src: &SrcExpr,
+        field: &str,
+        scope: Scope,
+        params: &Params,
+        n: usize,
+    ) {
+        let mut stack = vec![&src.expr];
+        let mut found: Vec<(&str, &expr::Span)> = Vec::new();
+        while let Some(e) = stack.pop() {
+            match &e.kind {
+                ExprKind::Num(x) => {
+                    if !x.is_finite() {
+                        self.err(
+                            src.file_span(&e.span),
+                            format!("number in `{field}` is not finite"),
+                            "too large for f64",
+                        );
+                    }
+                }
+                ExprKind::Ident(name) => found.push((name, &e.span)),
+                ExprKind::Neg(a) => stack.push(a),
+                ExprKind::Binary(_, a, b) => {
+                    stack.push(b);
+                    stack.push(a);
+                }
+                ExprKind::Call { arg, .. } => stack.push(arg),
+            }
+        }
+        for (name, span) in found {
+            let at = src.file_span(span);
+            if name == "pi" || params.names.iter().any(|p| p == name) {
+                continue;
+            }
+            let joint = joint_index(name, "q");
+            let vel = joint_index(name, "dq");
+            match (joint, vel, scope) {
+                (Some(i), _, Scope::Positions | Scope::Velocities)
+                | (_, Some(i), Scope::Velocities)
+                    if (1..=n).contains(&i) => {}
+                (Some(i), _, Scope::Constants) | (_, Some(i), Scope::Constants)
+                    if (1..=n).contains(&i) =>
+                {
+                    self.err(
+                        at,
+                        format!("`{field}` must be constant, but uses `{name}`"),
+                        "joint variable",
+                    )
+                    .with_help_mut(format!(
+                        "`{field}` is a constant diagonal: use numbers, parameters and `pi` only"
+                    ));
+                }
+                (_, Some(i), _) if (1..=n).contains(&i) => {
+                    self.err(
+                        at,
+                        format!("link velocity `{name}` is not allowed in `{field}`"),
+                        "velocity",
+                    )
+                    .with_help_mut(format!(
+                        "only `coriolis` may use the link velocities dq1..dq{n}"
+                    ));
+                }
+                (Some(i), _, _) | (_, Some(i), _) => {
+                    let prefix = if vel.is_some() { "dq" } else { "q" };
+                    let e = self.err(
+                        at,
+                        format!("unknown symbol `{name}`"),
+                        format!(
+                            "this model has {n} joint{}: {prefix}1..{prefix}{n}",
+                            if n == 1 { "" } else { "s" }
+                        ),
+                    );
+                    if prefix == "q" && (11..=10 + n).contains(&i) {
+                        e.help = Some(format!(
+                            "the paper's q1{} is written `q{}` here",
+                            i - 10,
+                            i - 10
+                        ));
+                    } else {
+                        e.notes
+                            .push(format!("`{name}` exceeds the joint count `joints = {n}`"));
+                    }
+                }
+                _ => {
+                    let mut candidates: Vec<String> = params.names.clone();
+                    candidates.push("pi".to_owned());
+                    if scope != Scope::Constants {
+                        candidates.extend((1..=n).map(|i| format!("q{i}")));
+                    }
+                    if scope == Scope::Velocities {
+                        candidates.extend((1..=n).map(|i| format!("dq{i}")));
+                    }
+                    let help = diag::closest(name, candidates.iter().map(String::as_str))
+                        .map(|c| format!("did you mean `{c}`?"));
+                    let label = match scope {
+                        Scope::Constants => "not a parameter",
+                        _ => "not a parameter or joint variable",
+                    };
+                    let e = self.err(at, format!("unknown symbol `{name}`"), label);
+                    e.help = help;
+                    if e.help.is_none() {
+                        e.help = Some(if params.names.is_empty() {
+                            "declare it in a `[parameters]` table".to_owned()
+                        } else {
+                            format!(
+                                "declare it in `[parameters]` (known: {})",
+                                params.names.join(", ")
+                            )
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    fn vector_entries(
+        &mut self,
+        raw: &RawVector,
+        field: &str,
+        scope: Scope,
+        params: &Params,
+        n: usize,
+    ) -> Vec<Option<SrcExpr>> {
+        raw.get_ref()
+            .iter()
+            .map(|e| self.entry(e, field, scope, params, n))
+            .collect()
+    }
+
+    fn matrix_entries(
+        &mut self,
+        raw: &RawMatrix,
+        field: &str,
+        scope: Scope,
+        params: &Params,
+        n: usize,
+    ) -> Vec<Vec<Option<SrcExpr>>> {
+        raw.get_ref()
+            .iter()
+            .map(|row| {
+                row.get_ref()
+                    .iter()
+                    .map(|e| self.entry(e, field, scope, params, n))
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The value of a constant expression. An unknown name (or a parameter
+    /// with a bad value) has been reported already; anything else is
+    /// reported here.
+    fn eval_const(&mut self, src: &SrcExpr, lookup: &impl Fn(&str) -> Option<f64>) -> Option<f64> {
+        match eval_f64(&src.expr, lookup) {
+            Ok(v) => Some(v),
+            Err(EvalError::UnknownSymbol { .. }) => None,
+            Err(e @ EvalError::TooDeep { .. }) => {
+                self.err(src.span.clone(), e.to_string(), "simplify this expression");
+                None
+            }
+        }
+    }
+
+    /// Evaluates constant entries and reports any that are not > 0.
+    fn positive_constants(
+        &mut self,
+        entries: Vec<Option<SrcExpr>>,
+        field: &str,
+        symbol: &str,
+        params: &Params,
+    ) -> Vec<Option<ConstExpr>> {
+        let lookup = |name: &str| params.values.get(name).copied();
+        let mut out = Vec::with_capacity(entries.len());
+        for (i, src) in entries.into_iter().enumerate() {
+            let Some(src) = src else {
+                out.push(None);
+                continue;
+            };
+            let Some(value) = self.eval_const(&src, &lookup) else {
+                out.push(None);
+                continue;
+            };
+            let what = format!("`{field}` entry {} ({symbol}{})", i + 1, i + 1);
+            if !value.is_finite() {
+                self.err(
+                    src.span.clone(),
+                    format!("{what} is not finite"),
+                    format!("evaluates to {value}"),
+                );
+                out.push(None);
+            } else if value <= 0.0 {
+                let label = if src.is_number() {
+                    format!("found {value}")
+                } else {
+                    format!("evaluates to {value}")
+                };
+                self.err(src.span.clone(), format!("{what} must be positive"), label)
+                    .with_help_mut(format!(
+                        "{symbol} is a diagonal of physical constants, each > 0"
+                    ));
+                out.push(None);
+            } else {
+                out.push(Some(ConstExpr { src, value }));
+            }
+        }
+        out
+    }
+
+    fn vector_len<T>(
+        &mut self,
+        raw: &Spanned<Vec<impl Sized>>,
+        entries: Vec<Option<T>>,
+        n: usize,
+        field: &str,
+    ) -> Option<Vec<T>> {
+        let len = raw.get_ref().len();
+        if len != n {
+            self.err(
+                raw.span(),
+                format!(
+                    "`{field}` has {len} entr{}, expected {n}",
+                    if len == 1 { "y" } else { "ies" }
+                ),
+                format!("expected {n} (one per joint)"),
+            );
+            return None;
+        }
+        entries.into_iter().collect()
+    }
+
+    fn inertia_shape(
+        &mut self,
+        raw: &RawMatrix,
+        rows: Vec<Vec<Option<SrcExpr>>>,
+        n: usize,
+    ) -> Option<(Vec<Vec<SrcExpr>>, InertiaForm)> {
+        let lens: Vec<usize> = raw.get_ref().iter().map(|r| r.get_ref().len()).collect();
+        if lens.len() != n {
+            self.err(
+                raw.span(),
+                format!(
+                    "`inertia` has {} row{}, expected {n}",
+                    lens.len(),
+                    if lens.len() == 1 { "" } else { "s" }
+                ),
+                format!("expected {n} rows (one per joint)"),
+            )
+            .notes
+            .push(shape_note(n));
+            return None;
+        }
+        let full = lens.iter().all(|&l| l == n);
+        let upper = lens.iter().enumerate().all(|(i, &l)| l == n - i);
+        if !full && !upper {
+            // Guess the intended form from the second row.
+            let guess_upper = lens.get(1).is_some_and(|&l| l == n - 1);
+            let (i, want) = lens
+                .iter()
+                .enumerate()
+                .find_map(|(i, &l)| {
+                    let want = if guess_upper { n - i } else { n };
+                    (l != want).then_some((i, want))
+                })
+                .unwrap_or((0, n));
+            let form = if guess_upper {
+                "upper triangle"
+            } else {
+                "full matrix"
+            };
+            let found = lens
+                .iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ");
+            self.err(
+                raw.get_ref()[i].span(),
+                format!("`inertia` is neither a full {n}×{n} matrix nor its upper triangle"),
+                format!(
+                    "row {} has {} entries, expected {want} ({form})",
+                    i + 1,
+                    lens[i]
+                ),
+            )
+            .notes
+            .extend([format!("found rows of lengths {found}"), shape_note(n)]);
+            return None;
+        }
+        let rows: Vec<Vec<SrcExpr>> = rows
+            .into_iter()
+            .map(|r| r.into_iter().collect::<Option<Vec<_>>>())
+            .collect::<Option<Vec<_>>>()?;
+        if full {
+            return Some((rows, InertiaForm::Full));
+        }
+        // Upper triangle: row i holds D[i][i..n].
+        let mut d: Vec<Vec<Option<SrcExpr>>> = vec![vec![None; n]; n];
+        for (i, row) in rows.into_iter().enumerate() {
+            for (k, e) in row.into_iter().enumerate() {
+                let j = i + k;
+                if j != i {
+                    d[j][i] = Some(e.clone());
+                }
+                d[i][j] = Some(e);
+            }
+        }
+        let d = d
+            .into_iter()
+            .map(|r| r.into_iter().collect::<Option<Vec<_>>>())
+            .collect::<Option<Vec<_>>>()?;
+        Some((d, InertiaForm::UpperTriangle))
+    }
+
+    fn full_shape(
+        &mut self,
+        raw: &RawMatrix,
+        rows: Vec<Vec<Option<SrcExpr>>>,
+        n: usize,
+        field: &str,
+    ) -> Option<Vec<Vec<SrcExpr>>> {
+        let lens: Vec<usize> = raw.get_ref().iter().map(|r| r.get_ref().len()).collect();
+        if lens.len() != n {
+            self.err(
+                raw.span(),
+                format!(
+                    "`{field}` has {} row{}, expected {n}",
+                    lens.len(),
+                    if lens.len() == 1 { "" } else { "s" }
+                ),
+                format!("expected a full {n}×{n} matrix: {n} rows of {n}"),
+            );
+            return None;
+        }
+        let mut ok = true;
+        for (i, &l) in lens.iter().enumerate() {
+            if l != n {
+                ok = false;
+                self.err(
+                    raw.get_ref()[i].span(),
+                    format!(
+                        "row {} of `{field}` has {l} entr{}, expected {n}",
+                        i + 1,
+                        if l == 1 { "y" } else { "ies" }
+                    ),
+                    format!("expected {n} entries (a full {n}×{n} matrix)"),
+                );
+            }
+        }
+        if !ok {
+            return None;
+        }
+        rows.into_iter()
+            .map(|r| r.into_iter().collect::<Option<Vec<_>>>())
+            .collect()
+    }
+
+    fn gains(&mut self, g: &file::RawGains) -> (Gains, Gains<FileSpan>) {
+        let mut check = |v: &Spanned<f64>, name: &str| {
+            let x = *v.get_ref();
+            if self.finite(v, &format!("gain `{name}`")) && x <= 0.0 {
+                self.err(
+                    v.span(),
+                    format!("gain `{name}` must be positive"),
+                    format!("found {x}"),
+                )
+                .with_help_mut("every design constant of the law is > 0".to_owned());
+            }
+            x
+        };
+        let gains = Gains {
+            lambda1: check(&g.lambda1, "lambda1"),
+            kd: check(&g.kd, "kd"),
+            l1: check(&g.l1, "l1"),
+            k1: check(&g.k1, "k1"),
+            k2: check(&g.k2, "k2"),
+            l2: check(&g.l2, "l2"),
+        };
+        let spans = Gains {
+            lambda1: g.lambda1.span(),
+            kd: g.kd.span(),
+            l1: g.l1.span(),
+            k1: g.k1.span(),
+            k2: g.k2.span(),
+            l2: g.l2.span(),
+        };
+        (gains, spans)
+    }
+
+    /// Checks a vector of numbers: all finite, n entries (if n is known).
+    fn numbers(&mut self, raw: &RawNumbers, n: Option<usize>, what: &str) -> Option<Vec<f64>> {
+        let mut ok = true;
+        for (i, v) in raw.get_ref().iter().enumerate() {
+            ok &= self.finite(v, &format!("`{what}` entry {}", i + 1));
+        }
+        if let Some(n) = n {
+            let len = raw.get_ref().len();
+            if len != n {
+                self.err(
+                    raw.span(),
+                    format!(
+                        "`{what}` has {len} entr{}, expected {n}",
+                        if len == 1 { "y" } else { "ies" }
+                    ),
+                    format!("expected {n} (one per joint)"),
+                );
+                return None;
+            }
+        } else {
+            return None;
+        }
+        ok.then(|| raw.get_ref().iter().map(|v| *v.get_ref()).collect())
+    }
+
+    /// Constant entries (numbers or expressions of parameters) with their
+    /// values; n entries.
+    fn constant_vector(
+        &mut self,
+        raw: &RawVector,
+        field: &str,
+        params: &Params,
+        n_sym: usize,
+        n: Option<usize>,
+    ) -> Option<Vec<f64>> {
+        let entries = self.vector_entries(raw, field, Scope::Constants, params, n_sym);
+        let lookup = |name: &str| params.values.get(name).copied();
+        let mut values = Vec::with_capacity(entries.len());
+        for src in entries {
+            let value = src.and_then(|src| {
+                let value = self.eval_const(&src, &lookup)?;
+                if value.is_finite() {
+                    Some(value)
+                } else {
+                    self.err(
+                        src.span.clone(),
+                        format!("entry of `{field}` is not finite"),
+                        format!("evaluates to {value}"),
+                    );
+                    None
+                }
+            });
+            values.push(value);
+        }
+        let n = n?;
+        self.vector_len(raw, values, n, field)
+    }
+
+    fn limits(
+        &mut self,
+        l: &file::RawLimits,
+        params: &Params,
+        n_sym: usize,
+        n: Option<usize>,
+    ) -> Option<Limits> {
+        let lower = self.constant_vector(&l.lower, "limits.lower", params, n_sym, n);
+        let upper = self.constant_vector(&l.upper, "limits.upper", params, n_sym, n);
+        let (lower, upper) = (lower?, upper?);
+        let mut ok = true;
+        for (i, (lo, hi)) in lower.iter().zip(&upper).enumerate() {
+            if lo >= hi {
+                ok = false;
+                self.err(
+                    l.lower.get_ref()[i].span(),
+                    format!(
+                        "joint {}: lower limit {lo} is not below the upper limit {hi}",
+                        i + 1
+                    ),
+                    "expected lower < upper",
+                )
+                .secondary
+                .push(SecondaryLabel {
+                    span: l.upper.get_ref()[i].span(),
+                    message: "upper limit".to_owned(),
+                });
+            }
+        }
+        ok.then_some(Limits { lower, upper })
+    }
+
+    fn scenario(
+        &mut self,
+        s: &file::RawScenario,
+        n: Option<usize>,
+        limits: Option<&Limits>,
+    ) -> Option<Scenario> {
+        let duration = *s.duration.get_ref();
+        let mut ok = true;
+        if self.finite(&s.duration, "`scenario.duration`") && duration <= 0.0 {
+            ok = false;
+            self.err(
+                s.duration.span(),
+                "`scenario.duration` must be positive",
+                format!("found {duration}"),
+            )
+            .with_help_mut("the simulated time in seconds, e.g. `duration = 10.0`".to_owned());
+        }
+        let q1 = self.numbers(&s.q1, n, "scenario.q1");
+        let x1 = self.numbers(&s.x1, n, "scenario.x1");
+        let zeros = || n.map(|n| vec![0.0; n]);
+        let dq1 = match &s.dq1 {
+            Some(v) => self.numbers(v, n, "scenario.dq1"),
+            None => zeros(),
+        };
+        let x2 = match &s.x2 {
+            Some(v) => self.numbers(v, n, "scenario.x2"),
+            None => zeros(),
+        };
+        if let (Some(q1), Some(lim)) = (&q1, limits) {
+            for (i, q) in q1.iter().enumerate() {
+                let (lo, hi) = (lim.lower[i], lim.upper[i]);
+                if !(lo..=hi).contains(q) {
+                    ok = false;
+                    self.err(
+                        s.q1.get_ref()[i].span(),
+                        format!("initial position of joint {} is outside its limits", i + 1),
+                        format!("{q} is not in [{lo}, {hi}]"),
+                    );
+                }
+            }
+        }
+        let refs = s.reference.get_ref();
+        let mut reference = Vec::with_capacity(refs.len());
+        for r in refs {
+            match self.reference(r) {
+                Some(r) => reference.push(r),
+                None => ok = false,
+            }
+        }
+        if let Some(n) = n
+            && refs.len() != n
+        {
+            ok = false;
+            self.err(
+                s.reference.span(),
+                format!(
+                    "`scenario.reference` has {} entr{}, expected {n}",
+                    refs.len(),
+                    if refs.len() == 1 { "y" } else { "ies" }
+                ),
+                format!("expected {n} references (one per joint)"),
+            );
+        }
+        let scenario = Scenario {
+            duration,
+            q1: q1?,
+            dq1: dq1?,
+            x1: x1?,
+            x2: x2?,
+            reference,
+        };
+        ok.then_some(scenario)
+    }
+
+    fn reference(&mut self, r: &Spanned<RawReference>) -> Option<Reference> {
+        const KINDS: &[(&str, &[&str], &[&str])] = &[
+            ("constant", &["value"], &[]),
+            ("sinusoid", &["amplitude", "omega"], &["phase", "offset"]),
+            ("point_to_point", &["from", "to", "duration"], &["start"]),
+        ];
+        let raw = r.get_ref();
+        let kind = raw.kind.get_ref().as_str();
+        let Some(&(_, required, optional)) = KINDS.iter().find(|(k, ..)| *k == kind) else {
+            let e = self.err(
+                raw.kind.span(),
+                format!("unknown reference kind `{kind}`"),
+                "unknown kind",
+            );
+            e.help = diag::closest(kind, KINDS.iter().map(|k| k.0))
+                .map(|c| format!("did you mean `{c}`?"));
+            e.notes
+                .push("expected one of `constant`, `sinusoid`, `point_to_point`".to_owned());
+            return None;
+        };
+        let mut ok = true;
+        let present = raw.present_fields();
+        for (name, v) in &present {
+            if !required.contains(name) && !optional.contains(name) {
+                ok = false;
+                let fields: Vec<String> = required
+                    .iter()
+                    .chain(optional)
+                    .map(|f| format!("`{f}`"))
+                    .collect();
+                self.err(
+                    v.span(),
+                    format!("field `{name}` does not belong to a `{kind}` reference"),
+                    format!("not used by `{kind}`"),
+                )
+                .notes
+                .push(format!("a `{kind}` reference has {}", fields.join(", ")));
+            } else {
+                ok &= self.finite(v, &format!("reference field `{name}`"));
+            }
+        }
+        for name in required {
+            if !present.iter().any(|(p, _)| p == name) {
+                ok = false;
+                let example = match *name {
+                    "omega" => "omega = 1.0",
+                    "amplitude" => "amplitude = 1.0",
+                    "duration" => "duration = 2.0",
+                    "from" => "from = 0.0",
+                    "to" => "to = 1.0",
+                    _ => "value = 0.0",
+                };
+                self.err(
+                    r.span(),
+                    format!("`{kind}` reference is missing `{name}`"),
+                    format!("`{name}` is required"),
+                )
+                .with_help_mut(format!("add `{example}`"));
+            }
+        }
+        let get = |f: &Option<Spanned<f64>>| f.as_ref().map_or(0.0, |v| *v.get_ref());
+        if kind == "point_to_point"
+            && let Some(d) = &raw.duration
+            && d.get_ref().is_finite()
+            && *d.get_ref() <= 0.0
+        {
+            ok = false;
+            self.err(
+                d.span(),
+                "point-to-point `duration` must be positive",
+                format!("found {}", d.get_ref()),
+            )
+            .with_help_mut("the time (s) the move takes".to_owned());
+        }
+        if !ok {
+            return None;
+        }
+        Some(match kind {
+            "constant" => Reference::Constant {
+                value: get(&raw.value),
+            },
+            "sinusoid" => Reference::Sinusoid {
+                amplitude: get(&raw.amplitude),
+                omega: get(&raw.omega),
+                phase: get(&raw.phase),
+                offset: get(&raw.offset),
+            },
+            _ => Reference::PointToPoint {
+                from: get(&raw.from),
+                to: get(&raw.to),
+                start: get(&raw.start),
+                duration: get(&raw.duration),
+            },
+        })
+    }
+}
+
+trait HelpMut {
+    fn with_help_mut(&mut self, help: String) -> &mut Self;
+}
+
+impl HelpMut for ModelError {
+    fn with_help_mut(&mut self, help: String) -> &mut Self {
+        self.help = Some(help);
+        self
+    }
+}
+
+fn shape_note(n: usize) -> String {
+    let full = vec![n.to_string(); n].join(", ");
+    let tri = (1..=n)
+        .rev()
+        .map(|l| l.to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    format!(
+        "give {n} rows of lengths {full} (full matrix), or {tri} (upper triangle: row i lists D[i][i..{n}])"
+    )
+}
+
+/// `q7` → 7 for prefix "q"; `None` if not of that form.
+fn joint_index(name: &str, prefix: &str) -> Option<usize> {
+    let digits = name.strip_prefix(prefix)?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) || digits.len() > 6 {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+/// Where the content of a TOML string starts in the file, if the file holds
+/// the value verbatim (no escapes, no trimmed newline).
+fn string_content_start(source: &str, span: &FileSpan, value: &str) -> Option<usize> {
+    let raw = source.get(span.clone())?;
+    let delim = if raw.starts_with("\"\"\"") || raw.starts_with("'''") {
+        3
+    } else if raw.starts_with('"') || raw.starts_with('\'') {
+        1
+    } else {
+        return None;
+    };
+    if raw.len() < 2 * delim {
+        return None;
+    }
+    let inner = raw.get(delim..raw.len() - delim)?;
+    let mut offset = delim;
+    let mut inner = inner;
+    if delim == 3 {
+        // TOML trims a newline right after the opening delimiter.
+        if let Some(rest) = inner.strip_prefix("\r\n") {
+            inner = rest;
+            offset += 2;
+        } else if let Some(rest) = inner.strip_prefix('\n') {
+            inner = rest;
+            offset += 1;
+        }
+    }
+    (inner == value).then_some(span.start + offset)
+}
