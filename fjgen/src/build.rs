@@ -3,11 +3,9 @@
 //!
 //! ```no_run
 //! // build.rs
-//! fn main() {
-//!     if let Err(e) = fjgen::build::compile_models("../models") {
-//!         eprintln!("{e}");
-//!         std::process::exit(1);
-//!     }
+//! if let Err(e) = fjgen::build::compile_models("../models") {
+//!     eprintln!("{e}");
+//!     std::process::exit(1);
 //! }
 //! ```
 //! and in the crate: `include!(concat!(env!("OUT_DIR"), "/models.rs"));`
@@ -103,7 +101,7 @@ impl Config {
                     write_if_changed(&path, &g.code)?;
                     let _ = writeln!(
                         index,
-                        "#[doc = \"The controller generated from `{}`.\"]\npub mod {} {{ include!(concat!(env!(\"OUT_DIR\"), \"/{}.rs\")); }}",
+                        "#[doc = \"The controller generated from `{}`.\"]\n#[allow(clippy::approx_constant)]\npub mod {} {{ include!(concat!(env!(\"OUT_DIR\"), \"/{}.rs\")); }}",
                         f.file_name()
                             .map(|s| s.to_string_lossy().into_owned())
                             .unwrap_or_default(),

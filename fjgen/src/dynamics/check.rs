@@ -54,20 +54,19 @@ pub fn sample_configurations(arm: &Arm, count: usize) -> Vec<Vec<f64>> {
 fn cholesky(a: &mut [Vec<f64>]) -> Result<(), usize> {
     let n = a.len();
     for j in 0..n {
-        let mut d = a[j][j];
-        for k in 0..j {
-            d -= a[j][k] * a[j][k];
-        }
-        if !(d > 0.0) || !d.is_finite() {
+        let d = a[j][j] - a[j][..j].iter().map(|x| x * x).sum::<f64>();
+        if d.is_nan() || d <= 0.0 || !d.is_finite() {
             return Err(j);
         }
         let d = d.sqrt();
         a[j][j] = d;
         for i in j + 1..n {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= a[i][k] * a[j][k];
-            }
+            let s = a[i][j]
+                - a[i][..j]
+                    .iter()
+                    .zip(&a[j][..j])
+                    .map(|(x, y)| x * y)
+                    .sum::<f64>();
             a[i][j] = s / d;
         }
     }
@@ -122,6 +121,7 @@ impl Evaluator {
 
 /// Runs every physical check of the arm of `model`; all failures are
 /// reported, each pointing at the entry of the file it is about.
+#[allow(clippy::needless_range_loop)] // matrix indices read best as indices
 pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErrors> {
     let n = arm.n;
     let mut errors: Vec<ModelError> = Vec::new();
@@ -161,6 +161,9 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
         }
     }
 
+    // A non-symmetric D has no meaningful Christoffel form: report only that.
+    let symmetric = errors.is_empty();
+
     // D positive definite at sampled configurations within the limits.
     if errors.is_empty() {
         let flat: Vec<Id> = arm.inertia.iter().flatten().copied().collect();
@@ -172,7 +175,8 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
             // symmetrise from the upper triangle, as the controller will see it
             for i in 0..n {
                 for j in 0..i {
-                    m[i][j] = m[j][i];
+                    let upper = m[j][i];
+                    m[i][j] = upper;
                 }
             }
             if let Err(k) = cholesky(&mut m) {
@@ -181,13 +185,28 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
                 } else {
                     "within ±π (no limits given)"
                 };
+                // Point at the diagonal entry whose pivot fails.
+                let label = if k == 0 {
+                    format!(
+                        "D[1][1] = {:.6} at q = {}, but must be > 0",
+                        v[0],
+                        fmt_vec(q)
+                    )
+                } else {
+                    format!(
+                        "the leading {}×{} block of D, up to D[{}][{}], is not positive definite at q = {}",
+                        k + 1,
+                        k + 1,
+                        k + 1,
+                        k + 1,
+                        fmt_vec(q)
+                    )
+                };
                 errors.push(
                     model
-                        .error(model.spans.inertia.clone(), "inertia matrix D(q) is not positive definite", format!("not positive definite at q = {}", fmt_vec(q)))
+                        .error(model.inertia[k][k].span.clone(), "inertia matrix D(q) is not positive definite", label)
                         .with_note(format!(
-                            "checked at {SAMPLES} configurations {where_}; the leading {}×{} block fails (Cholesky pivot {} is not positive)",
-                            k + 1,
-                            k + 1,
+                            "checked at {SAMPLES} configurations {where_}; the first failure is shown (Cholesky pivot {} is not positive)",
                             k + 1
                         ))
                         .with_help("D(q) must be symmetric positive definite for every reachable q (Property P1): check masses, inertias and signs"),
@@ -198,7 +217,8 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
     }
 
     // A given C must be the Christoffel form of D (Property P3).
-    if arm.coriolis_source == CoriolisSource::Given
+    if symmetric
+        && arm.coriolis_source == CoriolisSource::Given
         && let Some(src) = &model.coriolis
     {
         let expected = christoffel(g, &arm.inertia, &arm.q, &arm.dq);
@@ -214,7 +234,7 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
                     (!close(v[0], v[1])).then(|| (q.clone(), dq.clone(), v))
                 });
                 if let Some((q, dq, v)) = bad {
-                    let num = arm.numeric_expr(g, want);
+                    let formula = file_names(&g.display(want));
                     errors.push(
                         model
                             .error(
@@ -222,8 +242,8 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
                                 format!("coriolis entry C[{}][{}] is not the Christoffel form of D", k + 1, j + 1),
                                 format!("this is {:.6} at q = {}, dq = {}", v[0], fmt_vec(&q), fmt_vec(&dq)),
                             )
-                            .with_note(format!("the Christoffel form is {} = {:.6} there", g.display(num).replace("q1_", "q").replace("dq1_", "dq"), v[1]))
-                            .with_note("C_kj = Σ_i ½ (∂D_kj/∂q_i + ∂D_ki/∂q_j − ∂D_ij/∂q_k) dq_i; joints are 0-based in this note, 1-based in the file")
+                            .with_note(format!("expected the Christoffel form C[{}][{}] = {formula}, which is {:.6} there", k + 1, j + 1, v[1]))
+                            .with_note("C_kj = Σ_i ½ (∂D_kj/∂q_i + ∂D_ki/∂q_j − ∂D_ij/∂q_k) dq_i")
                             .with_help("the stability proof needs this C (Property P3); remove `coriolis` to have it derived from D"),
                     );
                 }
@@ -234,6 +254,45 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
         Ok(())
     } else {
         Err(ModelErrors::new(errors))
+    }
+}
+
+/// A graph expression in the file's names: `param.a3` → `a3`, the 0-based
+/// joint symbols `q1_0`, `dq1_1` → the 1-based `q1`, `dq2`.
+fn file_names(shown: &str) -> String {
+    fn rename(word: &str) -> String {
+        let joint = |prefix: &str| {
+            word.strip_prefix(prefix)
+                .and_then(|d| d.parse::<usize>().ok())
+                .map(|i| i + 1)
+        };
+        if let Some(p) = word.strip_prefix("param.") {
+            p.to_owned()
+        } else if let Some(i) = joint("dq1_") {
+            format!("dq{i}")
+        } else if let Some(i) = joint("q1_") {
+            format!("q{i}")
+        } else {
+            word.to_owned()
+        }
+    }
+    let mut out = String::with_capacity(shown.len());
+    let mut word = String::new();
+    for c in shown.chars() {
+        if c.is_ascii_alphanumeric() || c == '_' || c == '.' {
+            word.push(c);
+        } else {
+            out.push_str(&rename(&word));
+            word.clear();
+            out.push(c);
+        }
+    }
+    out.push_str(&rename(&word));
+    // `(-1.0)*x` is how the graph shows a negation.
+    let out = out.replace(" + (-1.0)*", " - ").replace("((-1.0)*", "(-");
+    match out.strip_prefix("(-1.0)*") {
+        Some(rest) => format!("-{rest}"),
+        None => out,
     }
 }
 

@@ -253,7 +253,9 @@ pub fn closest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) ->
             continue;
         }
         let score = strsim::jaro_winkler(word, c);
-        let lev = strsim::levenshtein(word, c);
+        // Optimal string alignment: a swap of two neighbours (`mlg` for
+        // `mgl`) counts as one edit.
+        let lev = strsim::osa_distance(word, c);
         let plausible =
             score >= 0.8 || (lev <= 1 && word.len() > 1) || (lev <= 2 && word.len() > 4);
         let gap = byte_gap(word, c);
@@ -312,5 +314,6 @@ mod tests {
         assert_eq!(closest("stifness", c), Some("stiffness"));
         assert_eq!(closest("gravty", c), Some("gravity"));
         assert_eq!(closest("zzz", c), None);
+        assert_eq!(closest("mlg", ["inertia_link", "mgl"]), Some("mgl"));
     }
 }

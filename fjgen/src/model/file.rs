@@ -201,16 +201,23 @@ impl<'de> Deserialize<'de> for RawEntry {
     }
 }
 
-/// Reads the file. All TOML syntax errors are reported; a schema error
-/// (missing or unknown field, wrong type) stops at the first one, as serde
-/// does.
+/// Reads the file. The first TOML syntax error (by position) is reported (the parser's
+/// recovery after an unclosed string or array produces a cascade of
+/// spurious errors); a schema error (missing or unknown field, wrong type)
+/// stops at the first one, as serde does.
 pub fn read(file: &str, source: &Arc<str>) -> Result<RawModel, Vec<ModelError>> {
     let (_, syntax) = toml::de::DeTable::parse_recoverable(source);
-    if !syntax.is_empty() {
-        return Err(syntax
-            .iter()
-            .map(|e| toml_error(file, source, e, true))
-            .collect());
+    if let Some(first) = syntax
+        .iter()
+        .min_by_key(|e| e.span().map_or(0, |s| s.start))
+    {
+        let mut e = toml_error(file, source, first, true);
+        if syntax.len() > 1 {
+            e.notes.push(
+                "later syntax errors are not shown: they often follow from this one".to_owned(),
+            );
+        }
+        return Err(vec![e]);
     }
     toml::from_str::<RawModel>(source).map_err(|e| vec![toml_error(file, source, &e, false)])
 }
@@ -257,10 +264,11 @@ fn toml_error(file: &str, source: &Arc<str>, e: &toml::de::Error, syntax: bool) 
     let raw = e.message().trim().to_owned();
     let span = e.span().unwrap_or(0..0);
     let mut message = tidy_serde_message(&raw);
-    let label;
+    let mut label;
     let mut help = None;
     let mut notes = Vec::new();
     let mut span = span;
+    let mut secondary: Vec<(super::diag::FileSpan, String)> = Vec::new();
 
     if syntax {
         // toml_parser messages: "invalid ..." / "extra ..." / "expected ...";
@@ -268,14 +276,71 @@ fn toml_error(file: &str, source: &Arc<str>, e: &toml::de::Error, syntax: bool) 
         let mut lines = raw.lines();
         let head = lines.next().unwrap_or("invalid TOML").to_owned();
         message = format!("TOML syntax: {head}");
-        label = head;
+        label = head.clone();
         notes.extend(
             lines
                 .map(str::trim)
                 .filter(|l| !l.is_empty())
                 .map(String::from),
         );
-        if span.is_empty() && span.start < source.len() {
+        // Keep the caret on one line: a span running into the next line
+        // renders as a confusing multi-line box.
+        if let Some(nl) = source.get(span.clone()).and_then(|t| t.find('\n')) {
+            span = span.start..span.start + nl;
+        }
+        let line_end = source[span.start.min(source.len())..]
+            .find('\n')
+            .map_or(source.len(), |i| span.start + i);
+        let rest_of_line = source.get(span.start..line_end).unwrap_or("").trim();
+        if head.starts_with("duplicate key") {
+            let key = source
+                .get(span.clone())
+                .unwrap_or("")
+                .trim()
+                .trim_matches(['"', '\'']);
+            message = format!("TOML syntax: duplicate key `{key}`");
+            label = format!("`{key}` is already set in this table");
+            if let Some(first) = first_definition(source, span.start, key) {
+                secondary.push((first, "first set here".to_owned()));
+            }
+            help = Some("a key may appear only once per table: remove one of the two".to_owned());
+        } else if head.starts_with("string values must be quoted")
+            && (rest_of_line.is_empty() || rest_of_line.starts_with('#'))
+            && source[..span.start].trim_end().ends_with('=')
+        {
+            message = "TOML syntax: missing value after `=`".to_owned();
+            label = "expected a value here".to_owned();
+            help = Some(
+                "give a number (`0.16`), an expression string (`\"a1*cos(q2)\"`) or an array (`[1.0, 2.0]`)"
+                    .to_owned(),
+            );
+            notes.clear();
+        } else if head.starts_with("string values must be quoted") {
+            help = Some("quote it: expressions are TOML strings, e.g. `\"a1*cos(q2)\"`".to_owned());
+        } else if head.starts_with("invalid basic string")
+            || head.starts_with("invalid literal string")
+        {
+            message = "TOML syntax: unterminated string".to_owned();
+            label = "the string is still open at the end of this line".to_owned();
+            if let Some(open) = unclosed_quote(source, span.start) {
+                secondary.push((open..open + 1, "the string starts here".to_owned()));
+            }
+            help = Some(
+                "close the string on the same line (`\"\"\"...\"\"\"` spans several lines)"
+                    .to_owned(),
+            );
+        } else if head.starts_with("missing comma between array elements")
+            && starts_line(source, span.start)
+            && looks_like_key_or_table(rest_of_line)
+        {
+            message = "TOML syntax: unclosed array (missing `]`)".to_owned();
+            label = "a new key or table inside an array".to_owned();
+            if let Some(prev) = previous_nonblank_line(source, span.start) {
+                secondary.push((prev, "the array is still open after this line".to_owned()));
+            }
+            help = Some("close the array with `]`".to_owned());
+        }
+        if span.is_empty() && span.start < source.len() && source.as_bytes()[span.start] != b'\n' {
             span = span.start..next_char_boundary(source, span.start);
         }
     } else if let Some(field) = backticked(&raw, 0).filter(|_| raw.starts_with("unknown field")) {
@@ -347,7 +412,97 @@ fn toml_error(file: &str, source: &Arc<str>, e: &toml::de::Error, syntax: bool) 
     let mut err = ModelError::new(file, source.clone(), span, message, label);
     err.help = help;
     err.notes = notes;
+    for (span, message) in secondary {
+        err = err.with_secondary(span, message);
+    }
     err
+}
+
+/// The byte offset of the quote opening a string still open at the end of
+/// the line that contains `at` (comments and closed strings skipped).
+fn unclosed_quote(source: &str, at: usize) -> Option<usize> {
+    let before = source.get(..at)?;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    let end = source[start..]
+        .find('\n')
+        .map_or(source.len(), |i| start + i);
+    let mut open: Option<(usize, char)> = None;
+    let mut escaped = false;
+    for (i, c) in source[start..end].char_indices() {
+        match open {
+            None if c == '#' => break,
+            None if c == '"' || c == '\'' => open = Some((start + i, c)),
+            None => {}
+            Some((_, '"')) if escaped => escaped = false,
+            Some((_, '"')) if c == '\\' => escaped = true,
+            Some((_, q)) if c == q => open = None,
+            Some(_) => {}
+        }
+    }
+    open.map(|(i, _)| i)
+}
+
+/// True if only whitespace precedes byte `at` on its line.
+fn starts_line(source: &str, at: usize) -> bool {
+    let before = source.get(..at).unwrap_or("");
+    before[before.rfind('\n').map_or(0, |i| i + 1)..]
+        .trim()
+        .is_empty()
+}
+
+/// `key = ...`, `"key" = ...` or `[table]`: a line that cannot be inside an array.
+fn looks_like_key_or_table(line: &str) -> bool {
+    line.starts_with('[') && !line.starts_with("[\"") && !line.starts_with("['")
+        || line.split_once('=').is_some_and(|(k, _)| {
+            let k = k.trim();
+            !k.is_empty()
+                && k.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | '"' | '\''))
+        })
+}
+
+/// The trimmed text of the last non-blank line before the line of `at`.
+fn previous_nonblank_line(source: &str, at: usize) -> Option<super::diag::FileSpan> {
+    let before = source.get(..at)?;
+    let mut end = before.rfind('\n')?;
+    loop {
+        let start = before[..end].rfind('\n').map_or(0, |i| i + 1);
+        let line = &before[start..end];
+        let trimmed = line.trim();
+        if !trimmed.is_empty() && !trimmed.starts_with('#') {
+            let lead = line.len() - line.trim_start().len();
+            return Some(start + lead..start + lead + trimmed.len());
+        }
+        if start == 0 {
+            return None;
+        }
+        end = start - 1;
+    }
+}
+
+/// Where `key` was first set in the table that contains byte `at`: the
+/// nearest earlier line of the form `key = ...` after the table's header.
+fn first_definition(source: &str, at: usize, key: &str) -> Option<super::diag::FileSpan> {
+    if key.is_empty() {
+        return None;
+    }
+    let before = source.get(..at)?;
+    let mut found = None;
+    let mut offset = 0;
+    for line in before.split_inclusive('\n') {
+        let trimmed = line.trim_start();
+        let lead = line.len() - trimmed.len();
+        if trimmed.starts_with('[') {
+            found = None;
+        } else if let Some((k, _)) = trimmed.split_once('=') {
+            let k = k.trim_end();
+            if k.trim_matches(['"', '\'']) == key && found.is_none() {
+                found = Some(offset + lead..offset + lead + k.len());
+            }
+        }
+        offset += line.len();
+    }
+    found
 }
 
 /// The key whose value starts at (or contains) byte `at`, when it is on the

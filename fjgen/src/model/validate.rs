@@ -691,8 +691,10 @@ impl Validator<'_> {
         let full = lens.iter().all(|&l| l == n);
         let upper = lens.iter().enumerate().all(|(i, &l)| l == n - i);
         if !full && !upper {
-            // Guess the intended form from the second row.
-            let guess_upper = lens.get(1).is_some_and(|&l| l == n - 1);
+            // Guess the intended form: a second row of n − 1 or a last row
+            // of one entry means an upper triangle.
+            let guess_upper =
+                lens.get(1).is_some_and(|&l| l == n - 1) || (n > 1 && lens.last() == Some(&1));
             let (i, want) = lens
                 .iter()
                 .enumerate()
@@ -715,9 +717,10 @@ impl Validator<'_> {
                 raw.get_ref()[i].span(),
                 format!("`inertia` is neither a full {n}×{n} matrix nor its upper triangle"),
                 format!(
-                    "row {} has {} entries, expected {want} ({form})",
+                    "row {} has {} entr{}, expected {want} ({form})",
                     i + 1,
-                    lens[i]
+                    lens[i],
+                    if lens[i] == 1 { "y" } else { "ies" }
                 ),
             )
             .notes

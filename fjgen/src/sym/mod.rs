@@ -27,6 +27,11 @@
 //! simplifications that are only valid on part of the domain
 //! (`sqrt(x²) → x`, `exp(ln x) → x`). Coefficients are collected in
 //! floating point, so `0.1x + 0.2x − 0.3x` leaves a ~1e−17 coefficient.
+//! Constant factors are not distributed over sums, so `s − s` for a sum `s`
+//! stays `s + (−1)·s` (it is zero after [`Graph::expand`]). Sums are
+//! flattened whole, so a long chain `x_{k+1} = f(x_k) + x_k` builds sums
+//! with k operands: node counts stay linear but operation counts grow
+//! quadratically on such chains (see `tests/sym_props.rs`).
 //!
 //! # Derivatives
 //! Forward mode on the graph itself: [`Graph::jvp`] gives directional

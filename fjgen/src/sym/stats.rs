@@ -75,7 +75,7 @@ impl Graph {
                     Some((_, Some(-1))) => c.div += 1,
                     Some((_, Some(2))) => c.mul += 1,
                     Some((_, Some(_))) => c.powi += 1,
-                    Some((v, None)) if v == 0.5 => c.sqrt += 1,
+                    Some((0.5, None)) => c.sqrt += 1,
                     _ => c.powf += 1,
                 },
                 Node::Func(f, _) => match f {
