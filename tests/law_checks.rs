@@ -8,10 +8,8 @@
 //!    emitted ρ1, α2, v, ρ2;
 //! 3. α1 equals eq (9) evaluated from the emitted D, C, g.
 
-#[allow(unused_imports)]
 #![allow(clippy::needless_range_loop)] // matrix indices read best as indices
 
-use fjctrl::Real as _;
 use fjctrl::{ControlOutput, Gains, LawInputs};
 use num_dual::Dual64;
 

@@ -323,7 +323,12 @@ fn toml_error(file: &str, source: &Arc<str>, e: &toml::de::Error, syntax: bool) 
             message = "TOML syntax: unterminated string".to_owned();
             label = "the string is still open at the end of this line".to_owned();
             if let Some(open) = unclosed_quote(source, span.start) {
-                secondary.push((open..open + 1, "the string starts here".to_owned()));
+                secondary.push((
+                    span.clone(),
+                    "the line ends without a closing quote".to_owned(),
+                ));
+                span = open..open + 1;
+                label = "this string is never closed".to_owned();
             }
             help = Some(
                 "close the string on the same line (`\"\"\"...\"\"\"` spans several lines)"
