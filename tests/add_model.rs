@@ -18,10 +18,10 @@
 //! ([`SCRATCH_BUILDS`]): between the two builds of the first test nothing but
 //! the edit of the model file can make the build script rerun.
 //!
-//! Runtime (2 cores): about 2–3 minutes on the very first run (the registry
-//! dependencies of `fjgen`, `syn` 3 and friends, are compiled into
-//! `e2e-target`), then about 15–40 s (the two `fjctrl` builds with the new
-//! models, plus `fjgen` whenever its sources changed).
+//! Runtime, measured on 2 cores: about 2 minutes on the very first run
+//! (124 s: the registry dependencies of `fjgen`, `syn` 3 and friends, are
+//! compiled into `e2e-target`), then 5–11 s (the `fjctrl` builds with the
+//! new models), plus a `fjgen` rebuild whenever its sources changed.
 
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -161,7 +161,7 @@ fn reference_finite<const N: usize>(r: &ReferenceSample<N>) -> bool {
 
 /// The paper's position-only controller for the arm `M`: observer states
 /// p1 and p2 and run-time gains.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Debug)]
 pub struct Controller<M: ArmModel<N>, const N: usize> {
     /// Gains in use; may be changed between steps.
     pub gains: Gains<f64>,
@@ -170,6 +170,19 @@ pub struct Controller<M: ArmModel<N>, const N: usize> {
     /// Actuator velocity observer state.
     pub p2: [f64; N],
     model: core::marker::PhantomData<M>,
+}
+
+// By hand: `M` is only a marker, so no `M: Clone`/`M: PartialEq` bound.
+impl<M: ArmModel<N>, const N: usize> Clone for Controller<M, N> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M: ArmModel<N>, const N: usize> Copy for Controller<M, N> {}
+impl<M: ArmModel<N>, const N: usize> PartialEq for Controller<M, N> {
+    fn eq(&self, other: &Self) -> bool {
+        self.gains == other.gains && self.p1 == other.p1 && self.p2 == other.p2
+    }
 }
 
 impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
