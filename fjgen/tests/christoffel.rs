@@ -1,6 +1,8 @@
 //! Issue check 2: for the two-link model, C derived from D by Christoffel
 //! symbols equals the paper's printed C symbolically (not just numerically).
 
+#![allow(clippy::needless_range_loop)] // matrix indices read best as indices
+
 use std::path::Path;
 
 use fjgen::dynamics::{CoriolisSource, christoffel, lower_model};
