@@ -5,7 +5,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use std::io::IsTerminal;
+
 use clap::{Parser, Subcommand};
+use fj::plot::LineStyle;
+use fj::sim::{Integrator, Mode, ObserverKind, SimConfig, SimModel, Summary, Trajectory};
+use fjctrl::Gains;
 use fjgen::generate::{Options, Pipeline};
 
 #[derive(Parser)]
@@ -42,6 +47,48 @@ enum Command {
         /// A model name from `models/` or a path to a model file.
         model: String,
     },
+    /// Simulate a model's scenario under its controller; print a summary, write CSV and plots.
+    Simulate(SimulateArgs),
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// A model name compiled into fjctrl (`two_link`) or a path to a model file
+    /// (a file that is not compiled in runs through the generator's graph evaluator).
+    model: String,
+    /// Write `<model>.csv` and the figures (PNG) into this folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Simulated time in seconds (default: the model's scenario).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Time between output samples, s.
+    #[arg(long, default_value_t = 0.01)]
+    output_step: f64,
+    /// `dp` (adaptive Dormand–Prince 5(4)) or `rk4` (fixed step).
+    #[arg(long, default_value = "dp")]
+    integrator: String,
+    /// Relative tolerance of `dp`.
+    #[arg(long, default_value_t = 1e-8)]
+    rtol: f64,
+    /// Absolute tolerance of `dp`.
+    #[arg(long, default_value_t = 1e-10)]
+    atol: f64,
+    /// Step of `rk4`, s.
+    #[arg(long, default_value_t = 1e-4)]
+    dt: f64,
+    /// Sampled-data control at this rate (Hz): zero-order hold on u, measurements sampled.
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Override a gain, e.g. `--gain kd=10` (repeatable).
+    #[arg(long = "gain", value_name = "NAME=VALUE")]
+    gains: Vec<String>,
+    /// Fig. 4: run with kd = 10 under the linear and the paper's nonlinear observer and plot both e1.
+    #[arg(long)]
+    compare_observers: bool,
+    /// Interpret the model from its file even if it is compiled in.
+    #[arg(long)]
+    interpret: bool,
 }
 
 /// A model name or path → the file: an existing path as given, else
@@ -130,6 +177,194 @@ fn run(cli: Cli) -> Result<(), String> {
                 t_law.as_secs_f64() * 1e3,
                 t_emit.as_secs_f64() * 1e3
             );
+        }
+        Command::Simulate(args) => simulate(args)?,
+    }
+    Ok(())
+}
+
+/// The model to simulate: compiled if MODEL names a compiled model (and
+/// `--interpret` is not given), otherwise interpreted from the file.
+fn sim_model(model: &str, interpret: bool) -> Result<SimModel, String> {
+    if !interpret
+        && !model.ends_with(".toml")
+        && !Path::new(model).exists()
+        && let Some(m) = fj::sim::compiled::model(model)
+    {
+        return Ok(m);
+    }
+    let path = resolve(model);
+    if !path.exists() {
+        return Err(format!(
+            "no model `{model}`: not compiled in (compiled: {}) and no such file",
+            fj::sim::compiled::names().join(", ")
+        ));
+    }
+    fj::sim::interpreted::from_file(&path).map_err(|e| e.to_string())
+}
+
+fn parse_gain(g: &mut Gains, spec: &str) -> Result<(), String> {
+    let (name, value) = spec
+        .split_once('=')
+        .ok_or_else(|| format!("--gain `{spec}`: expected NAME=VALUE, e.g. kd=10"))?;
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("--gain `{spec}`: `{value}` is not a number"))?;
+    if !(v.is_finite() && v > 0.0) {
+        return Err(format!(
+            "--gain `{spec}`: gains must be finite and positive"
+        ));
+    }
+    let slot = match name.trim() {
+        "lambda1" => &mut g.lambda1,
+        "kd" => &mut g.kd,
+        "l1" => &mut g.l1,
+        "k1" => &mut g.k1,
+        "k2" => &mut g.k2,
+        "l2" => &mut g.l2,
+        other => {
+            return Err(format!(
+                "--gain: unknown gain `{other}` (gains: lambda1, kd, l1, k1, k2, l2)"
+            ));
+        }
+    };
+    *slot = v;
+    Ok(())
+}
+
+fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, String> {
+    let mut cfg = SimConfig::new(model);
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err("--duration must be a positive number of seconds".into());
+        }
+        cfg.duration = d;
+    }
+    if !(args.output_step.is_finite() && args.output_step > 0.0) {
+        return Err("--output-step must be a positive number of seconds".into());
+    }
+    cfg.output_step = args.output_step;
+    cfg.integrator = match args.integrator.as_str() {
+        "dp" => Integrator::DormandPrince {
+            rtol: args.rtol,
+            atol: args.atol,
+        },
+        "rk4" => Integrator::Rk4 { dt: args.dt },
+        other => return Err(format!("--integrator `{other}`: expected `dp` or `rk4`")),
+    };
+    if let Some(r) = args.rate {
+        if !(r.is_finite() && r > 0.0) {
+            return Err("--rate must be a positive number of Hz".into());
+        }
+        cfg.mode = Mode::Sampled { rate_hz: r };
+    }
+    for g in &args.gains {
+        parse_gain(&mut cfg.gains, g)?;
+    }
+    Ok(cfg)
+}
+
+/// Runs with a progress line on a terminal when the run takes more than a moment.
+fn run_sim(model: &SimModel, mut cfg: SimConfig, what: &str) -> Result<Trajectory, String> {
+    if std::io::stderr().is_terminal() {
+        let start = Instant::now();
+        let what = what.to_string();
+        cfg.progress = Some(Box::new(move |f: f64| {
+            if start.elapsed().as_secs_f64() > 0.5 {
+                eprint!("\r{what}: {:3.0} %", 100.0 * f);
+                if f >= 1.0 {
+                    eprintln!();
+                }
+            }
+        }));
+    }
+    fj::sim::simulate(model, &mut cfg).map_err(|e| format!("{what}: {e}"))
+}
+
+fn simulate(args: SimulateArgs) -> Result<(), String> {
+    let model = sim_model(&args.model, args.interpret)?;
+    let how = if model.interpreted {
+        "interpreted from the model file through the generator's graph (slower than compiled code)"
+    } else {
+        "compiled into fjctrl"
+    };
+    println!("model {} ({} joints), {how}", model.name, model.plant.n());
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
+    }
+    if args.compare_observers {
+        let kinds = [
+            (
+                ObserverKind::Linear,
+                "e1, linear observer (eq 11)",
+                LineStyle::Solid,
+            ),
+            (
+                ObserverKind::Nonlinear,
+                "e1, nonlinear observer (contract's sign)",
+                LineStyle::Dotted,
+            ),
+            (
+                ObserverKind::NonlinearOppositeSign,
+                "e1, nonlinear observer, opposite sign",
+                LineStyle::Dashed,
+            ),
+        ];
+        let mut runs = Vec::new();
+        let mut kd = 10.0;
+        for (kind, label, style) in kinds {
+            let mut cfg = config(&model, &args)?;
+            if !args.gains.iter().any(|g| g.trim_start().starts_with("kd")) {
+                cfg.gains.kd = 10.0;
+            }
+            kd = cfg.gains.kd;
+            cfg.observer = kind;
+            println!("\n{label} (kd = {kd}):");
+            match run_sim(&model, cfg, label) {
+                Ok(tr) => {
+                    print!("{}", Summary::of(&tr).table());
+                    runs.push((label, tr, style));
+                }
+                Err(e) => println!("  {e}"),
+            }
+        }
+        if let Some(dir) = &args.out {
+            let list: Vec<(&str, &Trajectory, LineStyle)> =
+                runs.iter().map(|(l, t, s)| (*l, t, *s)).collect();
+            let p = fj::figures::write_observer_comparison(dir, &model.name, &list, kd)?;
+            println!("\nwrote {}", p.display());
+        }
+        println!(
+            "\nnote: the nonlinear observer's extra term uses r̃1 = r1 − r̂1, which needs the true link velocity: it can only be simulated."
+        );
+        return Ok(());
+    }
+    let cfg = config(&model, &args)?;
+    let mode = match cfg.mode {
+        Mode::Continuous => "continuous time".to_string(),
+        Mode::Sampled { rate_hz } => format!("sampled data at {rate_hz} Hz"),
+    };
+    let tr = run_sim(&model, cfg, "simulating")?;
+    println!(
+        "{mode}, {} samples over {:.3} s",
+        tr.len(),
+        tr.t.last().copied().unwrap_or(0.0)
+    );
+    print!("{}", Summary::of(&tr).table());
+    if let Some(dir) = &args.out {
+        let csv = dir.join(format!("{}.csv", model.name));
+        let mut f = std::io::BufWriter::new(
+            std::fs::File::create(&csv)
+                .map_err(|e| format!("cannot write `{}`: {e}", csv.display()))?,
+        );
+        tr.write_csv(&mut f)
+            .map_err(|e| format!("cannot write `{}`: {e}", csv.display()))?;
+        println!("wrote {}", csv.display());
+        let note = model.interpreted.then_some("interpreted model");
+        for p in fj::figures::write_run_figures(dir, &model.name, &tr, note)? {
+            println!("wrote {}", p.display());
         }
     }
     Ok(())

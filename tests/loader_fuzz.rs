@@ -465,6 +465,8 @@ fn config(cases: u32) -> ProptestConfig {
         cases,
         // Failures are reported with the input; no regression files in CI.
         failure_persistence: None,
+        // Fixed seed: the same cases on every run (tests stay deterministic).
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED_0002 + u64::from(cases)),
         ..ProptestConfig::default()
     }
 }

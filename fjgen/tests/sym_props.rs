@@ -632,6 +632,8 @@ fn cfg() -> Config {
     Config {
         cases: 256,
         failure_persistence: None,
+        // Fixed seed: the same cases on every run (tests stay deterministic).
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED_0001),
         ..Config::default()
     }
 }

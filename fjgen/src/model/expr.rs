@@ -1582,6 +1582,13 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(ProptestConfig {
+            failure_persistence: None,
+            // Fixed seed: the same cases on every run (tests stay deterministic).
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED_0004),
+            ..ProptestConfig::default()
+        })]
+
         #[test]
         fn never_panics_on_unicode(src in any::<String>()) {
             total(&src);

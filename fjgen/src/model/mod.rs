@@ -762,7 +762,12 @@ mod tests {
         }
 
         proptest! {
-            #![proptest_config(ProptestConfig::with_cases(512))]
+            #![proptest_config(ProptestConfig {
+                cases: 512,
+                failure_persistence: None,
+                rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED_0003),
+                ..ProptestConfig::default()
+            })]
 
             #[test]
             fn arbitrary_strings(s in "\\PC{0,200}") {

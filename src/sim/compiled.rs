@@ -1,0 +1,122 @@
+//! Models compiled into `fjctrl` (one per `models/*.toml` at build time),
+//! as [`SimModel`]s.
+
+use fjctrl::{ArmModel, Gains, LawInputs};
+
+use super::{Inputs, Law, Output, Plant, Scenario, SimModel};
+
+/// The plant functions of a compiled model with joint count `N`.
+struct CompiledPlant<const N: usize> {
+    inertia: fn(&[f64; N]) -> [[f64; N]; N],
+    coriolis: fn(&[f64; N], &[f64; N]) -> [[f64; N]; N],
+    gravity: fn(&[f64; N]) -> [f64; N],
+    stiffness: [f64; N],
+    actuator_inertia: [f64; N],
+    actuator_damping: [f64; N],
+}
+
+fn arr<const N: usize>(v: &[f64]) -> [f64; N] {
+    std::array::from_fn(|i| v.get(i).copied().unwrap_or(f64::NAN))
+}
+
+impl<const N: usize> Plant for CompiledPlant<N> {
+    fn n(&self) -> usize {
+        N
+    }
+    fn inertia(&self, q: &[f64], out: &mut [f64]) {
+        let d = (self.inertia)(&arr(q));
+        out.copy_from_slice(d.as_flattened());
+    }
+    fn coriolis(&self, q: &[f64], w: &[f64], out: &mut [f64]) {
+        let c = (self.coriolis)(&arr(q), &arr(w));
+        out.copy_from_slice(c.as_flattened());
+    }
+    fn gravity(&self, q: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(&(self.gravity)(&arr(q)));
+    }
+    fn stiffness(&self) -> &[f64] {
+        &self.stiffness
+    }
+    fn actuator_inertia(&self) -> &[f64] {
+        &self.actuator_inertia
+    }
+    fn actuator_damping(&self) -> &[f64] {
+        &self.actuator_damping
+    }
+}
+
+/// The fast control path of a compiled model.
+struct CompiledLaw<M: ArmModel<N>, const N: usize>(std::marker::PhantomData<M>);
+
+impl<M: ArmModel<N>, const N: usize> Law for CompiledLaw<M, N> {
+    fn n(&self) -> usize {
+        N
+    }
+    fn control(&self, x: &Inputs, gains: &Gains) -> Output {
+        let li = LawInputs {
+            q1: arr(&x.q1),
+            x1: arr(&x.x1),
+            p1: arr(&x.p1),
+            p2: arr(&x.p2),
+            q1d: arr(&x.q1d),
+            q1d_dot: arr(&x.q1d_dot),
+            q1d_ddot: arr(&x.q1d_ddot),
+            q1d_d3: arr(&x.q1d_d3),
+            q1d_d4: arr(&x.q1d_d4),
+        };
+        let o = M::control(&li, gains);
+        Output {
+            u: o.u.to_vec(),
+            p1_dot: o.p1_dot.to_vec(),
+            p2_dot: o.p2_dot.to_vec(),
+        }
+    }
+}
+
+macro_rules! compiled_model {
+    ($name:ident, $wanted:expr, $found:ident) => {
+        if $wanted == stringify!($name) {
+            use fjctrl::models::$name as m;
+            let s = m::SCENARIO;
+            $found = Some(SimModel {
+                name: m::NAME.to_string(),
+                plant: Box::new(CompiledPlant::<{ m::N }> {
+                    inertia: m::inertia::<f64>,
+                    coriolis: m::coriolis::<f64>,
+                    gravity: m::gravity::<f64>,
+                    stiffness: m::STIFFNESS,
+                    actuator_inertia: m::ACTUATOR_INERTIA,
+                    actuator_damping: m::ACTUATOR_DAMPING,
+                }),
+                law: Box::new(CompiledLaw::<m::Model, { m::N }>(std::marker::PhantomData)),
+                gains: m::DEFAULT_GAINS,
+                scenario: Scenario {
+                    duration: s.duration,
+                    q1: s.q1.to_vec(),
+                    dq1: s.dq1.to_vec(),
+                    x1: s.x1.to_vec(),
+                    x2: s.x2.to_vec(),
+                    reference: s.reference.joints.to_vec(),
+                },
+                interpreted: false,
+            });
+        }
+    };
+}
+
+/// The compiled model of that name, if `fjctrl` was built with it.
+pub fn model(name: &str) -> Option<SimModel> {
+    let mut found: Option<SimModel> = None;
+    macro_rules! each {
+        ($m:ident) => {
+            compiled_model!($m, name, found);
+        };
+    }
+    fjctrl::for_each_model!(each);
+    found
+}
+
+/// Names of the compiled models.
+pub fn names() -> &'static [&'static str] {
+    fjctrl::models::MODEL_NAMES
+}

@@ -1,0 +1,95 @@
+//! The simulator: a flexible-joint arm (eqs 1–2) under its generated
+//! controller, in continuous time or as a sampled-data loop.
+//!
+//! The plant and the law are reached through two object-safe traits with
+//! run-time joint counts, so the same simulator runs a model compiled into
+//! `fjctrl` ([`compiled`]) and one interpreted from its model file through
+//! the generator's graph ([`interpreted`]).
+
+pub mod compiled;
+pub mod integrate;
+pub mod interpreted;
+pub mod run;
+pub mod summary;
+
+pub use run::{Integrator, Mode, ObserverKind, SimConfig, Trajectory, simulate};
+pub use summary::Summary;
+
+use fjctrl::Gains;
+
+/// The rigid-link flexible-joint plant: D, C, g of the arm and its K, J, B.
+pub trait Plant {
+    /// Number of joints.
+    fn n(&self) -> usize;
+    /// D(q), row-major n×n into `out`.
+    fn inertia(&self, q: &[f64], out: &mut [f64]);
+    /// C(q, w) (n×n, row-major, linear in w) into `out`.
+    fn coriolis(&self, q: &[f64], w: &[f64], out: &mut [f64]);
+    /// g(q) into `out`.
+    fn gravity(&self, q: &[f64], out: &mut [f64]);
+    /// K diagonal.
+    fn stiffness(&self) -> &[f64];
+    /// J diagonal.
+    fn actuator_inertia(&self) -> &[f64];
+    /// B diagonal.
+    fn actuator_damping(&self) -> &[f64];
+}
+
+/// Inputs of the law with run-time length n (see `fjctrl::LawInputs`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Inputs {
+    pub q1: Vec<f64>,
+    pub x1: Vec<f64>,
+    pub p1: Vec<f64>,
+    pub p2: Vec<f64>,
+    pub q1d: Vec<f64>,
+    pub q1d_dot: Vec<f64>,
+    pub q1d_ddot: Vec<f64>,
+    pub q1d_d3: Vec<f64>,
+    pub q1d_d4: Vec<f64>,
+}
+
+/// u, ṗ1, ṗ2 with run-time length n.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Output {
+    pub u: Vec<f64>,
+    pub p1_dot: Vec<f64>,
+    pub p2_dot: Vec<f64>,
+}
+
+/// The control law of one model.
+pub trait Law {
+    /// Number of joints.
+    fn n(&self) -> usize;
+    /// u (eq 28), ṗ1 (eq 11), ṗ2 (eq 24).
+    fn control(&self, x: &Inputs, gains: &Gains) -> Output;
+}
+
+/// A model ready to simulate: its plant, its law, defaults and how it is
+/// evaluated.
+pub struct SimModel {
+    /// Model name.
+    pub name: String,
+    /// The plant (the model's own dynamics, possibly scaled for mismatch runs).
+    pub plant: Box<dyn Plant>,
+    /// The controller's law.
+    pub law: Box<dyn Law>,
+    /// The model file's gains.
+    pub gains: Gains,
+    /// The model file's scenario.
+    pub scenario: Scenario,
+    /// True when the law is interpreted from the graph rather than compiled code.
+    pub interpreted: bool,
+}
+
+/// A scenario with run-time length n.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    pub duration: f64,
+    pub q1: Vec<f64>,
+    pub dq1: Vec<f64>,
+    pub x1: Vec<f64>,
+    pub x2: Vec<f64>,
+    /// One reference per joint.
+    pub reference: Vec<fjctrl::reference::JointReference>,
+}

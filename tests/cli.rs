@@ -1,0 +1,176 @@
+//! `fj simulate` end to end: CSV and figures on disk, the summary table,
+//! and the interpreted path against the compiled one.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use fj::sim::{SimConfig, compiled, interpreted, simulate};
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("cli")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch folder");
+    d
+}
+
+fn fj(args: &[&str]) -> (bool, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_fj"))
+        .args(args)
+        .output()
+        .expect("fj runs");
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A PNG: signature, IHDR size, and more than a trivial number of bytes.
+fn assert_png(path: &Path, width: u32, min_bytes: usize) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", path.display());
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let w = u32::from_be_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]);
+    let h = u32::from_be_bytes([bytes[20], bytes[21], bytes[22], bytes[23]]);
+    assert_eq!(w, width, "{}", path.display());
+    assert!(h >= 300, "{}: height {h}", path.display());
+    assert!(
+        bytes.len() > min_bytes,
+        "{}: only {} bytes",
+        path.display(),
+        bytes.len()
+    );
+}
+
+#[test]
+fn simulate_two_link_writes_csv_and_figures() {
+    let dir = out_dir("two_link");
+    let (ok, stdout, stderr) = fj(&["simulate", "two_link", "--out", dir.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("compiled into fjctrl"), "{stdout}");
+    for row in [
+        "max |e1|",
+        "max |e1|, second half",
+        "rms |e1|, second half",
+        "max |u|",
+        "final |r̃1|",
+        "final |x̃2|",
+        "decay rate of |e1|",
+    ] {
+        assert!(stdout.contains(row), "summary lacks `{row}`:\n{stdout}");
+    }
+    let csv = std::fs::read_to_string(dir.join("two_link.csv")).expect("csv written");
+    let mut lines = csv.lines();
+    let header = lines.next().expect("header");
+    assert!(
+        header.starts_with(
+            "t,q1_0,q1_1,dq1_0,dq1_1,x1_0,x1_1,x2_0,x2_1,q1d_0,q1d_1,u_0,u_1,p1_0,p1_1,p2_0,p2_1"
+        ),
+        "{header}"
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(
+        rows.len(),
+        1001,
+        "one row per 0.01 s over 10 s, t = 0 included"
+    );
+    let cols = header.split(',').count();
+    assert!(rows.iter().all(|r| r.split(',').count() == cols));
+    assert!(
+        rows[0].starts_with("0,0.5,0.5,1,1,0.5,0.5,1,1,"),
+        "{}",
+        rows[0]
+    );
+    for f in [
+        "two_link_position.png",
+        "two_link_velocity.png",
+        "two_link_torque.png",
+    ] {
+        assert_png(&dir.join(f), fj::figures::WIDTH, 15_000);
+    }
+}
+
+#[test]
+fn compare_observers_writes_figure_4() {
+    let dir = out_dir("observers");
+    let (ok, stdout, stderr) = fj(&[
+        "simulate",
+        "one_link",
+        "--compare-observers",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("kd = 10"), "{stdout}");
+    assert!(
+        stdout.contains("linear observer") && stdout.contains("nonlinear observer"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("only be simulated"), "{stdout}");
+    assert_png(
+        &dir.join("one_link_observers.png"),
+        fj::figures::WIDTH,
+        15_000,
+    );
+}
+
+#[test]
+fn simulate_rejects_bad_options_clearly() {
+    let (ok, _, stderr) = fj(&["simulate", "two_link", "--gain", "kd=-1"]);
+    assert!(!ok);
+    assert!(stderr.contains("finite and positive"), "{stderr}");
+    let (ok, _, stderr) = fj(&["simulate", "two_link", "--gain", "kdd=1"]);
+    assert!(!ok);
+    assert!(stderr.contains("unknown gain `kdd`"), "{stderr}");
+    let (ok, _, stderr) = fj(&["simulate", "no_such_arm"]);
+    assert!(!ok);
+    assert!(stderr.contains("no model `no_such_arm`"), "{stderr}");
+}
+
+#[test]
+fn a_model_file_runs_interpreted_and_says_so() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/one_link.toml");
+    let (ok, stdout, stderr) = fj(&["simulate", path.to_str().unwrap(), "--duration", "1"]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("interpreted"), "{stdout}");
+}
+
+/// The graph interpreter and the compiled module give the same trajectory.
+#[test]
+fn interpreted_and_compiled_trajectories_agree() {
+    for name in ["one_link", "two_link"] {
+        let c = compiled::model(name).expect("compiled in");
+        let i = interpreted::from_file(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("models/{name}.toml")),
+        )
+        .expect("model file");
+        assert!(i.interpreted && !c.interpreted);
+        // Fixed steps, so that both runs take the same steps and differ only
+        // by the rounding of two evaluation orders of the same law.
+        let cfg = |m: &fj::sim::SimModel| {
+            let mut cfg = SimConfig::new(m);
+            cfg.integrator = fj::sim::Integrator::Rk4 { dt: 1e-4 };
+            cfg
+        };
+        let tc = simulate(&c, &mut cfg(&c)).expect("compiled run");
+        let ti = simulate(&i, &mut cfg(&i)).expect("interpreted run");
+        assert_eq!(tc.len(), ti.len());
+        let (mut dq, mut du) = (0.0f64, 0.0f64);
+        // u is a sum of terms up to ~1e5 N·m early in two_link, so its
+        // rounding is measured against the torque's range over the run.
+        let u_range = tc.u.iter().flatten().fold(1.0f64, |m, u| m.max(u.abs()));
+        for k in 0..tc.len() {
+            for j in 0..tc.n {
+                dq = dq.max((tc.q1[k][j] - ti.q1[k][j]).abs());
+                du = du.max((tc.u[k][j] - ti.u[k][j]).abs() / u_range);
+            }
+        }
+        eprintln!(
+            "{name}: compiled vs interpreted: max |Δq1| {dq:e} rad, max |Δu| / max |u| {du:e}"
+        );
+        assert!(dq < 1e-9, "{name}: q1 differs by {dq}");
+        assert!(du < 1e-9, "{name}: u differs by {du} (relative)");
+    }
+}
