@@ -9,7 +9,7 @@ use std::io::IsTerminal;
 
 use clap::{Parser, Subcommand};
 use fj::plot::LineStyle;
-use fj::sim::{Integrator, Mode, ObserverKind, SimConfig, SimModel, Summary, Trajectory};
+use fj::sim::{Integrator, Mismatch, Mode, ObserverKind, SimConfig, SimModel, Summary, Trajectory};
 use fjctrl::Gains;
 use fjgen::generate::{Options, Pipeline};
 
@@ -89,6 +89,10 @@ struct SimulateArgs {
     /// Interpret the model from its file even if it is compiled in.
     #[arg(long)]
     interpret: bool,
+    /// Model mismatch: scale a plant parameter against the controller's model, e.g.
+    /// `--mismatch inertia=1.2` (inertia, gravity, stiffness, actuator_inertia, actuator_damping; repeatable).
+    #[arg(long = "mismatch", value_name = "NAME=FACTOR")]
+    mismatch: Vec<String>,
 }
 
 /// A model name or path → the file: an existing path as given, else
@@ -283,13 +287,27 @@ fn run_sim(model: &SimModel, mut cfg: SimConfig, what: &str) -> Result<Trajector
 }
 
 fn simulate(args: SimulateArgs) -> Result<(), String> {
-    let model = sim_model(&args.model, args.interpret)?;
+    let mut mismatch = Mismatch::default();
+    for m in &args.mismatch {
+        let (name, value) = m
+            .split_once('=')
+            .ok_or_else(|| format!("--mismatch `{m}`: expected NAME=FACTOR, e.g. inertia=1.2"))?;
+        let f: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| format!("--mismatch `{m}`: `{value}` is not a number"))?;
+        mismatch.set(name.trim(), f)?;
+    }
+    let model = sim_model(&args.model, args.interpret)?.with_mismatch(mismatch);
     let how = if model.interpreted {
         "interpreted from the model file through the generator's graph (slower than compiled code)"
     } else {
         "compiled into fjctrl"
     };
     println!("model {} ({} joints), {how}", model.name, model.plant.n());
+    if mismatch != Mismatch::default() {
+        println!("plant mismatch against the controller's model: {mismatch:?}");
+    }
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;

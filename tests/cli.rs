@@ -174,3 +174,43 @@ fn interpreted_and_compiled_trajectories_agree() {
         assert!(du < 1e-9, "{name}: u differs by {du} (relative)");
     }
 }
+
+/// A mismatched plant (the controller keeps the model's values) tracks
+/// worse but stays bounded. Measured (two_link, 10 s): second-half max |e1|
+/// 2.7e-3 rad with D ×1.1, 3.4e-2 with g ×1.1, 3.8e-2 with K ×0.9, against
+/// 3.5e-11 nominal.
+#[test]
+fn mismatched_plant_stays_bounded() {
+    use fj::sim::{Mismatch, Summary};
+    let nominal = compiled::model("two_link").expect("compiled in");
+    let nominal_e = Summary::of(&simulate(&nominal, &mut SimConfig::new(&nominal)).expect("runs"))
+        .max_e1_second_half;
+    for (name, f, bound) in [
+        ("inertia", 1.1, 1e-2),
+        ("gravity", 1.1, 0.1),
+        ("stiffness", 0.9, 0.1),
+    ] {
+        let mut m = Mismatch::default();
+        m.set(name, f).expect("valid");
+        let model = compiled::model("two_link")
+            .expect("compiled in")
+            .with_mismatch(m);
+        let s = Summary::of(&simulate(&model, &mut SimConfig::new(&model)).expect("bounded run"));
+        eprintln!(
+            "two_link, {name} ×{f}: second-half max |e1| = {:e}",
+            s.max_e1_second_half
+        );
+        assert!(
+            s.max_e1_second_half < bound,
+            "{name} ×{f}: {}",
+            s.max_e1_second_half
+        );
+        assert!(
+            s.max_e1_second_half > 100.0 * nominal_e,
+            "the mismatch reaches the plant"
+        );
+    }
+    let mut bad = Mismatch::default();
+    assert!(bad.set("mass", 1.1).is_err());
+    assert!(bad.set("inertia", -1.0).is_err());
+}
