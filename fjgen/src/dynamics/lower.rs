@@ -3,9 +3,9 @@
 use std::collections::HashMap;
 
 use super::{Arm, CoriolisSource, christoffel, dq_name, q_name};
-use crate::model::expr::{BinOp, Expr, ExprKind, Func as EFunc};
+use crate::model::expr::{BinOp, Expr, ExprKind};
 use crate::model::{Model, ModelErrors, SrcExpr};
-use crate::sym::{Func, Graph, Id};
+use crate::sym::{Graph, Id};
 
 /// Name of the graph symbol of a physical parameter (kept apart from the
 /// law's symbols: a parameter may be called `l1` or `kd`).
@@ -43,15 +43,7 @@ impl Lowerer<'_> {
             }
             ExprKind::Call { func, arg, .. } => {
                 let a = self.lower(arg)?;
-                let f = match func {
-                    EFunc::Sin => Func::Sin,
-                    EFunc::Cos => Func::Cos,
-                    EFunc::Tan => Func::Tan,
-                    EFunc::Exp => Func::Exp,
-                    EFunc::Ln => Func::Ln,
-                    EFunc::Sqrt => Func::Sqrt,
-                };
-                self.g.func(f, a)
+                self.g.func(*func, a)
             }
         })
     }

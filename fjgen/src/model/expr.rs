@@ -103,54 +103,10 @@ pub enum BinOp {
     Pow,
 }
 
-/// The built-in functions, each taking exactly one argument.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Func {
-    /// Sine, `sin`.
-    Sin,
-    /// Cosine, `cos`.
-    Cos,
-    /// Tangent, `tan`.
-    Tan,
-    /// Exponential function, `exp`.
-    Exp,
-    /// Natural logarithm, `ln`.
-    Ln,
-    /// Square root, `sqrt`.
-    Sqrt,
-}
-
-impl Func {
-    /// All functions, in declaration order.
-    pub const ALL: [Func; 6] = [
-        Func::Sin,
-        Func::Cos,
-        Func::Tan,
-        Func::Exp,
-        Func::Ln,
-        Func::Sqrt,
-    ];
-
-    /// The function's name as written in expressions: `"sin"`, `"cos"`,
-    /// `"tan"`, `"exp"`, `"ln"` or `"sqrt"`.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Func::Sin => "sin",
-            Func::Cos => "cos",
-            Func::Tan => "tan",
-            Func::Exp => "exp",
-            Func::Ln => "ln",
-            Func::Sqrt => "sqrt",
-        }
-    }
-
-    /// The function with exactly this (case-sensitive) name, if any.
-    #[must_use]
-    pub fn from_name(s: &str) -> Option<Func> {
-        Func::ALL.into_iter().find(|f| f.name() == s)
-    }
-}
+/// The built-in functions, each taking exactly one argument: the symbolic
+/// engine's own [`crate::sym::Func`], so a parsed call lowers without a
+/// translation table.
+pub use crate::sym::Func;
 
 /// A syntax error in an expression string.
 #[derive(Clone, Debug, PartialEq)]

@@ -16,7 +16,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 pub use diag::{FileSpan, ModelError, ModelErrors, SecondaryLabel};
-use expr::{BinOp, Expr, ExprKind, Func};
+use expr::{BinOp, Expr, ExprKind};
 
 /// Most joints a model may have.
 pub const MAX_JOINTS: usize = 7;
@@ -293,17 +293,7 @@ fn eval_at(
                 BinOp::Pow => a.powf(b),
             }
         }
-        ExprKind::Call { func, arg, .. } => {
-            let x = ev(arg)?;
-            match func {
-                Func::Sin => x.sin(),
-                Func::Cos => x.cos(),
-                Func::Tan => x.tan(),
-                Func::Exp => x.exp(),
-                Func::Ln => x.ln(),
-                Func::Sqrt => x.sqrt(),
-            }
-        }
+        ExprKind::Call { func, arg, .. } => func.apply_f64(ev(arg)?),
     })
 }
 

@@ -56,6 +56,12 @@ impl Func {
         }
     }
 
+    /// The function of that name (`"sin"`, …; case-sensitive).
+    #[must_use]
+    pub fn from_name(s: &str) -> Option<Func> {
+        Func::ALL.into_iter().find(|f| f.name() == s)
+    }
+
     /// Evaluates the function on an `f64` (used for constant folding).
     pub fn apply_f64(self, x: f64) -> f64 {
         match self {
