@@ -13,6 +13,27 @@ use fj::sim::{Integrator, Mismatch, Mode, ObserverKind, SimConfig, SimModel, Sum
 use fjctrl::Gains;
 use fjgen::generate::{Options, Pipeline};
 
+/// `println!` that ends the program quietly when standard output is closed
+/// (e.g. `fj stats two_link | head`), instead of panicking.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
+/// `print!` with the same behaviour as [`outln!`].
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if write!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "fj",
@@ -125,6 +146,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let path = resolve(&model);
             let options = Options {
                 explicit_partials: !no_partials,
+                ..Options::default()
             };
             let g = fjgen::generate::generate_file(&path, &options).map_err(|e| e.to_string())?;
             match output {
@@ -133,13 +155,13 @@ fn run(cli: Cli) -> Result<(), String> {
                         .map_err(|e| format!("cannot write `{}`: {e}", out.display()))?;
                     eprintln!("wrote {} ({} lines)", out.display(), g.code.lines().count());
                 }
-                None => print!("{}", g.code),
+                None => out!("{}", g.code),
             }
         }
         Command::Check { model } => {
             let path = resolve(&model);
             let p = Pipeline::from_file(&path).map_err(|e| e.to_string())?;
-            println!(
+            outln!(
                 "{}: {} joints, all checks passed (D symmetric and positive definite at {} sampled configurations, C {})",
                 p.model.name,
                 p.model.n,
@@ -162,21 +184,27 @@ fn run(cli: Cli) -> Result<(), String> {
             let t1 = Instant::now();
             let g = p.emit(&Options::default()).map_err(|e| e.to_string())?;
             let t_emit = t1.elapsed();
-            println!("model {} ({} joints)", p.model.name, p.model.n);
-            println!(
+            outln!("model {} ({} joints)", p.model.name, p.model.n);
+            outln!(
                 "graph: {law_nodes} nodes after the law, {} after the explicit partials",
                 g.graph_nodes
             );
-            println!(
-                "control path (u, p1_dot, p2_dot): {control_cone} nodes, {}",
+            let shared = p.emitted_control_outputs();
+            outln!("control path (u, p1_dot, p2_dot): {control_cone} nodes");
+            outln!(
+                "  as built:                    {}",
                 p.graph.op_counts(&control)
             );
-            println!("emitted: {} lines", g.code.lines().count());
-            println!("{:<20} {:>6} {:>8}  operations", "function", "lets", "ops");
+            outln!(
+                "  after sharing partial sums:  {}",
+                p.graph.op_counts(&shared)
+            );
+            outln!("emitted: {} lines", g.code.lines().count());
+            outln!("{:<20} {:>6} {:>8}  operations", "function", "lets", "ops");
             for (name, lets, ops) in &g.functions {
-                println!("{name:<20} {lets:>6} {:>8}  {ops}", ops.total());
+                outln!("{name:<20} {lets:>6} {:>8}  {ops}", ops.total());
             }
-            println!(
+            outln!(
                 "time: load+check+law {:.1} ms, emit {:.1} ms",
                 t_law.as_secs_f64() * 1e3,
                 t_emit.as_secs_f64() * 1e3
@@ -304,9 +332,9 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
     } else {
         "compiled into fjctrl"
     };
-    println!("model {} ({} joints), {how}", model.name, model.plant.n());
+    outln!("model {} ({} joints), {how}", model.name, model.plant.n());
     if mismatch != Mismatch::default() {
-        println!("plant mismatch against the controller's model: {mismatch:?}");
+        outln!("plant mismatch against the controller's model: {mismatch:?}");
     }
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
@@ -339,22 +367,22 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
             }
             kd = cfg.gains.kd;
             cfg.observer = kind;
-            println!("\n{label} (kd = {kd}):");
+            outln!("\n{label} (kd = {kd}):");
             match run_sim(&model, cfg, label) {
                 Ok(tr) => {
-                    print!("{}", Summary::of(&tr).table());
+                    out!("{}", Summary::of(&tr).table());
                     runs.push((label, tr, style));
                 }
-                Err(e) => println!("  {e}"),
+                Err(e) => outln!("  {e}"),
             }
         }
         if let Some(dir) = &args.out {
             let list: Vec<(&str, &Trajectory, LineStyle)> =
                 runs.iter().map(|(l, t, s)| (*l, t, *s)).collect();
             let p = fj::figures::write_observer_comparison(dir, &model.name, &list, kd)?;
-            println!("\nwrote {}", p.display());
+            outln!("\nwrote {}", p.display());
         }
-        println!(
+        outln!(
             "\nnote: the nonlinear observer's extra term uses r̃1 = r1 − r̂1, which needs the true link velocity: it can only be simulated."
         );
         return Ok(());
@@ -365,12 +393,12 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         Mode::Sampled { rate_hz } => format!("sampled data at {rate_hz} Hz"),
     };
     let tr = run_sim(&model, cfg, "simulating")?;
-    println!(
+    outln!(
         "{mode}, {} samples over {:.3} s",
         tr.len(),
         tr.t.last().copied().unwrap_or(0.0)
     );
-    print!("{}", Summary::of(&tr).table());
+    out!("{}", Summary::of(&tr).table());
     if let Some(dir) = &args.out {
         let csv = dir.join(format!("{}.csv", model.name));
         let mut f = std::io::BufWriter::new(
@@ -379,10 +407,10 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         );
         tr.write_csv(&mut f)
             .map_err(|e| format!("cannot write `{}`: {e}", csv.display()))?;
-        println!("wrote {}", csv.display());
+        outln!("wrote {}", csv.display());
         let note = model.interpreted.then_some("interpreted model");
         for p in fj::figures::write_run_figures(dir, &model.name, &tr, note)? {
-            println!("wrote {}", p.display());
+            outln!("wrote {}", p.display());
         }
     }
     Ok(())

@@ -17,12 +17,16 @@ pub struct Options {
     /// Emit the explicit n×n partials of α1 and α2 (for diagnostics and
     /// checks; the control path never uses them).
     pub explicit_partials: bool,
+    /// Let sums and products reuse the partial sums and products their
+    /// function already computes ([`crate::sym::Graph::share_partial_sums`]).
+    pub share_partial_sums: bool,
 }
 
 impl Default for Options {
     fn default() -> Self {
         Options {
             explicit_partials: true,
+            share_partial_sums: true,
         }
     }
 }
@@ -114,10 +118,22 @@ impl Pipeline {
             .collect()
     }
 
+    /// The control path as emitted: [`Pipeline::control_outputs`] after
+    /// [`crate::sym::Graph::share_partial_sums`].
+    pub fn emitted_control_outputs(&mut self) -> Vec<Id> {
+        let outs = self.control_outputs();
+        self.graph.share_partial_sums(&outs)
+    }
+
     /// Emits the Rust module.
     pub fn emit(&mut self, options: &Options) -> Result<Generated, Error> {
         let n = self.law.n;
-        let specs = self.specs(options);
+        let mut specs = self.specs(options);
+        if options.share_partial_sums {
+            for (spec, _) in &mut specs {
+                spec.outputs = self.graph.share_partial_sums(&spec.outputs);
+            }
+        }
         let g = &self.graph;
         // Symbol → Rust expression, by the symbol's name (`q1_0`, `kd`, …).
         let names: Vec<String> = (0..g.symbol_count())

@@ -176,6 +176,12 @@ impl Graph {
         id
     }
 
+    /// Interns a node as it is, without simplification (for passes such as
+    /// [`Graph::share_partial_sums`] whose results need not be canonical).
+    pub(crate) fn intern_raw(&mut self, node: Node) -> Id {
+        self.intern(node)
+    }
+
     /// The symbol node named `name` (created on first use).
     pub fn symbol(&mut self, name: &str) -> Id {
         if let Some(&id) = self.symbol_index.get(name) {

@@ -49,6 +49,7 @@ mod diff;
 mod eval;
 mod expand;
 mod graph;
+mod share;
 mod stats;
 
 pub use eval::Tape;
