@@ -68,3 +68,27 @@ fn christoffel_style_equality_needs_expansion() {
     assert!(g.provably_equal(lhs, rhs));
     assert!(!g.provably_equal(lhs, ab));
 }
+
+#[test]
+fn shared_partial_sums_reuse_existing_sums_and_keep_values() {
+    let mut g = Graph::new();
+    let [p, l, e, qd, lam] = ["p", "l", "e", "qd", "lam"].map(|s| g.symbol(s));
+    let le = g.mul(l, e);
+    let r_hat = g.add(p, le); // p + l e
+    let lame = g.mul(lam, e);
+    let v1 = g.sub(qd, lame); // qd − lam e
+    let q_hat = g.add(r_hat, v1); // flattened: p + l e + qd − lam e
+    let prod = g.product([l, e, lam]); // reuses l·e
+    let outs = [r_hat, v1, q_hat, prod];
+    let before = g.op_counts(&outs).total();
+    let shared = g.share_partial_sums(&outs);
+    let after = g.op_counts(&shared).total();
+    // q̂ needs one addition of r̂ and v1 instead of three; l·e·lam one multiplication.
+    assert_eq!(before - after, 3, "{before} → {after}");
+    let x: [f64; 5] = [0.3, -1.7, 2.1, 0.9, 4.0];
+    let a = g.eval(&outs, &x);
+    let b = g.eval(&shared, &x);
+    for (a, b) in a.iter().zip(&b) {
+        assert!((a - b).abs() <= 1e-15 * a.abs().max(1.0_f64), "{a} vs {b}");
+    }
+}
