@@ -1,0 +1,398 @@
+//! What `benches/control.rs` measures and `tests/by_hand.rs` checks: three
+//! ways to get the law's outputs (u, ṗ1, ṗ2) for one model, and the seeded
+//! input points.
+//!
+//! - **fast**: the emitted `control` (directional derivatives, generated);
+//! - **explicit**: the emitted α1, α2 and explicit Jacobians of α2, combined
+//!   by the contract's formulas for v, ρ2, u and ṗ2
+//!   (`shared/design/control-law.md`);
+//! - **by hand with num-dual**: what a Rust user writes without fj — α1
+//!   (eq 9) and α2 (eq 21) written once, generic over the scalar, on the
+//!   model's emitted D, C, g; the directional derivatives that α2 and u need
+//!   taken at run time by forward-mode dual numbers (one `Dual` pass for α2,
+//!   nested `Dual<Dual64>` for u, since α2 itself holds a derivative of α1).
+//!
+//! Included by both targets with `mod common;` / `#[path] mod common;`.
+
+#![allow(dead_code)] // each including target uses a different part
+
+use fjctrl::{ControlOutput, Gains, LawInputs};
+use num_dual::{Dual, Dual64, DualNum};
+
+/// Number of input points; a power of two so a counter wraps with a mask.
+pub const POINTS: usize = 1024;
+
+/// Relative agreement demanded between the three paths.
+pub const REL: f64 = 1e-9;
+
+/// One generated model, as the three paths need it. Implemented for a
+/// marker type per model by [`bench_model!`], forwarding to
+/// `fjctrl::models::<name>` (static dispatch, so every call can inline).
+pub trait BenchModel<const N: usize> {
+    const NAME: &'static str;
+    const GAINS: Gains<f64>;
+    /// K, J, B diagonals.
+    const K: [f64; N];
+    const J: [f64; N];
+    const B: [f64; N];
+
+    fn control(x: &LawInputs<f64, N>, g: &Gains<f64>) -> ControlOutput<f64, N>;
+    fn alpha1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [f64; N];
+    fn alpha2(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [f64; N];
+    fn dalpha2_dq1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
+    fn dalpha2_dx1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
+    fn dalpha2_dq1d(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
+    fn dalpha2_dq1d_dot(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
+    fn dalpha2_dq1d_ddot(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
+    fn dalpha2_dq1d_d3(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
+    fn dalpha2_dp1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
+    /// D(q1), C(q1, q̇1), g(q1), generic over the scalar.
+    fn inertia<T: fjctrl::Real>(q1: &[T; N]) -> [[T; N]; N];
+    fn coriolis<T: fjctrl::Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N];
+    fn gravity<T: fjctrl::Real>(q1: &[T; N]) -> [T; N];
+}
+
+/// `bench_model!(name)`: a module `name` with a marker `Model` implementing
+/// [`BenchModel`] for `fjctrl::models::name`. Use with
+/// `fjctrl::for_each_model!(bench_model)`.
+macro_rules! bench_model {
+    ($m:ident) => {
+        mod $m {
+            use fjctrl::models::$m as m;
+            use fjctrl::{ControlOutput, Gains, LawInputs};
+            pub const N: usize = m::N;
+            pub struct Model;
+            impl crate::common::BenchModel<N> for Model {
+                const NAME: &'static str = m::NAME;
+                const GAINS: Gains<f64> = m::DEFAULT_GAINS;
+                const K: [f64; N] = m::STIFFNESS;
+                const J: [f64; N] = m::ACTUATOR_INERTIA;
+                const B: [f64; N] = m::ACTUATOR_DAMPING;
+                #[inline]
+                fn control(x: &LawInputs<f64, N>, g: &Gains<f64>) -> ControlOutput<f64, N> {
+                    m::control(x, g)
+                }
+                #[inline]
+                fn alpha1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [f64; N] {
+                    m::alpha1(x, g)
+                }
+                #[inline]
+                fn alpha2(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [f64; N] {
+                    m::alpha2(x, g)
+                }
+                #[inline]
+                fn dalpha2_dq1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
+                    m::dalpha2_dq1(x, g)
+                }
+                #[inline]
+                fn dalpha2_dx1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
+                    m::dalpha2_dx1(x, g)
+                }
+                #[inline]
+                fn dalpha2_dq1d(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
+                    m::dalpha2_dq1d(x, g)
+                }
+                #[inline]
+                fn dalpha2_dq1d_dot(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
+                    m::dalpha2_dq1d_dot(x, g)
+                }
+                #[inline]
+                fn dalpha2_dq1d_ddot(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
+                    m::dalpha2_dq1d_ddot(x, g)
+                }
+                #[inline]
+                fn dalpha2_dq1d_d3(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
+                    m::dalpha2_dq1d_d3(x, g)
+                }
+                #[inline]
+                fn dalpha2_dp1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
+                    m::dalpha2_dp1(x, g)
+                }
+                #[inline]
+                fn inertia<T: fjctrl::Real>(q1: &[T; N]) -> [[T; N]; N] {
+                    m::inertia(q1)
+                }
+                #[inline]
+                fn coriolis<T: fjctrl::Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N] {
+                    m::coriolis(q1, dq1)
+                }
+                #[inline]
+                fn gravity<T: fjctrl::Real>(q1: &[T; N]) -> [T; N] {
+                    m::gravity(q1)
+                }
+            }
+        }
+    };
+}
+pub(crate) use bench_model;
+
+// ---------------------------------------------------------------- inputs
+
+/// A small seeded generator (SplitMix64 step, top 53 bits as a fraction).
+pub struct SplitMix(pub u64);
+
+impl SplitMix {
+    pub fn next_f64(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        let unit = (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+        lo + (hi - lo) * unit
+    }
+
+    pub fn array<const N: usize>(&mut self, lo: f64, hi: f64) -> [f64; N] {
+        std::array::from_fn(|_| self.next_f64(lo, hi))
+    }
+}
+
+/// [`POINTS`] seeded inputs: q1 in ±π, x1 within ±0.5 of q1, p1 and p2 in
+/// ±2, the reference and its four derivatives in ±1.
+pub fn points<const N: usize>(seed: u64) -> Vec<LawInputs<f64, N>> {
+    let mut r = SplitMix(seed);
+    let pi = std::f64::consts::PI;
+    (0..POINTS)
+        .map(|_| {
+            let q1: [f64; N] = r.array(-pi, pi);
+            let dx: [f64; N] = r.array(-0.5, 0.5);
+            LawInputs {
+                q1,
+                x1: std::array::from_fn(|i| q1[i] + dx[i]),
+                p1: r.array(-2.0, 2.0),
+                p2: r.array(-2.0, 2.0),
+                q1d: r.array(-1.0, 1.0),
+                q1d_dot: r.array(-1.0, 1.0),
+                q1d_ddot: r.array(-1.0, 1.0),
+                q1d_d3: r.array(-1.0, 1.0),
+                q1d_d4: r.array(-1.0, 1.0),
+            }
+        })
+        .collect()
+}
+
+fn mat_vec<const N: usize>(m: &[[f64; N]; N], v: &[f64; N]) -> [f64; N] {
+    std::array::from_fn(|i| {
+        let mut s = 0.0;
+        for j in 0..N {
+            s += m[i][j] * v[j];
+        }
+        s
+    })
+}
+
+// ---------------------------------------------------- explicit Jacobians
+
+/// u, ṗ1, ṗ2 from the emitted α1, α2 and the explicit Jacobians of α2, by
+/// the contract's formulas (v after eq 29, ρ2, u eq 28, ṗ2 eq 24, ṗ1 eq 11).
+/// The Jacobians of α1 are not needed: the emitted α2 already holds ρ1.
+#[inline]
+pub fn explicit<M: BenchModel<N>, const N: usize>(
+    x: &LawInputs<f64, N>,
+    g: &Gains<f64>,
+) -> ControlOutput<f64, N> {
+    let (k, j, b) = (M::K, M::J, M::B);
+    let a1 = M::alpha1(x, g);
+    let a2 = M::alpha2(x, g);
+    let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
+    let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
+    let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
+    let p1_dot: [f64; N] = std::array::from_fn(|i| -g.l1 * r1_hat[i] + g.l1 * g.lambda1 * e1[i]);
+    let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i]);
+    let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2 * x.x1[i]);
+    let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i]);
+    let d_q1 = M::dalpha2_dq1(x, g);
+    let d_x1 = M::dalpha2_dx1(x, g);
+    let d_x1_z2 = mat_vec(&d_x1, &z2);
+    let v: [f64; N] = std::array::from_fn(|i| z1[i] - d_x1_z2[i] + g.l2 * z2[i]);
+    let terms = [
+        mat_vec(&d_q1, &v1),
+        mat_vec(&M::dalpha2_dq1d(x, g), &x.q1d_dot),
+        mat_vec(&M::dalpha2_dq1d_dot(x, g), &x.q1d_ddot),
+        mat_vec(&M::dalpha2_dq1d_ddot(x, g), &x.q1d_d3),
+        mat_vec(&M::dalpha2_dq1d_d3(x, g), &x.q1d_d4),
+        mat_vec(&M::dalpha2_dp1(x, g), &p1_dot),
+    ];
+    let rho2: [f64; N] = std::array::from_fn(|i| {
+        let mut s = (k[i] * (x.x1[i] - x.q1[i]) + b[i] * x2_hat[i]) / j[i] - v[i];
+        for t in &terms {
+            s += t[i];
+        }
+        s
+    });
+    let d_q1_r1 = mat_vec(&d_q1, &r1_hat);
+    let d_x1_x2 = mat_vec(&d_x1, &x2_hat);
+    let u: [f64; N] =
+        std::array::from_fn(|i| j[i] * (-z1[i] - g.k2 * z2[i] + d_q1_r1[i] + d_x1_x2[i] + rho2[i]));
+    let p2_dot: [f64; N] = std::array::from_fn(|i| {
+        k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2) * x2_hat[i] + u[i] / j[i] + v[i]
+    });
+    ControlOutput { u, p1_dot, p2_dot }
+}
+
+// ------------------------------------------------------- by hand, num-dual
+
+/// A value with its direction: the dual number `v + d ε`.
+#[inline]
+fn seed<T: DualNum<Primitive = f64> + Copy, const N: usize>(
+    v: &[T; N],
+    d: &[T; N],
+) -> [Dual<T>; N] {
+    std::array::from_fn(|i| Dual::new(v[i], d[i]))
+}
+
+#[inline]
+fn constant<T: DualNum<Primitive = f64> + Copy, const N: usize>(v: &[T; N]) -> [Dual<T>; N] {
+    std::array::from_fn(|i| Dual::from_re(v[i]))
+}
+
+/// α1 by eq (9), on the model's D, C, g, for any num-dual scalar:
+/// α1 = q1 + K⁻¹ [D(q1)(q̈1d − λ1 r̂1 + λ1² e1) + C(q1, q̂̇1) v1 + g(q1) − kd r̂1].
+#[inline]
+pub fn alpha1_by_hand<M, T, const N: usize>(x: &LawInputs<T, N>, g: &Gains<f64>) -> [T; N]
+where
+    M: BenchModel<N>,
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let e1: [T; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
+    let r1_hat: [T; N] = std::array::from_fn(|i| x.p1[i] + e1[i] * g.l1);
+    let v1: [T; N] = std::array::from_fn(|i| x.q1d_dot[i] - e1[i] * g.lambda1);
+    let q1_dot_hat: [T; N] = std::array::from_fn(|i| r1_hat[i] + v1[i]);
+    let a: [T; N] = std::array::from_fn(|i| {
+        x.q1d_ddot[i] - r1_hat[i] * g.lambda1 + e1[i] * (g.lambda1 * g.lambda1)
+    });
+    let d = M::inertia(&x.q1);
+    let c = M::coriolis(&x.q1, &q1_dot_hat);
+    let grav = M::gravity(&x.q1);
+    std::array::from_fn(|i| {
+        let mut s = grav[i] - r1_hat[i] * g.kd;
+        for j in 0..N {
+            s += d[i][j] * a[j] + c[i][j] * v1[j];
+        }
+        x.q1[i] + s / M::K[i]
+    })
+}
+
+/// (α1, α2) with α2 by eq (21): α2 = −r̂1 − k1 z1 + (∂α1/∂q1 r̂1 + ρ1), where
+/// the bracket is the derivative of α1 along (q1: q̂̇1, q1d: q̇1d, q̇1d: q̈1d,
+/// q̈1d: q1d⁽³⁾, p1: ṗ1) — one forward pass of α1 in `Dual<T>`.
+#[inline]
+pub fn alpha2_by_hand<M, T, const N: usize>(x: &LawInputs<T, N>, g: &Gains<f64>) -> ([T; N], [T; N])
+where
+    M: BenchModel<N>,
+    T: DualNum<Primitive = f64> + Copy,
+{
+    let e1: [T; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
+    let r1_hat: [T; N] = std::array::from_fn(|i| x.p1[i] + e1[i] * g.l1);
+    let v1: [T; N] = std::array::from_fn(|i| x.q1d_dot[i] - e1[i] * g.lambda1);
+    let q1_dot_hat: [T; N] = std::array::from_fn(|i| r1_hat[i] + v1[i]);
+    let p1_dot: [T; N] = std::array::from_fn(|i| e1[i] * (g.l1 * g.lambda1) - r1_hat[i] * g.l1);
+    let along = LawInputs {
+        q1: seed(&x.q1, &q1_dot_hat),
+        x1: constant(&x.x1),
+        p1: seed(&x.p1, &p1_dot),
+        p2: constant(&x.p2),
+        q1d: seed(&x.q1d, &x.q1d_dot),
+        q1d_dot: seed(&x.q1d_dot, &x.q1d_ddot),
+        q1d_ddot: seed(&x.q1d_ddot, &x.q1d_d3),
+        q1d_d3: constant(&x.q1d_d3),
+        q1d_d4: constant(&x.q1d_d4),
+    };
+    let a1 = alpha1_by_hand::<M, Dual<T>, N>(&along, g);
+    let alpha1: [T; N] = std::array::from_fn(|i| a1[i].re);
+    let alpha2 = std::array::from_fn(|i| -r1_hat[i] - (x.x1[i] - alpha1[i]) * g.k1 + a1[i].eps);
+    (alpha1, alpha2)
+}
+
+/// u, ṗ1, ṗ2 by hand: α2 evaluated once in `Dual64` along (q1: q̂̇1, x1: x̂2,
+/// q1d…q1d⁽³⁾: their next derivatives, p1: ṗ1) — α2's own derivative of α1
+/// then runs in `Dual<Dual64>` — gives
+/// w = ∂α2/∂q1 q̂̇1 + ∂α2/∂x1 x̂2 + Σ ∂α2/∂(reference) · next + ∂α2/∂p1 ṗ1, and
+/// u = J(−z1 − k2 z2 − v + w) + K(x1 − q1) + B x̂2 (eq 28 with ρ2 expanded);
+/// v = z1 + (k1 + l2) z2, since x1 enters α2 only through −k1 z1 (eq 21).
+#[inline]
+pub fn control_by_hand<M: BenchModel<N>, const N: usize>(
+    x: &LawInputs<f64, N>,
+    g: &Gains<f64>,
+) -> ControlOutput<f64, N> {
+    let (k, j, b) = (M::K, M::J, M::B);
+    let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
+    let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
+    let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
+    let q1_dot_hat: [f64; N] = std::array::from_fn(|i| r1_hat[i] + v1[i]);
+    let p1_dot: [f64; N] = std::array::from_fn(|i| -g.l1 * r1_hat[i] + g.l1 * g.lambda1 * e1[i]);
+    let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2 * x.x1[i]);
+    let along: LawInputs<Dual64, N> = LawInputs {
+        q1: seed(&x.q1, &q1_dot_hat),
+        x1: seed(&x.x1, &x2_hat),
+        p1: seed(&x.p1, &p1_dot),
+        p2: constant(&x.p2),
+        q1d: seed(&x.q1d, &x.q1d_dot),
+        q1d_dot: seed(&x.q1d_dot, &x.q1d_ddot),
+        q1d_ddot: seed(&x.q1d_ddot, &x.q1d_d3),
+        q1d_d3: seed(&x.q1d_d3, &x.q1d_d4),
+        q1d_d4: constant(&x.q1d_d4),
+    };
+    let (a1, a2) = alpha2_by_hand::<M, Dual64, N>(&along, g);
+    let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i].re);
+    let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i].re);
+    let v: [f64; N] = std::array::from_fn(|i| z1[i] + (g.k1 + g.l2) * z2[i]);
+    let u: [f64; N] = std::array::from_fn(|i| {
+        j[i] * (-z1[i] - g.k2 * z2[i] - v[i] + a2[i].eps)
+            + k[i] * (x.x1[i] - x.q1[i])
+            + b[i] * x2_hat[i]
+    });
+    let p2_dot: [f64; N] = std::array::from_fn(|i| {
+        k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2) * x2_hat[i] + u[i] / j[i] + v[i]
+    });
+    ControlOutput { u, p1_dot, p2_dot }
+}
+
+// -------------------------------------------------------------- agreement
+
+/// The worst relative difference |a − b| / max(|a|, |b|, 1) between the
+/// outputs of two paths.
+pub fn rel_diff<const N: usize>(a: &ControlOutput<f64, N>, b: &ControlOutput<f64, N>) -> f64 {
+    let mut worst = 0.0f64;
+    for (x, y) in [(&a.u, &b.u), (&a.p1_dot, &b.p1_dot), (&a.p2_dot, &b.p2_dot)] {
+        for i in 0..N {
+            let d = (x[i] - y[i]).abs() / x[i].abs().max(y[i].abs()).max(1.0);
+            // NaN must fail, not pass.
+            worst = if d.is_nan() {
+                f64::INFINITY
+            } else {
+                worst.max(d)
+            };
+        }
+    }
+    worst
+}
+
+/// Asserts that the explicit and by-hand paths give the fast path's u, ṗ1,
+/// ṗ2 to [`REL`] at every point; returns the worst differences
+/// (explicit, by hand).
+pub fn check_agreement<M: BenchModel<N>, const N: usize>(
+    pts: &[LawInputs<f64, N>],
+    g: &Gains<f64>,
+) -> (f64, f64) {
+    let (mut worst_e, mut worst_h) = (0.0f64, 0.0f64);
+    for x in pts {
+        let fast = M::control(x, g);
+        let e = explicit::<M, N>(x, g);
+        let h = control_by_hand::<M, N>(x, g);
+        let (de, dh) = (rel_diff(&fast, &e), rel_diff(&fast, &h));
+        assert!(
+            de <= REL,
+            "{}: explicit path differs from m::control by {de:e} at {x:?}\nfast {fast:?}\nexplicit {e:?}",
+            M::NAME
+        );
+        assert!(
+            dh <= REL,
+            "{}: by-hand num-dual path differs from m::control by {dh:e} at {x:?}\nfast {fast:?}\nby hand {h:?}",
+            M::NAME
+        );
+        worst_e = worst_e.max(de);
+        worst_h = worst_h.max(dh);
+    }
+    (worst_e, worst_h)
+}

@@ -1,0 +1,169 @@
+//! `cargo bench --bench control`: for every generated model, the cost of
+//! one evaluation of the law (u, ṗ1, ṗ2) three ways, and of generating the
+//! model's module:
+//!
+//! - `fast/<model>`: the emitted `control` (directional derivatives);
+//! - `explicit/<model>`: the emitted α1, α2 and explicit Jacobians of α2
+//!   combined by the contract's formulas;
+//! - `numdual/<model>`: α1, α2 written by hand on the emitted D, C, g, with
+//!   the derivatives taken by num-dual at run time (nested duals for u);
+//! - `generate/<model>`: `fjgen::generate::generate_file` (parse → law →
+//!   emitted text).
+//!
+//! The three law paths are first checked to agree to 1e-9 relative at
+//! every input point (also a test: `tests/by_hand.rs`). Each law
+//! measurement cycles through 1024 seeded points, one per call. After the
+//! run a table of medians and ratios is printed, read back from criterion's
+//! `estimates.json` files of this run.
+
+mod common;
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, SystemTime};
+
+use common::{BenchModel, bench_model, check_agreement, control_by_hand, explicit, points};
+use criterion::Criterion;
+use fjctrl::LawInputs;
+
+fjctrl::for_each_model!(bench_model);
+
+const VARIANTS: [&str; 4] = ["fast", "explicit", "numdual", "generate"];
+
+/// Times `f` on the points, one point per call, cycling.
+fn law_bench<const N: usize>(
+    c: &mut Criterion,
+    group: &str,
+    name: &str,
+    pts: &[LawInputs<f64, N>],
+    f: impl Fn(&LawInputs<f64, N>) -> fjctrl::ControlOutput<f64, N>,
+) {
+    let mask = pts.len() - 1;
+    assert!(pts.len().is_power_of_two());
+    let mut g = c.benchmark_group(group);
+    g.bench_function(name, |b| {
+        let mut i = 0usize;
+        b.iter(|| {
+            i = (i + 1) & mask;
+            f(black_box(&pts[i]))
+        })
+    });
+    g.finish();
+}
+
+fn bench_arm<M: BenchModel<N>, const N: usize>(c: &mut Criterion) {
+    let gains = M::GAINS;
+    let pts = points::<N>(0xBE7C);
+    let (e, h) = check_agreement::<M, N>(&pts, &gains);
+    println!(
+        "{}: {} points, worst relative difference vs m::control: explicit {e:.1e}, numdual {h:.1e} (limit 1e-9)",
+        M::NAME,
+        pts.len()
+    );
+    law_bench(c, "fast", M::NAME, &pts, |x| {
+        M::control(x, black_box(&gains))
+    });
+    law_bench(c, "explicit", M::NAME, &pts, |x| {
+        explicit::<M, N>(x, black_box(&gains))
+    });
+    law_bench(c, "numdual", M::NAME, &pts, |x| {
+        control_by_hand::<M, N>(x, black_box(&gains))
+    });
+
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(format!("{}.toml", M::NAME));
+    let options = fjgen::generate::Options::default();
+    let mut g = c.benchmark_group("generate");
+    g.sample_size(10).measurement_time(Duration::from_secs(2));
+    g.bench_function(M::NAME, |b| {
+        b.iter(|| {
+            fjgen::generate::generate_file(black_box(&file), &options)
+                .expect("model generates")
+                .code
+                .len()
+        })
+    });
+    g.finish();
+}
+
+/// Where criterion writes (its own rule, fixed here so the table can read it).
+fn output_dir() -> PathBuf {
+    if let Some(h) = std::env::var_os("CRITERION_HOME") {
+        return h.into();
+    }
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(t) => Path::new(&t).join("criterion"),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("target/criterion"),
+    }
+}
+
+/// The median (ns) of `group/name` if it was measured in this run.
+fn median_ns(dir: &Path, group: &str, name: &str, since: SystemTime) -> Option<f64> {
+    let path = dir.join(group).join(name).join("new/estimates.json");
+    let fresh = std::fs::metadata(&path).ok()?.modified().ok()? >= since;
+    if !fresh {
+        return None;
+    }
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).ok()?).ok()?;
+    v["median"]["point_estimate"].as_f64()
+}
+
+fn fmt_ns(ns: Option<f64>) -> String {
+    match ns {
+        None => "—".into(),
+        Some(t) if t >= 1e6 => format!("{:.2} ms", t / 1e6),
+        Some(t) if t >= 1e3 => format!("{:.2} µs", t / 1e3),
+        Some(t) => format!("{t:.1} ns"),
+    }
+}
+
+fn ratio(a: Option<f64>, b: Option<f64>) -> String {
+    match (a, b) {
+        (Some(a), Some(b)) => format!("{:.3}", a / b),
+        _ => "—".into(),
+    }
+}
+
+fn print_table(dir: &Path, since: SystemTime) {
+    println!("\nmedians (criterion, this run):\n");
+    println!(
+        "| model | fast | explicit | numdual | generate | fast/explicit | fast/numdual |\n|---|---|---|---|---|---|---|"
+    );
+    for name in fjctrl::models::MODEL_NAMES {
+        let [f, e, n, g] = VARIANTS.map(|v| median_ns(dir, v, name, since));
+        println!(
+            "| {name} | {} | {} | {} | {} | {} | {} |",
+            fmt_ns(f),
+            fmt_ns(e),
+            fmt_ns(n),
+            fmt_ns(g),
+            ratio(f, e),
+            ratio(f, n)
+        );
+    }
+}
+
+fn main() {
+    let dir = output_dir();
+    // A second's slack: file times may be coarser than the clock.
+    let since = SystemTime::now() - Duration::from_secs(1);
+    let mut c = Criterion::default()
+        .output_directory(&dir)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(50)
+        .configure_from_args();
+    macro_rules! run {
+        ($m:ident) => {
+            bench_arm::<$m::Model, { $m::N }>(&mut c);
+        };
+    }
+    fjctrl::for_each_model!(run);
+    c.final_summary();
+    // `cargo bench` passes --bench; `cargo test --benches` runs each once
+    // without it and measures nothing.
+    if std::env::args().any(|a| a == "--bench") {
+        print_table(&dir, since);
+    }
+}

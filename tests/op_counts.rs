@@ -1,0 +1,96 @@
+//! Pins the size of the generated code, so that a change in the symbolic
+//! engine or the law that makes it bigger — or smaller — is seen:
+//!
+//! - the operation count of each model's fast control path (u, ṗ1, ṗ2)
+//!   must equal its pins exactly, both as the law builds it
+//!   (`graph.op_counts(&control_outputs()).total()`) and as it is emitted,
+//!   after partial sums and products are shared
+//!   (`emitted_control_outputs()`): a regression and an unnoticed
+//!   improvement both fail, with a message saying to update the pin;
+//! - the operation count of every function emitted for `two_link` is an
+//!   insta snapshot (a small table), so changes show in review.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use fjgen::generate::{Options, Pipeline};
+
+/// (model, operations of the control path as the law builds it, as
+/// emitted), measured when pinned.
+const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[("one_link", 157, 117), ("two_link", 568, 460)];
+
+fn pipeline(model: &str) -> Pipeline {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(format!("{model}.toml"));
+    Pipeline::from_file(&path).unwrap_or_else(|e| panic!("{model}: {e}"))
+}
+
+/// (law, emitted) operation counts of the control path.
+fn control_path_ops(model: &str) -> (usize, usize) {
+    let mut p = pipeline(model);
+    let law = p.graph.op_counts(&p.control_outputs()).total();
+    let emitted = p.emitted_control_outputs();
+    (law, p.graph.op_counts(&emitted).total())
+}
+
+#[test]
+fn control_path_op_counts_are_pinned() {
+    let mut wrong = Vec::new();
+    for &(model, pinned_law, pinned_emitted) in CONTROL_PATH_OPS {
+        let (law, emitted) = control_path_ops(model);
+        eprintln!(
+            "{model}: control path {law} ops as built (pinned {pinned_law}), \
+             {emitted} as emitted (pinned {pinned_emitted})"
+        );
+        for (what, now, pinned, column) in [
+            ("as the law builds it", law, pinned_law, "second"),
+            ("as emitted", emitted, pinned_emitted, "third"),
+        ] {
+            if now != pinned {
+                let change = if now > pinned {
+                    "REGRESSION: more"
+                } else {
+                    "improvement: fewer"
+                };
+                wrong.push(format!(
+                    "{model}: the control path {what} now takes {now} ops, pinned {pinned} \
+                     ({change} ops by {}). If this is intended, update the pin in \
+                     tests/op_counts.rs (CONTROL_PATH_OPS, {column} column) to {now}",
+                    now.abs_diff(pinned)
+                ));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// Every compiled model has a pin, and every pin a model.
+#[test]
+fn every_model_is_pinned() {
+    let mut pinned: Vec<&str> = CONTROL_PATH_OPS.iter().map(|(m, _, _)| *m).collect();
+    pinned.sort_unstable();
+    assert_eq!(
+        pinned,
+        fjctrl::models::MODEL_NAMES,
+        "add the new model's control-path op count to CONTROL_PATH_OPS in tests/op_counts.rs \
+         (its current value is printed by `cargo run --release -- stats MODEL`)"
+    );
+}
+
+#[test]
+fn two_link_emitted_function_op_counts() {
+    let mut p = pipeline("two_link");
+    let generated = p.emit(&Options::default()).expect("two_link emits");
+    let width = generated
+        .functions
+        .iter()
+        .map(|(name, _, _)| name.len())
+        .max()
+        .unwrap_or(0);
+    let mut table = format!("{:<width$}  {:>5}\n", "function", "ops");
+    for (name, _lets, ops) in &generated.functions {
+        writeln!(table, "{name:<width$}  {:>5}", ops.total()).unwrap();
+    }
+    insta::assert_snapshot!("two_link_function_ops", table);
+}
