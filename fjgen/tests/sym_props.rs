@@ -674,6 +674,33 @@ proptest! {
         prop_assert!(canon.is_ok(), "{}", canon.unwrap_err());
     }
 
+    /// Sharing partial sums before emission re-associates only: every step
+    /// and its first partials evaluate as before.
+    #[test]
+    fn shared_partial_sums_preserve_values(p in prog(18), x in point()) {
+        let mut g = Graph::new();
+        let syms = symbols(&mut g);
+        let mut ids = build(&mut g, &syms, &p);
+        let d = g.partial(&ids, syms[0]);
+        ids.extend(d);
+        let before = Tape::new(&g, &ids).eval(&x);
+        let ops_before = g.op_counts(&ids).total();
+        let shared = g.share_partial_sums(&ids);
+        let after = Tape::new(&g, &shared).eval(&x);
+        prop_assert!(g.op_counts(&shared).total() <= ops_before, "sharing never adds operations");
+        let gm = graph_mag(&g, &x);
+        for (i, (&a, &b)) in before.iter().zip(&after).enumerate() {
+            if !usable(a) {
+                continue;
+            }
+            prop_assert!(
+                agree(a, b, &[gm[ids[i].index()].1, gm[shared[i].index()].1]),
+                "output {i}: {} = {a} before sharing, {b} after, at {x:?}",
+                g.display(ids[i])
+            );
+        }
+    }
+
     /// First derivatives: `partial` (every step, every variable), `jacobian`
     /// and `jvp` along a symbolic direction, against num-dual `Dual64`
     /// evaluation of the primal, both through the graph's tape and through
