@@ -196,7 +196,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 p.graph.op_counts(&control)
             );
             outln!(
-                "  after sharing partial sums:  {}",
+                "  as emitted (shared sums, common pairs): {}",
                 p.graph.op_counts(&shared)
             );
             outln!("emitted: {} lines", g.code.lines().count());

@@ -122,7 +122,8 @@ impl Pipeline {
     /// [`crate::sym::Graph::share_partial_sums`].
     pub fn emitted_control_outputs(&mut self) -> Vec<Id> {
         let outs = self.control_outputs();
-        self.graph.share_partial_sums(&outs)
+        let shared = self.graph.share_partial_sums(&outs);
+        self.graph.extract_common_pairs(&shared)
     }
 
     /// Emits the Rust module.
@@ -131,7 +132,8 @@ impl Pipeline {
         let mut specs = self.specs(options);
         if options.share_partial_sums {
             for (spec, _) in &mut specs {
-                spec.outputs = self.graph.share_partial_sums(&spec.outputs);
+                let shared = self.graph.share_partial_sums(&spec.outputs);
+                spec.outputs = self.graph.extract_common_pairs(&shared);
             }
         }
         let g = &self.graph;

@@ -674,8 +674,9 @@ proptest! {
         prop_assert!(canon.is_ok(), "{}", canon.unwrap_err());
     }
 
-    /// Sharing partial sums before emission re-associates only: every step
-    /// and its first partials evaluate as before.
+    /// Sharing partial sums and extracting common pairs before emission
+    /// re-associate only: every step and its first partials evaluate as
+    /// before, with no more operations.
     #[test]
     fn shared_partial_sums_preserve_values(p in prog(18), x in point()) {
         let mut g = Graph::new();
@@ -686,6 +687,7 @@ proptest! {
         let before = Tape::new(&g, &ids).eval(&x);
         let ops_before = g.op_counts(&ids).total();
         let shared = g.share_partial_sums(&ids);
+        let shared = g.extract_common_pairs(&shared);
         let after = Tape::new(&g, &shared).eval(&x);
         prop_assert!(g.op_counts(&shared).total() <= ops_before, "sharing never adds operations");
         let gm = graph_mag(&g, &x);

@@ -155,3 +155,187 @@ impl Graph {
         outputs.iter().map(|o| new[o]).collect()
     }
 }
+
+/// An n-ary node of the cone during pair extraction: its kind, a product's
+/// constant (kept out of the pairing) and its operands as virtual ids
+/// (cone positions, or `base + k` for the k-th extracted pair).
+struct Entry {
+    is_add: bool,
+    constant: Option<Id>,
+    ops: Vec<u32>,
+}
+
+impl Graph {
+    /// Extracts operand pairs that several sums (or several products) of the
+    /// cone have in common into one shared node each, most frequent first
+    /// (greedy common-pair elimination), and returns the new outputs. Each
+    /// extraction of a pair used by k nodes saves k − 1 operations; values
+    /// only re-associate. Run after [`Graph::share_partial_sums`].
+    pub fn extract_common_pairs(&mut self, outputs: &[Id]) -> Vec<Id> {
+        use std::collections::{BTreeMap, BinaryHeap};
+        let cone = self.cone(outputs);
+        let pos: HashMap<Id, u32> = cone
+            .iter()
+            .enumerate()
+            .map(|(i, &id)| (id, i as u32))
+            .collect();
+        let base = cone.len() as u32;
+        // entries[i] is Some for the n-ary nodes of the cone.
+        let mut entries: Vec<Option<Entry>> = cone
+            .iter()
+            .map(|&id| match self.node(id) {
+                Node::Add(ops) | Node::Mul(ops) => {
+                    let is_add = matches!(self.node(id), Node::Add(_));
+                    let mut constant = None;
+                    let mut v = Vec::with_capacity(ops.len());
+                    for &o in ops.iter() {
+                        if !is_add && constant.is_none() && self.as_const(o).is_some() {
+                            constant = Some(o);
+                        } else {
+                            v.push(pos[&o]);
+                        }
+                    }
+                    v.sort_unstable();
+                    Some(Entry {
+                        is_add,
+                        constant,
+                        ops: v,
+                    })
+                }
+                _ => None,
+            })
+            .collect();
+        // Pair counts, per kind; a BTreeMap keeps every choice deterministic.
+        type Key = (bool, u32, u32);
+        let mut count: BTreeMap<Key, usize> = BTreeMap::new();
+        let mut users: HashMap<u32, Vec<usize>> = HashMap::new();
+        for (e, entry) in entries.iter().enumerate() {
+            let Some(entry) = entry else { continue };
+            if entry.ops.windows(2).any(|w| w[0] == w[1]) {
+                continue; // repeated operand: left alone
+            }
+            for (i, &a) in entry.ops.iter().enumerate() {
+                users.entry(a).or_default().push(e);
+                for &b in &entry.ops[i + 1..] {
+                    *count.entry((entry.is_add, a, b)).or_insert(0) += 1;
+                }
+            }
+        }
+        let mut heap: BinaryHeap<(usize, std::cmp::Reverse<Key>)> = count
+            .iter()
+            .filter(|(_, c)| **c >= 2)
+            .map(|(k, c)| (*c, std::cmp::Reverse(*k)))
+            .collect();
+        let mut pairs: Vec<Key> = Vec::new();
+        while let Some((c, std::cmp::Reverse(key))) = heap.pop() {
+            if count.get(&key).copied().unwrap_or(0) != c || c < 2 {
+                continue; // stale
+            }
+            let (is_add, a, b) = key;
+            let p = base + pairs.len() as u32;
+            pairs.push(key);
+            let list = users.get(&a).cloned().unwrap_or_default();
+            let mut touched = Vec::new();
+            for e in list {
+                let Some(entry) = entries[e].as_mut() else {
+                    continue;
+                };
+                if entry.is_add != is_add || !(entry.ops.contains(&a) && entry.ops.contains(&b)) {
+                    continue;
+                }
+                entry.ops.retain(|&o| o != a && o != b);
+                for &o in &entry.ops {
+                    for (x, y) in [(a, o), (b, o)] {
+                        let k = (is_add, x.min(y), x.max(y));
+                        if let Some(n) = count.get_mut(&k) {
+                            *n -= 1;
+                            touched.push(k);
+                        }
+                    }
+                    let k = (is_add, o.min(p), o.max(p));
+                    *count.entry(k).or_insert(0) += 1;
+                    touched.push(k);
+                }
+                if let Some(n) = count.get_mut(&key) {
+                    *n -= 1;
+                }
+                entry.ops.push(p);
+                entry.ops.sort_unstable();
+                users.entry(p).or_default().push(e);
+            }
+            for k in touched {
+                let n = count[&k];
+                if n >= 2 {
+                    heap.push((n, std::cmp::Reverse(k)));
+                }
+            }
+        }
+        // Rebuild in cone order; pairs are built on first use.
+        let mut built: Vec<Option<Id>> = vec![None; cone.len() + pairs.len()];
+        fn virt(g: &mut Graph, v: u32, base: u32, pairs: &[Key], built: &mut [Option<Id>]) -> Id {
+            if let Some(id) = built[v as usize] {
+                return id;
+            }
+            let (is_add, a, b) = pairs[(v - base) as usize];
+            let (na, nb) = (
+                virt(g, a, base, pairs, built),
+                virt(g, b, base, pairs, built),
+            );
+            let ops = vec![na, nb].into_boxed_slice();
+            let id = g.intern_raw(if is_add {
+                Node::Add(ops)
+            } else {
+                Node::Mul(ops)
+            });
+            built[v as usize] = Some(id);
+            id
+        }
+        for (i, &id) in cone.iter().enumerate() {
+            let node = self.node(id).clone();
+            let r = match (&mut entries[i], node) {
+                (Some(entry), _) => {
+                    let ops = std::mem::take(&mut entry.ops);
+                    let mut new_ops: Vec<Id> = Vec::with_capacity(ops.len() + 1);
+                    if let Some(c) = entry.constant {
+                        new_ops.push(c);
+                    }
+                    for v in ops {
+                        new_ops.push(virt(self, v, base, &pairs, &mut built));
+                    }
+                    if new_ops.len() == 1 {
+                        new_ops[0]
+                    } else if entry.is_add {
+                        self.intern_raw(Node::Add(new_ops.into_boxed_slice()))
+                    } else {
+                        self.intern_raw(Node::Mul(new_ops.into_boxed_slice()))
+                    }
+                }
+                (None, Node::Pow(b, e)) => {
+                    let (nb, ne) = (
+                        built[pos[&b] as usize].unwrap_or(b),
+                        built[pos[&e] as usize].unwrap_or(e),
+                    );
+                    if (nb, ne) == (b, e) {
+                        id
+                    } else {
+                        self.intern_raw(Node::Pow(nb, ne))
+                    }
+                }
+                (None, Node::Func(f, a)) => {
+                    let na = built[pos[&a] as usize].unwrap_or(a);
+                    if na == a {
+                        id
+                    } else {
+                        self.intern_raw(Node::Func(f, na))
+                    }
+                }
+                (None, _) => id,
+            };
+            built[i] = Some(r);
+        }
+        outputs
+            .iter()
+            .map(|o| built[pos[o] as usize].unwrap_or(*o))
+            .collect()
+    }
+}

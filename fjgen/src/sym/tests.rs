@@ -92,3 +92,20 @@ fn shared_partial_sums_reuse_existing_sums_and_keep_values() {
         assert!((a - b).abs() <= 1e-15 * a.abs().max(1.0_f64), "{a} vs {b}");
     }
 }
+
+#[test]
+fn common_pairs_are_extracted_once() {
+    let mut g = Graph::new();
+    let [a, b, c, d] = ["a", "b", "c", "d"].map(|s| g.symbol(s));
+    let abc = g.product([a, b, c]);
+    let abd = g.product([a, b, d]);
+    let s1 = g.sum([a, b, c]);
+    let s2 = g.sum([a, b, d]);
+    let outs = [abc, abd, s1, s2];
+    assert_eq!(g.op_counts(&outs).total(), 8);
+    let shared = g.extract_common_pairs(&outs);
+    // a·b and a + b computed once each: 1 + 2 multiplications, 1 + 2 additions.
+    assert_eq!(g.op_counts(&shared).total(), 6);
+    let x: [f64; 4] = [1.5, -2.0, 0.25, 3.0];
+    assert_eq!(g.eval(&outs, &x), g.eval(&shared, &x));
+}
