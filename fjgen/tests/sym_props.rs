@@ -1259,9 +1259,9 @@ fn op_counts_of_a_known_expression() {
     let l = g.pow(x, y); // 1 powf
     let m = g.cos(y); // 1 cos
     let mc = g.neg(c);
-    let total = g.sum([a, b, mc, d, e, f, h, k, l, m]); // 9 adds
+    let total = g.sum([a, b, mc, d, e, f, h, k, l, m]); // 9 adds (−c is a subtraction there)
     let expect = OpCounts {
-        add: 10,
+        add: 9,
         mul: 2,
         div: 1,
         powi: 1,
@@ -1272,9 +1272,12 @@ fn op_counts_of_a_known_expression() {
         sqrt: 2,
     };
     assert_eq!(g.op_counts(&[total]), expect, "{}", g.display(total));
-    assert_eq!(g.op_counts(&[total]).total(), 21);
-    // shared nodes are counted once
-    assert_eq!(g.op_counts(&[total, a, sx, mc]), expect);
+    assert_eq!(g.op_counts(&[total]).total(), 20);
+    // shared nodes are counted once; −c as an output of its own is a negation
+    assert_eq!(
+        g.op_counts(&[total, a, sx, mc]),
+        OpCounts { add: 10, ..expect }
+    );
     // −x·y: the −1 factor is a negation (one add) plus one multiplication
     let nxy = {
         let p = g.mul(x, y);

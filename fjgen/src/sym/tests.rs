@@ -83,8 +83,10 @@ fn shared_partial_sums_reuse_existing_sums_and_keep_values() {
     let before = g.op_counts(&outs).total();
     let shared = g.share_partial_sums(&outs);
     let after = g.op_counts(&shared).total();
-    // q̂ needs one addition of r̂ and v1 instead of three; l·e·lam one multiplication.
-    assert_eq!(before - after, 3, "{before} → {after}");
+    // q̂ needs one addition of r̂ and v1 instead of three; l·e·lam one
+    // multiplication instead of two; and −lam·e, then used only by v1,
+    // becomes a subtraction there instead of a negation.
+    assert_eq!((before, after), (10, 6), "{before} → {after}");
     let x: [f64; 5] = [0.3, -1.7, 2.1, 0.9, 4.0];
     let a = g.eval(&outs, &x);
     let b = g.eval(&shared, &x);
