@@ -101,7 +101,7 @@ fn scratch_workspace(name: &str, probe_main: Option<&str>) -> PathBuf {
     for file in ["Cargo.toml", "Cargo.lock"] {
         copy_file(&ws.join(file), &root.join(file));
     }
-    for dir in ["fjgen", "fjctrl", "models", "src", "docs"] {
+    for dir in ["fjgen", "fjctrl", "models", "src", "docs", "benches"] {
         if ws.join(dir).is_dir() {
             copy_tree(&ws.join(dir), &root.join(dir));
         }
