@@ -17,7 +17,7 @@ use fjgen::generate::{Options, Pipeline};
 
 /// (model, operations of the control path as the law builds it, as
 /// emitted), measured when pinned.
-const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[("one_link", 141, 90), ("two_link", 537, 368)];
+const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[("one_link", 141, 89), ("two_link", 537, 333)];
 
 fn pipeline(model: &str) -> Pipeline {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))

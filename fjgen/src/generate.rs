@@ -122,7 +122,8 @@ impl Pipeline {
     /// [`crate::sym::Graph::share_partial_sums`].
     pub fn emitted_control_outputs(&mut self) -> Vec<Id> {
         let outs = self.control_outputs();
-        let shared = self.graph.share_partial_sums(&outs);
+        let factored = self.graph.factor_constant_coefficients(&outs);
+        let shared = self.graph.share_partial_sums(&factored);
         self.graph.extract_common_pairs(&shared)
     }
 
@@ -132,7 +133,8 @@ impl Pipeline {
         let mut specs = self.specs(options);
         if options.share_partial_sums {
             for (spec, _) in &mut specs {
-                let shared = self.graph.share_partial_sums(&spec.outputs);
+                let factored = self.graph.factor_constant_coefficients(&spec.outputs);
+                let shared = self.graph.share_partial_sums(&factored);
                 spec.outputs = self.graph.extract_common_pairs(&shared);
             }
         }

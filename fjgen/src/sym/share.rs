@@ -339,3 +339,122 @@ impl Graph {
             .collect()
     }
 }
+
+impl Graph {
+    /// Factors constant coefficients out of sums: `c·a − c·b + c·d + e`
+    /// becomes `c·(a − b + d) + e` when at least two terms share `|c|`,
+    /// saving one multiplication per extra term. Values only re-associate.
+    /// Run before [`Graph::share_partial_sums`].
+    pub fn factor_constant_coefficients(&mut self, outputs: &[Id]) -> Vec<Id> {
+        use std::collections::BTreeMap;
+        let cone = self.cone(outputs);
+        // A term used elsewhere too stays as it is: factoring it would
+        // compute its product twice.
+        let mut uses: HashMap<Id, usize> = HashMap::new();
+        for &o in outputs {
+            *uses.entry(o).or_insert(0) += 2;
+        }
+        for &id in &cone {
+            self.for_each_operand(id, |o| *uses.entry(o).or_insert(0) += 1);
+        }
+        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        for &id in &cone {
+            let node = self.node(id).clone();
+            let r = match node {
+                Node::Const(_) | Node::Sym(_) => id,
+                Node::Add(ops) => {
+                    let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
+                    // |c| (by bits) → terms (sign, rest of the product)
+                    let mut groups: BTreeMap<u64, Vec<(bool, Vec<Id>)>> = BTreeMap::new();
+                    let mut others: Vec<Id> = Vec::new();
+                    for (&orig, &t) in ops.iter().zip(&mapped) {
+                        if uses.get(&orig).copied().unwrap_or(0) != 1 {
+                            others.push(t);
+                            continue;
+                        }
+                        match self.node(t) {
+                            Node::Mul(f) if f.len() >= 2 => match self.as_const(f[0]) {
+                                Some(c) if c.abs() != 1.0 && c.is_finite() && c != 0.0 => {
+                                    groups
+                                        .entry(c.abs().to_bits())
+                                        .or_default()
+                                        .push((c < 0.0, f[1..].to_vec()));
+                                }
+                                _ => others.push(t),
+                            },
+                            _ => others.push(t),
+                        }
+                    }
+                    let mut changed = false;
+                    for (bits, terms) in groups {
+                        let c = f64::from_bits(bits);
+                        if terms.len() < 2 {
+                            let (neg, rest) = &terms[0];
+                            let k = self.num(if *neg { -c } else { c });
+                            let mut f = vec![k];
+                            f.extend(rest);
+                            others.push(self.intern_raw(Node::Mul(f.into_boxed_slice())));
+                            continue;
+                        }
+                        changed = true;
+                        let m1 = self.num(-1.0);
+                        let inner: Vec<Id> = terms
+                            .into_iter()
+                            .map(|(neg, rest)| {
+                                let base = if rest.len() == 1 {
+                                    rest[0]
+                                } else {
+                                    self.intern_raw(Node::Mul(rest.into_boxed_slice()))
+                                };
+                                if neg {
+                                    self.intern_raw(Node::Mul(vec![m1, base].into_boxed_slice()))
+                                } else {
+                                    base
+                                }
+                            })
+                            .collect();
+                        let sum = self.intern_raw(Node::Add(inner.into_boxed_slice()));
+                        let k = self.num(c);
+                        others.push(self.intern_raw(Node::Mul(vec![k, sum].into_boxed_slice())));
+                    }
+                    if !changed && mapped == ops.to_vec() {
+                        id
+                    } else if !changed {
+                        self.intern_raw(Node::Add(mapped.into_boxed_slice()))
+                    } else if others.len() == 1 {
+                        others[0]
+                    } else {
+                        others.sort_unstable();
+                        self.intern_raw(Node::Add(others.into_boxed_slice()))
+                    }
+                }
+                Node::Mul(ops) => {
+                    let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
+                    if mapped == ops.to_vec() {
+                        id
+                    } else {
+                        self.intern_raw(Node::Mul(mapped.into_boxed_slice()))
+                    }
+                }
+                Node::Pow(b, e) => {
+                    let (nb, ne) = (new[&b], new[&e]);
+                    if (nb, ne) == (b, e) {
+                        id
+                    } else {
+                        self.intern_raw(Node::Pow(nb, ne))
+                    }
+                }
+                Node::Func(f, a) => {
+                    let na = new[&a];
+                    if na == a {
+                        id
+                    } else {
+                        self.intern_raw(Node::Func(f, na))
+                    }
+                }
+            };
+            new.insert(id, r);
+        }
+        outputs.iter().map(|o| new[o]).collect()
+    }
+}

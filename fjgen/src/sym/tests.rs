@@ -111,3 +111,21 @@ fn common_pairs_are_extracted_once() {
     let x: [f64; 4] = [1.5, -2.0, 0.25, 3.0];
     assert_eq!(g.eval(&outs, &x), g.eval(&shared, &x));
 }
+
+#[test]
+fn constant_coefficients_are_factored_out_of_sums() {
+    let mut g = Graph::new();
+    let [a, b, c, d] = ["a", "b", "c", "d"].map(|s| g.symbol(s));
+    let ta = g.scale(0.16, a);
+    let bc = g.mul(b, c);
+    let tb = g.scale(-0.16, bc);
+    let tc = g.scale(0.32, c);
+    let s = g.sum([ta, tb, tc, d]); // 0.16a − 0.16bc + 0.32c + d
+    assert_eq!(g.op_counts(&[s]).total(), 7);
+    let f = g.factor_constant_coefficients(&[s]);
+    // 0.16(a − bc) + 0.32c + d: one multiplication fewer
+    assert_eq!(g.op_counts(&f).total(), 6, "{}", g.display(f[0]));
+    let x: [f64; 4] = [1.5, -2.0, 0.25, 3.0];
+    let (u, v) = (g.eval(&[s], &x)[0], g.eval(&f, &x)[0]);
+    assert!((u - v).abs() <= 1e-15 * u.abs(), "{u} vs {v}");
+}
