@@ -85,6 +85,21 @@ impl Known {
 }
 
 impl Graph {
+    /// A power or function node with its operands replaced through `new`
+    /// (the node itself when nothing changed).
+    fn remap_unary(&mut self, id: Id, new: &HashMap<Id, Id>) -> Id {
+        let node = match self.node(id).clone() {
+            Node::Pow(b, e) => Node::Pow(new[&b], new[&e]),
+            Node::Func(f, a) => Node::Func(f, new[&a]),
+            other => other,
+        };
+        if &node == self.node(id) {
+            id
+        } else {
+            self.intern_raw(node)
+        }
+    }
+
     /// Rewrites the cone of `outputs` so that sums and products reuse the
     /// partial sums and products the cone already computes (see the module
     /// documentation). Returns the new outputs. Values are unchanged up to
@@ -133,22 +148,7 @@ impl Graph {
                     }
                     nid
                 }
-                Node::Pow(b, e) => {
-                    let (nb, ne) = (new[&b], new[&e]);
-                    if (nb, ne) == (b, e) {
-                        id
-                    } else {
-                        self.intern_raw(Node::Pow(nb, ne))
-                    }
-                }
-                Node::Func(f, a) => {
-                    let na = new[&a];
-                    if na == a {
-                        id
-                    } else {
-                        self.intern_raw(Node::Func(f, na))
-                    }
-                }
+                Node::Pow(..) | Node::Func(..) => self.remap_unary(id, &new),
             };
             new.insert(id, r);
         }
@@ -436,22 +436,7 @@ impl Graph {
                         self.intern_raw(Node::Mul(mapped.into_boxed_slice()))
                     }
                 }
-                Node::Pow(b, e) => {
-                    let (nb, ne) = (new[&b], new[&e]);
-                    if (nb, ne) == (b, e) {
-                        id
-                    } else {
-                        self.intern_raw(Node::Pow(nb, ne))
-                    }
-                }
-                Node::Func(f, a) => {
-                    let na = new[&a];
-                    if na == a {
-                        id
-                    } else {
-                        self.intern_raw(Node::Func(f, na))
-                    }
-                }
+                Node::Pow(..) | Node::Func(..) => self.remap_unary(id, &new),
             };
             new.insert(id, r);
         }
