@@ -119,6 +119,15 @@ impl Evaluator {
     }
 }
 
+/// Where D's k-th diagonal entry was written: the entry, or the k-th link
+/// of a chain.
+fn diagonal_span(model: &Model, k: usize) -> crate::model::FileSpan {
+    match &model.chain {
+        Some(c) => c.joints.get(k).map_or(c.span.clone(), |j| j.span.clone()),
+        None => model.inertia[k][k].span.clone(),
+    }
+}
+
 /// Runs every physical check of the arm of `model`; all failures are
 /// reported, each pointing at the entry of the file it is about.
 #[allow(clippy::needless_range_loop)] // matrix indices read best as indices
@@ -133,7 +142,7 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
         .collect();
 
     // D symmetric: proven by expansion, else compared at samples.
-    if model.inertia_form == InertiaForm::Full {
+    if model.inertia_form == InertiaForm::Full && model.chain.is_none() {
         for i in 0..n {
             for j in i + 1..n {
                 let (a, b) = (arm.inertia[i][j], arm.inertia[j][i]);
@@ -204,7 +213,7 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
                 };
                 errors.push(
                     model
-                        .error(model.inertia[k][k].span.clone(), "inertia matrix D(q) is not positive definite", label)
+                        .error(diagonal_span(model, k), "inertia matrix D(q) is not positive definite", label)
                         .with_note(format!(
                             "checked at {SAMPLES} configurations {where_}; the first failure is shown (Cholesky pivot {} is not positive)",
                             k + 1

@@ -80,12 +80,17 @@ pub fn lower_model(g: &mut Graph, model: &Model) -> Result<Arm, ModelErrors> {
             }
         }
     };
-    let inertia: Vec<Vec<Id>> = model
-        .inertia
-        .iter()
-        .map(|row| row.iter().map(|s| one(&mut lw, s)).collect())
-        .collect();
-    let gravity: Vec<Id> = model.gravity.iter().map(|s| one(&mut lw, s)).collect();
+    let (inertia, gravity) = match &model.chain {
+        Some(chain) => super::kinematic::chain_dynamics(lw.g, chain, &q),
+        None => (
+            model
+                .inertia
+                .iter()
+                .map(|row| row.iter().map(|s| one(&mut lw, s)).collect())
+                .collect(),
+            model.gravity.iter().map(|s| one(&mut lw, s)).collect(),
+        ),
+    };
     let given_c: Option<Vec<Vec<Id>>> = model.coriolis.as_ref().map(|c| {
         c.iter()
             .map(|row| row.iter().map(|s| one(&mut lw, s)).collect())

@@ -2,7 +2,9 @@
 //! joints' K, J, B; Christoffel symbols; physical checks.
 
 mod check;
+pub mod kinematic;
 mod lower;
+pub mod numeric;
 
 pub use check::{SAMPLES, check_arm, sample_configurations};
 pub use lower::{lower_model, param_name};

@@ -69,13 +69,79 @@ impl<'de> Deserialize<'de> for RawParameters {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, expecting = "a [dynamics] table")]
 pub struct RawDynamics {
-    pub inertia: RawMatrix,
-    pub gravity: RawVector,
+    #[serde(default)]
+    pub inertia: Option<RawMatrix>,
+    #[serde(default)]
+    pub gravity: Option<RawVector>,
+    /// A DH table instead of `inertia` and `gravity`.
+    #[serde(default)]
+    pub chain: Option<Spanned<RawChain>>,
+    /// A URDF file instead of `inertia` and `gravity`.
+    #[serde(default)]
+    pub urdf: Option<Spanned<RawUrdf>>,
     #[serde(default)]
     pub coriolis: Option<RawMatrix>,
     pub stiffness: RawVector,
     pub actuator_inertia: RawVector,
     pub actuator_damping: RawVector,
+}
+
+/// `[dynamics.chain]`: a serial chain of revolute joints as a DH table.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [dynamics.chain] table")]
+pub struct RawChain {
+    /// `"standard"` or `"modified"`.
+    pub convention: Spanned<String>,
+    /// Gravitational acceleration in the base frame, 3 entries (m/s²).
+    pub gravity: RawVector,
+    /// One per joint, base to tip.
+    pub links: Spanned<Vec<Spanned<RawLink>>>,
+}
+
+/// One row of the DH table with the link's inertial data.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a link table (a, alpha, d, theta, mass, com, inertia)")]
+pub struct RawLink {
+    pub a: Spanned<RawEntry>,
+    pub alpha: Spanned<RawEntry>,
+    pub d: Spanned<RawEntry>,
+    #[serde(default)]
+    pub theta: Option<Spanned<RawEntry>>,
+    pub mass: Spanned<RawEntry>,
+    /// Centre of mass in the link frame, 3 entries (m).
+    pub com: RawVector,
+    pub inertia: Spanned<RawInertiaTensor>,
+}
+
+/// An inertia tensor about the centre of mass, in the link frame (kg m²).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "an inertia table { xx, yy, zz, xy, xz, yz }")]
+pub struct RawInertiaTensor {
+    pub xx: Spanned<RawEntry>,
+    pub yy: Spanned<RawEntry>,
+    pub zz: Spanned<RawEntry>,
+    #[serde(default)]
+    pub xy: Option<Spanned<RawEntry>>,
+    #[serde(default)]
+    pub xz: Option<Spanned<RawEntry>>,
+    #[serde(default)]
+    pub yz: Option<Spanned<RawEntry>>,
+}
+
+/// `[dynamics.urdf]`: the rigid part from a URDF file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [dynamics.urdf] table")]
+pub struct RawUrdf {
+    /// Path of the URDF file, relative to the model file.
+    pub file: Spanned<String>,
+    /// The link the chain starts from (default: the URDF's root link).
+    #[serde(default)]
+    pub base: Option<Spanned<String>>,
+    /// The last link of the chain (default: the only leaf below `base`).
+    #[serde(default)]
+    pub tip: Option<Spanned<String>>,
+    /// Gravitational acceleration in the base link's frame, 3 entries (m/s²).
+    pub gravity: RawVector,
 }
 
 /// `[gains]`: the paper's design constants.

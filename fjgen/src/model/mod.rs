@@ -7,9 +7,11 @@
 //! form) live with the dynamics; they report through [`Model::error`] so
 //! their errors point into the same file.
 
+pub mod chain;
 pub mod diag;
 pub mod expr;
 pub mod file;
+mod kinematic;
 mod validate;
 
 use std::path::Path;
@@ -162,6 +164,10 @@ pub struct Model {
     pub inertia_form: InertiaForm,
     /// `g(q)`, n entries.
     pub gravity: Vec<SrcExpr>,
+    /// The kinematic chain D and g are derived from, if the file gives a
+    /// `[dynamics.chain]` or `[dynamics.urdf]` (then `inertia` and
+    /// `gravity` are empty).
+    pub chain: Option<chain::Chain>,
     /// `C(q, dq)`, n×n, if the file gives it.
     pub coriolis: Option<Vec<Vec<SrcExpr>>>,
     /// K diagonal, all > 0.

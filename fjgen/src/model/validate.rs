@@ -9,6 +9,7 @@ use toml::Spanned;
 use super::diag::{self, FileSpan, ModelError, SecondaryLabel};
 use super::expr::{self, Expr, ExprKind, Func};
 use super::file::{self, RawEntry, RawMatrix, RawModel, RawNumbers, RawReference, RawVector};
+use super::chain::Chain;
 use super::{
     ConstExpr, EvalError, Gains, InertiaForm, Limits, MAX_JOINTS, Model, ModelSpans, Reference,
     Scenario, SrcExpr, eval_f64,
@@ -112,7 +113,7 @@ fn to_identifier(s: &str) -> String {
 
 /// Which symbols an expression may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Scope {
+pub(super) enum Scope {
     /// Parameters, `pi`, `q1..qn`.
     Positions,
     /// Also `dq1..dqn` (only `coriolis`).
@@ -121,22 +122,22 @@ enum Scope {
     Constants,
 }
 
-struct Validator<'a> {
-    file: &'a str,
-    source: &'a Arc<str>,
-    errors: Vec<ModelError>,
+pub(super) struct Validator<'a> {
+    pub(super) file: &'a str,
+    pub(super) source: &'a Arc<str>,
+    pub(super) errors: Vec<ModelError>,
 }
 
 /// What the validator knows about the parameters.
-struct Params {
+pub(super) struct Params {
     /// Every declared name (also those with a bad value, to avoid cascades).
-    names: Vec<String>,
+    pub(super) names: Vec<String>,
     /// Finite values.
-    values: HashMap<String, f64>,
+    pub(super) values: HashMap<String, f64>,
 }
 
 impl Validator<'_> {
-    fn err(
+    pub(super) fn err(
         &mut self,
         span: FileSpan,
         message: impl Into<String>,
@@ -190,11 +191,21 @@ impl Validator<'_> {
         let params = self.parameters(raw.parameters.as_ref());
 
         // Dynamics.
+        let dynamics_span = raw.dynamics.span();
         let dy = raw.dynamics.into_inner();
-        let inertia_span = dy.inertia.span();
+        // Exactly one description of the rigid arm: D and g, a chain, or a URDF.
+        let chain = self.rigid_source(&dy, dynamics_span.clone(), &params, n);
+        let empty_matrix: RawMatrix = Spanned::new(dynamics_span.clone(), Vec::new());
+        let empty_vector: RawVector = Spanned::new(dynamics_span.clone(), Vec::new());
+        let raw_inertia = dy.inertia.as_ref().unwrap_or(&empty_matrix);
+        let raw_gravity = dy.gravity.as_ref().unwrap_or(&empty_vector);
+        let inertia_span = match &chain {
+            Some(Some(c)) => c.span.clone(),
+            _ => raw_inertia.span(),
+        };
         let inertia_rows =
-            self.matrix_entries(&dy.inertia, "inertia", Scope::Positions, &params, n_sym);
-        let gravity = self.vector_entries(&dy.gravity, "gravity", Scope::Positions, &params, n_sym);
+            self.matrix_entries(raw_inertia, "inertia", Scope::Positions, &params, n_sym);
+        let gravity = self.vector_entries(raw_gravity, "gravity", Scope::Positions, &params, n_sym);
         let coriolis = dy
             .coriolis
             .as_ref()
@@ -223,14 +234,21 @@ impl Validator<'_> {
         let mut coriolis_full = None;
         let mut gravity_ok = None;
         let (mut k_ok, mut j_ok, mut b_ok) = (None, None, None);
+        let is_chain = matches!(chain, Some(Some(_)));
         if let Some(n) = n {
-            inertia = self.inertia_shape(&dy.inertia, inertia_rows, n);
+            if is_chain || chain.is_none() {
+                // a chain (or a broken one, already reported): no D, g given
+                inertia = Some((Vec::new(), InertiaForm::Full));
+                gravity_ok = Some(Vec::new());
+            } else {
+                inertia = self.inertia_shape(raw_inertia, inertia_rows, n);
+                gravity_ok = self.vector_len(raw_gravity, gravity, n, "gravity");
+            }
             if let Some(c) = dy.coriolis.as_ref().zip(coriolis) {
                 coriolis_full = self.full_shape(c.0, c.1, n, "coriolis").map(Some);
             } else {
                 coriolis_full = Some(None);
             }
-            gravity_ok = self.vector_len(&dy.gravity, gravity, n, "gravity");
             k_ok = self.vector_len(&dy.stiffness, stiffness, n, "stiffness");
             j_ok = self.vector_len(&dy.actuator_inertia, act_inertia, n, "actuator_inertia");
             b_ok = self.vector_len(&dy.actuator_damping, act_damping, n, "actuator_damping");
@@ -253,7 +271,10 @@ impl Validator<'_> {
                 .map(|p| p.get_ref().0.iter().map(|(k, _)| k.span()).collect())
                 .unwrap_or_default(),
             inertia: inertia_span,
-            gravity: dy.gravity.span(),
+            gravity: match &chain {
+                Some(Some(c)) => c.span.clone(),
+                _ => raw_gravity.span(),
+            },
             coriolis: dy.coriolis.as_ref().map(Spanned::span),
             stiffness: dy.stiffness.span(),
             actuator_inertia: dy.actuator_inertia.span(),
@@ -278,6 +299,10 @@ impl Validator<'_> {
             inertia,
             inertia_form,
             gravity: gravity_ok?,
+            chain: match chain {
+                None => return None,
+                Some(c) => c,
+            },
             coriolis: coriolis_full?,
             stiffness: k_ok?,
             actuator_inertia: j_ok?,
@@ -289,6 +314,79 @@ impl Validator<'_> {
             file: self.file.to_owned(),
             source: self.source.clone(),
         })
+    }
+
+    /// Which description of the rigid arm the file gives. `None`: a problem
+    /// (reported); `Some(None)`: explicit `inertia` and `gravity`;
+    /// `Some(Some(chain))`: a DH chain or a URDF.
+    fn rigid_source(
+        &mut self,
+        dy: &file::RawDynamics,
+        dynamics_span: FileSpan,
+        params: &Params,
+        n: Option<usize>,
+    ) -> Option<Option<Chain>> {
+        let explicit: Vec<(&str, FileSpan)> = [
+            ("inertia", dy.inertia.as_ref().map(Spanned::span)),
+            ("gravity", dy.gravity.as_ref().map(Spanned::span)),
+            ("coriolis", dy.coriolis.as_ref().map(Spanned::span)),
+        ]
+        .into_iter()
+        .filter_map(|(k, s)| s.map(|s| (k, s)))
+        .collect();
+        let derived: Vec<(&str, FileSpan)> = [
+            ("chain", dy.chain.as_ref().map(Spanned::span)),
+            ("urdf", dy.urdf.as_ref().map(Spanned::span)),
+        ]
+        .into_iter()
+        .filter_map(|(k, s)| s.map(|s| (k, s)))
+        .collect();
+        const HELP: &str = "give either `inertia` and `gravity` (and optionally `coriolis`), or a [dynamics.chain] table, or a [dynamics.urdf] table";
+        if derived.len() > 1 {
+            self.err(
+                derived[1].1.clone(),
+                "[dynamics] has both a `chain` and a `urdf` description of the arm",
+                "second description",
+            )
+            .with_help_mut(HELP.to_owned());
+            return None;
+        }
+        if let Some((which, span)) = derived.first() {
+            if let Some((key, at)) = explicit.first() {
+                self.err(
+                    at.clone(),
+                    format!("`{key}` cannot be given together with [dynamics.{which}]"),
+                    format!("D, g and C are derived from the {which}"),
+                )
+                .with_help_mut(HELP.to_owned())
+                .secondary
+                .push(SecondaryLabel {
+                    span: span.clone(),
+                    message: format!("the {which} is here"),
+                });
+                return None;
+            }
+            let chain = if let Some(c) = &dy.chain {
+                self.chain(c, params, n)
+            } else if let Some(u) = &dy.urdf {
+                self.urdf(u, params, n)
+            } else {
+                None
+            };
+            return chain.map(Some);
+        }
+        for key in ["inertia", "gravity"] {
+            if !explicit.iter().any(|(k, _)| *k == key) {
+                self.err(
+                    dynamics_span.clone(),
+                    format!("missing field `{key}` in [dynamics]"),
+                    "in this table",
+                )
+                .with_help_mut(HELP.to_owned());
+                return None;
+            }
+        }
+        Some(None)
     }
 
     fn parameters(&mut self, raw: Option<&Spanned<file::RawParameters>>) -> Params {
@@ -358,7 +456,7 @@ impl Validator<'_> {
     }
 
     /// Parses and checks one entry; `None` if it has errors (reported).
-    fn entry(
+    pub(super) fn entry(
         &mut self,
         raw: &Spanned<RawEntry>,
         field: &str,
@@ -589,7 +687,7 @@ impl Validator<'_> {
     /// The value of a constant expression. An unknown name (or a parameter
     /// with a bad value) has been reported already; anything else is
     /// reported here.
-    fn eval_const(&mut self, src: &SrcExpr, lookup: &impl Fn(&str) -> Option<f64>) -> Option<f64> {
+    pub(super) fn eval_const(&mut self, src: &SrcExpr, lookup: &impl Fn(&str) -> Option<f64>) -> Option<f64> {
         match eval_f64(&src.expr, lookup) {
             Ok(v) => Some(v),
             Err(EvalError::UnknownSymbol { .. }) => None,
@@ -645,7 +743,7 @@ impl Validator<'_> {
         out
     }
 
-    fn vector_len<T>(
+    pub(super) fn vector_len<T>(
         &mut self,
         raw: &Spanned<Vec<impl Sized>>,
         entries: Vec<Option<T>>,

@@ -1,0 +1,263 @@
+//! A serial chain of revolute joints with the links' inertial data: what a
+//! model file gives instead of D(q) and g(q) when it has a `[dynamics.chain]`
+//! (Denavit–Hartenberg table) or a `[dynamics.urdf]` section.
+//!
+//! Every source is brought to one form: body `i`'s frame is
+//! `T_i = T_{i−1} · pre_i · Rot(axis_i, q_i) · post_i` with `T_0` the base
+//! frame. Standard DH (frame i at the distal end of link i) is
+//! `pre = I, axis = z, post = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)`; modified DH
+//! (Craig: frame i at joint i) is `pre = Rx(α_{i−1}) Tx(a_{i−1}) Rz(θ_i) Tz(d_i),
+//! axis = z, post = I`; URDF is `pre = <origin>, axis = <axis>, post = I`.
+//! Each body's mass, centre of mass and inertia tensor (about the centre of
+//! mass) are expressed in its own frame `T_i`.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use super::diag::FileSpan;
+
+/// A rigid transform: rotation then translation (`x ↦ R x + p`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    pub rotation: Matrix3<f64>,
+    pub translation: Vector3<f64>,
+}
+
+impl Frame {
+    /// The identity transform.
+    pub fn identity() -> Self {
+        Frame {
+            rotation: Matrix3::identity(),
+            translation: Vector3::zeros(),
+        }
+    }
+
+    /// A pure rotation about x.
+    pub fn rot_x(angle: f64) -> Self {
+        Frame {
+            rotation: *Rotation3::from_axis_angle(&Vector3::x_axis(), angle).matrix(),
+            translation: Vector3::zeros(),
+        }
+    }
+
+    /// A pure rotation about z.
+    pub fn rot_z(angle: f64) -> Self {
+        Frame {
+            rotation: *Rotation3::from_axis_angle(&Vector3::z_axis(), angle).matrix(),
+            translation: Vector3::zeros(),
+        }
+    }
+
+    /// A pure translation.
+    pub fn translate(x: f64, y: f64, z: f64) -> Self {
+        Frame {
+            rotation: Matrix3::identity(),
+            translation: Vector3::new(x, y, z),
+        }
+    }
+
+    /// URDF's `<origin xyz rpy>`: `Rz(yaw) Ry(pitch) Rx(roll)`, then the offset.
+    pub fn from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Self {
+        Frame {
+            rotation: *Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).matrix(),
+            translation: Vector3::from(xyz),
+        }
+    }
+
+    /// `self · other`.
+    pub fn then(&self, other: &Frame) -> Frame {
+        Frame {
+            rotation: self.rotation * other.rotation,
+            translation: self.translation + self.rotation * other.translation,
+        }
+    }
+
+    /// True if this is the identity up to rounding.
+    pub fn is_identity(&self) -> bool {
+        (self.rotation - Matrix3::identity()).abs().max() < 1e-15
+            && self.translation.abs().max() < 1e-15
+    }
+}
+
+/// Mass, centre of mass and rotational inertia of one rigid body, in the
+/// body's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inertial {
+    /// kg, > 0.
+    pub mass: f64,
+    /// Centre of mass (m) in the body frame.
+    pub com: Vector3<f64>,
+    /// Inertia tensor (kg m²) about the centre of mass, axes of the body frame.
+    pub inertia: Matrix3<f64>,
+}
+
+impl Inertial {
+    /// The inertial data of `self` and `other` as one rigid body, both in the
+    /// same frame (a URDF fixed joint merges the child into its parent).
+    pub fn merged(&self, other: &Inertial) -> Inertial {
+        let mass = self.mass + other.mass;
+        let com = (self.com * self.mass + other.com * other.mass) / mass;
+        // Parallel-axis theorem: I about c of a body of mass m centred at r.
+        let shift = |m: f64, r: Vector3<f64>| -> Matrix3<f64> {
+            (Matrix3::identity() * r.dot(&r) - r * r.transpose()) * m
+        };
+        let inertia = self.inertia
+            + shift(self.mass, self.com - com)
+            + other.inertia
+            + shift(other.mass, other.com - com);
+        Inertial { mass, com, inertia }
+    }
+
+    /// The same body seen from a frame `f` (body frame = `f` · this frame).
+    pub fn transformed(&self, f: &Frame) -> Inertial {
+        Inertial {
+            mass: self.mass,
+            com: f.rotation * self.com + f.translation,
+            inertia: f.rotation * self.inertia * f.rotation.transpose(),
+        }
+    }
+}
+
+/// One revolute joint and the body it moves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainJoint {
+    /// For messages: `link 3` or the URDF joint's name.
+    pub name: String,
+    /// Fixed transform from the previous body frame to the joint.
+    pub pre: Frame,
+    /// Unit rotation axis in the joint frame.
+    pub axis: Vector3<f64>,
+    /// Fixed transform from the rotated joint frame to the body frame.
+    pub post: Frame,
+    /// The body's inertial data in its frame.
+    pub body: Inertial,
+    /// Where the link was written (the model file's link entry, or the
+    /// model file's `[dynamics.urdf]` table for a URDF).
+    pub span: FileSpan,
+}
+
+/// Which convention a DH table is written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Convention {
+    /// Standard (distal) DH: `Rz(θ) Tz(d) Tx(a) Rx(α)`.
+    Standard,
+    /// Modified (proximal, Craig) DH: `Rx(α) Tx(a) Rz(θ) Tz(d)`.
+    Modified,
+}
+
+/// Where a chain came from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ChainSource {
+    /// A DH table in the model file.
+    Dh(Convention),
+    /// A URDF file (path as written, resolved against the model file).
+    Urdf { path: String },
+}
+
+/// A serial chain of revolute joints, base to tip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    pub joints: Vec<ChainJoint>,
+    /// Gravitational acceleration in the base frame (m/s²), e.g. (0, 0, −9.81).
+    pub gravity: Vector3<f64>,
+    pub source: ChainSource,
+    /// The `[dynamics.chain]` or `[dynamics.urdf]` table in the model file.
+    pub span: FileSpan,
+}
+
+/// One row of a DH table, with the link's inertial data in the link frame
+/// of the same convention.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DhRow {
+    pub a: f64,
+    pub alpha: f64,
+    pub d: f64,
+    /// Joint angle offset: the DH θ is `q + theta`.
+    pub theta: f64,
+}
+
+impl DhRow {
+    /// `(pre, post)` of this row for `convention`.
+    pub fn frames(&self, convention: Convention) -> (Frame, Frame) {
+        match convention {
+            Convention::Standard => (
+                Frame::identity(),
+                Frame::rot_z(self.theta)
+                    .then(&Frame::translate(0.0, 0.0, self.d))
+                    .then(&Frame::translate(self.a, 0.0, 0.0))
+                    .then(&Frame::rot_x(self.alpha)),
+            ),
+            Convention::Modified => (
+                Frame::rot_x(self.alpha)
+                    .then(&Frame::translate(self.a, 0.0, 0.0))
+                    .then(&Frame::rot_z(self.theta))
+                    .then(&Frame::translate(0.0, 0.0, self.d)),
+                Frame::identity(),
+            ),
+        }
+    }
+}
+
+/// Why an inertia tensor is not physical, if it is not: symmetric by
+/// construction; it must be positive definite and satisfy the triangle
+/// inequalities of its principal moments.
+pub fn inertia_problem(i: &Matrix3<f64>) -> Option<String> {
+    let eig = i.symmetric_eigenvalues();
+    let mut e: Vec<f64> = eig.iter().copied().collect();
+    e.sort_by(f64::total_cmp);
+    let scale = e[2].abs().max(1e-300);
+    if !e.iter().all(|x| x.is_finite()) {
+        return Some("its entries are not finite".to_owned());
+    }
+    if e[0] <= 1e-12 * scale {
+        return Some(format!(
+            "it is not positive definite (principal moments {:.6e}, {:.6e}, {:.6e})",
+            e[0], e[1], e[2]
+        ));
+    }
+    if e[0] + e[1] < e[2] * (1.0 - 1e-9) {
+        return Some(format!(
+            "its principal moments {:.6e}, {:.6e}, {:.6e} violate the triangle inequality (the two smaller must add up to at least the largest)",
+            e[0], e[1], e[2]
+        ));
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dh_conventions_agree_on_a_planar_arm() {
+        // A planar 2-link arm: standard DH a = l, modified DH shifts a by one row.
+        let std = [
+            DhRow { a: 1.0, alpha: 0.0, d: 0.0, theta: 0.0 },
+            DhRow { a: 0.5, alpha: 0.0, d: 0.0, theta: 0.0 },
+        ];
+        let (p0, q0) = std[0].frames(Convention::Standard);
+        assert!(p0.is_identity());
+        assert!((q0.translation - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-15);
+        let m = DhRow { a: 1.0, alpha: 0.0, d: 0.0, theta: 0.0 };
+        let (p, q) = m.frames(Convention::Modified);
+        assert!(q.is_identity());
+        assert!((p.translation - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn merging_two_point_masses() {
+        let a = Inertial { mass: 1.0, com: Vector3::new(1.0, 0.0, 0.0), inertia: Matrix3::zeros() };
+        let b = Inertial { mass: 1.0, com: Vector3::new(-1.0, 0.0, 0.0), inertia: Matrix3::zeros() };
+        let m = a.merged(&b);
+        assert_eq!(m.mass, 2.0);
+        assert!(m.com.norm() < 1e-15);
+        // two unit masses at ±1 on x: Iyy = Izz = 2, Ixx = 0
+        assert!((m.inertia - Matrix3::from_diagonal(&Vector3::new(0.0, 2.0, 2.0))).norm() < 1e-15);
+    }
+
+    #[test]
+    fn inertia_checks() {
+        assert!(inertia_problem(&Matrix3::identity()).is_none());
+        assert!(inertia_problem(&Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 3.0))).is_some());
+        assert!(inertia_problem(&Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0))).is_some());
+    }
+}
