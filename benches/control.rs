@@ -22,11 +22,9 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
 
-use common::{BenchModel, bench_model, check_agreement, control_by_hand, explicit, points};
+use common::{check_agreement, control_by_hand, explicit, points};
 use criterion::Criterion;
-use fjctrl::LawInputs;
-
-fjctrl::for_each_model!(bench_model);
+use fjctrl::{ArmModel, LawInputs};
 
 const VARIANTS: [&str; 4] = ["fast", "explicit", "numdual", "generate"];
 
@@ -51,21 +49,26 @@ fn law_bench<const N: usize>(
     g.finish();
 }
 
-fn bench_arm<M: BenchModel<N>, const N: usize>(c: &mut Criterion) {
-    let gains = M::GAINS;
+fn bench_arm<M: ArmModel<N>, const N: usize>(c: &mut Criterion) {
+    let gains = M::DEFAULT_GAINS;
     let pts = points::<N>(0xBE7C);
     let (e, h) = check_agreement::<M, N>(&pts, &gains);
     println!(
-        "{}: {} points, worst relative difference vs m::control: explicit {e:.1e}, numdual {h:.1e} (limit 1e-9)",
+        "{}: {} points, worst relative difference vs m::control: explicit {}, numdual {h:.1e} (limit 1e-9)",
         M::NAME,
-        pts.len()
+        pts.len(),
+        e.map_or("— (no explicit partials)".to_string(), |e| format!(
+            "{e:.1e}"
+        ))
     );
     law_bench(c, "fast", M::NAME, &pts, |x| {
         M::control(x, black_box(&gains))
     });
-    law_bench(c, "explicit", M::NAME, &pts, |x| {
-        explicit::<M, N>(x, black_box(&gains))
-    });
+    if M::EXPLICIT_PARTIALS {
+        law_bench(c, "explicit", M::NAME, &pts, |x| {
+            explicit::<M, N>(x, black_box(&gains)).expect("the model emits its partials")
+        });
+    }
     law_bench(c, "numdual", M::NAME, &pts, |x| {
         control_by_hand::<M, N>(x, black_box(&gains))
     });
@@ -156,7 +159,7 @@ fn main() {
         .configure_from_args();
     macro_rules! run {
         ($m:ident) => {
-            bench_arm::<$m::Model, { $m::N }>(&mut c);
+            bench_arm::<fjctrl::models::$m::Model, { fjctrl::models::$m::N }>(&mut c);
         };
     }
     fjctrl::for_each_model!(run);

@@ -47,11 +47,19 @@ fn check_shape(file: &str, rendered: &str) {
         rendered.starts_with("error:"),
         "{file}: report does not start with `error:`:\n{rendered}"
     );
-    let needle = format!("{file}:");
-    let located = rendered
-        .match_indices(&needle)
-        .any(|(at, _)| starts_with_line_col(&rendered[at + needle.len()..]));
-    assert!(located, "{file}: no `{file}:line:col` in:\n{rendered}");
+    // A URDF's errors point into the URDF (and name the model file's table).
+    let urdf = file.replace(".toml", ".urdf");
+    let located = [format!("{file}:"), format!("{urdf}:")]
+        .iter()
+        .any(|needle| {
+            rendered
+                .match_indices(needle.as_str())
+                .any(|(at, _)| starts_with_line_col(&rendered[at + needle.len()..]))
+        });
+    assert!(
+        located,
+        "{file}: no `{file}:line:col` (or `{urdf}:line:col`) in:\n{rendered}"
+    );
     let caret = rendered.lines().any(|l| l.contains('│') && l.contains('^'));
     assert!(caret, "{file}: no source line with a caret in:\n{rendered}");
 }

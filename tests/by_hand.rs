@@ -8,21 +8,21 @@
 #[path = "../benches/common/mod.rs"]
 mod common;
 
-use common::{BenchModel, bench_model, check_agreement, points};
-
-fjctrl::for_each_model!(bench_model);
+use common::{check_agreement, points};
+use fjctrl::ArmModel;
 
 macro_rules! agreement_test {
     ($m:ident) => {
         #[test]
         fn $m() {
-            type M = $m::Model;
-            let pts = points::<{ $m::N }>(0xBE7C);
+            use fjctrl::models::$m as m;
+            type M = m::Model;
+            let pts = points::<{ m::N }>(0xBE7C);
             let (e, h) =
-                check_agreement::<M, { $m::N }>(&pts, &<M as BenchModel<{ $m::N }>>::GAINS);
+                check_agreement::<M, { m::N }>(&pts, &<M as ArmModel<{ m::N }>>::DEFAULT_GAINS);
             eprintln!(
-                "{}: worst relative difference vs m::control: explicit {e:e}, by hand {h:e}",
-                <M as BenchModel<{ $m::N }>>::NAME
+                "{}: worst relative difference vs m::control: explicit {e:?}, by hand {h:e}",
+                m::NAME
             );
         }
     };

@@ -1,16 +1,21 @@
-//! Checks of every generated model module (`fjctrl::models::*`):
+//! Checks of every generated model module (`fjctrl::models::*`), through
+//! its `Model: fjctrl::ArmModel`:
 //!
 //! 1. each emitted explicit partial of α1 and α2 equals the num-dual
 //!    derivative of the emitted (generic) α1 or α2 — two independent
-//!    derivative paths — at 128 seeded random points, to 1e-9 relative;
-//! 2. the fast control path equals u, ṗ1, ṗ2 computed from the explicit
-//!    partials by the contract's formulas (control-law.md), and so do the
-//!    emitted ρ1, α2, v, ρ2;
-//! 3. α1 equals eq (9) evaluated from the emitted D, C, g.
+//!    derivative paths — at 128 seeded random points, to 1e-9 relative
+//!    (models that emit them; see `[options] explicit_partials`);
+//! 2. the fast control path equals u, ṗ1, ṗ2 computed from the partials by
+//!    the contract's formulas (control-law.md), and so do the emitted ρ1,
+//!    α2, v, ρ2 — with the emitted partials, or, for a model that does not
+//!    emit them, num-dual's derivatives of the emitted α1, α2;
+//! 3. α1 equals eq (9) evaluated from the emitted D, C, g (for a chain
+//!    model with the recursive formulation this compares the Newton–Euler
+//!    α1 with the Lagrangian D, C, g).
 
 #![allow(clippy::needless_range_loop)] // matrix indices read best as indices
 
-use fjctrl::{ControlOutput, Gains, LawInputs};
+use fjctrl::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel, Gains, LawInputs};
 use num_dual::Dual64;
 
 const POINTS: usize = 128;
@@ -37,31 +42,53 @@ fn close(a: f64, b: f64, scale: f64) -> bool {
 }
 
 type Vf<T, const N: usize> = fn(&LawInputs<T, N>, &Gains<T>) -> [T; N];
-type Mf<const N: usize> = fn(&LawInputs<f64, N>, &Gains<f64>) -> [[f64; N]; N];
 
-/// The emitted functions of one model.
-struct Module<const N: usize> {
-    name: &'static str,
-    alpha1_dual: Vf<Dual64, N>,
-    alpha2_dual: Vf<Dual64, N>,
-    alpha1: Vf<f64, N>,
-    alpha2: Vf<f64, N>,
-    rho1: Vf<f64, N>,
-    rho2: Vf<f64, N>,
-    v: Vf<f64, N>,
-    control: fn(&LawInputs<f64, N>, &Gains<f64>) -> ControlOutput<f64, N>,
-    inertia: fn(&[f64; N]) -> [[f64; N]; N],
-    coriolis: fn(&[f64; N], &[f64; N]) -> [[f64; N]; N],
-    gravity: fn(&[f64; N]) -> [f64; N],
-    /// (argument, ∂α1/∂argument)
-    partials1: [(&'static str, Mf<N>); 5],
-    /// (argument, ∂α2/∂argument)
-    partials2: [(&'static str, Mf<N>); 7],
-    gains: Gains<f64>,
-    k: [f64; N],
-    j: [f64; N],
-    b: [f64; N],
-    limits: Option<[(f64, f64); N]>,
+/// ∂f/∂arg by num-dual: one forward pass per column.
+fn dual_jacobian<const N: usize>(
+    f: Vf<Dual64, N>,
+    x: &LawInputs<f64, N>,
+    gains: &Gains<f64>,
+    arg: &str,
+) -> [[f64; N]; N] {
+    let gd = gains.cast::<Dual64>();
+    let mut out = [[0.0; N]; N];
+    for j in 0..N {
+        let mut xd = to_dual(x);
+        arg_mut(&mut xd, arg)[j] = Dual64::new(arg_mut(&mut x.clone(), arg)[j], 1.0);
+        let col = f(&xd, &gd);
+        for i in 0..N {
+            out[i][j] = col[i].eps;
+        }
+    }
+    out
+}
+
+/// (argument, ∂α1/∂argument): emitted if the model has them, else num-dual.
+fn partials1<M: ArmModel<N>, const N: usize>(
+    x: &LawInputs<f64, N>,
+    g: &Gains<f64>,
+) -> Vec<(&'static str, [[f64; N]; N])> {
+    match M::alpha1_partials(x, g) {
+        Some(p) => ALPHA1_PARTIAL_ARGS.into_iter().zip(p).collect(),
+        None => ALPHA1_PARTIAL_ARGS
+            .into_iter()
+            .map(|a| (a, dual_jacobian(M::alpha1::<Dual64>, x, g, a)))
+            .collect(),
+    }
+}
+
+/// (argument, ∂α2/∂argument): emitted if the model has them, else num-dual.
+fn partials2<M: ArmModel<N>, const N: usize>(
+    x: &LawInputs<f64, N>,
+    g: &Gains<f64>,
+) -> Vec<(&'static str, [[f64; N]; N])> {
+    match M::alpha2_partials(x, g) {
+        Some(p) => ALPHA2_PARTIAL_ARGS.into_iter().zip(p).collect(),
+        None => ALPHA2_PARTIAL_ARGS
+            .into_iter()
+            .map(|a| (a, dual_jacobian(M::alpha2::<Dual64>, x, g, a)))
+            .collect(),
+    }
 }
 
 fn arg_mut<'a, T, const N: usize>(x: &'a mut LawInputs<T, N>, name: &str) -> &'a mut [T; N] {
@@ -98,9 +125,9 @@ fn mat_vec<const N: usize>(m: &[[f64; N]; N], v: &[f64; N]) -> [f64; N] {
     std::array::from_fn(|i| (0..N).map(|j| m[i][j] * v[j]).sum())
 }
 
-fn points<const N: usize>(m: &Module<N>, seed: u64) -> Vec<(LawInputs<f64, N>, Gains<f64>)> {
+fn points<M: ArmModel<N>, const N: usize>(seed: u64) -> Vec<(LawInputs<f64, N>, Gains<f64>)> {
     let mut rng = Rng(seed);
-    let (lo, hi): (Vec<f64>, Vec<f64>) = match m.limits {
+    let (lo, hi): (Vec<f64>, Vec<f64>) = match M::LIMITS {
         Some(l) => l.iter().copied().unzip(),
         None => (vec![-3.0; N], vec![3.0; N]),
     };
@@ -119,7 +146,7 @@ fn points<const N: usize>(m: &Module<N>, seed: u64) -> Vec<(LawInputs<f64, N>, G
                 q1d_d4: rng.vec(-1.0, 1.0),
             };
             // Every other point with gains scaled at random: gains are run-time inputs.
-            let g = m.gains;
+            let g = M::DEFAULT_GAINS;
             let gains = if k % 2 == 0 {
                 g
             } else {
@@ -138,54 +165,56 @@ fn points<const N: usize>(m: &Module<N>, seed: u64) -> Vec<(LawInputs<f64, N>, G
         .collect()
 }
 
-fn check_partials<const N: usize>(m: &Module<N>) {
+fn check_partials<M: ArmModel<N>, const N: usize>() {
+    assert!(M::EXPLICIT_PARTIALS);
     let mut worst = 0.0f64;
-    for (x, gains) in points(m, 0xA1FA) {
-        let gd = gains.cast::<Dual64>();
-        for (alpha, f, partials) in [
-            (1, m.alpha1_dual, &m.partials1[..]),
-            (2, m.alpha2_dual, &m.partials2[..]),
-        ] {
-            for &(arg, partial) in partials {
-                let emitted = partial(&x, &gains);
+    for (x, gains) in points::<M, N>(0xA1FA) {
+        let e1 = M::alpha1_partials(&x, &gains).expect("emitted");
+        let e2 = M::alpha2_partials(&x, &gains).expect("emitted");
+        let emitted1 = ALPHA1_PARTIAL_ARGS
+            .iter()
+            .zip(e1)
+            .map(|(a, m)| (1, M::alpha1::<Dual64> as Vf<Dual64, N>, *a, m));
+        let emitted2 = ALPHA2_PARTIAL_ARGS
+            .iter()
+            .zip(e2)
+            .map(|(a, m)| (2, M::alpha2::<Dual64> as Vf<Dual64, N>, *a, m));
+        for (alpha, f, arg, emitted) in emitted1.chain(emitted2) {
+            let dual = dual_jacobian(f, &x, &gains, arg);
+            for i in 0..N {
                 for j in 0..N {
-                    let mut xd = to_dual(&x);
-                    arg_mut(&mut xd, arg)[j] = Dual64::new(arg_mut(&mut x.clone(), arg)[j], 1.0);
-                    let col = f(&xd, &gd);
-                    for i in 0..N {
-                        let (a, b) = (emitted[i][j], col[i].eps);
-                        let scale = 1.0;
-                        worst = worst.max((a - b).abs() / a.abs().max(b.abs()).max(scale));
-                        assert!(
-                            close(a, b, scale),
-                            "{}: dalpha{alpha}_d{arg}[{i}][{j}] = {a:e}, num-dual gives {b:e} at {x:?}, {gains:?}",
-                            m.name
-                        );
-                    }
+                    let (a, b) = (emitted[i][j], dual[i][j]);
+                    let scale = 1.0;
+                    worst = worst.max((a - b).abs() / a.abs().max(b.abs()).max(scale));
+                    assert!(
+                        close(a, b, scale),
+                        "{}: dalpha{alpha}_d{arg}[{i}][{j}] = {a:e}, num-dual gives {b:e} at {x:?}, {gains:?}",
+                        M::NAME
+                    );
                 }
             }
         }
     }
     eprintln!(
         "{}: worst relative difference of partials vs num-dual: {worst:e}",
-        m.name
+        M::NAME
     );
 }
 
 /// The contract's formulas from the explicit partials.
-fn check_fast_path<const N: usize>(m: &Module<N>) {
+fn check_fast_path<M: ArmModel<N>, const N: usize>() {
     let mut worst = 0.0f64;
-    for (x, g) in points(m, 0xFA57) {
-        let p = |name: &str, list: &[(&str, Mf<N>)]| -> [[f64; N]; N] {
-            let f = list
-                .iter()
+    for (x, g) in points::<M, N>(0xFA57) {
+        let list1 = partials1::<M, N>(&x, &g);
+        let list2 = partials2::<M, N>(&x, &g);
+        let p = |name: &str, list: &[(&str, [[f64; N]; N])]| -> [[f64; N]; N] {
+            list.iter()
                 .find(|(a, _)| *a == name)
-                .map(|(_, f)| *f)
-                .expect("partial");
-            f(&x, &g)
+                .map(|(_, m)| *m)
+                .expect("partial")
         };
-        let a1 = (m.alpha1)(&x, &g);
-        let a2 = (m.alpha2)(&x, &g);
+        let a1 = M::alpha1(&x, &g);
+        let a2 = M::alpha2(&x, &g);
         let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
         let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
         let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
@@ -194,46 +223,49 @@ fn check_fast_path<const N: usize>(m: &Module<N>) {
         let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i]);
         // ρ1 (after eq 19)
         let terms1 = [
-            mat_vec(&p("q1", &m.partials1), &v1),
-            mat_vec(&p("q1d", &m.partials1), &x.q1d_dot),
-            mat_vec(&p("q1d_dot", &m.partials1), &x.q1d_ddot),
-            mat_vec(&p("q1d_ddot", &m.partials1), &x.q1d_d3),
-            mat_vec(&p("p1", &m.partials1), &p1_dot),
+            mat_vec(&p("q1", &list1), &v1),
+            mat_vec(&p("q1d", &list1), &x.q1d_dot),
+            mat_vec(&p("q1d_dot", &list1), &x.q1d_ddot),
+            mat_vec(&p("q1d_ddot", &list1), &x.q1d_d3),
+            mat_vec(&p("p1", &list1), &p1_dot),
         ];
         let rho1: [f64; N] = std::array::from_fn(|i| terms1.iter().map(|t| t[i]).sum());
-        let da1_r1 = mat_vec(&p("q1", &m.partials1), &r1_hat);
+        let da1_r1 = mat_vec(&p("q1", &list1), &r1_hat);
         // α2 (eq 21)
         let alpha2: [f64; N] =
             std::array::from_fn(|i| -r1_hat[i] - g.k1 * z1[i] + da1_r1[i] + rho1[i]);
         let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2 * x.x1[i]);
         let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i]);
-        let da2_dx1 = p("x1", &m.partials2);
+        let da2_dx1 = p("x1", &list2);
         let da2_z2 = mat_vec(&da2_dx1, &z2);
         let v: [f64; N] = std::array::from_fn(|i| z1[i] - da2_z2[i] + g.l2 * z2[i]);
         let terms2 = [
-            mat_vec(&p("q1", &m.partials2), &v1),
-            mat_vec(&p("q1d", &m.partials2), &x.q1d_dot),
-            mat_vec(&p("q1d_dot", &m.partials2), &x.q1d_ddot),
-            mat_vec(&p("q1d_ddot", &m.partials2), &x.q1d_d3),
-            mat_vec(&p("q1d_d3", &m.partials2), &x.q1d_d4),
-            mat_vec(&p("p1", &m.partials2), &p1_dot),
+            mat_vec(&p("q1", &list2), &v1),
+            mat_vec(&p("q1d", &list2), &x.q1d_dot),
+            mat_vec(&p("q1d_dot", &list2), &x.q1d_ddot),
+            mat_vec(&p("q1d_ddot", &list2), &x.q1d_d3),
+            mat_vec(&p("q1d_d3", &list2), &x.q1d_d4),
+            mat_vec(&p("p1", &list2), &p1_dot),
         ];
         let rho2: [f64; N] = std::array::from_fn(|i| {
-            (m.k[i] * (x.x1[i] - x.q1[i]) + m.b[i] * x2_hat[i]) / m.j[i] - v[i]
+            (M::STIFFNESS[i] * (x.x1[i] - x.q1[i]) + M::ACTUATOR_DAMPING[i] * x2_hat[i])
+                / M::ACTUATOR_INERTIA[i]
+                - v[i]
                 + terms2.iter().map(|t| t[i]).sum::<f64>()
         });
-        let da2_r1 = mat_vec(&p("q1", &m.partials2), &r1_hat);
+        let da2_r1 = mat_vec(&p("q1", &list2), &r1_hat);
         let da2_x2 = mat_vec(&da2_dx1, &x2_hat);
         // u (eq 28), ṗ2 (eq 24)
         let u: [f64; N] = std::array::from_fn(|i| {
-            m.j[i] * (-z1[i] - g.k2 * z2[i] + da2_r1[i] + da2_x2[i] + rho2[i])
+            M::ACTUATOR_INERTIA[i] * (-z1[i] - g.k2 * z2[i] + da2_r1[i] + da2_x2[i] + rho2[i])
         });
         let p2_dot: [f64; N] = std::array::from_fn(|i| {
-            m.k[i] / m.j[i] * (x.q1[i] - x.x1[i]) - (m.b[i] / m.j[i] + g.l2) * x2_hat[i]
-                + u[i] / m.j[i]
+            M::STIFFNESS[i] / M::ACTUATOR_INERTIA[i] * (x.q1[i] - x.x1[i])
+                - (M::ACTUATOR_DAMPING[i] / M::ACTUATOR_INERTIA[i] + g.l2) * x2_hat[i]
+                + u[i] / M::ACTUATOR_INERTIA[i]
                 + v[i]
         });
-        let fast = (m.control)(&x, &g);
+        let fast = M::control(&x, &g);
         // Scale for the comparison: the sizes of the terms that are summed,
         // so that cancellation between large terms is not mistaken for error.
         let size = |vs: &[[f64; N]]| -> [f64; N] {
@@ -248,20 +280,20 @@ fn check_fast_path<const N: usize>(m: &Module<N>) {
             terms2[5],
         ]);
         for (what, got, want, scale) in [
-            ("rho1", (m.rho1)(&x, &g), rho1, size(&terms1)),
+            ("rho1", M::rho1(&x, &g), rho1, size(&terms1)),
             (
                 "alpha2",
                 a2,
                 alpha2,
                 size(&[rho1, da1_r1, z1.map(|z| g.k1 * z)]),
             ),
-            ("v", (m.v)(&x, &g), v, size(&[z1, da2_z2])),
-            ("rho2", (m.rho2)(&x, &g), rho2, size(&terms2)),
+            ("v", M::v(&x, &g), v, size(&[z1, da2_z2])),
+            ("rho2", M::rho2(&x, &g), rho2, size(&terms2)),
             (
                 "u",
                 fast.u,
                 u,
-                u_scale.map(|s| s * m.j.iter().cloned().fold(1.0, f64::max)),
+                u_scale.map(|s| s * M::ACTUATOR_INERTIA.iter().cloned().fold(1.0, f64::max)),
             ),
             ("p1_dot", fast.p1_dot, p1_dot, size(&[p1_dot])),
             ("p2_dot", fast.p2_dot, p2_dot, size(&[u_scale, x2_hat, v])),
@@ -271,7 +303,7 @@ fn check_fast_path<const N: usize>(m: &Module<N>) {
                 assert!(
                     (got[i] - want[i]).abs() <= REL * scale[i],
                     "{}: {what}[{i}]: emitted {:e}, contract formula {:e} (scale {:e}) at {x:?}, {g:?}",
-                    m.name,
+                    M::NAME,
                     got[i],
                     want[i],
                     scale[i]
@@ -281,13 +313,13 @@ fn check_fast_path<const N: usize>(m: &Module<N>) {
     }
     eprintln!(
         "{}: worst relative difference fast path vs contract formulas: {worst:e}",
-        m.name
+        M::NAME
     );
 }
 
 /// α1 from eq (9) with the emitted D, C, g.
-fn check_alpha1<const N: usize>(m: &Module<N>) {
-    for (x, g) in points(m, 0xA1) {
+fn check_alpha1<M: ArmModel<N>, const N: usize>() {
+    for (x, g) in points::<M, N>(0xA1) {
         let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
         let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
         let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
@@ -295,19 +327,19 @@ fn check_alpha1<const N: usize>(m: &Module<N>) {
         let a: [f64; N] = std::array::from_fn(|i| {
             x.q1d_ddot[i] - g.lambda1 * r1_hat[i] + g.lambda1 * g.lambda1 * e1[i]
         });
-        let da = mat_vec(&(m.inertia)(&x.q1), &a);
-        let cv = mat_vec(&(m.coriolis)(&x.q1, &q1_dot_hat), &v1);
-        let gr = (m.gravity)(&x.q1);
-        let emitted = (m.alpha1)(&x, &g);
+        let da = mat_vec(&M::inertia(&x.q1), &a);
+        let cv = mat_vec(&M::coriolis(&x.q1, &q1_dot_hat), &v1);
+        let gr = M::gravity(&x.q1);
+        let emitted = M::alpha1(&x, &g);
         for i in 0..N {
-            let want = x.q1[i] + (da[i] + cv[i] + gr[i] - g.kd * r1_hat[i]) / m.k[i];
+            let want = x.q1[i] + (da[i] + cv[i] + gr[i] - g.kd * r1_hat[i]) / M::STIFFNESS[i];
             let scale = (da[i].abs() + cv[i].abs() + gr[i].abs() + (g.kd * r1_hat[i]).abs())
-                / m.k[i]
+                / M::STIFFNESS[i]
                 + x.q1[i].abs();
             assert!(
                 close(emitted[i], want, scale),
                 "{}: alpha1[{i}] = {}, eq 9 gives {want}",
-                m.name,
+                M::NAME,
                 emitted[i]
             );
         }
@@ -320,67 +352,42 @@ macro_rules! model_checks {
             use super::*;
             use fjctrl::models::$m as m;
 
-            fn module() -> Module<{ m::N }> {
-                Module {
-                    name: m::NAME,
-                    alpha1_dual: m::alpha1::<Dual64>,
-                    alpha2_dual: m::alpha2::<Dual64>,
-                    alpha1: m::alpha1::<f64>,
-                    alpha2: m::alpha2::<f64>,
-                    rho1: m::rho1::<f64>,
-                    rho2: m::rho2::<f64>,
-                    v: m::v::<f64>,
-                    control: m::control::<f64>,
-                    inertia: m::inertia::<f64>,
-                    coriolis: m::coriolis::<f64>,
-                    gravity: m::gravity::<f64>,
-                    partials1: [
-                        ("q1", m::dalpha1_dq1::<f64>),
-                        ("q1d", m::dalpha1_dq1d::<f64>),
-                        ("q1d_dot", m::dalpha1_dq1d_dot::<f64>),
-                        ("q1d_ddot", m::dalpha1_dq1d_ddot::<f64>),
-                        ("p1", m::dalpha1_dp1::<f64>),
-                    ],
-                    partials2: [
-                        ("q1", m::dalpha2_dq1::<f64>),
-                        ("x1", m::dalpha2_dx1::<f64>),
-                        ("q1d", m::dalpha2_dq1d::<f64>),
-                        ("q1d_dot", m::dalpha2_dq1d_dot::<f64>),
-                        ("q1d_ddot", m::dalpha2_dq1d_ddot::<f64>),
-                        ("q1d_d3", m::dalpha2_dq1d_d3::<f64>),
-                        ("p1", m::dalpha2_dp1::<f64>),
-                    ],
-                    gains: m::DEFAULT_GAINS,
-                    k: m::STIFFNESS,
-                    j: m::ACTUATOR_INERTIA,
-                    b: m::ACTUATOR_DAMPING,
-                    limits: m::LIMITS,
+            type M = m::Model;
+            const N: usize = m::N;
+
+            #[test]
+            fn partials_equal_num_dual_derivatives() {
+                if m::EXPLICIT_PARTIALS {
+                    check_partials::<M, N>();
+                } else {
+                    let (x, g) = points::<M, N>(1).swap_remove(0);
+                    assert!(<M as ArmModel<N>>::alpha1_partials(&x, &g).is_none());
+                    assert!(<M as ArmModel<N>>::alpha2_partials(&x, &g).is_none());
                 }
             }
 
             #[test]
-            fn partials_equal_num_dual_derivatives() {
-                check_partials(&module());
-            }
-
-            #[test]
             fn fast_path_equals_contract_formulas() {
-                check_fast_path(&module());
+                check_fast_path::<M, N>();
             }
 
             #[test]
             fn alpha1_is_eq_9() {
-                check_alpha1(&module());
+                check_alpha1::<M, N>();
             }
 
             #[test]
             fn dalpha2_dx1_is_minus_k1_identity() {
-                let md = module();
-                for (x, g) in points(&md, 7) {
-                    let d = m::dalpha2_dx1(&x, &g);
-                    for i in 0..m::N {
-                        for j in 0..m::N {
-                            assert_eq!(d[i][j], if i == j { -g.k1 } else { 0.0 });
+                for (x, g) in points::<M, N>(7) {
+                    let d = partials2::<M, N>(&x, &g)[1].1;
+                    for i in 0..N {
+                        for j in 0..N {
+                            assert!(
+                                (d[i][j] - if i == j { -g.k1 } else { 0.0 }).abs() <= 1e-12 * g.k1,
+                                "{}: dalpha2_dx1[{i}][{j}] = {}",
+                                m::NAME,
+                                d[i][j]
+                            );
                         }
                     }
                 }

@@ -17,7 +17,12 @@ use fjgen::generate::{Options, Pipeline};
 
 /// (model, operations of the control path as the law builds it, as
 /// emitted), measured when pinned.
-const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[("one_link", 141, 89), ("two_link", 537, 333)];
+const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
+    ("one_link", 125, 92),
+    ("panda", 20909, 13466),
+    ("planar3", 1764, 1290),
+    ("two_link", 505, 331),
+];
 
 fn pipeline(model: &str) -> Pipeline {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -16,7 +16,7 @@
 
 #![allow(dead_code)] // each including target uses a different part
 
-use fjctrl::{ControlOutput, Gains, LawInputs};
+use fjctrl::{ArmModel, ControlOutput, Gains, LawInputs};
 use num_dual::{Dual, Dual64, DualNum};
 
 /// Number of input points; a power of two so a counter wraps with a mask.
@@ -24,107 +24,6 @@ pub const POINTS: usize = 1024;
 
 /// Relative agreement demanded between the three paths.
 pub const REL: f64 = 1e-9;
-
-/// One generated model, as the three paths need it. Implemented for a
-/// marker type per model by [`bench_model!`], forwarding to
-/// `fjctrl::models::<name>` (static dispatch, so every call can inline).
-pub trait BenchModel<const N: usize> {
-    const NAME: &'static str;
-    const GAINS: Gains<f64>;
-    /// K, J, B diagonals.
-    const K: [f64; N];
-    const J: [f64; N];
-    const B: [f64; N];
-
-    fn control(x: &LawInputs<f64, N>, g: &Gains<f64>) -> ControlOutput<f64, N>;
-    fn alpha1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [f64; N];
-    fn alpha2(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [f64; N];
-    fn dalpha2_dq1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
-    fn dalpha2_dx1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
-    fn dalpha2_dq1d(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
-    fn dalpha2_dq1d_dot(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
-    fn dalpha2_dq1d_ddot(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
-    fn dalpha2_dq1d_d3(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
-    fn dalpha2_dp1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N];
-    /// D(q1), C(q1, q̇1), g(q1), generic over the scalar.
-    fn inertia<T: fjctrl::Real>(q1: &[T; N]) -> [[T; N]; N];
-    fn coriolis<T: fjctrl::Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N];
-    fn gravity<T: fjctrl::Real>(q1: &[T; N]) -> [T; N];
-}
-
-/// `bench_model!(name)`: a module `name` with a marker `Model` implementing
-/// [`BenchModel`] for `fjctrl::models::name`. Use with
-/// `fjctrl::for_each_model!(bench_model)`.
-macro_rules! bench_model {
-    ($m:ident) => {
-        mod $m {
-            use fjctrl::models::$m as m;
-            use fjctrl::{ControlOutput, Gains, LawInputs};
-            pub const N: usize = m::N;
-            pub struct Model;
-            impl crate::common::BenchModel<N> for Model {
-                const NAME: &'static str = m::NAME;
-                const GAINS: Gains<f64> = m::DEFAULT_GAINS;
-                const K: [f64; N] = m::STIFFNESS;
-                const J: [f64; N] = m::ACTUATOR_INERTIA;
-                const B: [f64; N] = m::ACTUATOR_DAMPING;
-                #[inline]
-                fn control(x: &LawInputs<f64, N>, g: &Gains<f64>) -> ControlOutput<f64, N> {
-                    m::control(x, g)
-                }
-                #[inline]
-                fn alpha1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [f64; N] {
-                    m::alpha1(x, g)
-                }
-                #[inline]
-                fn alpha2(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [f64; N] {
-                    m::alpha2(x, g)
-                }
-                #[inline]
-                fn dalpha2_dq1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
-                    m::dalpha2_dq1(x, g)
-                }
-                #[inline]
-                fn dalpha2_dx1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
-                    m::dalpha2_dx1(x, g)
-                }
-                #[inline]
-                fn dalpha2_dq1d(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
-                    m::dalpha2_dq1d(x, g)
-                }
-                #[inline]
-                fn dalpha2_dq1d_dot(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
-                    m::dalpha2_dq1d_dot(x, g)
-                }
-                #[inline]
-                fn dalpha2_dq1d_ddot(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
-                    m::dalpha2_dq1d_ddot(x, g)
-                }
-                #[inline]
-                fn dalpha2_dq1d_d3(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
-                    m::dalpha2_dq1d_d3(x, g)
-                }
-                #[inline]
-                fn dalpha2_dp1(x: &LawInputs<f64, N>, g: &Gains<f64>) -> [[f64; N]; N] {
-                    m::dalpha2_dp1(x, g)
-                }
-                #[inline]
-                fn inertia<T: fjctrl::Real>(q1: &[T; N]) -> [[T; N]; N] {
-                    m::inertia(q1)
-                }
-                #[inline]
-                fn coriolis<T: fjctrl::Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N] {
-                    m::coriolis(q1, dq1)
-                }
-                #[inline]
-                fn gravity<T: fjctrl::Real>(q1: &[T; N]) -> [T; N] {
-                    m::gravity(q1)
-                }
-            }
-        }
-    };
-}
-pub(crate) use bench_model;
 
 // ---------------------------------------------------------------- inputs
 
@@ -186,12 +85,14 @@ fn mat_vec<const N: usize>(m: &[[f64; N]; N], v: &[f64; N]) -> [f64; N] {
 /// u, ṗ1, ṗ2 from the emitted α1, α2 and the explicit Jacobians of α2, by
 /// the contract's formulas (v after eq 29, ρ2, u eq 28, ṗ2 eq 24, ṗ1 eq 11).
 /// The Jacobians of α1 are not needed: the emitted α2 already holds ρ1.
+/// `None` for a model that does not emit the explicit partials.
 #[inline]
-pub fn explicit<M: BenchModel<N>, const N: usize>(
+pub fn explicit<M: ArmModel<N>, const N: usize>(
     x: &LawInputs<f64, N>,
     g: &Gains<f64>,
-) -> ControlOutput<f64, N> {
-    let (k, j, b) = (M::K, M::J, M::B);
+) -> Option<ControlOutput<f64, N>> {
+    let (k, j, b) = (M::STIFFNESS, M::ACTUATOR_INERTIA, M::ACTUATOR_DAMPING);
+    let [d_q1, d_x1, d_q1d, d_q1d_dot, d_q1d_ddot, d_q1d_d3, d_p1] = M::alpha2_partials(x, g)?;
     let a1 = M::alpha1(x, g);
     let a2 = M::alpha2(x, g);
     let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
@@ -201,17 +102,15 @@ pub fn explicit<M: BenchModel<N>, const N: usize>(
     let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i]);
     let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2 * x.x1[i]);
     let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i]);
-    let d_q1 = M::dalpha2_dq1(x, g);
-    let d_x1 = M::dalpha2_dx1(x, g);
     let d_x1_z2 = mat_vec(&d_x1, &z2);
     let v: [f64; N] = std::array::from_fn(|i| z1[i] - d_x1_z2[i] + g.l2 * z2[i]);
     let terms = [
         mat_vec(&d_q1, &v1),
-        mat_vec(&M::dalpha2_dq1d(x, g), &x.q1d_dot),
-        mat_vec(&M::dalpha2_dq1d_dot(x, g), &x.q1d_ddot),
-        mat_vec(&M::dalpha2_dq1d_ddot(x, g), &x.q1d_d3),
-        mat_vec(&M::dalpha2_dq1d_d3(x, g), &x.q1d_d4),
-        mat_vec(&M::dalpha2_dp1(x, g), &p1_dot),
+        mat_vec(&d_q1d, &x.q1d_dot),
+        mat_vec(&d_q1d_dot, &x.q1d_ddot),
+        mat_vec(&d_q1d_ddot, &x.q1d_d3),
+        mat_vec(&d_q1d_d3, &x.q1d_d4),
+        mat_vec(&d_p1, &p1_dot),
     ];
     let rho2: [f64; N] = std::array::from_fn(|i| {
         let mut s = (k[i] * (x.x1[i] - x.q1[i]) + b[i] * x2_hat[i]) / j[i] - v[i];
@@ -227,7 +126,7 @@ pub fn explicit<M: BenchModel<N>, const N: usize>(
     let p2_dot: [f64; N] = std::array::from_fn(|i| {
         k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2) * x2_hat[i] + u[i] / j[i] + v[i]
     });
-    ControlOutput { u, p1_dot, p2_dot }
+    Some(ControlOutput { u, p1_dot, p2_dot })
 }
 
 // ------------------------------------------------------- by hand, num-dual
@@ -251,7 +150,7 @@ fn constant<T: DualNum<Primitive = f64> + Copy, const N: usize>(v: &[T; N]) -> [
 #[inline]
 pub fn alpha1_by_hand<M, T, const N: usize>(x: &LawInputs<T, N>, g: &Gains<f64>) -> [T; N]
 where
-    M: BenchModel<N>,
+    M: ArmModel<N>,
     T: DualNum<Primitive = f64> + Copy,
 {
     let e1: [T; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
@@ -269,7 +168,7 @@ where
         for j in 0..N {
             s += d[i][j] * a[j] + c[i][j] * v1[j];
         }
-        x.q1[i] + s / M::K[i]
+        x.q1[i] + s / M::STIFFNESS[i]
     })
 }
 
@@ -279,7 +178,7 @@ where
 #[inline]
 pub fn alpha2_by_hand<M, T, const N: usize>(x: &LawInputs<T, N>, g: &Gains<f64>) -> ([T; N], [T; N])
 where
-    M: BenchModel<N>,
+    M: ArmModel<N>,
     T: DualNum<Primitive = f64> + Copy,
 {
     let e1: [T; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
@@ -311,11 +210,11 @@ where
 /// u = J(−z1 − k2 z2 − v + w) + K(x1 − q1) + B x̂2 (eq 28 with ρ2 expanded);
 /// v = z1 + (k1 + l2) z2, since x1 enters α2 only through −k1 z1 (eq 21).
 #[inline]
-pub fn control_by_hand<M: BenchModel<N>, const N: usize>(
+pub fn control_by_hand<M: ArmModel<N>, const N: usize>(
     x: &LawInputs<f64, N>,
     g: &Gains<f64>,
 ) -> ControlOutput<f64, N> {
-    let (k, j, b) = (M::K, M::J, M::B);
+    let (k, j, b) = (M::STIFFNESS, M::ACTUATOR_INERTIA, M::ACTUATOR_DAMPING);
     let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
     let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
     let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
@@ -368,30 +267,33 @@ pub fn rel_diff<const N: usize>(a: &ControlOutput<f64, N>, b: &ControlOutput<f64
     worst
 }
 
-/// Asserts that the explicit and by-hand paths give the fast path's u, ṗ1,
-/// ṗ2 to [`REL`] at every point; returns the worst differences
-/// (explicit, by hand).
-pub fn check_agreement<M: BenchModel<N>, const N: usize>(
+/// Asserts that the explicit (where the model emits the partials) and
+/// by-hand paths give the fast path's u, ṗ1, ṗ2 to [`REL`] at every point;
+/// returns the worst differences (explicit — `None` without partials —,
+/// by hand).
+pub fn check_agreement<M: ArmModel<N>, const N: usize>(
     pts: &[LawInputs<f64, N>],
     g: &Gains<f64>,
-) -> (f64, f64) {
-    let (mut worst_e, mut worst_h) = (0.0f64, 0.0f64);
+) -> (Option<f64>, f64) {
+    let (mut worst_e, mut worst_h) = (None::<f64>, 0.0f64);
     for x in pts {
         let fast = M::control(x, g);
-        let e = explicit::<M, N>(x, g);
+        if let Some(e) = explicit::<M, N>(x, g) {
+            let de = rel_diff(&fast, &e);
+            assert!(
+                de <= REL,
+                "{}: explicit path differs from m::control by {de:e} at {x:?}\nfast {fast:?}\nexplicit {e:?}",
+                M::NAME
+            );
+            worst_e = Some(worst_e.unwrap_or(0.0).max(de));
+        }
         let h = control_by_hand::<M, N>(x, g);
-        let (de, dh) = (rel_diff(&fast, &e), rel_diff(&fast, &h));
-        assert!(
-            de <= REL,
-            "{}: explicit path differs from m::control by {de:e} at {x:?}\nfast {fast:?}\nexplicit {e:?}",
-            M::NAME
-        );
+        let dh = rel_diff(&fast, &h);
         assert!(
             dh <= REL,
             "{}: by-hand num-dual path differs from m::control by {dh:e} at {x:?}\nfast {fast:?}\nby hand {h:?}",
             M::NAME
         );
-        worst_e = worst_e.max(de);
         worst_h = worst_h.max(dh);
     }
     (worst_e, worst_h)

@@ -14,7 +14,10 @@ pub mod controller;
 pub mod real;
 pub mod reference;
 
-pub use controller::{ArmModel, ControlOutput, Controller, Gains, LawInputs, Scenario, StepError};
+pub use controller::{
+    ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel, ControlOutput, Controller, Gains,
+    LawInputs, Scenario, StepError,
+};
 pub use real::Real;
 
 /// The generated controllers, one module per model file.

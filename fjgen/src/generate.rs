@@ -12,7 +12,7 @@ use crate::model::{self, Model, ModelErrors, Reference};
 use crate::sym::{Graph, Id};
 
 /// Options of the generator.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 pub struct Options {
     /// Emit the explicit n×n partials of α1 and α2 (for diagnostics and
     /// checks; the control path never uses them).
@@ -42,6 +42,11 @@ pub struct Generated {
     pub functions: Vec<(String, usize, crate::sym::OpCounts)>,
     /// Nodes of the graph after building everything.
     pub graph_nodes: usize,
+    /// Whether the explicit partials were emitted.
+    pub explicit_partials: bool,
+    /// Files besides the model file that the module was generated from
+    /// (a URDF), for build scripts' `rerun-if-changed`.
+    pub inputs: Vec<std::path::PathBuf>,
 }
 
 /// Everything built from one model file.
@@ -130,6 +135,10 @@ impl Pipeline {
     /// Emits the Rust module.
     pub fn emit(&mut self, options: &Options) -> Result<Generated, Error> {
         let n = self.law.n;
+        let options = &Options {
+            explicit_partials: options.explicit_partials && self.model.options.explicit_partials,
+            ..*options
+        };
         let mut specs = self.specs(options);
         if options.share_partial_sums {
             for (spec, _) in &mut specs {
@@ -155,12 +164,53 @@ impl Pipeline {
         }
         let items = self.constants();
         let n_lit = Literal::usize_unsuffixed(n);
+        let partials = options.explicit_partials;
+        let partials_impl = if partials {
+            quote! {
+                #[inline]
+                fn alpha1_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 5]> {
+                    Some([
+                        dalpha1_dq1(x, gains),
+                        dalpha1_dq1d(x, gains),
+                        dalpha1_dq1d_dot(x, gains),
+                        dalpha1_dq1d_ddot(x, gains),
+                        dalpha1_dp1(x, gains),
+                    ])
+                }
+                #[inline]
+                fn alpha2_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 7]> {
+                    Some([
+                        dalpha2_dq1(x, gains),
+                        dalpha2_dx1(x, gains),
+                        dalpha2_dq1d(x, gains),
+                        dalpha2_dq1d_dot(x, gains),
+                        dalpha2_dq1d_ddot(x, gains),
+                        dalpha2_dq1d_d3(x, gains),
+                        dalpha2_dp1(x, gains),
+                    ])
+                }
+            }
+        } else {
+            quote! {
+                #[inline]
+                fn alpha1_partials(_: &LawInputs<f64, N>, _: &Gains<f64>) -> Option<[[[f64; N]; N]; 5]> {
+                    None
+                }
+                #[inline]
+                fn alpha2_partials(_: &LawInputs<f64, N>, _: &Gains<f64>) -> Option<[[[f64; N]; N]; 7]> {
+                    None
+                }
+            }
+        };
         let tokens = quote! {
             use crate::{ArmModel, ControlOutput, Gains, LawInputs, Real, Scenario};
             use crate::reference::{JointReference, Reference};
 
             /// Number of joints.
             pub const N: usize = #n_lit;
+            /// Whether this module has the explicit partials (`dalpha1_dq1` …);
+            /// the model file's `[options] explicit_partials` turns them off.
+            pub const EXPLICIT_PARTIALS: bool = #partials;
             #items
             #(#fns)*
 
@@ -174,10 +224,46 @@ impl Pipeline {
                 const STIFFNESS: [f64; N] = STIFFNESS;
                 const ACTUATOR_INERTIA: [f64; N] = ACTUATOR_INERTIA;
                 const ACTUATOR_DAMPING: [f64; N] = ACTUATOR_DAMPING;
+                const LIMITS: Option<[(f64, f64); N]> = LIMITS;
+                const SCENARIO: Scenario<N> = SCENARIO;
+                const EXPLICIT_PARTIALS: bool = EXPLICIT_PARTIALS;
                 #[inline]
                 fn control(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> ControlOutput<f64, N> {
                     control(x, gains)
                 }
+                #[inline]
+                fn inertia<T: Real>(q1: &[T; N]) -> [[T; N]; N] {
+                    inertia(q1)
+                }
+                #[inline]
+                fn coriolis<T: Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N] {
+                    coriolis(q1, dq1)
+                }
+                #[inline]
+                fn gravity<T: Real>(q1: &[T; N]) -> [T; N] {
+                    gravity(q1)
+                }
+                #[inline]
+                fn alpha1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
+                    alpha1(x, gains)
+                }
+                #[inline]
+                fn rho1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
+                    rho1(x, gains)
+                }
+                #[inline]
+                fn alpha2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
+                    alpha2(x, gains)
+                }
+                #[inline]
+                fn v<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
+                    v(x, gains)
+                }
+                #[inline]
+                fn rho2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
+                    rho2(x, gains)
+                }
+                #partials_impl
             }
         };
         let code = pretty(tokens).map_err(Error::Emit)?;
@@ -194,6 +280,8 @@ impl Pipeline {
             code: header + &code,
             functions,
             graph_nodes: self.graph.len(),
+            explicit_partials: partials,
+            inputs: self.model.extra_inputs(),
         })
     }
 

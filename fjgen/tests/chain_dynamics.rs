@@ -35,7 +35,9 @@ fn symbolic(l: &Lowered, q: &[f64], dq: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>
     outs.extend(&l.arm.gravity);
     // C(q, q̇) q̇
     for k in 0..n {
-        let t: Vec<Id> = (0..n).map(|j| g.mul(l.arm.coriolis[k][j], l.arm.dq[j])).collect();
+        let t: Vec<Id> = (0..n)
+            .map(|j| g.mul(l.arm.coriolis[k][j], l.arm.dq[j]))
+            .collect();
         let s = g.sum(t);
         outs.push(s);
     }
@@ -69,15 +71,14 @@ impl Rng {
 
 fn points(l: &Lowered, seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
     let n = l.arm.n;
-    let bounds = l
-        .arm
-        .limits
-        .clone()
-        .unwrap_or_else(|| vec![(-3.2, 3.2); n]);
+    let bounds = l.arm.limits.clone().unwrap_or_else(|| vec![(-3.2, 3.2); n]);
     let mut rng = Rng(seed);
     (0..POINTS)
         .map(|_| {
-            let q = bounds.iter().map(|(lo, hi)| lo + (hi - lo) * rng.next()).collect();
+            let q = bounds
+                .iter()
+                .map(|(lo, hi)| lo + (hi - lo) * rng.next())
+                .collect();
             let dq = (0..n).map(|_| 4.0 * rng.next() - 2.0).collect();
             (q, dq)
         })
@@ -86,7 +87,10 @@ fn points(l: &Lowered, seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
 
 fn rel_err(a: &[f64], b: &[f64]) -> f64 {
     let scale = b.iter().fold(1e-300_f64, |m, x| m.max(x.abs()));
-    a.iter().zip(b).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs())) / scale
+    a.iter()
+        .zip(b)
+        .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+        / scale
 }
 
 fn check_against_numeric(path: &str) -> (f64, f64, f64) {
@@ -105,12 +109,21 @@ fn check_against_numeric(path: &str) -> (f64, f64, f64) {
         wc = wc.max(rel_err(&cdq, h_num.as_slice()));
         // symmetric positive definite there
         let dm = DMatrix::from_row_slice(n, n, &d);
-        assert!((&dm - dm.transpose()).abs().max() == 0.0, "{path}: D not symmetric at {q:?}");
-        assert!(dm.cholesky().is_some(), "{path}: D not positive definite at {q:?}");
+        assert!(
+            (&dm - dm.transpose()).abs().max() == 0.0,
+            "{path}: D not symmetric at {q:?}"
+        );
+        assert!(
+            dm.cholesky().is_some(),
+            "{path}: D not positive definite at {q:?}"
+        );
     }
     assert!(wd <= TOL, "{path}: D vs CRBA, worst relative error {wd:e}");
     assert!(wg <= TOL, "{path}: g vs RNEA, worst relative error {wg:e}");
-    assert!(wc <= TOL, "{path}: C q̇ vs RNEA, worst relative error {wc:e}");
+    assert!(
+        wc <= TOL,
+        "{path}: C q̇ vs RNEA, worst relative error {wc:e}"
+    );
     eprintln!("{path}: worst relative errors D {wd:.1e}, g {wg:.1e}, C q̇ {wc:.1e}");
     (wd, wg, wc)
 }

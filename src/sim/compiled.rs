@@ -6,42 +6,35 @@ use fjctrl::{ArmModel, Gains, LawInputs};
 use super::{Inputs, Law, Output, Plant, Scenario, SimModel};
 
 /// The plant functions of a compiled model with joint count `N`.
-struct CompiledPlant<const N: usize> {
-    inertia: fn(&[f64; N]) -> [[f64; N]; N],
-    coriolis: fn(&[f64; N], &[f64; N]) -> [[f64; N]; N],
-    gravity: fn(&[f64; N]) -> [f64; N],
-    stiffness: [f64; N],
-    actuator_inertia: [f64; N],
-    actuator_damping: [f64; N],
-}
+struct CompiledPlant<M: ArmModel<N>, const N: usize>(std::marker::PhantomData<M>);
 
 fn arr<const N: usize>(v: &[f64]) -> [f64; N] {
     std::array::from_fn(|i| v.get(i).copied().unwrap_or(f64::NAN))
 }
 
-impl<const N: usize> Plant for CompiledPlant<N> {
+impl<M: ArmModel<N>, const N: usize> Plant for CompiledPlant<M, N> {
     fn n(&self) -> usize {
         N
     }
     fn inertia(&self, q: &[f64], out: &mut [f64]) {
-        let d = (self.inertia)(&arr(q));
+        let d = M::inertia(&arr::<N>(q));
         out.copy_from_slice(d.as_flattened());
     }
     fn coriolis(&self, q: &[f64], w: &[f64], out: &mut [f64]) {
-        let c = (self.coriolis)(&arr(q), &arr(w));
+        let c = M::coriolis(&arr::<N>(q), &arr::<N>(w));
         out.copy_from_slice(c.as_flattened());
     }
     fn gravity(&self, q: &[f64], out: &mut [f64]) {
-        out.copy_from_slice(&(self.gravity)(&arr(q)));
+        out.copy_from_slice(&M::gravity(&arr::<N>(q)));
     }
     fn stiffness(&self) -> &[f64] {
-        &self.stiffness
+        &M::STIFFNESS
     }
     fn actuator_inertia(&self) -> &[f64] {
-        &self.actuator_inertia
+        &M::ACTUATOR_INERTIA
     }
     fn actuator_damping(&self) -> &[f64] {
-        &self.actuator_damping
+        &M::ACTUATOR_DAMPING
     }
 }
 
@@ -80,14 +73,9 @@ macro_rules! compiled_model {
             let s = m::SCENARIO;
             $found = Some(SimModel {
                 name: m::NAME.to_string(),
-                plant: Box::new(CompiledPlant::<{ m::N }> {
-                    inertia: m::inertia::<f64>,
-                    coriolis: m::coriolis::<f64>,
-                    gravity: m::gravity::<f64>,
-                    stiffness: m::STIFFNESS,
-                    actuator_inertia: m::ACTUATOR_INERTIA,
-                    actuator_damping: m::ACTUATOR_DAMPING,
-                }),
+                plant: Box::new(CompiledPlant::<m::Model, { m::N }>(
+                    std::marker::PhantomData,
+                )),
                 law: Box::new(CompiledLaw::<m::Model, { m::N }>(std::marker::PhantomData)),
                 gains: m::DEFAULT_GAINS,
                 scenario: Scenario {

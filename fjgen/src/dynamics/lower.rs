@@ -121,6 +121,8 @@ pub fn lower_model(g: &mut Graph, model: &Model) -> Result<Arm, ModelErrors> {
         actuator_inertia: values(&model.actuator_inertia),
         actuator_damping: values(&model.actuator_damping),
         params,
+        chain: model.chain.clone(),
+        formulation: model.options.formulation,
         limits: model.limits.as_ref().map(|l| {
             l.lower
                 .iter()

@@ -5,6 +5,7 @@ mod check;
 pub mod kinematic;
 mod lower;
 pub mod numeric;
+pub mod recursive;
 
 pub use check::{SAMPLES, check_arm, sample_configurations};
 pub use lower::{lower_model, param_name};
@@ -52,6 +53,10 @@ pub struct Arm {
     pub params: Vec<(String, Id, f64)>,
     /// Joint limits (lower, upper) per joint, if the model gives them.
     pub limits: Option<Vec<(f64, f64)>>,
+    /// The kinematic chain D and g were derived from, if any.
+    pub chain: Option<crate::model::chain::Chain>,
+    /// How the law builds `D a + C(q, v) w + g` (recursive needs `chain`).
+    pub formulation: crate::model::Formulation,
 }
 
 /// Name of the graph symbol of joint `i`'s link position.
@@ -79,9 +84,17 @@ pub fn christoffel(g: &mut Graph, inertia: &[Vec<Id>], q: &[Id], dq: &[Id]) -> V
                 let a = dd[i][k * n + j];
                 let b = dd[j][k * n + i];
                 let d = dd[k][i * n + j];
-                let s = g.sum([a, b]);
-                let s = g.sub(s, d);
-                let s = g.scale(0.5, s);
+                // Cancel equal derivatives by identity first: sums are
+                // flattened, so `a + b − a` would not simplify afterwards.
+                let s = if a == d {
+                    g.scale(0.5, b)
+                } else if b == d {
+                    g.scale(0.5, a)
+                } else {
+                    let s = g.sum([a, b]);
+                    let s = g.sub(s, d);
+                    g.scale(0.5, s)
+                };
                 terms.push(g.mul(s, dq[i]));
             }
             c[k][j] = g.sum(terms);

@@ -34,7 +34,8 @@ fn spatial_inertia(j: &ChainJoint) -> Matrix6<f64> {
     s.fixed_view_mut::<3, 3>(0, 0)
         .copy_from(&(j.body.inertia + cx * cx.transpose() * m));
     s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(cx * m));
-    s.fixed_view_mut::<3, 3>(3, 0).copy_from(&(cx.transpose() * m));
+    s.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&(cx.transpose() * m));
     s.fixed_view_mut::<3, 3>(3, 3)
         .copy_from(&(Matrix3::identity() * m));
     s

@@ -8,6 +8,7 @@
 //! tunable at run time. Physical parameters are folded in as constants.
 
 use crate::dynamics::{Arm, NumericArm};
+use crate::model::Formulation;
 use crate::sym::{Graph, Id};
 
 /// The law's input symbols.
@@ -179,23 +180,43 @@ impl Law {
                 g.add(s, t2)
             })
             .collect();
-        // C(q1, q̂̇1): substitute the velocity symbols by the estimate.
-        let c_flat: Vec<Id> = numeric.coriolis.iter().flatten().copied().collect();
-        let map = arm
-            .dq
-            .iter()
-            .copied()
-            .zip(q1_dot_hat.iter().copied())
-            .collect();
-        let c_hat = g.substitute(&c_flat, &map);
+        // D(q1) a + C(q1, q̂̇1) v1 + g(q1)
+        let dynamics: Vec<Id> = match (&arm.chain, arm.formulation) {
+            (Some(chain), Formulation::Recursive) => {
+                // v = q̂̇1 = r̂1 + v1, w = v1: ½(v + w) = ½r̂1 + v1, ½(v − w) = ½r̂1.
+                let half_r1: Vec<Id> = r1_hat.iter().map(|&r| g.scale(0.5, r)).collect();
+                let half_sum: Vec<Id> = (0..n).map(|i| g.add(half_r1[i], v1[i])).collect();
+                crate::dynamics::recursive::inverse_dynamics_polarised(
+                    g, chain, &x.q1, &a, &half_sum, &half_r1,
+                )
+            }
+            _ => {
+                // C(q1, q̂̇1): substitute the velocity symbols by the estimate.
+                let c_flat: Vec<Id> = numeric.coriolis.iter().flatten().copied().collect();
+                let map = arm
+                    .dq
+                    .iter()
+                    .copied()
+                    .zip(q1_dot_hat.iter().copied())
+                    .collect();
+                let c_hat = g.substitute(&c_flat, &map);
+                (0..n)
+                    .map(|i| {
+                        let mut terms = Vec::with_capacity(2 * n + 1);
+                        for j in 0..n {
+                            terms.push(g.mul(numeric.inertia[i][j], a[j]));
+                            terms.push(g.mul(c_hat[i * n + j], v1[j]));
+                        }
+                        terms.push(numeric.gravity[i]);
+                        g.sum(terms)
+                    })
+                    .collect()
+            }
+        };
         let alpha1: Vec<Id> = (0..n)
             .map(|i| {
-                let mut terms = Vec::with_capacity(2 * n + 2);
-                for j in 0..n {
-                    terms.push(g.mul(numeric.inertia[i][j], a[j]));
-                    terms.push(g.mul(c_hat[i * n + j], v1[j]));
-                }
-                terms.push(numeric.gravity[i]);
+                let mut terms = Vec::with_capacity(2);
+                terms.push(dynamics[i]);
                 let t = g.mul(kd, r1_hat[i]);
                 terms.push(g.neg(t));
                 let bracket = g.sum(terms);

@@ -231,13 +231,28 @@ mod tests {
     fn dh_conventions_agree_on_a_planar_arm() {
         // A planar 2-link arm: standard DH a = l, modified DH shifts a by one row.
         let std = [
-            DhRow { a: 1.0, alpha: 0.0, d: 0.0, theta: 0.0 },
-            DhRow { a: 0.5, alpha: 0.0, d: 0.0, theta: 0.0 },
+            DhRow {
+                a: 1.0,
+                alpha: 0.0,
+                d: 0.0,
+                theta: 0.0,
+            },
+            DhRow {
+                a: 0.5,
+                alpha: 0.0,
+                d: 0.0,
+                theta: 0.0,
+            },
         ];
         let (p0, q0) = std[0].frames(Convention::Standard);
         assert!(p0.is_identity());
         assert!((q0.translation - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-15);
-        let m = DhRow { a: 1.0, alpha: 0.0, d: 0.0, theta: 0.0 };
+        let m = DhRow {
+            a: 1.0,
+            alpha: 0.0,
+            d: 0.0,
+            theta: 0.0,
+        };
         let (p, q) = m.frames(Convention::Modified);
         assert!(q.is_identity());
         assert!((p.translation - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-15);
@@ -245,8 +260,16 @@ mod tests {
 
     #[test]
     fn merging_two_point_masses() {
-        let a = Inertial { mass: 1.0, com: Vector3::new(1.0, 0.0, 0.0), inertia: Matrix3::zeros() };
-        let b = Inertial { mass: 1.0, com: Vector3::new(-1.0, 0.0, 0.0), inertia: Matrix3::zeros() };
+        let a = Inertial {
+            mass: 1.0,
+            com: Vector3::new(1.0, 0.0, 0.0),
+            inertia: Matrix3::zeros(),
+        };
+        let b = Inertial {
+            mass: 1.0,
+            com: Vector3::new(-1.0, 0.0, 0.0),
+            inertia: Matrix3::zeros(),
+        };
         let m = a.merged(&b);
         assert_eq!(m.mass, 2.0);
         assert!(m.com.norm() < 1e-15);

@@ -36,6 +36,20 @@ pub struct RawModel {
     #[serde(default)]
     pub limits: Option<Spanned<RawLimits>>,
     pub scenario: Spanned<RawScenario>,
+    #[serde(default)]
+    pub options: Option<Spanned<RawOptions>>,
+}
+
+/// `[options]`: generator choices for this model.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "an [options] table")]
+pub struct RawOptions {
+    /// Emit the explicit n×n partials of α1 and α2 (default true).
+    #[serde(default)]
+    pub explicit_partials: Option<Spanned<bool>>,
+    /// `"recursive"` (default for chains) or `"lagrangian"`.
+    #[serde(default)]
+    pub formulation: Option<Spanned<String>>,
 }
 
 /// `[parameters]`: name → number, in file order.
@@ -100,7 +114,10 @@ pub struct RawChain {
 
 /// One row of the DH table with the link's inertial data.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, expecting = "a link table (a, alpha, d, theta, mass, com, inertia)")]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a link table (a, alpha, d, theta, mass, com, inertia)"
+)]
 pub struct RawLink {
     pub a: Spanned<RawEntry>,
     pub alpha: Spanned<RawEntry>,
@@ -115,7 +132,10 @@ pub struct RawLink {
 
 /// An inertia tensor about the centre of mass, in the link frame (kg m²).
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, expecting = "an inertia table { xx, yy, zz, xy, xz, yz }")]
+#[serde(
+    deny_unknown_fields,
+    expecting = "an inertia table { xx, yy, zz, xy, xz, yz }"
+)]
 pub struct RawInertiaTensor {
     pub xx: Spanned<RawEntry>,
     pub yy: Spanned<RawEntry>,

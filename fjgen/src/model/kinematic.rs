@@ -228,16 +228,24 @@ impl Validator<'_> {
         };
         let urdf_name = path.display().to_string();
         let source: Arc<str> = Arc::from(text.as_str());
-        let here = format!("read for the model file's [dynamics.urdf] table ({})", self.file);
+        let (line, col) = line_col(self.source, raw.span().start);
+        let here = format!(
+            "read for the [dynamics.urdf] table at {}:{line}:{col}",
+            self.file
+        );
         let mut ux = UrdfErrors {
             file: urdf_name,
             source: source.clone(),
             note: here,
             errors: Vec::new(),
+            in_model: Vec::new(),
         };
         let result = read_chain(&mut ux, &text, u, n);
         let model_span = raw.span();
-        if !ux.errors.is_empty() {
+        for (span, message, label) in std::mem::take(&mut ux.in_model) {
+            self.err(span, message, label);
+        }
+        if !ux.errors.is_empty() || !ux.in_model.is_empty() {
             self.errors.extend(ux.errors);
             return None;
         }
@@ -255,7 +263,7 @@ impl Validator<'_> {
 }
 
 /// A path written in a model file, relative to that file's folder.
-fn resolve(model_file: &str, written: &str) -> PathBuf {
+pub(super) fn resolve(model_file: &str, written: &str) -> PathBuf {
     let p = Path::new(written);
     if p.is_absolute() {
         return p.to_path_buf();
@@ -272,6 +280,9 @@ struct UrdfErrors {
     source: Arc<str>,
     note: String,
     errors: Vec<ModelError>,
+    /// Errors about what the model file wrote (span in the model file,
+    /// message, label).
+    in_model: Vec<(FileSpan, String, String)>,
 }
 
 impl UrdfErrors {
@@ -283,17 +294,21 @@ impl UrdfErrors {
     }
 }
 
+/// 1-based line and column (in characters) of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = text.get(..offset.min(text.len())).unwrap_or("");
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
 /// Byte offset of a 1-based row/column (columns in characters).
 fn offset_of(text: &str, row: u32, col: u32) -> usize {
     let mut offset = 0;
     for (i, line) in text.split_inclusive('\n').enumerate() {
         if i + 1 == row as usize {
             let col = (col as usize).saturating_sub(1);
-            return offset
-                + line
-                    .char_indices()
-                    .nth(col)
-                    .map_or(line.len(), |(b, _)| b);
+            return offset + line.char_indices().nth(col).map_or(line.len(), |(b, _)| b);
         }
         offset += line.len();
     }
@@ -356,7 +371,11 @@ fn read_chain(
             let pos = e.pos();
             let at = offset_of(text, pos.row, pos.col);
             let end = (at + 1).min(text.len());
-            ux.push(at..end, format!("the URDF file is not well-formed XML: {e}"), "here");
+            ux.push(
+                at..end,
+                format!("the URDF file is not well-formed XML: {e}"),
+                "here",
+            );
             return None;
         }
     };
@@ -397,7 +416,10 @@ fn read_chain(
             if !links.contains_key(l.as_str()) {
                 ux.push(
                     pos.attr("joint", &j.name, &[role], "link"),
-                    format!("joint `{}` names a {role} link `{l}` that the URDF does not define", j.name),
+                    format!(
+                        "joint `{}` names a {role} link `{l}` that the URDF does not define",
+                        j.name
+                    ),
                     "no <link> of this name",
                 );
             }
@@ -415,17 +437,25 @@ fn read_chain(
         {
             Some(l) => l.name.clone(),
             None => {
-                ux.push(0..0, "the URDF has no root link (every link is a joint's child)", "here");
+                ux.push(
+                    0..0,
+                    "the URDF has no root link (every link is a joint's child)",
+                    "here",
+                );
                 return None;
             }
         },
     };
+    let link_list = || {
+        format!(
+            "the URDF's links: {}",
+            names(robot.links.iter().map(|l| l.name.as_str()))
+        )
+    };
     if !links.contains_key(base.as_str()) {
-        ux.push(
-            doc.root_element().range().start..doc.root_element().range().start + 1,
-            format!("the URDF has no link `{base}` (the chain's `base`)"),
-            format!("links: {}", names(robot.links.iter().map(|l| l.name.as_str()))),
-        );
+        let span = u.base.as_ref().map_or(0..0, Spanned::span);
+        ux.in_model
+            .push((span, format!("the URDF has no link `{base}`"), link_list()));
         return None;
     }
     // The path of joints from base to tip.
@@ -433,11 +463,9 @@ fn read_chain(
         Some(tip) => {
             let tip = tip.get_ref();
             if !links.contains_key(tip.as_str()) {
-                ux.push(
-                    doc.root_element().range().start..doc.root_element().range().start + 1,
-                    format!("the URDF has no link `{tip}` (the chain's `tip`)"),
-                    format!("links: {}", names(robot.links.iter().map(|l| l.name.as_str()))),
-                );
+                let span = u.tip.as_ref().map_or(0..0, Spanned::span);
+                ux.in_model
+                    .push((span, format!("the URDF has no link `{tip}`"), link_list()));
                 return None;
             }
             let mut path = Vec::new();
@@ -466,8 +494,10 @@ fn read_chain(
             let mut at = base.as_str();
             loop {
                 let kids = children.get(at).map(Vec::as_slice).unwrap_or(&[]);
-                let movable: Vec<&&urdf_rs::Joint> =
-                    kids.iter().filter(|j| j.joint_type != urdf_rs::JointType::Fixed).collect();
+                let movable: Vec<&&urdf_rs::Joint> = kids
+                    .iter()
+                    .filter(|j| j.joint_type != urdf_rs::JointType::Fixed)
+                    .collect();
                 let next = match (kids.len(), movable.len()) {
                     (0, _) => break,
                     (1, _) => kids[0],
@@ -496,14 +526,11 @@ fn read_chain(
             path
         }
     };
-    let tip = path
-        .last()
-        .map_or(base.clone(), |j| j.child.link.clone());
+    let tip = path.last().map_or(base.clone(), |j| j.child.link.clone());
 
     // Walk the path: fixed joints fold into the next joint's `pre` (before
     // the first revolute joint) or into the current body (after it).
-    let on_path: std::collections::HashSet<&str> =
-        path.iter().map(|j| j.name.as_str()).collect();
+    let on_path: std::collections::HashSet<&str> = path.iter().map(|j| j.name.as_str()).collect();
     let mut joints: Vec<ChainJoint> = Vec::new();
     let mut pending = Frame::identity(); // from the last body frame to here
     for j in &path {
@@ -634,7 +661,9 @@ fn subtree_inertial(
         );
         return None;
     }
-    let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+    let tensor = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
     let frame = Frame::from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
     let mut body = Inertial {
         mass: m,
@@ -645,7 +674,11 @@ fn subtree_inertial(
     if depth > 64 {
         return Some(body);
     }
-    for j in children.get(link.name.as_str()).map(Vec::as_slice).unwrap_or(&[]) {
+    for j in children
+        .get(link.name.as_str())
+        .map(Vec::as_slice)
+        .unwrap_or(&[])
+    {
         if on_path.contains(j.name.as_str()) || j.joint_type != urdf_rs::JointType::Fixed {
             continue;
         }
@@ -653,8 +686,7 @@ fn subtree_inertial(
             continue;
         };
         let origin = Frame::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
-        if let Some(extra) = subtree_inertial(ux, pos, child, children, links, on_path, depth + 1)
-        {
+        if let Some(extra) = subtree_inertial(ux, pos, child, children, links, on_path, depth + 1) {
             let moved = extra.transformed(&origin);
             body = if body.mass > 0.0 {
                 body.merged(&moved)

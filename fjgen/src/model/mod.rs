@@ -19,6 +19,7 @@ use std::sync::Arc;
 
 pub use diag::{FileSpan, ModelError, ModelErrors, SecondaryLabel};
 use expr::{BinOp, Expr, ExprKind};
+pub use validate::RECURSIVE_FROM_JOINTS;
 
 /// Most joints a model may have.
 pub const MAX_JOINTS: usize = 7;
@@ -133,6 +134,25 @@ pub struct Scenario {
     pub reference: Vec<Reference>,
 }
 
+/// How α1's `D(q) a + C(q, q̂̇1) v1 + g(q)` is built for a chain model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formulation {
+    /// From the D, C, g matrices (the expanded Lagrangian; the only choice
+    /// for models that give D and g as expressions).
+    Lagrangian,
+    /// By the recursive Newton–Euler algorithm with polarisation of the
+    /// Coriolis term ([`crate::dynamics::recursive`]).
+    Recursive,
+}
+
+/// `[options]` of a model file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelOptions {
+    /// Emit the explicit n×n partials (default true).
+    pub explicit_partials: bool,
+    pub formulation: Formulation,
+}
+
 /// Where the main items of the model were written, for later reports.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelSpans {
@@ -180,6 +200,8 @@ pub struct Model {
     pub gains: Gains,
     pub limits: Option<Limits>,
     pub scenario: Scenario,
+    /// Generator choices (`[options]`).
+    pub options: ModelOptions,
     pub spans: ModelSpans,
     file: String,
     source: Arc<str>,
@@ -196,6 +218,18 @@ impl Model {
         label: impl Into<String>,
     ) -> ModelError {
         ModelError::new(self.file.clone(), self.source.clone(), span, message, label)
+    }
+
+    /// Files besides this one that the model reads (a URDF), as paths
+    /// resolved against this file's folder.
+    pub fn extra_inputs(&self) -> Vec<std::path::PathBuf> {
+        match &self.chain {
+            Some(chain::Chain {
+                source: chain::ChainSource::Urdf { path },
+                ..
+            }) => vec![kinematic::resolve(&self.file, path)],
+            _ => Vec::new(),
+        }
     }
 
     /// The file name as given to [`load`] or [`parse_str`].

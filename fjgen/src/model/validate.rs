@@ -6,13 +6,13 @@ use std::sync::Arc;
 
 use toml::Spanned;
 
+use super::chain::Chain;
 use super::diag::{self, FileSpan, ModelError, SecondaryLabel};
 use super::expr::{self, Expr, ExprKind, Func};
 use super::file::{self, RawEntry, RawMatrix, RawModel, RawNumbers, RawReference, RawVector};
-use super::chain::Chain;
 use super::{
-    ConstExpr, EvalError, Gains, InertiaForm, Limits, MAX_JOINTS, Model, ModelSpans, Reference,
-    Scenario, SrcExpr, eval_f64,
+    ConstExpr, EvalError, Formulation, Gains, InertiaForm, Limits, MAX_JOINTS, Model, ModelOptions,
+    ModelSpans, Reference, Scenario, SrcExpr, eval_f64,
 };
 
 /// Checks everything the file alone can tell; `Ok` only if nothing is wrong.
@@ -110,6 +110,12 @@ fn to_identifier(s: &str) -> String {
     }
     out
 }
+
+/// Chain models with at least this many joints build α1's dynamics by the
+/// recursive Newton–Euler algorithm unless `[options] formulation` says
+/// otherwise; smaller ones from the Lagrangian D, C, g (fewer operations
+/// there).
+pub const RECURSIVE_FROM_JOINTS: usize = 4;
 
 /// Which symbols an expression may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -261,6 +267,7 @@ impl Validator<'_> {
             .and_then(|l| self.limits(l.get_ref(), &params, n_sym, n));
         let scenario = self.scenario(raw.scenario.get_ref(), n, limits.as_ref());
 
+        let options = self.options(raw.options.as_ref(), is_chain, n.unwrap_or(0));
         let description = raw.description.map(Spanned::into_inner);
         let spans = ModelSpans {
             name: raw.name.span(),
@@ -299,10 +306,7 @@ impl Validator<'_> {
             inertia,
             inertia_form,
             gravity: gravity_ok?,
-            chain: match chain {
-                None => return None,
-                Some(c) => c,
-            },
+            chain: chain?,
             coriolis: coriolis_full?,
             stiffness: k_ok?,
             actuator_inertia: j_ok?,
@@ -310,6 +314,7 @@ impl Validator<'_> {
             gains,
             limits,
             scenario: scenario?,
+            options: options?,
             spans,
             file: self.file.to_owned(),
             source: self.source.clone(),
@@ -377,16 +382,68 @@ impl Validator<'_> {
         }
         for key in ["inertia", "gravity"] {
             if !explicit.iter().any(|(k, _)| *k == key) {
-                self.err(
-                    dynamics_span.clone(),
-                    format!("missing field `{key}` in [dynamics]"),
-                    "in this table",
-                )
-                .with_help_mut(HELP.to_owned());
+                let at = header_span(self.source, &dynamics_span, "dynamics");
+                let e = self.err(
+                    at,
+                    format!("missing field `{key}`"),
+                    format!("`{key}` is required in this table"),
+                );
+                e.help = Some(HELP.to_owned());
+                e.notes
+                    .push("see docs/model-format.md for the fields of each table".to_owned());
                 return None;
             }
         }
         Some(None)
+    }
+
+    fn options(
+        &mut self,
+        raw: Option<&Spanned<file::RawOptions>>,
+        is_chain: bool,
+        n: usize,
+    ) -> Option<ModelOptions> {
+        // Measured (`fj stats`, control-path ops as emitted): planar3 1 296
+        // Lagrangian vs 1 938 recursive; panda (7 joints) 47 532 vs 13 482.
+        let default = ModelOptions {
+            explicit_partials: true,
+            formulation: if is_chain && n >= RECURSIVE_FROM_JOINTS {
+                Formulation::Recursive
+            } else {
+                Formulation::Lagrangian
+            },
+        };
+        let Some(raw) = raw else {
+            return Some(default);
+        };
+        let o = raw.get_ref();
+        let mut out = default;
+        if let Some(e) = &o.explicit_partials {
+            out.explicit_partials = *e.get_ref();
+        }
+        if let Some(f) = &o.formulation {
+            out.formulation = match f.get_ref().as_str() {
+                "recursive" if is_chain => Formulation::Recursive,
+                "recursive" => {
+                    self.err(
+                        f.span(),
+                        "`formulation = \"recursive\"` needs a [dynamics.chain] or [dynamics.urdf]",
+                        "this model gives D and g as expressions",
+                    );
+                    return None;
+                }
+                "lagrangian" => Formulation::Lagrangian,
+                other => {
+                    self.err(
+                        f.span(),
+                        format!("unknown formulation `{other}`"),
+                        "expected \"recursive\" or \"lagrangian\"",
+                    );
+                    return None;
+                }
+            };
+        }
+        Some(out)
     }
 
     fn parameters(&mut self, raw: Option<&Spanned<file::RawParameters>>) -> Params {
@@ -687,7 +744,11 @@ impl Validator<'_> {
     /// The value of a constant expression. An unknown name (or a parameter
     /// with a bad value) has been reported already; anything else is
     /// reported here.
-    pub(super) fn eval_const(&mut self, src: &SrcExpr, lookup: &impl Fn(&str) -> Option<f64>) -> Option<f64> {
+    pub(super) fn eval_const(
+        &mut self,
+        src: &SrcExpr,
+        lookup: &impl Fn(&str) -> Option<f64>,
+    ) -> Option<f64> {
         match eval_f64(&src.expr, lookup) {
             Ok(v) => Some(v),
             Err(EvalError::UnknownSymbol { .. }) => None,
@@ -1194,6 +1255,21 @@ impl HelpMut for ModelError {
     fn with_help_mut(&mut self, help: String) -> &mut Self {
         self.help = Some(help);
         self
+    }
+}
+
+/// The `[name]` header of a table whose value spans `span` (the span
+/// itself if the header is not found before it).
+fn header_span(source: &str, span: &FileSpan, name: &str) -> FileSpan {
+    let header = format!("[{name}]");
+    match source.get(..span.start.min(source.len()) + header.len()) {
+        Some(before) => match before.rfind(&header) {
+            Some(i) => i..i + header.len(),
+            None => span.clone(),
+        },
+        None => source
+            .find(&header)
+            .map_or(span.clone(), |i| i..i + header.len()),
     }
 }
 

@@ -274,6 +274,21 @@ impl Graph {
         self.func(Func::Cos, a)
     }
 
+    /// [`Graph::split_coef`] without interning: the rest's id if it exists
+    /// (`None` if the rest was never built, so no term can equal it).
+    fn split_coef_ref(&self, id: Id) -> (f64, Option<Id>) {
+        if let Node::Mul(ops) = self.node(id)
+            && let Some(c) = self.as_const(ops[0])
+        {
+            if ops.len() == 2 {
+                return (c, Some(ops[1]));
+            }
+            let rest = Node::Mul(ops[1..].to_vec().into_boxed_slice());
+            return (c, self.index.get(&rest).copied());
+        }
+        (1.0, Some(id))
+    }
+
     /// Splits a term into (constant coefficient, rest): `3·x·y` → (3, x·y).
     fn split_coef(&mut self, id: Id) -> (f64, Id) {
         if let Node::Mul(ops) = self.node(id)
@@ -317,6 +332,54 @@ impl Graph {
                 _ => {
                     let (c, base) = self.split_coef(t);
                     *collected.entry(base).or_insert(0.0) += c;
+                }
+            }
+        }
+        // A scaled sum `c·S` among terms that S's own terms meet (e.g.
+        // `(a + b + x) − (a + b)`, where flattening took the first sum
+        // apart): distribute c so that the equal terms cancel.
+        loop {
+            let mut expand: Option<(Id, f64)> = None;
+            for (&base, &c) in &collected {
+                if c == 0.0 || c == 1.0 {
+                    continue;
+                }
+                // Only where every term of S cancels outright (`S − S` with S
+                // taken apart by flattening): distributing then copies nothing
+                // of S, which would undo its sharing elsewhere (measured: a
+                // looser rule adds operations on every shipped model).
+                if let Node::Add(inner) = self.node(base)
+                    && 2 * inner
+                        .iter()
+                        .filter(|&&t| {
+                            let (k, b) = self.split_coef_ref(t);
+                            b.is_some_and(|b| {
+                                b != base
+                                    && collected.get(&b).is_some_and(|&have| {
+                                        let sum = have + c * k;
+                                        sum.abs() <= 1e-15 * have.abs().max((c * k).abs())
+                                    })
+                            })
+                        })
+                        .count()
+                        == 2 * inner.len()
+                {
+                    expand = Some((base, c));
+                    break;
+                }
+            }
+            let Some((base, c)) = expand else { break };
+            collected.remove(&base);
+            let Node::Add(inner) = self.node(base) else {
+                break;
+            };
+            let inner = inner.clone();
+            for &o in inner.iter() {
+                if let Some(k) = self.as_const(o) {
+                    constant += c * k;
+                } else {
+                    let (k, b) = self.split_coef(o);
+                    *collected.entry(b).or_insert(0.0) += c * k;
                 }
             }
         }
