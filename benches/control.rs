@@ -5,7 +5,8 @@
 //! - `fast/<model>`: the emitted `control` (directional derivatives);
 //! - `explicit/<model>`: the emitted α1, α2 and explicit Jacobians of α2
 //!   combined by the contract's formulas;
-//! - `numdual/<model>`: α1, α2 written by hand on the emitted D, C, g, with
+//! - `numdual/<model>`: α1, α2 written by hand on the emitted D, C, g (for a
+//!   chain model: on a Newton–Euler recursion written by hand), with
 //!   the derivatives taken by num-dual at run time (nested duals for u);
 //! - `generate/<model>`: `fjgen::generate::generate_file` (parse → law →
 //!   emitted text).
@@ -49,10 +50,13 @@ fn law_bench<const N: usize>(
     g.finish();
 }
 
-fn bench_arm<M: ArmModel<N>, const N: usize>(c: &mut Criterion) {
+fn bench_arm<M: ArmModel<N>, H: common::HandDynamics<N>, const N: usize>(
+    c: &mut Criterion,
+    hand: &H,
+) {
     let gains = M::DEFAULT_GAINS;
     let pts = points::<N>(0xBE7C);
-    let (e, h) = check_agreement::<M, N>(&pts, &gains);
+    let (e, h) = check_agreement::<M, H, N>(hand, &pts, &gains);
     println!(
         "{}: {} points, worst relative difference vs m::control: explicit {}, numdual {h:.1e} (limit 1e-9)",
         M::NAME,
@@ -70,7 +74,7 @@ fn bench_arm<M: ArmModel<N>, const N: usize>(c: &mut Criterion) {
         });
     }
     law_bench(c, "numdual", M::NAME, &pts, |x| {
-        control_by_hand::<M, N>(x, black_box(&gains))
+        control_by_hand::<M, H, N>(hand, x, black_box(&gains))
     });
 
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -157,12 +161,24 @@ fn main() {
         .measurement_time(Duration::from_secs(2))
         .sample_size(50)
         .configure_from_args();
-    macro_rules! run {
+    macro_rules! explicit_model {
         ($m:ident) => {
-            bench_arm::<fjctrl::models::$m::Model, { fjctrl::models::$m::N }>(&mut c);
+            bench_arm::<fjctrl::models::$m::Model, _, { fjctrl::models::$m::N }>(
+                &mut c,
+                &common::Matrices::<fjctrl::models::$m::Model>::new(),
+            );
         };
     }
-    fjctrl::for_each_model!(run);
+    macro_rules! chain_model {
+        ($m:ident) => {
+            bench_arm::<fjctrl::models::$m::Model, _, { fjctrl::models::$m::N }>(
+                &mut c,
+                &common::hand_chain(fjctrl::models::$m::NAME),
+            );
+        };
+    }
+    fjctrl::for_each_explicit_model!(explicit_model);
+    fjctrl::for_each_chain_model!(chain_model);
     c.final_summary();
     // `cargo bench` passes --bench; `cargo test --benches` runs each once
     // without it and measures nothing.

@@ -185,9 +185,40 @@ fn run(cli: Cli) -> Result<(), String> {
             let g = p.emit(&Options::default()).map_err(|e| e.to_string())?;
             let t_emit = t1.elapsed();
             outln!("model {} ({} joints)", p.model.name, p.model.n);
+            let source = match &p.model.chain {
+                None => "D, g (and C) as written in the model file".to_string(),
+                Some(c) => format!(
+                    "D, g from the kinematic chain ({}, {} joints), C by Christoffel",
+                    match &c.source {
+                        fjgen::model::chain::ChainSource::Dh(
+                            fjgen::model::chain::Convention::Standard,
+                        ) => "standard DH".to_string(),
+                        fjgen::model::chain::ChainSource::Dh(
+                            fjgen::model::chain::Convention::Modified,
+                        ) => "modified DH".to_string(),
+                        fjgen::model::chain::ChainSource::Urdf { path } => format!("URDF {path}"),
+                    },
+                    c.joints.len()
+                ),
+            };
+            outln!("arm: {source}");
             outln!(
-                "graph: {law_nodes} nodes after the law, {} after the explicit partials",
-                g.graph_nodes
+                "law: alpha1's D a + C v1 + g {}",
+                match p.model.options.formulation {
+                    fjgen::model::Formulation::Lagrangian =>
+                        "from the D, C, g matrices (lagrangian)",
+                    fjgen::model::Formulation::Recursive =>
+                        "by recursive Newton-Euler, Coriolis term polarised (recursive)",
+                }
+            );
+            outln!(
+                "graph: {law_nodes} nodes after the law, {} after emission (explicit partials {})",
+                g.graph_nodes,
+                if g.explicit_partials {
+                    "emitted"
+                } else {
+                    "off"
+                }
             );
             let shared = p.emitted_control_outputs();
             outln!("control path (u, p1_dot, p2_dot): {control_cone} nodes");

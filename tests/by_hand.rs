@@ -11,24 +11,37 @@ mod common;
 use common::{check_agreement, points};
 use fjctrl::ArmModel;
 
-macro_rules! agreement_test {
+fn agreement<M: ArmModel<N>, H: common::HandDynamics<N>, const N: usize>(hand: &H) {
+    let pts = points::<N>(0xBE7C);
+    let (e, h) = check_agreement::<M, H, N>(hand, &pts, &M::DEFAULT_GAINS);
+    eprintln!(
+        "{}: worst relative difference vs m::control: explicit {e:?}, by hand {h:e}",
+        M::NAME
+    );
+}
+
+macro_rules! explicit_model {
     ($m:ident) => {
         #[test]
         fn $m() {
             use fjctrl::models::$m as m;
-            type M = m::Model;
-            let pts = points::<{ m::N }>(0xBE7C);
-            let (e, h) =
-                check_agreement::<M, { m::N }>(&pts, &<M as ArmModel<{ m::N }>>::DEFAULT_GAINS);
-            eprintln!(
-                "{}: worst relative difference vs m::control: explicit {e:?}, by hand {h:e}",
-                m::NAME
-            );
+            agreement::<m::Model, _, { m::N }>(&common::Matrices::<m::Model>::new());
+        }
+    };
+}
+
+macro_rules! chain_model {
+    ($m:ident) => {
+        #[test]
+        fn $m() {
+            use fjctrl::models::$m as m;
+            agreement::<m::Model, _, { m::N }>(&common::hand_chain(m::NAME));
         }
     };
 }
 
 mod agreement {
     use super::*;
-    fjctrl::for_each_model!(agreement_test);
+    fjctrl::for_each_explicit_model!(explicit_model);
+    fjctrl::for_each_chain_model!(chain_model);
 }

@@ -19,11 +19,83 @@
 use fjctrl::{ArmModel, ControlOutput, Gains, LawInputs};
 use num_dual::{Dual, Dual64, DualNum};
 
+mod rnea;
+pub use rnea::HandChain;
+
 /// Number of input points; a power of two so a counter wraps with a mask.
 pub const POINTS: usize = 1024;
 
 /// Relative agreement demanded between the three paths.
 pub const REL: f64 = 1e-9;
+
+/// How the by-hand path gets `D(q) a + C(q, v) w + g(q)`: [`Matrices`]
+/// from the emitted D, C, g (models written as D and g), or, for a chain
+/// model, [`HandChain`]: a Newton–Euler recursion written by hand — for a
+/// seven-joint arm nobody writes D and the Christoffel C by hand. A trait,
+/// so that each model instantiates only the one it uses (the emitted
+/// seven-joint C in nested duals takes ~10 min to compile at opt-level 1).
+pub trait HandDynamics<const N: usize> {
+    fn dynamics<T: DualNum<Primitive = f64> + Copy + fjctrl::Real>(
+        &self,
+        q: &[T; N],
+        a: &[T; N],
+        v: &[T; N],
+        w: &[T; N],
+    ) -> [T; N];
+}
+
+/// The emitted D, C, g of `M`.
+pub struct Matrices<M>(pub std::marker::PhantomData<M>);
+
+impl<M> Matrices<M> {
+    pub fn new() -> Self {
+        Matrices(std::marker::PhantomData)
+    }
+}
+
+impl<M: ArmModel<N>, const N: usize> HandDynamics<N> for Matrices<M> {
+    #[inline]
+    fn dynamics<T: DualNum<Primitive = f64> + Copy + fjctrl::Real>(
+        &self,
+        q: &[T; N],
+        a: &[T; N],
+        v: &[T; N],
+        w: &[T; N],
+    ) -> [T; N] {
+        let d = M::inertia(q);
+        let c = M::coriolis(q, v);
+        let grav = M::gravity(q);
+        std::array::from_fn(|i| {
+            let mut s = grav[i];
+            for j in 0..N {
+                s += d[i][j] * a[j] + c[i][j] * w[j];
+            }
+            s
+        })
+    }
+}
+
+impl<const N: usize> HandDynamics<N> for HandChain {
+    #[inline]
+    fn dynamics<T: DualNum<Primitive = f64> + Copy + fjctrl::Real>(
+        &self,
+        q: &[T; N],
+        a: &[T; N],
+        v: &[T; N],
+        w: &[T; N],
+    ) -> [T; N] {
+        rnea::dynamics(self, q, a, v, w)
+    }
+}
+
+/// The by-hand chain of `models/<name>.toml`.
+pub fn hand_chain(name: &str) -> HandChain {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(format!("{name}.toml"));
+    let model = fjgen::model::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+    HandChain::new(model.chain.as_ref().expect("a chain model"))
+}
 
 // ---------------------------------------------------------------- inputs
 
@@ -148,10 +220,14 @@ fn constant<T: DualNum<Primitive = f64> + Copy, const N: usize>(v: &[T; N]) -> [
 /// α1 by eq (9), on the model's D, C, g, for any num-dual scalar:
 /// α1 = q1 + K⁻¹ [D(q1)(q̈1d − λ1 r̂1 + λ1² e1) + C(q1, q̂̇1) v1 + g(q1) − kd r̂1].
 #[inline]
-pub fn alpha1_by_hand<M, T, const N: usize>(x: &LawInputs<T, N>, g: &Gains<f64>) -> [T; N]
+pub fn alpha1_by_hand<M, H: HandDynamics<N>, T, const N: usize>(
+    hand: &H,
+    x: &LawInputs<T, N>,
+    g: &Gains<f64>,
+) -> [T; N]
 where
     M: ArmModel<N>,
-    T: DualNum<Primitive = f64> + Copy,
+    T: DualNum<Primitive = f64> + Copy + fjctrl::Real,
 {
     let e1: [T; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
     let r1_hat: [T; N] = std::array::from_fn(|i| x.p1[i] + e1[i] * g.l1);
@@ -160,26 +236,22 @@ where
     let a: [T; N] = std::array::from_fn(|i| {
         x.q1d_ddot[i] - r1_hat[i] * g.lambda1 + e1[i] * (g.lambda1 * g.lambda1)
     });
-    let d = M::inertia(&x.q1);
-    let c = M::coriolis(&x.q1, &q1_dot_hat);
-    let grav = M::gravity(&x.q1);
-    std::array::from_fn(|i| {
-        let mut s = grav[i] - r1_hat[i] * g.kd;
-        for j in 0..N {
-            s += d[i][j] * a[j] + c[i][j] * v1[j];
-        }
-        x.q1[i] + s / M::STIFFNESS[i]
-    })
+    let dynamics = hand.dynamics(&x.q1, &a, &q1_dot_hat, &v1);
+    std::array::from_fn(|i| x.q1[i] + (dynamics[i] - r1_hat[i] * g.kd) / M::STIFFNESS[i])
 }
 
 /// (α1, α2) with α2 by eq (21): α2 = −r̂1 − k1 z1 + (∂α1/∂q1 r̂1 + ρ1), where
 /// the bracket is the derivative of α1 along (q1: q̂̇1, q1d: q̇1d, q̇1d: q̈1d,
 /// q̈1d: q1d⁽³⁾, p1: ṗ1) — one forward pass of α1 in `Dual<T>`.
 #[inline]
-pub fn alpha2_by_hand<M, T, const N: usize>(x: &LawInputs<T, N>, g: &Gains<f64>) -> ([T; N], [T; N])
+pub fn alpha2_by_hand<M, H: HandDynamics<N>, T, const N: usize>(
+    hand: &H,
+    x: &LawInputs<T, N>,
+    g: &Gains<f64>,
+) -> ([T; N], [T; N])
 where
     M: ArmModel<N>,
-    T: DualNum<Primitive = f64> + Copy,
+    T: DualNum<Primitive = f64> + Copy + fjctrl::Real,
 {
     let e1: [T; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
     let r1_hat: [T; N] = std::array::from_fn(|i| x.p1[i] + e1[i] * g.l1);
@@ -197,7 +269,7 @@ where
         q1d_d3: constant(&x.q1d_d3),
         q1d_d4: constant(&x.q1d_d4),
     };
-    let a1 = alpha1_by_hand::<M, Dual<T>, N>(&along, g);
+    let a1 = alpha1_by_hand::<M, H, Dual<T>, N>(hand, &along, g);
     let alpha1: [T; N] = std::array::from_fn(|i| a1[i].re);
     let alpha2 = std::array::from_fn(|i| -r1_hat[i] - (x.x1[i] - alpha1[i]) * g.k1 + a1[i].eps);
     (alpha1, alpha2)
@@ -210,7 +282,8 @@ where
 /// u = J(−z1 − k2 z2 − v + w) + K(x1 − q1) + B x̂2 (eq 28 with ρ2 expanded);
 /// v = z1 + (k1 + l2) z2, since x1 enters α2 only through −k1 z1 (eq 21).
 #[inline]
-pub fn control_by_hand<M: ArmModel<N>, const N: usize>(
+pub fn control_by_hand<M: ArmModel<N>, H: HandDynamics<N>, const N: usize>(
+    hand: &H,
     x: &LawInputs<f64, N>,
     g: &Gains<f64>,
 ) -> ControlOutput<f64, N> {
@@ -232,7 +305,7 @@ pub fn control_by_hand<M: ArmModel<N>, const N: usize>(
         q1d_d3: seed(&x.q1d_d3, &x.q1d_d4),
         q1d_d4: constant(&x.q1d_d4),
     };
-    let (a1, a2) = alpha2_by_hand::<M, Dual64, N>(&along, g);
+    let (a1, a2) = alpha2_by_hand::<M, H, Dual64, N>(hand, &along, g);
     let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i].re);
     let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i].re);
     let v: [f64; N] = std::array::from_fn(|i| z1[i] + (g.k1 + g.l2) * z2[i]);
@@ -271,7 +344,8 @@ pub fn rel_diff<const N: usize>(a: &ControlOutput<f64, N>, b: &ControlOutput<f64
 /// by-hand paths give the fast path's u, ṗ1, ṗ2 to [`REL`] at every point;
 /// returns the worst differences (explicit — `None` without partials —,
 /// by hand).
-pub fn check_agreement<M: ArmModel<N>, const N: usize>(
+pub fn check_agreement<M: ArmModel<N>, H: HandDynamics<N>, const N: usize>(
+    hand: &H,
     pts: &[LawInputs<f64, N>],
     g: &Gains<f64>,
 ) -> (Option<f64>, f64) {
@@ -287,7 +361,7 @@ pub fn check_agreement<M: ArmModel<N>, const N: usize>(
             );
             worst_e = Some(worst_e.unwrap_or(0.0).max(de));
         }
-        let h = control_by_hand::<M, N>(x, g);
+        let h = control_by_hand::<M, H, N>(hand, x, g);
         let dh = rel_diff(&fast, &h);
         assert!(
             dh <= REL,

@@ -81,6 +81,8 @@ impl Config {
         let mut written = Vec::new();
         let mut names: Vec<(String, PathBuf)> = Vec::new();
         let mut with_partials: Vec<String> = Vec::new();
+        let mut chains: Vec<String> = Vec::new();
+        let mut explicit: Vec<String> = Vec::new();
         for f in &files {
             if self.emit_rerun {
                 println!("cargo:rerun-if-changed={}", f.display());
@@ -105,6 +107,11 @@ impl Config {
                     names.push((g.name.clone(), f.clone()));
                     if g.explicit_partials {
                         with_partials.push(g.name.clone());
+                    }
+                    if g.from_chain {
+                        chains.push(g.name.clone());
+                    } else {
+                        explicit.push(g.name.clone());
                     }
                     let path = out.join(format!("{}.rs", g.name));
                     write_if_changed(&path, &g.code)?;
@@ -146,6 +153,24 @@ impl Config {
             index,
             "/// Invokes `$mac!(name)` once per generated model module that has the explicit partials (`EXPLICIT_PARTIALS`).\n#[macro_export]\nmacro_rules! for_each_model_with_partials {{ ($mac:ident) => {{{calls} }}; }}"
         );
+        for (list, mac, what) in [
+            (
+                &chains,
+                "for_each_chain_model",
+                "whose D and g come from a kinematic chain (`[dynamics.chain]` or `[dynamics.urdf]`)",
+            ),
+            (
+                &explicit,
+                "for_each_explicit_model",
+                "whose D and g are written in the model file",
+            ),
+        ] {
+            let calls: String = list.iter().map(|n| format!(" $mac!({n});")).collect();
+            let _ = writeln!(
+                index,
+                "/// Invokes `$mac!(name)` once per generated model module {what}.\n#[macro_export]\nmacro_rules! {mac} {{ ($mac:ident) => {{{calls} }}; }}"
+            );
+        }
         let index_path = out.join("models.rs");
         write_if_changed(&index_path, &index)?;
         written.push(index_path);

@@ -44,6 +44,8 @@ pub struct Generated {
     pub graph_nodes: usize,
     /// Whether the explicit partials were emitted.
     pub explicit_partials: bool,
+    /// Whether D and g came from a kinematic chain (DH table or URDF).
+    pub from_chain: bool,
     /// Files besides the model file that the module was generated from
     /// (a URDF), for build scripts' `rerun-if-changed`.
     pub inputs: Vec<std::path::PathBuf>,
@@ -281,6 +283,7 @@ impl Pipeline {
             functions,
             graph_nodes: self.graph.len(),
             explicit_partials: partials,
+            from_chain: self.model.chain.is_some(),
             inputs: self.model.extra_inputs(),
         })
     }
