@@ -98,6 +98,45 @@ fn paper_cases_converge_in_continuous_time() {
 }
 
 #[test]
+fn chain_models_converge_with_their_gains() {
+    // Measured with the default integrator: panda (10 s) second-half max
+    // |e1| 3.0e-11 rad, rate 9.0 /s, max |u| 391 N·m; planar3 (20 s)
+    // 8.3e-8 rad, rate 1.36 /s, max |u| 2.2e4 N·m.
+    for (name, half_bound, rate_range) in
+        [("panda", 3e-10, (7.0, 11.0)), ("planar3", 1e-6, (1.0, 1.8))]
+    {
+        let m = paper(name);
+        let tr = run(&m, |_| {});
+        let s = Summary::of(&tr);
+        eprintln!("{name}:\n{}", s.table());
+        assert!(
+            s.max_e1_second_half < half_bound,
+            "{name}: {}",
+            s.max_e1_second_half
+        );
+        let rate = s.rate.expect("a fitted rate");
+        assert!(
+            rate > rate_range.0 && rate < rate_range.1,
+            "{name}: rate {rate}"
+        );
+    }
+}
+
+/// planar3 with the two-link case's kd = 15 violates the paper's
+/// l1 ≥ kd·D_m and does not converge (measured: a bounded error of ~1 rad
+/// in the second half); kd = 5 (its file's value) does.
+#[test]
+fn planar3_needs_a_small_kd() {
+    let m = paper("planar3");
+    let tr = run(&m, |c| {
+        c.gains.kd = 15.0;
+        c.duration = 10.0;
+    });
+    let s = Summary::of(&tr);
+    assert!(s.max_e1_second_half > 0.1, "{}", s.max_e1_second_half);
+}
+
+#[test]
 fn observers_start_as_the_contract_pins() {
     let m = paper("two_link");
     let tr = run(&m, |c| c.duration = 0.05);
