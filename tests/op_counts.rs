@@ -18,9 +18,9 @@ use fjgen::generate::{Options, Pipeline};
 /// (model, operations of the control path as the law builds it, as
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
-    ("one_link", 125, 92),
-    ("panda", 20909, 13466),
-    ("planar3", 1764, 1290),
+    ("one_link", 125, 91),
+    ("panda", 20909, 12943),
+    ("planar3", 1764, 1262),
     ("two_link", 505, 331),
 ];
 

@@ -129,9 +129,7 @@ impl Pipeline {
     /// [`crate::sym::Graph::share_partial_sums`].
     pub fn emitted_control_outputs(&mut self) -> Vec<Id> {
         let outs = self.control_outputs();
-        let factored = self.graph.factor_constant_coefficients(&outs);
-        let shared = self.graph.share_partial_sums(&factored);
-        self.graph.extract_common_pairs(&shared)
+        emission_passes(&mut self.graph, &outs)
     }
 
     /// Emits the Rust module.
@@ -144,9 +142,7 @@ impl Pipeline {
         let mut specs = self.specs(options);
         if options.share_partial_sums {
             for (spec, _) in &mut specs {
-                let factored = self.graph.factor_constant_coefficients(&spec.outputs);
-                let shared = self.graph.share_partial_sums(&factored);
-                spec.outputs = self.graph.extract_common_pairs(&shared);
+                spec.outputs = emission_passes(&mut self.graph, &spec.outputs);
             }
         }
         let g = &self.graph;
@@ -535,6 +531,23 @@ impl Pipeline {
         control.inline = true;
         out.push((control, false));
         out
+    }
+}
+
+/// The graph passes run on each emitted function before emission:
+/// constant coefficients factored, partial sums shared, shared factors
+/// factored out (kept only where that lowers the function's operation
+/// count: greedy factoring can cost common pairs), common pairs extracted.
+fn emission_passes(g: &mut Graph, outputs: &[Id]) -> Vec<Id> {
+    let factored = g.factor_constant_coefficients(outputs);
+    let shared = g.share_partial_sums(&factored);
+    let plain = g.extract_common_pairs(&shared);
+    let with_factors = g.factor_common_factors(&shared);
+    let with_factors = g.extract_common_pairs(&with_factors);
+    if g.op_counts(&with_factors).total() < g.op_counts(&plain).total() {
+        with_factors
+    } else {
+        plain
     }
 }
 

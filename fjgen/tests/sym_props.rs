@@ -674,8 +674,9 @@ proptest! {
         prop_assert!(canon.is_ok(), "{}", canon.unwrap_err());
     }
 
-    /// Factoring constant coefficients, sharing partial sums and extracting
-    /// common pairs before emission re-associate only: every step and its first partials evaluate as
+    /// Factoring constant coefficients, sharing partial sums, factoring
+    /// shared factors and extracting common pairs before emission
+    /// re-associate only: every step and its first partials evaluate as
     /// before, with no more operations.
     #[test]
     fn shared_partial_sums_preserve_values(p in prog(18), x in point()) {
@@ -688,6 +689,7 @@ proptest! {
         let ops_before = g.op_counts(&ids).total();
         let factored = g.factor_constant_coefficients(&ids);
         let shared = g.share_partial_sums(&factored);
+        let shared = g.factor_common_factors(&shared);
         let shared = g.extract_common_pairs(&shared);
         let after = Tape::new(&g, &shared).eval(&x);
         prop_assert!(g.op_counts(&shared).total() <= ops_before, "sharing never adds operations");

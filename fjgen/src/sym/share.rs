@@ -443,3 +443,136 @@ impl Graph {
         outputs.iter().map(|o| new[o]).collect()
     }
 }
+
+impl Graph {
+    /// Factors shared factors out of sums: `x·a + x·b·c + d` becomes
+    /// `x·(a + b·c) + d`, saving one multiplication per extra term (the
+    /// distributive law, greedily: the factor shared by most terms first,
+    /// then again among the terms left). Only terms used by this sum alone
+    /// are touched, so no product is computed twice. Values only
+    /// re-associate. Run after [`Graph::factor_constant_coefficients`].
+    pub fn factor_common_factors(&mut self, outputs: &[Id]) -> Vec<Id> {
+        use std::collections::BTreeMap;
+        let cone = self.cone(outputs);
+        let mut uses: HashMap<Id, usize> = HashMap::new();
+        for &o in outputs {
+            *uses.entry(o).or_insert(0) += 2;
+        }
+        for &id in &cone {
+            self.for_each_operand(id, |o| *uses.entry(o).or_insert(0) += 1);
+        }
+        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        for &id in &cone {
+            let node = self.node(id).clone();
+            let r = match node {
+                Node::Const(_) | Node::Sym(_) => id,
+                Node::Add(ops) => {
+                    let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
+                    // candidate terms: single-use products, as factor lists
+                    let mut cands: Vec<Vec<Id>> = Vec::new();
+                    let mut others: Vec<Id> = Vec::new();
+                    for (&orig, &t) in ops.iter().zip(&mapped) {
+                        match self.node(t) {
+                            Node::Mul(f) if uses.get(&orig).copied().unwrap_or(0) == 1 => {
+                                cands.push(f.to_vec())
+                            }
+                            _ => others.push(t),
+                        }
+                    }
+                    let mut changed = false;
+                    loop {
+                        // the non-constant factor in most candidate terms
+                        let mut count: BTreeMap<Id, usize> = BTreeMap::new();
+                        for f in &cands {
+                            let mut seen: Vec<Id> = Vec::new();
+                            for &x in f {
+                                if self.as_const(x).is_none() && !seen.contains(&x) {
+                                    seen.push(x);
+                                    *count.entry(x).or_insert(0) += 1;
+                                }
+                            }
+                        }
+                        let Some((&best, &k)) = count
+                            .iter()
+                            .max_by_key(|&(&id, &k)| (k, std::cmp::Reverse(id)))
+                        else {
+                            break;
+                        };
+                        if k < 2 {
+                            break;
+                        }
+                        changed = true;
+                        let (with, without): (Vec<Vec<Id>>, Vec<Vec<Id>>) =
+                            cands.into_iter().partition(|f| f.contains(&best));
+                        cands = without;
+                        // Negated terms are free inside a sum (subtractions);
+                        // keep it so: if most of the group is negated, factor
+                        // the sign out too.
+                        let negated = |g: &Graph, f: &[Id]| {
+                            f.first()
+                                .and_then(|&c| g.as_const(c))
+                                .is_some_and(|c| c < 0.0)
+                        };
+                        let flip =
+                            2 * with.iter().filter(|f| negated(self, f)).count() > with.len();
+                        let rests: Vec<Id> = with
+                            .into_iter()
+                            .map(|mut f| {
+                                let at = f.iter().position(|&x| x == best).expect("contains");
+                                f.remove(at);
+                                if flip {
+                                    match f.first().and_then(|&c| self.as_const(c)) {
+                                        Some(-1.0) => {
+                                            f.remove(0);
+                                        }
+                                        Some(c) => f[0] = self.num(-c),
+                                        None => f.insert(0, self.num(-1.0)),
+                                    }
+                                }
+                                match f.len() {
+                                    0 => self.num(1.0),
+                                    1 => f[0],
+                                    _ => self.intern_raw(Node::Mul(f.into_boxed_slice())),
+                                }
+                            })
+                            .collect();
+                        let inner = self.intern_raw(Node::Add(rests.into_boxed_slice()));
+                        let mut factors = vec![best, inner];
+                        if flip {
+                            factors.insert(0, self.num(-1.0));
+                        }
+                        others.push(self.intern_raw(Node::Mul(factors.into_boxed_slice())));
+                    }
+                    if !changed {
+                        if mapped == ops.to_vec() {
+                            id
+                        } else {
+                            self.intern_raw(Node::Add(mapped.into_boxed_slice()))
+                        }
+                    } else {
+                        for f in cands {
+                            others.push(self.intern_raw(Node::Mul(f.into_boxed_slice())));
+                        }
+                        if others.len() == 1 {
+                            others[0]
+                        } else {
+                            others.sort_unstable();
+                            self.intern_raw(Node::Add(others.into_boxed_slice()))
+                        }
+                    }
+                }
+                Node::Mul(ops) => {
+                    let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
+                    if mapped == ops.to_vec() {
+                        id
+                    } else {
+                        self.intern_raw(Node::Mul(mapped.into_boxed_slice()))
+                    }
+                }
+                Node::Pow(..) | Node::Func(..) => self.remap_unary(id, &new),
+            };
+            new.insert(id, r);
+        }
+        outputs.iter().map(|o| new[o]).collect()
+    }
+}

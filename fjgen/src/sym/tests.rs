@@ -129,3 +129,29 @@ fn constant_coefficients_are_factored_out_of_sums() {
     let (u, v) = (g.eval(&[s], &x)[0], g.eval(&f, &x)[0]);
     assert!((u - v).abs() <= 1e-15 * u.abs(), "{u} vs {v}");
 }
+
+#[test]
+fn shared_factors_are_factored_out_of_sums() {
+    let mut g = Graph::new();
+    let [a, b, c, x] = ["a", "b", "c", "x"].map(|s| g.symbol(s));
+    let xa = g.mul(x, a);
+    let xbc = g.product([x, b, c]);
+    let nxc = g.mul(x, c);
+    let nxc = g.neg(nxc);
+    let s = g.sum([xa, xbc, nxc, b]); // xa + xbc − xc + b
+    let before = g.op_counts(&[s]).total();
+    let f = g.factor_common_factors(&[s]);
+    // x(a + bc − c) + b: two multiplications fewer
+    assert_eq!(g.op_counts(&f).total(), before - 2, "{}", g.display(f[0]));
+    let v: [f64; 4] = [1.5, -2.0, 0.25, 3.0];
+    let (u, w) = (g.eval(&[s], &v)[0], g.eval(&f, &v)[0]);
+    assert!((u - w).abs() <= 1e-15 * u.abs().max(1.0), "{u} vs {w}");
+    // all terms negated: the sign comes out with the factor
+    let (na, nb) = (g.neg(xa), g.neg(xbc));
+    let s2 = g.sum([na, nb, c]);
+    let before = g.op_counts(&[s2]).total();
+    let f2 = g.factor_common_factors(&[s2]);
+    assert_eq!(g.op_counts(&f2).total(), before - 1, "{}", g.display(f2[0]));
+    let (u, w) = (g.eval(&[s2], &v)[0], g.eval(&f2, &v)[0]);
+    assert!((u - w).abs() <= 1e-15 * u.abs().max(1.0), "{u} vs {w}");
+}
