@@ -122,9 +122,9 @@ fn chain_models_converge_with_their_gains() {
     }
 }
 
-/// planar3 with the two-link case's kd = 15 violates the paper's
-/// l1 ≥ kd·D_m and does not converge (measured: a bounded error of ~1 rad
-/// in the second half); kd = 5 (its file's value) does.
+/// planar3 with the two-link case's kd = 15 does not converge (measured: a
+/// bounded error of ~1 rad in the second half); kd = 5 (its file's value)
+/// does (`chain_models_converge_with_their_gains`).
 #[test]
 fn planar3_needs_a_small_kd() {
     let m = paper("planar3");
