@@ -17,7 +17,7 @@ use crate::sym::{Graph, Id};
 /// A 3-vector of graph nodes.
 type V3 = [Id; 3];
 /// A 3×3 matrix of graph nodes, row-major.
-type M3 = [[Id; 3]; 3];
+pub(super) type M3 = [[Id; 3]; 3];
 
 /// The chain's forward kinematics on the graph, in the base frame.
 #[derive(Clone, Debug)]
@@ -44,8 +44,20 @@ fn mat_const(g: &mut Graph, m: &Matrix3<f64>) -> M3 {
     out
 }
 
+/// `a · b` for a constant `a` and a symbolic `b`.
+pub(super) fn mul_cm(g: &mut Graph, a: &Matrix3<f64>, b: &M3) -> M3 {
+    let mut out = *b;
+    for r in 0..3 {
+        for c in 0..3 {
+            let terms: Vec<Id> = (0..3).map(|k| g.scale(a[(r, k)], b[k][c])).collect();
+            out[r][c] = g.sum(terms);
+        }
+    }
+    out
+}
+
 /// `a · b` for a symbolic `a` and a constant `b`.
-fn mul_mc(g: &mut Graph, a: &M3, b: &Matrix3<f64>) -> M3 {
+pub(super) fn mul_mc(g: &mut Graph, a: &M3, b: &Matrix3<f64>) -> M3 {
     let mut out = *a;
     for r in 0..3 {
         for c in 0..3 {
@@ -100,7 +112,7 @@ fn dot(g: &mut Graph, a: &V3, b: &V3) -> Id {
 }
 
 /// `Rot(u, q) = cos q (I − u uᵀ) + sin q [u]× + u uᵀ` for a constant unit `u`.
-fn axis_rotation(g: &mut Graph, u: &Vector3<f64>, q: Id) -> M3 {
+pub(super) fn axis_rotation(g: &mut Graph, u: &Vector3<f64>, q: Id) -> M3 {
     let c = g.cos(q);
     let s = g.sin(q);
     let uut = u * u.transpose();

@@ -19,8 +19,9 @@ use nalgebra::{Matrix3, Vector3};
 use crate::model::chain::Chain;
 use crate::sym::{Graph, Id};
 
+use super::kinematic::{M3, axis_rotation, mul_cm, mul_mc};
+
 type V3 = [Id; 3];
-type M3 = [[Id; 3]; 3];
 
 /// A spatial motion or force vector: angular part, linear part.
 #[derive(Clone, Copy)]
@@ -278,44 +279,11 @@ pub fn inverse_dynamics_polarised(
     let mut xs = Vec::with_capacity(n);
     let mut axes = Vec::with_capacity(n);
     for (j, &qi) in chain.joints.iter().zip(q) {
-        let c = o.g.cos(qi);
-        let s = o.g.sin(qi);
         let u = j.axis;
-        let uut = u * u.transpose();
-        let ux = Matrix3::new(0.0, -u[2], u[1], u[2], 0.0, -u[0], -u[1], u[0], 0.0);
-        // Rot(u, q) = c (I − uuᵀ) + s [u]× + uuᵀ, then pre.R · Rot · post.R
-        let mut rot = [[c; 3]; 3];
-        for r in 0..3 {
-            for k in 0..3 {
-                let id = if r == k { 1.0 } else { 0.0 };
-                let tc = o.g.scale(id - uut[(r, k)], c);
-                let ts = o.g.scale(ux[(r, k)], s);
-                let t0 = o.g.num(uut[(r, k)]);
-                rot[r][k] = o.g.sum([tc, ts, t0]);
-            }
-        }
-        let mul_cm = |o: &mut Ops, a: &Matrix3<f64>, m: &M3| -> M3 {
-            let mut out = *m;
-            for r in 0..3 {
-                for k in 0..3 {
-                    let t: Vec<Id> = (0..3).map(|l| o.g.scale(a[(r, l)], m[l][k])).collect();
-                    out[r][k] = o.g.sum(t);
-                }
-            }
-            out
-        };
-        let mul_mc = |o: &mut Ops, m: &M3, b: &Matrix3<f64>| -> M3 {
-            let mut out = *m;
-            for r in 0..3 {
-                for k in 0..3 {
-                    let t: Vec<Id> = (0..3).map(|l| o.g.scale(b[(l, k)], m[r][l])).collect();
-                    out[r][k] = o.g.sum(t);
-                }
-            }
-            out
-        };
-        let joint_rot = mul_cm(&mut o, &j.pre.rotation, &rot);
-        let body_rot = mul_mc(&mut o, &joint_rot, &j.post.rotation);
+        // pre.R · Rot(u, q) · post.R
+        let rot = axis_rotation(o.g, &u, qi);
+        let joint_rot = mul_cm(o.g, &j.pre.rotation, &rot);
+        let body_rot = mul_mc(o.g, &joint_rot, &j.post.rotation);
         let pre_t = o.c3(&j.pre.translation);
         let post_t = o.c3(&j.post.translation);
         let turned = {

@@ -350,13 +350,7 @@ impl Graph {
         let cone = self.cone(outputs);
         // A term used elsewhere too stays as it is: factoring it would
         // compute its product twice.
-        let mut uses: HashMap<Id, usize> = HashMap::new();
-        for &o in outputs {
-            *uses.entry(o).or_insert(0) += 2;
-        }
-        for &id in &cone {
-            self.for_each_operand(id, |o| *uses.entry(o).or_insert(0) += 1);
-        }
+        let uses = self.use_counts(outputs, &cone);
         let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
         for &id in &cone {
             let node = self.node(id).clone();
@@ -428,15 +422,7 @@ impl Graph {
                         self.intern_raw(Node::Add(others.into_boxed_slice()))
                     }
                 }
-                Node::Mul(ops) => {
-                    let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
-                    if mapped == ops.to_vec() {
-                        id
-                    } else {
-                        self.intern_raw(Node::Mul(mapped.into_boxed_slice()))
-                    }
-                }
-                Node::Pow(..) | Node::Func(..) => self.remap_unary(id, &new),
+                Node::Mul(_) | Node::Pow(..) | Node::Func(..) => self.remap_operands(id, &new),
             };
             new.insert(id, r);
         }
@@ -454,13 +440,9 @@ impl Graph {
     pub fn factor_common_factors(&mut self, outputs: &[Id]) -> Vec<Id> {
         use std::collections::BTreeMap;
         let cone = self.cone(outputs);
-        let mut uses: HashMap<Id, usize> = HashMap::new();
-        for &o in outputs {
-            *uses.entry(o).or_insert(0) += 2;
-        }
-        for &id in &cone {
-            self.for_each_operand(id, |o| *uses.entry(o).or_insert(0) += 1);
-        }
+        // A term used elsewhere too stays as it is: factoring it would
+        // compute its product twice.
+        let uses = self.use_counts(outputs, &cone);
         let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
         for &id in &cone {
             let node = self.node(id).clone();
@@ -561,18 +543,41 @@ impl Graph {
                         }
                     }
                 }
-                Node::Mul(ops) => {
-                    let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
-                    if mapped == ops.to_vec() {
-                        id
-                    } else {
-                        self.intern_raw(Node::Mul(mapped.into_boxed_slice()))
-                    }
-                }
-                Node::Pow(..) | Node::Func(..) => self.remap_unary(id, &new),
+                Node::Mul(_) | Node::Pow(..) | Node::Func(..) => self.remap_operands(id, &new),
             };
             new.insert(id, r);
         }
         outputs.iter().map(|o| new[o]).collect()
+    }
+}
+
+impl Graph {
+    /// How often each node is used within `cone` (an output counts twice, so
+    /// it is never taken for a single-use term).
+    fn use_counts(&self, outputs: &[Id], cone: &[Id]) -> HashMap<Id, usize> {
+        let mut uses: HashMap<Id, usize> = HashMap::new();
+        for &o in outputs {
+            *uses.entry(o).or_insert(0) += 2;
+        }
+        for &id in cone {
+            self.for_each_operand(id, |o| *uses.entry(o).or_insert(0) += 1);
+        }
+        uses
+    }
+
+    /// A product, power or function node with its operands replaced by
+    /// their images in `new` (the node itself if none changed).
+    fn remap_operands(&mut self, id: Id, new: &HashMap<Id, Id>) -> Id {
+        match self.node(id).clone() {
+            Node::Mul(ops) => {
+                let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
+                if mapped == ops.to_vec() {
+                    id
+                } else {
+                    self.intern_raw(Node::Mul(mapped.into_boxed_slice()))
+                }
+            }
+            _ => self.remap_unary(id, new),
+        }
     }
 }
