@@ -12,7 +12,9 @@ pub mod interpreted;
 pub mod run;
 pub mod summary;
 
-pub use run::{Integrator, Mode, ObserverKind, SimConfig, Trajectory, simulate};
+pub use run::{
+    Integrator, Mode, ObserverKind, SimConfig, Trajectory, closed_loop_derivative, simulate,
+};
 pub use summary::Summary;
 
 use fjctrl::Gains;

@@ -936,6 +936,31 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
     Ok(tr)
 }
 
+/// The continuous closed-loop right-hand side at time `t`: `state` is
+/// `[q1, q̇1, x1, x2, p1, p2]` (6n), `out` receives its derivative, with the
+/// model's scenario reference, `gains` and the paper's linear observer —
+/// what [`simulate`] integrates in [`Mode::Continuous`]. For analyses that
+/// need the vector field itself (linearisation, `fj check`).
+pub fn closed_loop_derivative(
+    model: &SimModel,
+    gains: Gains,
+    t: f64,
+    state: &[f64],
+    out: &mut [f64],
+) -> Result<(), SimError> {
+    let n = model.plant.n();
+    if state.len() != 6 * n || out.len() != 6 * n {
+        return Err(SimError::BadConfig(format!(
+            "closed-loop state has {} entries and its derivative {}, need {}",
+            state.len(),
+            out.len(),
+            6 * n
+        )));
+    }
+    let mut env = Env::new(model, gains, ObserverKind::Linear);
+    env.closed_loop_rhs(t, state, out)
+}
+
 /// True when a sampled-data run of the model's scenario at `rate_hz`
 /// finishes without an error and its max |e1| over the second half stays
 /// below `bound` rad.
