@@ -166,9 +166,45 @@ fn step_rejects_bad_input_and_keeps_state() {
         Err(StepError::BadTimeStep)
     );
     assert_eq!(
+        c.step(f64::INFINITY, &[0.5, 0.5], &[0.5, 0.5], &r),
+        Err(StepError::BadTimeStep)
+    );
+    assert_eq!(
+        c.step(-1e-3, &[0.5, 0.5], &[0.5, 0.5], &r),
+        Err(StepError::BadTimeStep)
+    );
+    // Absurdly large: a 1 s stall, and just above the observers' bound.
+    assert_eq!(
+        c.step(1.0, &[0.5, 0.5], &[0.5, 0.5], &r),
+        Err(StepError::TimeStepTooLarge)
+    );
+    assert_eq!(
+        c.step(c.max_dt() * 1.001, &[0.5, 0.5], &[0.5, 0.5], &r),
+        Err(StepError::TimeStepTooLarge)
+    );
+    assert_eq!(
         c.step(1e-3, &[f64::NAN, 0.5], &[0.5, 0.5], &r),
         Err(StepError::NonFiniteMeasurement)
     );
+    assert_eq!(
+        c.step(1e-3, &[0.5, 0.5], &[0.5, f64::NEG_INFINITY], &r),
+        Err(StepError::NonFiniteMeasurement)
+    );
+    let mut limited = c;
+    limited.torque_limits = Some([10.0, f64::NAN]);
+    assert_eq!(
+        limited.step(1e-3, &[0.5, 0.5], &[0.5, 0.5], &r),
+        Err(StepError::BadTorqueLimit)
+    );
+    limited.torque_limits = Some([10.0, 0.0]);
+    assert_eq!(
+        limited.step(1e-3, &[0.5, 0.5], &[0.5, 0.5], &r),
+        Err(StepError::BadTorqueLimit)
+    );
+    let mut nan_gains = c;
+    nan_gains.gains.l1 = f64::NAN;
+    assert!(nan_gains.step(1e-3, &[0.5, 0.5], &[0.5, 0.5], &r).is_err());
+    assert_eq!((nan_gains.p1, nan_gains.p2), (before.p1, before.p2));
     let mut bad = r;
     bad.q1d_d4[1] = f64::INFINITY;
     assert_eq!(
@@ -186,4 +222,40 @@ fn step_rejects_bad_input_and_keeps_state() {
         assert_eq!(c.p2[i], before.p2[i] + 1e-3 * d.p2_dot[i]);
         assert_eq!(u[i], d.u[i]);
     }
+}
+
+#[test]
+fn max_dt_is_the_observers_euler_bound() {
+    use fjctrl::models::two_link as m;
+    let c = Controller::<m::Model, 2>::with_default_gains();
+    let g = m::DEFAULT_GAINS;
+    // two_link: l1 = l2 = 120, B/J = 4/0.5 = 8 and 0.5/0.2 = 2.5.
+    let fastest = g.l1.max(g.l2 + 8.0);
+    assert_eq!(c.max_dt(), 1.0 / fastest);
+    assert!((c.max_dt() - 1.0 / 128.0).abs() < 1e-15);
+}
+
+/// Under a torque limit the applied torque is the commanded one clamped,
+/// and ṗ2 is eq 24 with the applied torque: ṗ2 + J⁻¹ (u_applied − u).
+#[test]
+fn saturated_step_feeds_the_actuator_observer_the_applied_torque() {
+    use fjctrl::models::two_link as m;
+    let r = m::SCENARIO.reference.sample(0.0);
+    let (q1, x1) = ([0.5, 0.5], [0.9, 0.2]);
+    let mut free = Controller::<m::Model, 2>::with_default_gains();
+    assert_eq!(free.torque_limits, m::TORQUE_LIMITS);
+    free.reset(&q1, &x1, &r).unwrap();
+    let d = free.derivative(&q1, &x1, &r);
+    let lim = [d.u[0].abs() / 4.0, d.u[1].abs() * 2.0];
+    let mut c = free;
+    c.torque_limits = Some(lim);
+    let u = c.step(1e-3, &q1, &x1, &r).unwrap();
+    assert_eq!(u[0], lim[0] * d.u[0].signum(), "joint 1 clipped");
+    assert_eq!(u[1], d.u[1], "joint 2 within its limit");
+    for i in 0..2 {
+        let p2_dot = d.p2_dot[i] + (u[i] - d.u[i]) / m::ACTUATOR_INERTIA[i];
+        assert_eq!(c.p2[i], free.p2[i] + 1e-3 * p2_dot);
+        assert_eq!(c.p1[i], free.p1[i] + 1e-3 * d.p1_dot[i]);
+    }
+    assert_ne!(c.p2[0], free.p2[0] + 1e-3 * d.p2_dot[0]);
 }

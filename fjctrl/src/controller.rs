@@ -120,6 +120,9 @@ pub trait ArmModel<const N: usize> {
     const ACTUATOR_DAMPING: [f64; N];
     /// Joint position limits (lower, upper), if the model gives them.
     const LIMITS: Option<[(f64, f64); N]>;
+    /// Actuator torque limits (|u_i| ≤ limit_i), if the model file's
+    /// `[limits] torque` gives them; the default of [`Controller::torque_limits`].
+    const TORQUE_LIMITS: Option<[f64; N]>;
     /// The model file's default scenario.
     const SCENARIO: Scenario<N>;
     /// Whether [`ArmModel::alpha1_partials`] and [`ArmModel::alpha2_partials`]
@@ -171,6 +174,14 @@ pub enum StepError {
     NonFiniteReference,
     /// `dt` is not a finite positive number.
     BadTimeStep,
+    /// `dt` is larger than [`Controller::max_dt`]: one forward-Euler step
+    /// that long would overshoot the observers' own decay (the state would
+    /// be corrupted, not merely inaccurate). Re-[`Controller::reset`] after
+    /// a stall instead.
+    TimeStepTooLarge,
+    /// A torque limit in [`Controller::torque_limits`] is not a finite
+    /// positive number.
+    BadTorqueLimit,
     /// The law produced a non-finite torque or state derivative.
     NonFiniteOutput,
 }
@@ -181,6 +192,10 @@ impl core::fmt::Display for StepError {
             StepError::NonFiniteMeasurement => "a measurement is not finite",
             StepError::NonFiniteReference => "a reference value is not finite",
             StepError::BadTimeStep => "the time step is not a finite positive number",
+            StepError::TimeStepTooLarge => {
+                "the time step is longer than the observers allow (Controller::max_dt)"
+            }
+            StepError::BadTorqueLimit => "a torque limit is not a finite positive number",
             StepError::NonFiniteOutput => "the control law produced a non-finite value",
         })
     }
@@ -198,6 +213,21 @@ fn reference_finite<const N: usize>(r: &ReferenceSample<N>) -> bool {
         && all_finite(&r.q1d_d4)
 }
 
+/// `u` clamped to `[−limit_i, limit_i]` per joint (unchanged without limits).
+pub fn saturate<const N: usize>(u: &[f64; N], limits: Option<&[f64; N]>) -> [f64; N] {
+    let mut out = *u;
+    if let Some(lim) = limits {
+        for i in 0..N {
+            if out[i] > lim[i] {
+                out[i] = lim[i];
+            } else if out[i] < -lim[i] {
+                out[i] = -lim[i];
+            }
+        }
+    }
+    out
+}
+
 /// The paper's position-only controller for the arm `M`: observer states
 /// p1 and p2 and run-time gains.
 #[derive(Debug)]
@@ -208,6 +238,11 @@ pub struct Controller<M: ArmModel<N>, const N: usize> {
     pub p1: [f64; N],
     /// Actuator velocity observer state.
     pub p2: [f64; N],
+    /// Per-joint torque limits: `step` applies `u_i` clamped to
+    /// `[−limit_i, limit_i]` and drives the actuator observer (eq 24) with
+    /// the torque applied. `None`: no limit. Starts as the model file's
+    /// `[limits] torque` ([`ArmModel::TORQUE_LIMITS`]).
+    pub torque_limits: Option<[f64; N]>,
     model: core::marker::PhantomData<M>,
 }
 
@@ -220,7 +255,10 @@ impl<M: ArmModel<N>, const N: usize> Clone for Controller<M, N> {
 impl<M: ArmModel<N>, const N: usize> Copy for Controller<M, N> {}
 impl<M: ArmModel<N>, const N: usize> PartialEq for Controller<M, N> {
     fn eq(&self, other: &Self) -> bool {
-        self.gains == other.gains && self.p1 == other.p1 && self.p2 == other.p2
+        self.gains == other.gains
+            && self.p1 == other.p1
+            && self.p2 == other.p2
+            && self.torque_limits == other.torque_limits
     }
 }
 
@@ -232,6 +270,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
             gains,
             p1: [0.0; N],
             p2: [0.0; N],
+            torque_limits: M::TORQUE_LIMITS,
             model: core::marker::PhantomData,
         }
     }
@@ -276,10 +315,34 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         M::control(&LawInputs::new(*q1, *x1, self.p1, self.p2, r), &self.gains)
     }
 
-    /// One sampled-data step: computes u from the measurements, then
-    /// advances p1 and p2 over `dt` seconds by forward Euler with u held
-    /// (zero-order hold). Returns the torque to apply until the next sample.
-    /// On error nothing changes.
+    /// The longest time step [`Controller::step`] accepts, s:
+    /// `1 / max(l1, l2 + max_i B_i/J_i)`. p1's own dynamics are
+    /// `ṗ1 = −l1 p1 + …` (eq 11 with r̂1 = p1 + l1 e1) and p2's
+    /// `ṗ2 = −(l2 + J⁻¹B) p2 + …` (eq 24 with x̂2 = p2 + l2 x1), so a forward
+    /// Euler step multiplies their own mode by `1 − dt·l`: beyond this dt
+    /// the factor turns negative (the estimate overshoots every step) and
+    /// at twice it the observer diverges whatever the arm does. A dt below
+    /// this is not thereby stable: the closed loop needs a much faster rate
+    /// (two_link: ≥ 331 Hz against this bound's 120 Hz; `fj simulate --rate`).
+    pub fn max_dt(&self) -> f64 {
+        let g = &self.gains;
+        let mut fastest = g.l1;
+        for i in 0..N {
+            let own = g.l2 + M::ACTUATOR_DAMPING[i] / M::ACTUATOR_INERTIA[i];
+            if own > fastest {
+                fastest = own;
+            }
+        }
+        if fastest > 0.0 { 1.0 / fastest } else { 0.0 }
+    }
+
+    /// One sampled-data step: computes u from the measurements, clamps it
+    /// to the torque limits, then advances p1 and p2 over `dt` seconds by
+    /// forward Euler with the applied u held (zero-order hold); ṗ2 (eq 24)
+    /// is taken with the applied torque, `ṗ2 + J⁻¹(u_applied − u)`, so the
+    /// actuator observer keeps tracking the real actuator while saturated.
+    /// Returns the torque to apply until the next sample. On error nothing
+    /// changes.
     pub fn step(
         &mut self,
         dt: f64,
@@ -289,6 +352,15 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     ) -> Result<[f64; N], StepError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(StepError::BadTimeStep);
+        }
+        // Written so that a NaN max_dt (NaN gains) refuses the step too.
+        if !(dt <= self.max_dt()) {
+            return Err(StepError::TimeStepTooLarge);
+        }
+        if let Some(lim) = &self.torque_limits
+            && !lim.iter().all(|l| l.is_finite() && *l > 0.0)
+        {
+            return Err(StepError::BadTorqueLimit);
         }
         if !all_finite(q1) || !all_finite(x1) {
             return Err(StepError::NonFiniteMeasurement);
@@ -300,11 +372,13 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         if !all_finite(&out.u) || !all_finite(&out.p1_dot) || !all_finite(&out.p2_dot) {
             return Err(StepError::NonFiniteOutput);
         }
+        let applied = saturate(&out.u, self.torque_limits.as_ref());
         for i in 0..N {
+            let p2_dot = out.p2_dot[i] + (applied[i] - out.u[i]) / M::ACTUATOR_INERTIA[i];
             self.p1[i] += dt * out.p1_dot[i];
-            self.p2[i] += dt * out.p2_dot[i];
+            self.p2[i] += dt * p2_dot;
         }
-        Ok(out.u)
+        Ok(applied)
     }
 }
 

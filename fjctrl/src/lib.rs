@@ -16,7 +16,7 @@ pub mod reference;
 
 pub use controller::{
     ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel, ControlOutput, Controller, Gains,
-    LawInputs, Scenario, StepError,
+    LawInputs, Scenario, StepError, saturate,
 };
 pub use real::Real;
 

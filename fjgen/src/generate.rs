@@ -223,6 +223,7 @@ impl Pipeline {
                 const ACTUATOR_INERTIA: [f64; N] = ACTUATOR_INERTIA;
                 const ACTUATOR_DAMPING: [f64; N] = ACTUATOR_DAMPING;
                 const LIMITS: Option<[(f64, f64); N]> = LIMITS;
+                const TORQUE_LIMITS: Option<[f64; N]> = TORQUE_LIMITS;
                 const SCENARIO: Scenario<N> = SCENARIO;
                 const EXPLICIT_PARTIALS: bool = EXPLICIT_PARTIALS;
                 #[inline]
@@ -310,6 +311,13 @@ impl Pipeline {
             }
             None => quote!(None),
         };
+        let torque_limits = match &m.torque_limits {
+            Some(t) => {
+                let t = f(t);
+                quote!(Some(#t))
+            }
+            None => quote!(None),
+        };
         let s = &m.scenario;
         let refs = s.reference.iter().map(|r| match *r {
             Reference::Constant { value } => {
@@ -349,6 +357,8 @@ impl Pipeline {
             pub const DEFAULT_GAINS: Gains<f64> = #gains;
             /// Joint position limits (lower, upper), if the model gives them.
             pub const LIMITS: Option<[(f64, f64); N]> = #limits;
+            /// Actuator torque limits (|u_i| ≤ limit_i, N·m), if the model gives them.
+            pub const TORQUE_LIMITS: Option<[f64; N]> = #torque_limits;
             /// The model file's default scenario.
             pub const SCENARIO: Scenario<N> = Scenario {
                 duration: #dur,

@@ -176,12 +176,17 @@ pub struct RawGains {
     pub l2: Spanned<f64>,
 }
 
-/// `[limits]`: joint position limits.
+/// `[limits]`: joint position limits (`lower` and `upper`, together) and
+/// actuator torque limits (`torque`, symmetric: |u_i| ≤ torque_i).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, expecting = "a [limits] table")]
 pub struct RawLimits {
-    pub lower: RawVector,
-    pub upper: RawVector,
+    #[serde(default)]
+    pub lower: Option<RawVector>,
+    #[serde(default)]
+    pub upper: Option<RawVector>,
+    #[serde(default)]
+    pub torque: Option<RawVector>,
 }
 
 /// `[scenario]`: the default simulation.

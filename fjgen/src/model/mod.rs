@@ -199,6 +199,9 @@ pub struct Model {
     /// All > 0.
     pub gains: Gains,
     pub limits: Option<Limits>,
+    /// Actuator torque limits `[limits] torque` (N·m, > 0): the controller
+    /// applies `u_i` clamped to `[−torque_i, torque_i]`.
+    pub torque_limits: Option<Vec<f64>>,
     pub scenario: Scenario,
     /// Generator choices (`[options]`).
     pub options: ModelOptions,

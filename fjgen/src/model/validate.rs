@@ -261,10 +261,10 @@ impl Validator<'_> {
         }
 
         let (gains, gain_spans) = self.gains(raw.gains.get_ref());
-        let limits = raw
-            .limits
-            .as_ref()
-            .and_then(|l| self.limits(l.get_ref(), &params, n_sym, n));
+        let (limits, torque_limits) = match raw.limits.as_ref() {
+            Some(l) => self.limits(l, &params, n_sym, n),
+            None => (None, None),
+        };
         let scenario = self.scenario(raw.scenario.get_ref(), n, limits.as_ref());
 
         let options = self.options(raw.options.as_ref(), is_chain, n.unwrap_or(0));
@@ -313,6 +313,7 @@ impl Validator<'_> {
             actuator_damping: b_ok?,
             gains,
             limits,
+            torque_limits,
             scenario: scenario?,
             options: options?,
             spans,
@@ -1044,36 +1045,85 @@ impl Validator<'_> {
         self.vector_len(raw, values, n, field)
     }
 
+    /// `[limits]`: position limits (lower and upper together, lower <
+    /// upper) and torque limits (finite, > 0).
     fn limits(
         &mut self,
-        l: &file::RawLimits,
+        table: &Spanned<file::RawLimits>,
         params: &Params,
         n_sym: usize,
         n: Option<usize>,
-    ) -> Option<Limits> {
-        let lower = self.constant_vector(&l.lower, "limits.lower", params, n_sym, n);
-        let upper = self.constant_vector(&l.upper, "limits.upper", params, n_sym, n);
-        let (lower, upper) = (lower?, upper?);
-        let mut ok = true;
-        for (i, (lo, hi)) in lower.iter().zip(&upper).enumerate() {
-            if lo >= hi {
-                ok = false;
-                self.err(
-                    l.lower.get_ref()[i].span(),
-                    format!(
-                        "joint {}: lower limit {lo} is not below the upper limit {hi}",
-                        i + 1
-                    ),
-                    "expected lower < upper",
-                )
-                .secondary
-                .push(SecondaryLabel {
-                    span: l.upper.get_ref()[i].span(),
-                    message: "upper limit".to_owned(),
-                });
-            }
+    ) -> (Option<Limits>, Option<Vec<f64>>) {
+        let l = table.get_ref();
+        if l.lower.is_none() && l.upper.is_none() && l.torque.is_none() {
+            self.err(
+                table.span(),
+                "`[limits]` gives neither position limits nor torque limits",
+                "expected `lower` and `upper`, or `torque`, or all three",
+            );
+            return (None, None);
         }
-        ok.then_some(Limits { lower, upper })
+        let position = match (&l.lower, &l.upper) {
+            (Some(lower_raw), Some(upper_raw)) => {
+                let lower = self.constant_vector(lower_raw, "limits.lower", params, n_sym, n);
+                let upper = self.constant_vector(upper_raw, "limits.upper", params, n_sym, n);
+                match (lower, upper) {
+                    (Some(lower), Some(upper)) => {
+                        let mut ok = true;
+                        for (i, (lo, hi)) in lower.iter().zip(&upper).enumerate() {
+                            if lo >= hi {
+                                ok = false;
+                                self.err(
+                                    lower_raw.get_ref()[i].span(),
+                                    format!(
+                                        "joint {}: lower limit {lo} is not below the upper limit {hi}",
+                                        i + 1
+                                    ),
+                                    "expected lower < upper",
+                                )
+                                .secondary
+                                .push(SecondaryLabel {
+                                    span: upper_raw.get_ref()[i].span(),
+                                    message: "upper limit".to_owned(),
+                                });
+                            }
+                        }
+                        ok.then_some(Limits { lower, upper })
+                    }
+                    _ => None,
+                }
+            }
+            (Some(one), None) | (None, Some(one)) => {
+                let (given, missing) = if l.lower.is_some() {
+                    ("lower", "upper")
+                } else {
+                    ("upper", "lower")
+                };
+                self.err(
+                    one.span(),
+                    format!("`limits.{given}` is given without `limits.{missing}`"),
+                    format!("add `{missing}` (position limits come in pairs)"),
+                );
+                None
+            }
+            (None, None) => None,
+        };
+        let torque = l.torque.as_ref().and_then(|raw| {
+            let values = self.constant_vector(raw, "limits.torque", params, n_sym, n)?;
+            let mut ok = true;
+            for (i, t) in values.iter().enumerate() {
+                if *t <= 0.0 {
+                    ok = false;
+                    self.err(
+                        raw.get_ref()[i].span(),
+                        format!("joint {}: torque limit {t} is not positive", i + 1),
+                        "expected a limit > 0 (N·m; the torque is clamped to ±limit)",
+                    );
+                }
+            }
+            ok.then_some(values)
+        });
+        (position, torque)
     }
 
     fn scenario(
