@@ -58,10 +58,23 @@ enum Command {
         #[arg(long)]
         no_partials: bool,
     },
-    /// Load a model and run every check (file, symmetry, positive definiteness, Christoffel form).
+    /// Load a model and run every check (file, symmetry, positive definiteness, Christoffel form),
+    /// then the paper's gain conditions (sampled bounds) and the linearised closed loop's eigenvalues.
     Check {
         /// A model name from `models/` or a path to a model file.
         model: String,
+        /// Check these gains instead of the model's, e.g. `--gain kd=15` (repeatable).
+        #[arg(long = "gain", value_name = "NAME=VALUE")]
+        gains: Vec<String>,
+        /// Random samples per sampled bound (D_M, D_m, C_M, beta1, mu1).
+        #[arg(long, default_value_t = fj::certify::CheckOptions::default().samples)]
+        samples: usize,
+        /// Seed of the sampler.
+        #[arg(long, default_value_t = fj::certify::CheckOptions::default().seed)]
+        seed: u64,
+        /// Times along the reference at which the closed loop is linearised.
+        #[arg(long, default_value_t = fj::certify::CheckOptions::default().times)]
+        times: usize,
     },
     /// Graph sizes, operation counts per emitted function, emitted lines and times.
     Stats {
@@ -158,7 +171,13 @@ fn run(cli: Cli) -> Result<(), String> {
                 None => out!("{}", g.code),
             }
         }
-        Command::Check { model } => {
+        Command::Check {
+            model,
+            gains,
+            samples,
+            seed,
+            times,
+        } => {
             let path = resolve(&model);
             let p = Pipeline::from_file(&path).map_err(|e| e.to_string())?;
             outln!(
@@ -172,6 +191,18 @@ fn run(cli: Cli) -> Result<(), String> {
                         "derived by Christoffel symbols",
                 }
             );
+            let mut g = fj::certify::model_gains(&p);
+            for spec in &gains {
+                parse_gain(&mut g, spec)?;
+            }
+            let options = fj::certify::CheckOptions {
+                samples,
+                seed,
+                times,
+                ..fj::certify::CheckOptions::default()
+            };
+            let report = fj::certify::check(&p, &g, &options)?;
+            out!("{report}");
         }
         Command::Stats { model } => {
             let path = resolve(&model);
