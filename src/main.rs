@@ -9,7 +9,11 @@ use std::io::IsTerminal;
 
 use clap::{Parser, Subcommand};
 use fj::plot::LineStyle;
-use fj::sim::{Integrator, Mismatch, Mode, ObserverKind, SimConfig, SimModel, Summary, Trajectory};
+use fj::sim::sweep::SweepConfig;
+use fj::sim::{
+    Integrator, Mismatch, Mode, ObserverKind, ObserverTorque, Sensors, SimConfig, SimModel,
+    Summary, Trajectory, VelocitySource,
+};
 use fjctrl::Gains;
 use fjgen::generate::{Options, Pipeline};
 
@@ -83,6 +87,8 @@ enum Command {
     },
     /// Simulate a model's scenario under its controller; print a summary, write CSV and plots.
     Simulate(SimulateArgs),
+    /// Monte-Carlo sweep of plant/model mismatch (K, J, B, D, g scaled), in parallel; summary table.
+    Mismatch(MismatchArgs),
 }
 
 #[derive(clap::Args)]
@@ -127,6 +133,58 @@ struct SimulateArgs {
     /// `--mismatch inertia=1.2` (inertia, gravity, stiffness, actuator_inertia, actuator_damping; repeatable).
     #[arg(long = "mismatch", value_name = "NAME=FACTOR")]
     mismatch: Vec<String>,
+    /// Torque limits, N·m: one value for every joint or one per joint (`80,20`);
+    /// `none` lifts the model file's `[limits] torque`.
+    #[arg(long, value_name = "LIMITS")]
+    torque_limit: Option<String>,
+    /// What drives the actuator observer on a clipped joint: `applied` (the applied torque,
+    /// v left out: what fjctrl does), `applied-keeping-v` or `commanded` (for comparison).
+    #[arg(long, default_value = "applied")]
+    observer_torque: String,
+    /// Encoder resolution on both q1 and x1, counts per revolution (`131072` or `2^17`);
+    /// needs --rate.
+    #[arg(long, value_name = "COUNTS")]
+    encoder_counts: Option<String>,
+    /// Additive Gaussian noise on each position reading, standard deviation in rad; needs --rate.
+    #[arg(long, default_value_t = 0.0, value_name = "STD")]
+    noise: f64,
+    /// Seed of the measurement noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Velocities for the law: `observers` (the paper) or `fd` (finite differences of the
+    /// sampled positions fed to the same law: the naive full-state alternative); needs --rate.
+    #[arg(long, default_value = "observers")]
+    velocity: String,
+    /// Run both velocity sources under the same sensors and print both summaries.
+    #[arg(long)]
+    compare_velocity: bool,
+}
+
+#[derive(clap::Args)]
+struct MismatchArgs {
+    /// A model name compiled into fjctrl or a path to a model file.
+    model: String,
+    /// Random runs after the 32 corner runs.
+    #[arg(long, default_value_t = 96)]
+    runs: usize,
+    /// Each factor in [1 − SPREAD, 1 + SPREAD].
+    #[arg(long, default_value_t = 0.2)]
+    spread: f64,
+    /// Seed of the random draws.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Sampled-data control at this rate (Hz) instead of continuous time.
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Simulated time, s (default: the model's scenario).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// A run tracks when its second-half max |e1| is at most this, rad.
+    #[arg(long, default_value_t = 0.05)]
+    bound: f64,
+    /// Interpret the model from its file even if it is compiled in.
+    #[arg(long)]
+    interpret: bool,
 }
 
 /// A model name or path → the file: an existing path as given, else
@@ -273,6 +331,7 @@ fn run(cli: Cli) -> Result<(), String> {
             );
         }
         Command::Simulate(args) => simulate(args)?,
+        Command::Mismatch(args) => mismatch(args)?,
     }
     Ok(())
 }
@@ -356,7 +415,138 @@ fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, String> {
     for g in &args.gains {
         parse_gain(&mut cfg.gains, g)?;
     }
+    if let Some(spec) = &args.torque_limit {
+        cfg.torque_limits = parse_torque_limits(spec, model.plant.n())?;
+    }
+    cfg.observer_torque = match args.observer_torque.as_str() {
+        "applied" => ObserverTorque::Applied,
+        "commanded" => ObserverTorque::Commanded,
+        "applied-keeping-v" => ObserverTorque::AppliedKeepingV,
+        other => {
+            return Err(format!(
+                "--observer-torque `{other}`: expected `applied`, `applied-keeping-v` or `commanded`"
+            ));
+        }
+    };
+    cfg.sensors = Sensors {
+        encoder_counts: args
+            .encoder_counts
+            .as_deref()
+            .map(parse_counts)
+            .transpose()?,
+        noise_std: args.noise,
+        seed: args.seed,
+    };
+    if !(args.noise.is_finite() && args.noise >= 0.0) {
+        return Err("--noise must be a standard deviation ≥ 0 (rad)".into());
+    }
+    cfg.velocity = parse_velocity(&args.velocity)?;
+    let sampled = matches!(cfg.mode, Mode::Sampled { .. });
+    if !sampled && (!cfg.sensors.is_exact() || cfg.velocity != VelocitySource::Observers) {
+        return Err(
+            "--encoder-counts, --noise and --velocity fd model a sampled-data controller: give --rate too"
+                .into(),
+        );
+    }
     Ok(cfg)
+}
+
+fn parse_velocity(s: &str) -> Result<VelocitySource, String> {
+    match s {
+        "observers" | "observer" => Ok(VelocitySource::Observers),
+        "fd" | "finite-difference" => Ok(VelocitySource::FiniteDifference),
+        other => Err(format!(
+            "--velocity `{other}`: expected `observers` or `fd`"
+        )),
+    }
+}
+
+/// `131072` or `2^17`.
+fn parse_counts(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let v = match t.split_once('^') {
+        Some((b, e)) => {
+            let b: f64 = b
+                .trim()
+                .parse()
+                .map_err(|_| format!("--encoder-counts `{s}`: `{b}` is not a number"))?;
+            let e: f64 = e
+                .trim()
+                .parse()
+                .map_err(|_| format!("--encoder-counts `{s}`: `{e}` is not a number"))?;
+            b.powf(e)
+        }
+        None => t
+            .parse()
+            .map_err(|_| format!("--encoder-counts `{s}`: not a number (e.g. 131072 or 2^17)"))?,
+    };
+    if !(v.is_finite() && v >= 1.0) {
+        return Err(format!("--encoder-counts `{s}`: need a finite count ≥ 1"));
+    }
+    Ok(v)
+}
+
+/// `none`, one value for all joints, or n comma-separated values.
+fn parse_torque_limits(spec: &str, n: usize) -> Result<Option<Vec<f64>>, String> {
+    if spec.trim() == "none" {
+        return Ok(None);
+    }
+    let vals: Vec<f64> = spec
+        .split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("--torque-limit `{spec}`: `{}` is not a number", v.trim()))
+        })
+        .collect::<Result<_, _>>()?;
+    let vals = match vals.len() {
+        1 => vec![vals[0]; n],
+        k if k == n => vals,
+        k => {
+            return Err(format!(
+                "--torque-limit `{spec}`: {k} values for {n} joints (give 1 or {n})"
+            ));
+        }
+    };
+    if !vals.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return Err(format!(
+            "--torque-limit `{spec}`: limits must be finite and > 0"
+        ));
+    }
+    Ok(Some(vals))
+}
+
+fn mismatch(args: MismatchArgs) -> Result<(), String> {
+    let mode = match args.rate {
+        Some(r) if r.is_finite() && r > 0.0 => Mode::Sampled { rate_hz: r },
+        Some(_) => return Err("--rate must be a positive number of Hz".into()),
+        None => Mode::Continuous,
+    };
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err("--duration must be a positive number of seconds".into());
+    }
+    // Fail early, with the model's own error, before starting the pool.
+    sim_model(&args.model, args.interpret)?;
+    let cfg = SweepConfig {
+        random_runs: args.runs,
+        spread: args.spread,
+        seed: args.seed,
+        mode,
+        duration: args.duration,
+        tracking_bound: args.bound,
+    };
+    let start = Instant::now();
+    let report = fj::sim::sweep::mismatch_sweep(|| sim_model(&args.model, args.interpret), cfg)?;
+    out!("{}", report.table());
+    outln!(
+        "{} runs on {} threads in {:.1} s",
+        report.runs.len(),
+        rayon::current_num_threads(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 /// Runs with a progress line on a terminal when the run takes more than a moment.
@@ -454,6 +644,53 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         Mode::Continuous => "continuous time".to_string(),
         Mode::Sampled { rate_hz } => format!("sampled data at {rate_hz} Hz"),
     };
+    let se = cfg.sensors;
+    if !se.is_exact() {
+        outln!(
+            "sensors: {}, noise σ = {} rad (seed {})",
+            se.encoder_counts
+                .map_or("exact positions".to_string(), |c| format!(
+                    "{c} counts/rev encoders on q1 and x1 (step {:.3e} rad)",
+                    std::f64::consts::TAU / c
+                )),
+            se.noise_std,
+            se.seed
+        );
+    }
+    if let Some(lim) = &cfg.torque_limits {
+        outln!(
+            "torque limits {lim:?} N·m, actuator observer fed the {} torque",
+            match cfg.observer_torque {
+                ObserverTorque::Applied => "applied (v left out while clipped)",
+                ObserverTorque::Commanded => "commanded",
+                ObserverTorque::AppliedKeepingV => "applied, v kept (diverges)",
+            }
+        );
+    }
+    if args.compare_velocity {
+        if !matches!(cfg.mode, Mode::Sampled { .. }) {
+            return Err("--compare-velocity compares sampled-data controllers: give --rate".into());
+        }
+        for (v, label) in [
+            (
+                VelocitySource::Observers,
+                "observers (the paper: positions only)",
+            ),
+            (
+                VelocitySource::FiniteDifference,
+                "finite-difference velocities, full-state law",
+            ),
+        ] {
+            let mut c = config(&model, &args)?;
+            c.velocity = v;
+            outln!("\n{label}, {mode}:");
+            match run_sim(&model, c, label) {
+                Ok(tr) => out!("{}", Summary::of(&tr).table()),
+                Err(e) => outln!("  {e}"),
+            }
+        }
+        return Ok(());
+    }
     let tr = run_sim(&model, cfg, "simulating")?;
     outln!(
         "{mode}, {} samples over {:.3} s",
@@ -461,6 +698,17 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         tr.t.last().copied().unwrap_or(0.0)
     );
     out!("{}", Summary::of(&tr).table());
+    if tr.stats.saturated > 0 {
+        outln!(
+            "torque limited at {} of {} law evaluations",
+            tr.stats.saturated,
+            if tr.stats.samples > 0 {
+                tr.stats.samples
+            } else {
+                tr.len()
+            }
+        );
+    }
     if let Some(dir) = &args.out {
         let csv = dir.join(format!("{}.csv", model.name));
         let mut f = std::io::BufWriter::new(

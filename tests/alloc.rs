@@ -117,6 +117,31 @@ fn measure<M: ArmModel<N>, const N: usize>(
     });
     assert_eq!(ok, STEPS, "{}: every step must succeed", M::NAME);
 
+    // Saturated steps (every joint clipped: the path that also evaluates v)
+    // and refused steps (NaN measurement, dt too large).
+    let mut limited = ctrl;
+    limited.torque_limits = Some([1e-3; N]);
+    let (saturated, ok) = count(|| {
+        let mut ok = 0usize;
+        for k in 11..11 + STEPS {
+            let (q1, x1, r) = measure_at(k);
+            if black_box(limited.step(DT, black_box(&q1), black_box(&x1), &r)).is_ok() {
+                ok += 1;
+            }
+            let mut bad = q1;
+            bad[0] = f64::NAN;
+            assert!(limited.step(DT, &bad, &x1, &r).is_err());
+            assert!(limited.step(1e3, &q1, &x1, &r).is_err());
+        }
+        ok
+    });
+    assert_eq!(ok, STEPS, "{}: every saturated step must succeed", M::NAME);
+    assert_eq!(
+        saturated, 0,
+        "{}: saturated or refused steps allocated {saturated} times",
+        M::NAME
+    );
+
     let gains = M::DEFAULT_GAINS;
     let inputs: Vec<LawInputs<f64, N>> = (0..STEPS)
         .map(|k| {

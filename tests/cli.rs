@@ -214,3 +214,93 @@ fn mismatched_plant_stays_bounded() {
     assert!(bad.set("mass", 1.1).is_err());
     assert!(bad.set("inertia", -1.0).is_err());
 }
+
+#[test]
+fn sensor_and_torque_options_work_and_fail_clearly() {
+    let (ok, out, err) = fj(&[
+        "simulate",
+        "two_link",
+        "--duration",
+        "1",
+        "--rate",
+        "1000",
+        "--encoder-counts",
+        "2^17",
+        "--noise",
+        "1e-5",
+        "--compare-velocity",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("131072 counts/rev"), "{out}");
+    assert!(
+        out.contains("observers (the paper: positions only)"),
+        "{out}"
+    );
+    assert!(out.contains("finite-difference velocities"), "{out}");
+    let (ok, out, err) = fj(&[
+        "simulate",
+        "two_link",
+        "--duration",
+        "0.1",
+        "--torque-limit",
+        "100,50",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("torque limits [100.0, 50.0] N·m"), "{out}");
+    assert!(out.contains("torque limited at"), "{out}");
+    for (args, want) in [
+        (
+            &["simulate", "two_link", "--encoder-counts", "4096"][..],
+            "give --rate too",
+        ),
+        (
+            &[
+                "simulate",
+                "two_link",
+                "--rate",
+                "1000",
+                "--encoder-counts",
+                "0",
+            ][..],
+            "count ≥ 1",
+        ),
+        (
+            &["simulate", "two_link", "--torque-limit", "1,2,3"][..],
+            "3 values for 2 joints",
+        ),
+        (
+            &["simulate", "two_link", "--torque-limit=-5"][..],
+            "finite and > 0",
+        ),
+        (
+            &["simulate", "two_link", "--velocity", "magic"][..],
+            "`observers` or `fd`",
+        ),
+        (
+            &["mismatch", "two_link", "--spread", "1.5"][..],
+            "0 ≤ spread < 1",
+        ),
+    ] {
+        let (ok, _, err) = fj(args);
+        assert!(!ok, "{args:?} must fail");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn mismatch_sweep_prints_its_table() {
+    let (ok, out, err) = fj(&[
+        "mismatch",
+        "one_link",
+        "--runs",
+        "2",
+        "--spread",
+        "0.1",
+        "--duration",
+        "2",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("34 runs (32 corners"), "{out}");
+    assert!(out.contains("stopped with an error: 0"), "{out}");
+    assert!(out.contains("worst run #"), "{out}");
+}

@@ -236,7 +236,8 @@ fn max_dt_is_the_observers_euler_bound() {
 }
 
 /// Under a torque limit the applied torque is the commanded one clamped,
-/// and ṗ2 is eq 24 with the applied torque: ṗ2 + J⁻¹ (u_applied − u).
+/// and on the clipped joint ṗ2 is eq 24 with the applied torque and
+/// without v.
 #[test]
 fn saturated_step_feeds_the_actuator_observer_the_applied_torque() {
     use fjctrl::models::two_link as m;
@@ -252,10 +253,24 @@ fn saturated_step_feeds_the_actuator_observer_the_applied_torque() {
     let u = c.step(1e-3, &q1, &x1, &r).unwrap();
     assert_eq!(u[0], lim[0] * d.u[0].signum(), "joint 1 clipped");
     assert_eq!(u[1], d.u[1], "joint 2 within its limit");
+    // Joint 1 (clipped): eq 24 with the applied torque and without v;
+    // joint 2: eq 24 unchanged.
+    let x = fjctrl::LawInputs::new(q1, x1, free.p1, free.p2, &r);
+    let v = m::v(&x, &m::DEFAULT_GAINS);
+    let p2_dot_1 = d.p2_dot[0] + (u[0] - d.u[0]) / m::ACTUATOR_INERTIA[0] - v[0];
+    assert_eq!(c.p2[0], free.p2[0] + 1e-3 * p2_dot_1);
+    assert_eq!(c.p2[1], free.p2[1] + 1e-3 * d.p2_dot[1]);
     for i in 0..2 {
-        let p2_dot = d.p2_dot[i] + (u[i] - d.u[i]) / m::ACTUATOR_INERTIA[i];
-        assert_eq!(c.p2[i], free.p2[i] + 1e-3 * p2_dot);
         assert_eq!(c.p1[i], free.p1[i] + 1e-3 * d.p1_dot[i]);
     }
-    assert_ne!(c.p2[0], free.p2[0] + 1e-3 * d.p2_dot[0]);
+    // That is the plain observer: J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹u_applied.
+    let (j, k, b, l2) = (
+        m::ACTUATOR_INERTIA[0],
+        m::STIFFNESS[0],
+        m::ACTUATOR_DAMPING[0],
+        m::DEFAULT_GAINS.l2,
+    );
+    let x2_hat = free.p2[0] + l2 * x1[0];
+    let plain = k / j * (q1[0] - x1[0]) - (b / j + l2) * x2_hat + u[0] / j;
+    assert!((p2_dot_1 - plain).abs() < 1e-9 * plain.abs().max(1.0));
 }

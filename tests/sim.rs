@@ -411,6 +411,12 @@ impl Law for Push {
             p2_dot: vec![0.0],
         }
     }
+    fn actuator_inertia(&self) -> &[f64] {
+        &[1.0]
+    }
+    fn v(&self, _x: &Inputs, _gains: &Gains) -> Vec<f64> {
+        vec![0.0]
+    }
 }
 
 fn toy(stiffness: f64, law: f64, dq1: f64) -> SimModel {
@@ -434,6 +440,7 @@ fn toy(stiffness: f64, law: f64, dq1: f64) -> SimModel {
             x2: vec![0.0],
             reference: vec![JointReference::Constant { value: 0.0 }],
         },
+        torque_limits: None,
         interpreted: false,
     }
 }

@@ -338,11 +338,19 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
 
     /// One sampled-data step: computes u from the measurements, clamps it
     /// to the torque limits, then advances p1 and p2 over `dt` seconds by
-    /// forward Euler with the applied u held (zero-order hold); ṗ2 (eq 24)
-    /// is taken with the applied torque, `ṗ2 + J⁻¹(u_applied − u)`, so the
-    /// actuator observer keeps tracking the real actuator while saturated.
-    /// Returns the torque to apply until the next sample. On error nothing
-    /// changes.
+    /// forward Euler with the applied u held (zero-order hold). Returns the
+    /// torque to apply until the next sample. On error nothing changes.
+    ///
+    /// On a joint whose torque is clipped, ṗ2 (eq 24) is taken with the
+    /// applied torque and without the auxiliary signal v:
+    /// `ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹u_applied`, the plain
+    /// observer whose error obeys `x̃̇2 = −(l2 + J⁻¹B) x̃2` whatever the
+    /// torque. Both parts matter (tests/robustness.rs): fed the commanded
+    /// torque, x̂2 follows an actuator that does not exist; fed the applied
+    /// torque but keeping v = z1 + (k1 + l2) z2 — which eq 28 cancels
+    /// inside u, and a frozen u no longer does — x̂2 has positive feedback
+    /// at rate ≈ k1 − J⁻¹B and the loop diverges within a fraction of a
+    /// second of the first clip.
     pub fn step(
         &mut self,
         dt: f64,
@@ -353,8 +361,9 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(StepError::BadTimeStep);
         }
-        // Written so that a NaN max_dt (NaN gains) refuses the step too.
-        if !(dt <= self.max_dt()) {
+        // A NaN max_dt (NaN gains) refuses the step too.
+        let max_dt = self.max_dt();
+        if dt > max_dt || max_dt.is_nan() {
             return Err(StepError::TimeStepTooLarge);
         }
         if let Some(lim) = &self.torque_limits
@@ -373,10 +382,27 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
             return Err(StepError::NonFiniteOutput);
         }
         let applied = saturate(&out.u, self.torque_limits.as_ref());
-        for i in 0..N {
-            let p2_dot = out.p2_dot[i] + (applied[i] - out.u[i]) / M::ACTUATOR_INERTIA[i];
-            self.p1[i] += dt * out.p1_dot[i];
-            self.p2[i] += dt * p2_dot;
+        let mut p2_dot = out.p2_dot;
+        if applied != out.u {
+            // Saturated: eq 24 with the applied torque and, on a clipped
+            // joint, without v (see the method docs). v is only evaluated
+            // here, so an unsaturated step costs one law evaluation.
+            let x = LawInputs::new(*q1, *x1, self.p1, self.p2, r);
+            let v = M::v(&x, &self.gains);
+            for i in 0..N {
+                if applied[i] != out.u[i] {
+                    p2_dot[i] += (applied[i] - out.u[i]) / M::ACTUATOR_INERTIA[i] - v[i];
+                }
+            }
+            if !all_finite(&p2_dot) {
+                return Err(StepError::NonFiniteOutput);
+            }
+        }
+        for (p, d) in self.p1.iter_mut().zip(&out.p1_dot) {
+            *p += dt * d;
+        }
+        for (p, d) in self.p2.iter_mut().zip(&p2_dot) {
+            *p += dt * d;
         }
         Ok(applied)
     }

@@ -39,30 +39,42 @@ impl<M: ArmModel<N>, const N: usize> Plant for CompiledPlant<M, N> {
 }
 
 /// The fast control path of a compiled model.
-struct CompiledLaw<M: ArmModel<N>, const N: usize>(std::marker::PhantomData<M>);
+struct CompiledLaw<M: ArmModel<N>, const N: usize> {
+    actuator_inertia: Vec<f64>,
+    model: std::marker::PhantomData<M>,
+}
 
 impl<M: ArmModel<N>, const N: usize> Law for CompiledLaw<M, N> {
     fn n(&self) -> usize {
         N
     }
     fn control(&self, x: &Inputs, gains: &Gains) -> Output {
-        let li = LawInputs {
-            q1: arr(&x.q1),
-            x1: arr(&x.x1),
-            p1: arr(&x.p1),
-            p2: arr(&x.p2),
-            q1d: arr(&x.q1d),
-            q1d_dot: arr(&x.q1d_dot),
-            q1d_ddot: arr(&x.q1d_ddot),
-            q1d_d3: arr(&x.q1d_d3),
-            q1d_d4: arr(&x.q1d_d4),
-        };
-        let o = M::control(&li, gains);
+        let o = M::control(&law_inputs(x), gains);
         Output {
             u: o.u.to_vec(),
             p1_dot: o.p1_dot.to_vec(),
             p2_dot: o.p2_dot.to_vec(),
         }
+    }
+    fn v(&self, x: &Inputs, gains: &Gains) -> Vec<f64> {
+        M::v(&law_inputs(x), gains).to_vec()
+    }
+    fn actuator_inertia(&self) -> &[f64] {
+        &self.actuator_inertia
+    }
+}
+
+fn law_inputs<const N: usize>(x: &Inputs) -> LawInputs<f64, N> {
+    LawInputs {
+        q1: arr(&x.q1),
+        x1: arr(&x.x1),
+        p1: arr(&x.p1),
+        p2: arr(&x.p2),
+        q1d: arr(&x.q1d),
+        q1d_dot: arr(&x.q1d_dot),
+        q1d_ddot: arr(&x.q1d_ddot),
+        q1d_d3: arr(&x.q1d_d3),
+        q1d_d4: arr(&x.q1d_d4),
     }
 }
 
@@ -76,7 +88,10 @@ macro_rules! compiled_model {
                 plant: Box::new(CompiledPlant::<m::Model, { m::N }>(
                     std::marker::PhantomData,
                 )),
-                law: Box::new(CompiledLaw::<m::Model, { m::N }>(std::marker::PhantomData)),
+                law: Box::new(CompiledLaw::<m::Model, { m::N }> {
+                    actuator_inertia: m::ACTUATOR_INERTIA.to_vec(),
+                    model: std::marker::PhantomData,
+                }),
                 gains: m::DEFAULT_GAINS,
                 scenario: Scenario {
                     duration: s.duration,
@@ -86,6 +101,7 @@ macro_rules! compiled_model {
                     x2: s.x2.to_vec(),
                     reference: s.reference.joints.to_vec(),
                 },
+                torque_limits: m::TORQUE_LIMITS.map(|t| t.to_vec()),
                 interpreted: false,
             });
         }

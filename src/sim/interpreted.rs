@@ -154,6 +154,8 @@ impl Plant for GraphPlant {
 
 struct GraphLaw {
     n: usize,
+    v: Tape,
+    actuator_inertia: Vec<f64>,
     control: Tape,
     slots: Slots,
 }
@@ -170,6 +172,12 @@ impl Law for GraphLaw {
             p1_dot: v[n..2 * n].to_vec(),
             p2_dot: v[2 * n..3 * n].to_vec(),
         }
+    }
+    fn actuator_inertia(&self) -> &[f64] {
+        &self.actuator_inertia
+    }
+    fn v(&self, x: &Inputs, gains: &Gains) -> Vec<f64> {
+        self.v.eval(&self.slots.values(x, gains))
     }
 }
 
@@ -227,6 +235,8 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
     };
     let law = GraphLaw {
         n,
+        v: Tape::new(g, &p.law.v),
+        actuator_inertia: p.law.actuator_inertia.clone(),
         control: Tape::new(g, &p.control_outputs()),
         slots,
     };
@@ -251,6 +261,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
             x2: m.scenario.x2.clone(),
             reference: m.scenario.reference.iter().map(joint_reference).collect(),
         },
+        torque_limits: m.torque_limits.clone(),
         interpreted: true,
     }
 }

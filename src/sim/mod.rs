@@ -11,9 +11,11 @@ pub mod integrate;
 pub mod interpreted;
 pub mod run;
 pub mod summary;
+pub mod sweep;
 
 pub use run::{
-    Integrator, Mode, ObserverKind, SimConfig, Trajectory, closed_loop_derivative, simulate,
+    Integrator, Mode, ObserverKind, ObserverTorque, Sensors, SimConfig, Trajectory, VelocitySource,
+    closed_loop_derivative, simulate,
 };
 pub use summary::Summary;
 
@@ -65,6 +67,14 @@ pub trait Law {
     fn n(&self) -> usize;
     /// u (eq 28), ṗ1 (eq 11), ṗ2 (eq 24).
     fn control(&self, x: &Inputs, gains: &Gains) -> Output;
+    /// The J the law was generated with (the controller's model, not the
+    /// possibly mismatched plant's): ṗ2 moves by J⁻¹Δu when the torque is
+    /// limited.
+    fn actuator_inertia(&self) -> &[f64];
+    /// The auxiliary signal v of ṗ2 (after eq 29), `z1 + (k1 + l2) z2`:
+    /// what a saturation-aware actuator observer leaves out while the
+    /// torque is limited.
+    fn v(&self, x: &Inputs, gains: &Gains) -> Vec<f64>;
 }
 
 /// A model ready to simulate: its plant, its law, defaults and how it is
@@ -80,6 +90,8 @@ pub struct SimModel {
     pub gains: Gains,
     /// The model file's scenario.
     pub scenario: Scenario,
+    /// The model file's `[limits] torque`, if any.
+    pub torque_limits: Option<Vec<f64>>,
     /// True when the law is interpreted from the graph rather than compiled code.
     pub interpreted: bool,
 }

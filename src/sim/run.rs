@@ -100,6 +100,63 @@ pub enum ObserverKind {
     NonlinearOppositeSign,
 }
 
+/// The position sensors of a sampled-data run: what the controller reads
+/// instead of the exact q1 and x1 (only with [`Mode::Sampled`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sensors {
+    /// Encoder resolution on both q1 and x1, counts per revolution: a
+    /// reading is the nearest multiple of 2π / counts. `None`: exact.
+    pub encoder_counts: Option<f64>,
+    /// Standard deviation of additive Gaussian noise on every position
+    /// reading (after quantization), rad; 0: none.
+    pub noise_std: f64,
+    /// Seed of the noise (ChaCha8, so the same seed gives the same run on
+    /// every platform).
+    pub seed: u64,
+}
+
+impl Sensors {
+    /// True when the controller reads exact positions.
+    pub fn is_exact(&self) -> bool {
+        self.encoder_counts.is_none() && self.noise_std == 0.0
+    }
+}
+
+/// Where the velocities the law uses come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum VelocitySource {
+    /// The paper's observers (eqs 10–11, 23–24) from positions only.
+    #[default]
+    Observers,
+    /// The naive alternative the paper exists to beat: q̇1 and ẋ1 by
+    /// backward differences of the (sampled, quantized, noisy) positions,
+    /// `(y_k − y_{k−1}) · rate` (0 at the first sample: the arm is assumed
+    /// at rest, as the observers are), fed to the same law in place of the
+    /// observer estimates: `r̂1 = q̇1 − q̇1d + λ1 e1`, `x̂2 = ẋ1` (a
+    /// full-state backstepping law with measured velocities). Sampled mode only.
+    FiniteDifference,
+}
+
+/// What drives the actuator observer (eq 24) on a joint whose torque is
+/// clipped by a limit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ObserverTorque {
+    /// What `fjctrl::Controller::step` does: the torque actually applied,
+    /// with the auxiliary signal v left out of ṗ2 — eq 24 becomes the plain
+    /// observer `ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹u_applied`, whose
+    /// error obeys `x̃̇2 = −(l2 + J⁻¹B) x̃2` whatever the torque.
+    #[default]
+    Applied,
+    /// The applied torque in eq 24 as printed, v kept. v = z1 + (k1 + l2) z2
+    /// is cancelled inside u (eq 28); with u frozen at a limit its
+    /// `(k1 + l2) x̂2` is positive feedback on x̂2 at rate ≈ k1 − J⁻¹B
+    /// (352 /s on two_link's joint 1): shown to diverge.
+    AppliedKeepingV,
+    /// The torque the law commanded, before the limit: x̂2 follows an
+    /// actuator that does not exist.
+    Commanded,
+}
+
 /// What to simulate and how.
 pub struct SimConfig {
     /// Simulated time, s (the last output is at the largest multiple of
@@ -115,6 +172,15 @@ pub struct SimConfig {
     pub gains: Gains,
     /// Link velocity observer.
     pub observer: ObserverKind,
+    /// Per-joint torque limits (|u_i| ≤ limit_i; default: the model's
+    /// `[limits] torque`); the applied torque is the law's clamped.
+    pub torque_limits: Option<Vec<f64>>,
+    /// Which torque the actuator observer is fed under a limit.
+    pub observer_torque: ObserverTorque,
+    /// Position sensors (sampled mode only).
+    pub sensors: Sensors,
+    /// Observers or finite differences (sampled mode only).
+    pub velocity: VelocitySource,
     /// Called with the fraction of simulated time done (0..=1), about every
     /// 1 %, the last call with 1.0 at the final output sample.
     pub progress: Option<Box<dyn FnMut(f64)>>,
@@ -131,6 +197,10 @@ impl SimConfig {
             mode: Mode::Continuous,
             gains: model.gains,
             observer: ObserverKind::Linear,
+            torque_limits: model.torque_limits.clone(),
+            observer_torque: ObserverTorque::Applied,
+            sensors: Sensors::default(),
+            velocity: VelocitySource::Observers,
             progress: None,
         }
     }
@@ -145,6 +215,10 @@ impl fmt::Debug for SimConfig {
             .field("mode", &self.mode)
             .field("gains", &self.gains)
             .field("observer", &self.observer)
+            .field("torque_limits", &self.torque_limits)
+            .field("observer_torque", &self.observer_torque)
+            .field("sensors", &self.sensors)
+            .field("velocity", &self.velocity)
             .field("progress", &self.progress.is_some())
             .finish()
     }
@@ -160,6 +234,9 @@ pub struct RunStats {
     pub law_evaluations: usize,
     /// Controller samples taken (sampled mode; 0 in continuous mode).
     pub samples: usize,
+    /// Law evaluations (sampled: samples; continuous: output times) at
+    /// which a torque limit clipped some joint's torque.
+    pub saturated: usize,
 }
 
 /// A simulated run, sampled at `t`. Every per-sample field is indexed
@@ -464,6 +541,10 @@ struct Env<'a> {
     model: &'a SimModel,
     gains: Gains,
     observer: ObserverKind,
+    torque_limits: Option<Vec<f64>>,
+    observer_torque: ObserverTorque,
+    /// Whether the last law evaluation clipped a torque.
+    clipped: bool,
     n: usize,
     inputs: Inputs,
     d: Vec<f64>,
@@ -480,6 +561,9 @@ impl<'a> Env<'a> {
             model,
             gains,
             observer,
+            torque_limits: None,
+            observer_torque: ObserverTorque::Applied,
+            clipped: false,
             n,
             inputs: Inputs {
                 q1: z.clone(),
@@ -558,7 +642,37 @@ impl<'a> Env<'a> {
                 *p += sign * d;
             }
         }
+        self.saturate(&mut out);
         Ok(out)
+    }
+
+    /// Clamps u to the torque limits; under [`ObserverTorque::Applied`]
+    /// ṗ2 (eq 24, linear in u through J⁻¹u) is moved to the applied torque:
+    /// `ṗ2 += J⁻¹ (u_applied − u)` with the controller's J.
+    fn saturate(&mut self, out: &mut Output) {
+        self.clipped = false;
+        let Some(lim) = &self.torque_limits else {
+            return;
+        };
+        let j = self.model.law.actuator_inertia();
+        let mut v: Option<Vec<f64>> = None;
+        for i in 0..self.n {
+            let u = out.u[i];
+            let applied = u.clamp(-lim[i], lim[i]);
+            if applied != u {
+                self.clipped = true;
+                match self.observer_torque {
+                    ObserverTorque::Applied => {
+                        let v =
+                            v.get_or_insert_with(|| self.model.law.v(&self.inputs, &self.gains));
+                        out.p2_dot[i] += (applied - u) / j[i] - v[i];
+                    }
+                    ObserverTorque::AppliedKeepingV => out.p2_dot[i] += (applied - u) / j[i],
+                    ObserverTorque::Commanded => {}
+                }
+                out.u[i] = applied;
+            }
+        }
     }
 
     /// D(q1)⁻¹ b by Cholesky. Non-finite q1 gives NaN (the integrator then
@@ -709,6 +823,42 @@ struct Estimates {
     x2_hat: Vec<f64>,
 }
 
+/// [`Sensors`] with its noise generator.
+struct SensorModel {
+    step: Option<f64>,
+    noise: Option<rand_distr::Normal<f64>>,
+    rng: rand_chacha::ChaCha8Rng,
+}
+
+impl SensorModel {
+    fn new(s: Sensors) -> Self {
+        use rand::SeedableRng;
+        SensorModel {
+            step: s.encoder_counts.map(|c| std::f64::consts::TAU / c),
+            // validate() has checked noise_std is finite and ≥ 0.
+            noise: (s.noise_std > 0.0)
+                .then(|| rand_distr::Normal::new(0.0, s.noise_std).ok())
+                .flatten(),
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(s.seed),
+        }
+    }
+
+    /// The readings of the exact positions `y` into `out`.
+    fn read(&mut self, y: &[f64], out: &mut [f64]) {
+        use rand_distr::Distribution;
+        for (o, &v) in out.iter_mut().zip(y) {
+            let q = match self.step {
+                Some(d) => (v / d).round() * d,
+                None => v,
+            };
+            *o = match &self.noise {
+                Some(nd) => q + nd.sample(&mut self.rng),
+                None => q,
+            };
+        }
+    }
+}
+
 fn check_finite(t: f64, v: &[f64]) -> Result<(), SimError> {
     if v.iter()
         .all(|x| x.is_finite() && x.abs() <= DIVERGENCE_LIMIT)
@@ -786,6 +936,48 @@ fn validate(model: &SimModel, cfg: &SimConfig) -> Result<(), SimError> {
             "sample rate = {rate_hz} Hz: need > 0 (and ≤ 1e9 samples)"
         ));
     }
+    if let Some(lim) = &cfg.torque_limits {
+        if lim.len() != n {
+            return bad(format!("{} torque limits for {n} joints", lim.len()));
+        }
+        if !lim.iter().all(|l| l.is_finite() && *l > 0.0) {
+            return bad(format!("torque limits must be finite and > 0: {lim:?}"));
+        }
+    }
+    if model.law.actuator_inertia().len() != n
+        || !model.law.actuator_inertia().iter().all(|j| *j > 0.0)
+    {
+        return bad("the law's actuator inertia must have n entries > 0".into());
+    }
+    let sampled = matches!(cfg.mode, Mode::Sampled { .. });
+    let se = &cfg.sensors;
+    if let Some(c) = se.encoder_counts
+        && !(c.is_finite() && c >= 1.0)
+    {
+        return bad(format!("encoder counts per revolution = {c}: need ≥ 1"));
+    }
+    if !(se.noise_std.is_finite() && se.noise_std >= 0.0) {
+        return bad(format!(
+            "noise standard deviation = {}: need ≥ 0",
+            se.noise_std
+        ));
+    }
+    if !sampled && !se.is_exact() {
+        return bad(
+            "encoder quantization and measurement noise need a sampled-data run (a rate)".into(),
+        );
+    }
+    if cfg.velocity == VelocitySource::FiniteDifference {
+        if !sampled {
+            return bad("finite-difference velocities need a sampled-data run (a rate)".into());
+        }
+        if cfg.observer != ObserverKind::Linear {
+            return bad(
+                "finite-difference velocities replace the observers: no observer variant applies"
+                    .into(),
+            );
+        }
+    }
     Ok(())
 }
 
@@ -821,6 +1013,8 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
     let out_time = |k: usize| k as f64 * cfg.output_step;
     let t_last = out_time(rows - 1);
     let mut env = Env::new(model, cfg.gains, cfg.observer);
+    env.torque_limits = cfg.torque_limits.clone();
+    env.observer_torque = cfg.observer_torque;
     let mut tr = Trajectory::with_capacity(n, rows, model.interpreted);
     let mut progress = Progress {
         cb: cfg.progress.as_mut(),
@@ -867,6 +1061,7 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
                     &s[5 * n..6 * n],
                 )?;
                 check_finite(tk, &out.u)?;
+                tr.stats.saturated += usize::from(env.clipped);
                 let (plant, obs) = s.split_at(4 * n);
                 let est =
                     env.estimates(tk, &plant[..n], &plant[2 * n..3 * n], &obs[..n], &obs[n..]);
@@ -889,6 +1084,9 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
                 r1_hat: vec![0.0; n],
                 x2_hat: vec![0.0; n],
             };
+            let mut sensors = SensorModel::new(cfg.sensors);
+            let (mut q_meas, mut x_meas) = (vec![0.0; n], vec![0.0; n]);
+            let mut last_meas: Option<(Vec<f64>, Vec<f64>)> = None;
             let tol = 1e-9 * period.min(cfg.output_step);
             let mut t = 0.0;
             let (mut next_sample, mut next_out) = (0usize, 0usize);
@@ -906,15 +1104,40 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
                 }
                 t = te;
                 if is_sample {
+                    // What the controller reads: positions through the
+                    // sensor model.
+                    sensors.read(&s[..n], &mut q_meas);
+                    sensors.read(&s[2 * n..3 * n], &mut x_meas);
+                    if cfg.velocity == VelocitySource::FiniteDifference {
+                        // The law's r̂1 and x̂2 from differenced positions,
+                        // written as the p1, p2 that give them.
+                        env.reference(ts);
+                        for i in 0..n {
+                            let (dq, dx) = match &last_meas {
+                                Some((q0, x0)) => {
+                                    ((q_meas[i] - q0[i]) * rate_hz, (x_meas[i] - x0[i]) * rate_hz)
+                                }
+                                None => (0.0, 0.0),
+                            };
+                            let e1 = q_meas[i] - env.inputs.q1d[i];
+                            let r1 = dq - env.inputs.q1d_dot[i] + g.lambda1 * e1;
+                            p1[i] = r1 - g.l1 * e1;
+                            p2[i] = dx - g.l2 * x_meas[i];
+                        }
+                        last_meas = Some((q_meas.clone(), x_meas.clone()));
+                    }
                     // The law reads the reference at t_k = k / rate exactly.
-                    let out = env.law(ts, &s[..n], &s[n..2 * n], &s[2 * n..3 * n], &p1, &p2)?;
+                    let out = env.law(ts, &q_meas, &s[n..2 * n], &x_meas, &p1, &p2)?;
                     check_finite(ts, &out.u)?;
+                    tr.stats.saturated += usize::from(env.clipped);
                     p1_used.copy_from_slice(&p1);
                     p2_used.copy_from_slice(&p2);
-                    est = env.estimates(ts, &s[..n], &s[2 * n..3 * n], &p1, &p2);
-                    for i in 0..n {
-                        p1[i] += period * out.p1_dot[i];
-                        p2[i] += period * out.p2_dot[i];
+                    est = env.estimates(ts, &q_meas, &x_meas, &p1, &p2);
+                    if cfg.velocity == VelocitySource::Observers {
+                        for i in 0..n {
+                            p1[i] += period * out.p1_dot[i];
+                            p2[i] += period * out.p2_dot[i];
+                        }
                     }
                     check_finite(ts, &p1)?;
                     check_finite(ts, &p2)?;
@@ -1011,4 +1234,43 @@ pub fn lowest_stable_rate_in(
         }
     }
     hi
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{SensorModel, Sensors};
+
+    #[test]
+    fn encoder_readings_are_the_nearest_count() {
+        let counts = 4096.0;
+        let step = std::f64::consts::TAU / counts;
+        let mut s = SensorModel::new(Sensors {
+            encoder_counts: Some(counts),
+            ..Sensors::default()
+        });
+        let y: Vec<f64> = (0..1000).map(|k| -3.0 + 0.00613 * k as f64).collect();
+        let mut out = vec![0.0; y.len()];
+        s.read(&y, &mut out);
+        for (t, r) in y.iter().zip(&out) {
+            assert!((t - r).abs() <= 0.5 * step + 1e-15, "{t} read as {r}");
+            let k = r / step;
+            assert!((k - k.round()).abs() < 1e-9, "{r} is not a whole count");
+        }
+    }
+
+    #[test]
+    fn noise_has_the_asked_spread() {
+        let mut s = SensorModel::new(Sensors {
+            encoder_counts: None,
+            noise_std: 1e-3,
+            seed: 5,
+        });
+        let y = vec![0.25; 20_000];
+        let mut out = vec![0.0; y.len()];
+        s.read(&y, &mut out);
+        let mean = out.iter().sum::<f64>() / out.len() as f64;
+        let var = out.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / out.len() as f64;
+        assert!((mean - 0.25).abs() < 5e-5, "{mean}");
+        assert!((var.sqrt() - 1e-3).abs() < 3e-5, "{}", var.sqrt());
+    }
 }
