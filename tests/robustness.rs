@@ -293,3 +293,55 @@ fn two_link_tracking_stays_bounded_under_twenty_percent_mismatch() {
     assert!(exact.max_e1_second_half < 1e-3 * worst);
     assert!(report.table().contains("worst run #"));
 }
+
+/// The Panda with Franka's torque limits (`[limits] torque` of
+/// models/panda.toml) at 1 kHz. Measured: the start transient asks up to
+/// 305 N·m; with the limits, clipped at 391 of 10 001 samples and
+/// second-half max |e1| 6.6e-4 rad (bounded, not converging: clipping
+/// recurs); fed the commanded torque, clipped at 7 712 samples and
+/// 2.3e-3 rad; eq 24 as printed with the applied torque diverges at
+/// 0.095 s. Unlimited at 1 kHz the loop does not track (4.2 rad: these
+/// gains need ≳ 1.2 kHz on the Panda); at 2 kHz with the limits 4.3e-6 rad.
+#[test]
+fn panda_at_one_kilohertz_with_its_torque_limits() {
+    let m = compiled::model("panda").expect("panda is compiled in");
+    assert_eq!(
+        m.torque_limits.as_deref(),
+        Some(&[87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0][..])
+    );
+    let at = |rate_hz: f64, ot: ObserverTorque| {
+        run(&m, |c| {
+            c.mode = Mode::Sampled { rate_hz };
+            c.observer_torque = ot;
+        })
+    };
+    let applied = at(1000.0, ObserverTorque::Applied).unwrap();
+    let commanded = at(1000.0, ObserverTorque::Commanded).unwrap();
+    let (sa, sc) = (Summary::of(&applied), Summary::of(&commanded));
+    eprintln!(
+        "applied: {} clipped, {:.3e} rad; commanded: {} clipped, {:.3e} rad",
+        applied.stats.saturated,
+        sa.max_e1_second_half,
+        commanded.stats.saturated,
+        sc.max_e1_second_half
+    );
+    assert!(sa.max_e1_second_half < 2e-3, "{}", sa.max_e1_second_half);
+    assert!(sc.max_e1_second_half > 2.0 * sa.max_e1_second_half);
+    assert!(commanded.stats.saturated > 10 * applied.stats.saturated);
+    let err = at(1000.0, ObserverTorque::AppliedKeepingV).unwrap_err();
+    assert!(err.contains("diverged"), "{err}");
+    let unlimited = run(&m, |c| {
+        c.mode = Mode::Sampled { rate_hz: 1000.0 };
+        c.torque_limits = None;
+    });
+    if let Ok(tr) = &unlimited {
+        let s = Summary::of(tr);
+        assert!(s.max_e1_second_half > 0.1, "{}", s.max_e1_second_half);
+    }
+    let fast = Summary::of(&at(2000.0, ObserverTorque::Applied).unwrap());
+    assert!(
+        fast.max_e1_second_half < 1e-4,
+        "{}",
+        fast.max_e1_second_half
+    );
+}
