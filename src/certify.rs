@@ -474,6 +474,32 @@ impl JacobianTape {
     }
 }
 
+/// `(∂α1/∂q1, ∂α2/∂q1)` (eqs 9, 21) at `q1`, the scenario's reference at
+/// `t` and `r̂1` (so `p1 = r̂1 − l1 e1`, (10)): the Jacobians that β1 (after
+/// (26)) and μ1 (after (29)) bound, exactly as [`check`] samples them.
+pub fn alpha_jacobians(
+    p: &Pipeline,
+    gains: &Gains,
+    q1: &[f64],
+    t: f64,
+    r1_hat: &[f64],
+) -> Result<(DMatrix<f64>, DMatrix<f64>), String> {
+    let n = p.law.n;
+    if q1.len() != n || r1_hat.len() != n {
+        return Err(format!(
+            "q1 has {} and r1_hat {} entries, need {n}",
+            q1.len(),
+            r1_hat.len()
+        ));
+    }
+    let model = interpreted::from_pipeline(p);
+    let r = reference(&model, t);
+    let p1: Vec<f64> = (0..n)
+        .map(|i| r1_hat[i] - gains.l1 * (q1[i] - r[0][i]))
+        .collect();
+    Ok(JacobianTape::new(p)?.jacobians(q1, &r, &p1, gains))
+}
+
 fn spectral_norm(m: &DMatrix<f64>) -> f64 {
     if m.iter().any(|x| !x.is_finite()) {
         return f64::NAN;
@@ -540,6 +566,9 @@ fn tensor_norm(cs: &[DMatrix<f64>]) -> f64 {
     result
 }
 
+/// Several objectives evaluated at one point of a box.
+type Objectives<'a> = dyn FnMut(&[f64]) -> Result<Vec<f64>, String> + 'a;
+
 /// Maximises `k` objectives over a box: `samples` uniform points (the first
 /// half tracked separately), then coordinate ascent from the `refine` best
 /// points of each objective.
@@ -549,7 +578,7 @@ fn maximise(
     k: usize,
     options: &CheckOptions,
     salt: u64,
-    f: &mut dyn FnMut(&[f64]) -> Result<Vec<f64>, String>,
+    f: &mut Objectives,
 ) -> Result<Vec<Bound>, String> {
     let dim = lo.len();
     let mut rng = Rng(options.seed ^ salt.wrapping_mul(0xD1B5_4A32_D192_ED03));
