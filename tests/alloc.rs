@@ -137,7 +137,8 @@ fn measure<M: ArmModel<N>, const N: usize>(
     });
     assert_eq!(ok, STEPS, "{}: every saturated step must succeed", M::NAME);
     assert_eq!(
-        saturated, 0,
+        saturated,
+        0,
         "{}: saturated or refused steps allocated {saturated} times",
         M::NAME
     );

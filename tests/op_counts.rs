@@ -18,10 +18,10 @@ use fjgen::generate::{Options, Pipeline};
 /// (model, operations of the control path as the law builds it, as
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
-    ("one_link", 125, 91),
-    ("panda", 20909, 12943),
-    ("planar3", 1764, 1262),
-    ("two_link", 505, 331),
+    ("one_link", 97, 72),
+    ("panda", 19157, 12242),
+    ("planar3", 1662, 1191),
+    ("two_link", 443, 298),
 ];
 
 fn pipeline(model: &str) -> Pipeline {

@@ -241,13 +241,51 @@ impl Law {
             (&x.q1d_ddot, &x.q1d_d3),
             (&x.p1, &p1_dot),
         ];
+        // Tangents of e1, r̂1, v1, q̂̇1 along the two kinds of direction the
+        // law differentiates in (exact; the simplifier alone would leave
+        // their cancellations as sums of products):
+        // * ρ1, ρ2 (q1 ← v1, p1 ← ṗ1, the reference one derivative up):
+        //   ė1 = v1 − q̇1d = −λ1 e1, r̂1' = ṗ1 − l1 λ1 e1 = −l1 r̂1,
+        //   v1' = q̈1d + λ1² e1, q̂̇1' = r̂1' + v1';
+        // * along the estimated motion (q1 ← q̂̇1 = r̂1 + v1, the rest as
+        //   above): ė1 = r̂1 − λ1 e1, r̂1' = ṗ1 + l1 ė1 = 0 (eqs 10–11),
+        //   v1' = q̂̇1' = q̈1d − λ1 ė1.
+        let lambda1_sq = g.mul(lambda1, lambda1);
+        let mut known_rho = Vec::with_capacity(4 * n);
+        let mut known_est = Vec::with_capacity(4 * n);
+        for i in 0..n {
+            let de = g.mul(lambda1, e1[i]);
+            let de = g.neg(de);
+            let dr = g.mul(l1, r1_hat[i]);
+            let dr = g.neg(dr);
+            let t = g.mul(lambda1_sq, e1[i]);
+            let dv = g.add(x.q1d_ddot[i], t);
+            let dq = g.add(dr, dv);
+            known_rho.extend([
+                (e1[i], de),
+                (r1_hat[i], dr),
+                (v1[i], dv),
+                (q1_dot_hat[i], dq),
+            ]);
+            let t = g.mul(lambda1, e1[i]);
+            let de = g.sub(r1_hat[i], t);
+            let t = g.mul(lambda1, de);
+            let dv = g.sub(x.q1d_ddot[i], t);
+            let zero = g.num(0.0);
+            known_est.extend([
+                (e1[i], de),
+                (r1_hat[i], zero),
+                (v1[i], dv),
+                (q1_dot_hat[i], dv),
+            ]);
+        }
         let mut s = seeds(&ref_dirs1);
         s.extend(seeds(&[(&x.q1, &v1)]));
-        let rho1 = g.jvp(&alpha1, &s);
+        let rho1 = g.jvp_known(&alpha1, &s, &known_rho);
         // ∂α1/∂q1 r̂1 + ρ1: the same derivative along q̂̇1 = r̂1 + v1, one sweep.
         let mut s = seeds(&ref_dirs1);
         s.extend(seeds(&[(&x.q1, &q1_dot_hat)]));
-        let dalpha1_along = g.jvp(&alpha1, &s);
+        let dalpha1_along = g.jvp_known(&alpha1, &s, &known_est);
         let alpha2: Vec<Id> = (0..n)
             .map(|i| {
                 let t = g.mul(k1, z1[i]);
@@ -292,7 +330,7 @@ impl Law {
             .collect();
         let mut s = seeds(&ref_dirs2);
         s.extend(seeds(&[(&x.q1, &v1)]));
-        let rho2_deriv = g.jvp(&alpha2, &s);
+        let rho2_deriv = g.jvp_known(&alpha2, &s, &known_rho);
         let rho2: Vec<Id> = (0..n)
             .map(|i| {
                 let s = g.sub(actuator[i], v[i]);
@@ -304,30 +342,36 @@ impl Law {
         // along q̂̇1, x̂2 and the reference): one sweep.
         let mut s = seeds(&ref_dirs2);
         s.extend(seeds(&[(&x.q1, &q1_dot_hat), (&x.x1, &x2_hat)]));
-        let dalpha2_along = g.jvp(&alpha2, &s);
-        let u: Vec<Id> = (0..n)
+        let dalpha2_along = g.jvp_known(&alpha2, &s, &known_est);
+        // u = J[−z1 − k2 z2 + ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2] (eq 28), written
+        // as J[c − v + actuator] with c = −z1 − k2 z2 + (derivative of α2
+        // along the estimated motion).
+        let c: Vec<Id> = (0..n)
             .map(|i| {
                 let t = g.mul(k2, z2[i]);
-                let mut b = g.neg(z1[i]);
-                b = g.sub(b, t);
-                b = g.sub(b, v[i]);
-                b = g.add(b, actuator[i]);
-                b = g.add(b, dalpha2_along[i]);
+                let b = g.neg(z1[i]);
+                let b = g.sub(b, t);
+                g.add(b, dalpha2_along[i])
+            })
+            .collect();
+        let u: Vec<Id> = (0..n)
+            .map(|i| {
+                let b = g.sub(c[i], v[i]);
+                let b = g.add(b, actuator[i]);
                 g.scale(arm.actuator_inertia[i], b)
             })
             .collect();
-        // ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹u + v
+        // ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹u + v (eq 24) with u of
+        // eq 28 substituted: J⁻¹u + v = c + J⁻¹K(x1 − q1) + J⁻¹B x̂2, so
+        // ṗ2 = c − l2 x̂2 exactly. Built in that form: the actuator terms
+        // and v cancel by hand rather than in floating point (the
+        // simplifier does not see through the scaled sum that is u).
+        // `fjctrl::Controller::step` corrects ṗ2 by J⁻¹(u_applied − u) when
+        // a torque limit clips u, which is the same eq 24 either way.
         let p2_dot: Vec<Id> = (0..n)
             .map(|i| {
-                let d = g.sub(x.q1[i], x.x1[i]);
-                let t1 = g.scale(j_inv[i] * arm.stiffness[i], d);
-                let jb = g.num(j_inv[i] * arm.actuator_damping[i]);
-                let c = g.add(jb, l2);
-                let t2 = g.mul(c, x2_hat[i]);
-                let t3 = g.scale(j_inv[i], u[i]);
-                let s = g.sub(t1, t2);
-                let s = g.add(s, t3);
-                g.add(s, v[i])
+                let t = g.mul(l2, x2_hat[i]);
+                g.sub(c[i], t)
             })
             .collect();
         Law {

@@ -16,12 +16,27 @@ impl Graph {
     /// result lives in the same graph, so it can be differentiated again
     /// (nested directional derivatives, second order and beyond).
     pub fn jvp(&mut self, outputs: &[Id], seeds: &[(Id, Id)]) -> Vec<Id> {
+        self.jvp_known(outputs, seeds, &[])
+    }
+
+    /// [`Graph::jvp`] with the tangents of some inner nodes given:
+    /// `known` pairs (node, its tangent along this direction), used in place
+    /// of the derived ones. The caller vouches that each equals what the
+    /// product and chain rules would give; the point is a tangent the
+    /// simplifier cannot reduce by itself (it does not distribute products
+    /// over sums), such as the observer's `r̂1`, whose derivative along the
+    /// estimated motion is `ṗ1 + l1 (q̂̇1 − q̇1d) = 0` identically.
+    pub fn jvp_known(&mut self, outputs: &[Id], seeds: &[(Id, Id)], known: &[(Id, Id)]) -> Vec<Id> {
         let seed: HashMap<Id, Id> = seeds.iter().copied().collect();
+        let known: HashMap<Id, Id> = known.iter().copied().collect();
         let cone = self.cone(outputs);
         // None: the tangent is structurally zero.
         let mut tan: HashMap<Id, Option<Id>> = HashMap::with_capacity(cone.len());
         for &id in &cone {
-            let t = self.tangent(id, &seed, &tan);
+            let t = match known.get(&id) {
+                Some(&k) => (!self.is_zero(k)).then_some(k),
+                None => self.tangent(id, &seed, &tan),
+            };
             tan.insert(id, t);
         }
         outputs

@@ -155,3 +155,47 @@ fn shared_factors_are_factored_out_of_sums() {
     let (u, w) = (g.eval(&[s2], &v)[0], g.eval(&f2, &v)[0]);
     assert!((u - w).abs() <= 1e-15 * u.abs().max(1.0), "{u} vs {w}");
 }
+
+/// The observer identity the law relies on: along the estimated motion
+/// (q ← r̂ + v, qd ← qd', p ← ṗ) the tangent of r̂ = p + l·e is
+/// ṗ + l·(r̂ − λe) = 0. Plain `jvp` leaves it as an unexpanded sum;
+/// `jvp_known` with that tangent gives the same values with fewer nodes,
+/// and a wrong "known" tangent shows up numerically.
+#[test]
+fn jvp_known_tangents_agree_with_derived_ones() {
+    let mut g = Graph::new();
+    let [q, qd, qd1, p, l, lam] = ["q", "qd", "qd1", "p", "l", "lam"].map(|s| g.symbol(s));
+    let e = g.sub(q, qd);
+    let le = g.mul(l, e);
+    let r = g.add(p, le);
+    let lame = g.mul(lam, e);
+    let v = g.sub(qd1, lame);
+    let qhat = g.add(r, v);
+    let lr = g.mul(l, r);
+    let llame = g.product([l, lam, e]);
+    let pdot = g.sub(llame, lr);
+    // Something that uses r̂ nonlinearly.
+    let sr = g.sin(r);
+    let f = g.mul(sr, q);
+    let seeds = [(q, qhat), (qd, qd1), (p, pdot)];
+    let derived = g.jvp(&[f, r], &seeds);
+    let zero = g.num(0.0);
+    let known = g.jvp_known(&[f, r], &seeds, &[(r, zero)]);
+    assert!(g.is_zero(known[1]));
+    assert!(
+        !g.is_zero(derived[1]),
+        "the simplifier alone does not see it"
+    );
+    assert!(g.provably_equal(derived[1], zero));
+    let one = g.num(1.0);
+    let wrong = g.jvp_known(&[f], &seeds, &[(r, one)]);
+    let pts: [[f64; 6]; 2] = [
+        [0.3, -0.2, 0.9, 1.1, 7.0, 3.0],
+        [1.7, 0.4, -0.5, -2.0, 50.0, 10.0],
+    ];
+    for x in pts {
+        let a = g.eval(&[derived[0], known[0], wrong[0]], &x);
+        assert!((a[0] - a[1]).abs() <= 1e-12 * a[0].abs().max(1.0), "{a:?}");
+        assert!((a[0] - a[2]).abs() > 1e-6, "{a:?}");
+    }
+}
