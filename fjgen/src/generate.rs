@@ -91,9 +91,45 @@ impl From<ModelErrors> for Error {
 }
 
 impl Pipeline {
-    /// Loads, checks and builds the law of a model file.
+    /// Loads, checks and builds the law of a model file. The file is read
+    /// as bytes ([`Pipeline::from_bytes`]), at most
+    /// [`model::diag::MAX_FILE_LEN`] + 1 of them, so a huge file is refused
+    /// without reading all of it.
     pub fn from_file(path: &Path) -> Result<Pipeline, Error> {
-        Self::from_model(model::load(path)?)
+        use std::io::Read;
+        let file = path.display().to_string();
+        let cannot_read = |e: std::io::Error| {
+            Error::Model(
+                model::ModelError::new(
+                    file.clone(),
+                    std::sync::Arc::from(""),
+                    0..0,
+                    format!("cannot read model file `{file}`: {e}"),
+                    "",
+                )
+                .into(),
+            )
+        };
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| {
+                f.take(model::diag::MAX_FILE_LEN as u64 + 1)
+                    .read_to_end(&mut bytes)
+            })
+            .map_err(cannot_read)?;
+        if bytes.len() > model::diag::MAX_FILE_LEN {
+            let len = std::fs::metadata(path).map_or(bytes.len() as u64, |m| m.len());
+            let e = model::diag::too_large(&file, &bytes, len);
+            return Err(Error::Model(e.into()));
+        }
+        Self::from_bytes(&file, bytes)
+    }
+
+    /// Same, from the bytes of a file: invalid UTF-8 is reported at the
+    /// first invalid byte (`file:line:col`).
+    pub fn from_bytes(file_name: &str, bytes: impl Into<Vec<u8>>) -> Result<Pipeline, Error> {
+        let text = model::diag::decode_utf8(file_name, bytes.into(), "model file")?;
+        Self::from_str(file_name, &text)
     }
 
     /// Same, from text.

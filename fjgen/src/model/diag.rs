@@ -17,6 +17,16 @@ pub type FileSpan = Range<usize>;
 /// At most this many errors are reported for one file.
 pub const MAX_ERRORS: usize = 20;
 
+/// Longest model file accepted, in bytes (the shipped models are under
+/// 5 KiB). Parsing takes memory proportional to the file (up to about 80
+/// bytes per byte for a file that is one big array), so this bounds the
+/// loader's memory at a few hundred MiB whatever the input.
+pub const MAX_FILE_LEN: usize = 4 << 20;
+
+/// Messages, labels, help and notes longer than this many characters are
+/// shortened when rendered (they can quote names of any length).
+const MAX_MESSAGE_CHARS: usize = 300;
+
 /// A secondary label: another place in the file that explains the error.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SecondaryLabel {
@@ -118,22 +128,24 @@ impl ModelError {
 
     fn diagnostic(&self) -> Diagnostic<()> {
         let mut labels = vec![
-            Label::primary((), clamp_span(&self.source, &self.span)).with_message(&self.label),
+            Label::primary((), clamp_span(&self.source, &self.span))
+                .with_message(shorten(&self.label)),
         ];
         for s in &self.secondary {
             labels.push(
-                Label::secondary((), clamp_span(&self.source, &s.span)).with_message(&s.message),
+                Label::secondary((), clamp_span(&self.source, &s.span))
+                    .with_message(shorten(&s.message)),
             );
         }
         let mut notes: Vec<String> = Vec::new();
         if let Some(help) = &self.help {
-            notes.push(format!("help: {help}"));
+            notes.push(format!("help: {}", shorten(help)));
         }
         for n in &self.notes {
-            notes.push(format!("note: {n}"));
+            notes.push(format!("note: {}", shorten(n)));
         }
         Diagnostic::error()
-            .with_message(&self.message)
+            .with_message(shorten(&self.message))
             .with_labels(labels)
             .with_notes(notes)
     }
@@ -154,6 +166,126 @@ fn clamp_span(text: &str, span: &FileSpan) -> FileSpan {
     start..end
 }
 
+/// `text` itself, or its start and end around `…` if it has more than
+/// [`MAX_MESSAGE_CHARS`] characters.
+fn shorten(text: &str) -> std::borrow::Cow<'_, str> {
+    let count = text.chars().count();
+    if count <= MAX_MESSAGE_CHARS {
+        return text.into();
+    }
+    let head: String = text.chars().take(MAX_MESSAGE_CHARS - 60).collect();
+    let tail: String = text.chars().skip(count - 40).collect();
+    format!(
+        "{head}…({} characters left out)…{tail}",
+        count - (MAX_MESSAGE_CHARS - 20)
+    )
+    .into()
+}
+
+/// Decodes a file read as bytes. Invalid UTF-8 is an error pointing at the
+/// first invalid byte (`file:line:col`, the line shown with the invalid
+/// bytes replaced by `\u{FFFD}`); `what` names the file in the message
+/// (`"model file"`, `"URDF file"`).
+pub fn decode_utf8(file: &str, bytes: Vec<u8>, what: &str) -> Result<String, ModelErrors> {
+    let e = match String::from_utf8(bytes) {
+        Ok(text) => return Ok(text),
+        Err(e) => e,
+    };
+    let utf8 = e.utf8_error();
+    let at = utf8.valid_up_to();
+    let bytes = e.into_bytes();
+    let bad_len = utf8.error_len().unwrap_or(bytes.len() - at);
+    let shown: Vec<String> = bytes[at..at + bad_len]
+        .iter()
+        .map(|b| format!("0x{b:02X}"))
+        .collect();
+    // The lossy text equals the file up to `at`; the bad bytes become one
+    // U+FFFD (3 bytes) there.
+    let text = String::from_utf8_lossy(&bytes).into_owned();
+    let (line, col) = {
+        let before = &text[..at];
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        (
+            before.matches('\n').count() + 1,
+            before[line_start..].chars().count() + 1,
+        )
+    };
+    Err(ModelError::new(
+        file,
+        Arc::from(text),
+        at..at + '\u{FFFD}'.len_utf8(),
+        format!("the {what} is not valid UTF-8"),
+        format!(
+            "invalid byte{} {}",
+            if shown.len() == 1 { "" } else { "s" },
+            shown.join(" ")
+        ),
+    )
+    .with_note(format!(
+        "the first invalid byte is byte {} of the file (line {line}, column {col})",
+        at + 1
+    ))
+    .with_help(format!("save the {what} as UTF-8 text"))
+    .into())
+}
+
+/// Checks that apply to the whole text of a model file before it is
+/// parsed: at most [`MAX_FILE_LEN`] bytes, and no control characters
+/// (TOML allows none but tab and line ends, in strings and comments too;
+/// the parser would report a NUL in a string as an unclosed string, and
+/// the report would copy it, or an ESC, to the terminal).
+pub fn check_source(file: &str, source: &Arc<str>) -> Result<(), ModelErrors> {
+    if source.len() > MAX_FILE_LEN {
+        return Err(too_large(file, source.as_bytes(), source.len() as u64).into());
+    }
+    let bytes = source.as_bytes();
+    for (i, &b) in bytes.iter().enumerate() {
+        // A carriage return not before a line feed is left to the TOML
+        // parser, which reports it well.
+        if matches!(b, 0x00..=0x08 | 0x0B | 0x0C | 0x0E..=0x1F | 0x7F) {
+            let name = control_name(b);
+            return Err(ModelError::new(
+                file,
+                source.clone(),
+                i..i + 1,
+                format!("control character U+{b:04X} ({name}) in the model file"),
+                "here",
+            )
+            .with_help("remove it; in a string, write it as an escape such as `\\u0000`")
+            .with_note(
+                "TOML allows no control characters other than tab and line ends, in strings and comments too",
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// The error for a model file of `len` bytes, more than [`MAX_FILE_LEN`];
+/// `start` is (at least) the beginning of the file, for the line shown.
+pub fn too_large(file: &str, start: &[u8], len: u64) -> ModelError {
+    let start = String::from_utf8_lossy(&start[..start.len().min(200)]);
+    let first_line = start.find('\n').unwrap_or(start.len());
+    ModelError::new(
+        file,
+        Arc::from(start.as_ref()),
+        0..first_line.min(1),
+        format!("the model file is too large ({len} bytes; at most {MAX_FILE_LEN})"),
+        "the file starts here",
+    )
+    .with_note("model files describe one arm of at most 7 joints; they are a few KiB")
+}
+
+/// Short name of an ASCII control character.
+fn control_name(b: u8) -> &'static str {
+    const NAMES: [&str; 32] = [
+        "NUL", "SOH", "STX", "ETX", "EOT", "ENQ", "ACK", "BEL", "BS", "TAB", "LF", "VT", "FF",
+        "CR", "SO", "SI", "DLE", "DC1", "DC2", "DC3", "DC4", "NAK", "SYN", "ETB", "CAN", "EM",
+        "SUB", "ESC", "FS", "GS", "RS", "US",
+    ];
+    NAMES.get(usize::from(b)).copied().unwrap_or("DEL")
+}
+
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let file = SimpleFile::new(self.file.as_str(), &*self.source);
@@ -165,7 +297,8 @@ impl fmt::Display for ModelError {
                 write!(
                     f,
                     "error: {}\n  --> {}:{line}:{col}",
-                    self.message, self.file
+                    shorten(&self.message),
+                    self.file
                 )
             }
         }
@@ -306,6 +439,74 @@ mod tests {
             let _ = e.location();
         }
         let _ = err("", 0..5).to_string();
+    }
+
+    #[test]
+    fn invalid_utf8_points_at_the_first_bad_byte() {
+        assert_eq!(
+            decode_utf8("m.toml", b"a = 1\n".to_vec(), "model file"),
+            Ok("a = 1\n".to_owned())
+        );
+        let first = |r: Result<String, ModelErrors>| r.expect_err("invalid").0.remove(0);
+        let e = first(decode_utf8(
+            "m.toml",
+            b"a = 1\nb\xC3\xA9 = \"\xFF\xFE\"\n".to_vec(),
+            "model file",
+        ));
+        assert_eq!(e.location(), (2, 7));
+        let text = e.to_string();
+        assert!(
+            text.starts_with("error: the model file is not valid UTF-8"),
+            "{text}"
+        );
+        assert!(text.contains("m.toml:2:7"), "{text}");
+        assert!(text.contains("^ invalid byte 0xFF"), "{text}");
+        assert!(
+            text.contains("byte 14 of the file (line 2, column 7)"),
+            "{text}"
+        );
+        // A sequence cut off at the end of the file.
+        let e = first(decode_utf8("u.urdf", b"<a>\xE2\x82".to_vec(), "URDF file"));
+        assert!(e.to_string().contains("invalid bytes 0xE2 0x82"), "{e}");
+        assert!(e.to_string().contains("u.urdf:1:4"), "{e}");
+    }
+
+    #[test]
+    fn control_characters_and_size() {
+        let src = |s: &str| Arc::<str>::from(s);
+        let first = |r: Result<(), ModelErrors>| r.expect_err("rejected").0.remove(0);
+        assert_eq!(
+            check_source("m.toml", &src("a = \"\t\"\r\nb = 2\n")),
+            Ok(())
+        );
+        let e = first(check_source("m.toml", &src("a = 1\nb = \"x\u{0}\"\n")));
+        assert_eq!((e.location(), e.span.clone()), ((2, 7), 12..13));
+        assert!(e.message.contains("U+0000 (NUL)"), "{}", e.message);
+        let e = first(check_source("m.toml", &src("# \u{1b}[31m red\n")));
+        assert!(e.message.contains("U+001B (ESC)"), "{}", e.message);
+        assert!(check_source("m.toml", &src("\u{7f}")).is_err());
+        let big = "#".repeat(MAX_FILE_LEN + 1);
+        let e = first(check_source("m.toml", &src(&big)));
+        assert!(
+            e.message.contains("too large (4194305 bytes"),
+            "{}",
+            e.message
+        );
+        assert!(e.source.len() <= 200 && e.to_string().contains("m.toml:1:1"));
+    }
+
+    #[test]
+    fn long_messages_are_shortened() {
+        let name = "a".repeat(1_000_000);
+        let e = err("x = 1\n", 0..1).with_note(format!("unknown `{name}`"));
+        let text = ModelError {
+            message: format!("unknown field `{name}`"),
+            ..e
+        }
+        .to_string();
+        assert!(text.len() < 2_000, "{}", text.len());
+        assert!(text.contains("characters left out"), "{text}");
+        assert_eq!(shorten("short"), "short");
     }
 
     #[test]

@@ -49,6 +49,11 @@
 //! (at 1000 levels), so that long chains such as `a+a+a+...` cannot produce
 //! trees whose recursive drop, clone, comparison or printing could overflow
 //! the stack.
+//!
+//! Constant parts (numbers only; names are resolved later) are evaluated:
+//! one that is not finite (`2^99999999`, `1/0`, `ln(0)`) is an error at
+//! that sub-expression, as is a constant exponent larger than
+//! [`MAX_EXPONENT`] in magnitude on a base that varies (`q1^1e308`).
 
 use core::fmt;
 
@@ -187,7 +192,93 @@ pub fn parse(src: &str) -> Result<Expr, ParseError> {
             "an expression",
         ));
     }
-    parser.parse_all()
+    let expr = parser.parse_all()?;
+    check_constants(src, &expr)?;
+    Ok(expr)
+}
+
+/// Largest exponent (in magnitude) allowed on a base that is not a
+/// constant: the derivatives of `x^p` that the controller needs have
+/// coefficients like p·(p−1)·(p−2), which overflow `f64` for huge `p`.
+pub const MAX_EXPONENT: f64 = 1e6;
+
+/// Evaluates the constant parts of the tree (numbers only; names are not
+/// known here) and rejects a constant that is not finite (`2^99999999`,
+/// `1/0`, `ln(0)`, `sqrt(-1)`) and a huge constant exponent on a base that
+/// varies (`q1^1e308`). The walk uses explicit stacks, like the parser.
+fn check_constants(src: &str, root: &Expr) -> Result<(), ParseError> {
+    let text = |span: &Span| shorten(src.get(span.clone()).unwrap_or(""));
+    let mut todo: Vec<(&Expr, bool)> = vec![(root, false)];
+    // The values of the finished nodes: `Some` for a constant.
+    let mut values: Vec<Option<f64>> = Vec::new();
+    while let Some((e, children_done)) = todo.pop() {
+        let mut divides_by_zero = false;
+        if !children_done {
+            todo.push((e, true));
+            match &e.kind {
+                ExprKind::Num(_) | ExprKind::Ident(_) => {}
+                ExprKind::Neg(a) | ExprKind::Call { arg: a, .. } => todo.push((a, false)),
+                ExprKind::Binary(_, a, b) => {
+                    todo.push((b, false));
+                    todo.push((a, false));
+                }
+            }
+            continue;
+        }
+        let value = match &e.kind {
+            ExprKind::Num(x) => Some(*x),
+            ExprKind::Ident(_) => None,
+            ExprKind::Neg(_) => values.pop().flatten().map(|v| -v),
+            ExprKind::Call { func, .. } => values.pop().flatten().map(|v| func.apply_f64(v)),
+            ExprKind::Binary(op, _, rhs) => {
+                let y = values.pop().flatten();
+                let x = values.pop().flatten();
+                if let (BinOp::Pow, None, Some(p)) = (op, x, y)
+                    && p.abs() > MAX_EXPONENT
+                {
+                    return Err(ParseError::new(
+                        rhs.span.clone(),
+                        format!("exponent `{}` is too large", text(&rhs.span)),
+                        format!(
+                            "an exponent of at most {MAX_EXPONENT:e} in magnitude (the base varies)"
+                        ),
+                    )
+                    .with_help(
+                        "the derivatives of the power that the controller needs would overflow f64",
+                    ));
+                }
+                divides_by_zero = *op == BinOp::Div && y == Some(0.0);
+                match (x, y) {
+                    (Some(x), Some(y)) => Some(match op {
+                        BinOp::Add => x + y,
+                        BinOp::Sub => x - y,
+                        BinOp::Mul => x * y,
+                        BinOp::Div => x / y,
+                        BinOp::Pow => x.powf(y),
+                    }),
+                    _ => None,
+                }
+            }
+        };
+        if let Some(v) = value.filter(|v| !v.is_finite()) {
+            let what = if v.is_nan() {
+                "is not a number".to_owned()
+            } else {
+                format!("overflows to {}infinity", if v < 0.0 { "-" } else { "" })
+            };
+            let mut err = ParseError::new(
+                e.span.clone(),
+                format!("the constant `{}` {what}", text(&e.span)),
+                "a constant that is finite in f64 (at most about 1.8e308 in magnitude)",
+            );
+            if divides_by_zero {
+                err = err.with_help("this divides by zero");
+            }
+            return Err(err);
+        }
+        values.push(value);
+    }
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------
@@ -1363,6 +1454,62 @@ mod tests {
         assert_eq!(err("a + ,").message, "unexpected `,`");
     }
 
+    #[test]
+    fn constants_must_be_finite() {
+        let e = err("q1 + 2^99999999");
+        assert_eq!(
+            (e.message.as_str(), e.span.clone()),
+            ("the constant `2^99999999` overflows to infinity", 5..15)
+        );
+        let e = err("a*(1/0)");
+        assert_eq!(e.message, "the constant `(1/0)` overflows to infinity");
+        assert_eq!(
+            (e.span.clone(), e.help.as_deref()),
+            (2..7, Some("this divides by zero"))
+        );
+        assert_eq!(err("1e200*1e200").span, 0..11);
+        assert_eq!(
+            err("-(1e300*1e300)").message,
+            "the constant `(1e300*1e300)` overflows to infinity"
+        );
+        assert_eq!(
+            err("q1 - ln(0)").message,
+            "the constant `ln(0)` overflows to -infinity"
+        );
+        assert_eq!(
+            err("sqrt(-1)").message,
+            "the constant `sqrt(-1)` is not a number"
+        );
+        assert_eq!(err("0/0").message, "the constant `0/0` is not a number");
+        // The innermost, leftmost constant that overflows is reported.
+        assert_eq!(err("exp(exp(1000))").span, 4..13);
+        assert_eq!(err("(2^9999)^2 + 1/0").span, 0..8);
+        // Underflow and large finite values are fine; names are not known here.
+        for ok in [
+            "0.5^99999999",
+            "1e308",
+            "2^1023",
+            "a/0",
+            "q1^1e6",
+            "(q1 + 1)^-1e6",
+            "2^q1",
+        ] {
+            assert!(parse(ok).is_ok(), "{ok}");
+        }
+    }
+
+    #[test]
+    fn huge_exponents_on_variables() {
+        let e = err("q1^1e308");
+        assert_eq!(
+            (e.message.as_str(), e.span),
+            ("exponent `1e308` is too large", 3..8)
+        );
+        assert_eq!(err("(q1+1)^(2*1e6)").span, 7..14);
+        assert_eq!(err("sin(q1)^-1000001").span, 8..16);
+        assert!(err("x^1e308").help.is_some());
+    }
+
     fn nested(n: usize) -> String {
         format!("{}x{}", "(".repeat(n), ")".repeat(n))
     }
@@ -1500,7 +1647,7 @@ mod tests {
             Just(BinOp::Pow)
         ];
         let func = proptest::sample::select(Func::ALL.to_vec());
-        leaf().prop_recursive(8, 96, 2, move |inner| {
+        let tree = leaf().prop_recursive(8, 96, 2, move |inner| {
             prop_oneof![
                 inner.clone().prop_map(|x| Expr {
                     kind: ExprKind::Neg(Box::new(x)),
@@ -1519,6 +1666,10 @@ mod tests {
                     span: 0..0
                 }),
             ]
+        });
+        // Trees whose constant parts overflow do not parse back.
+        tree.prop_filter("constant parts must be finite", |e| {
+            check_constants("", e).is_ok()
         })
     }
 

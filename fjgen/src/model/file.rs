@@ -297,6 +297,8 @@ impl<'de> Deserialize<'de> for RawEntry {
 /// spurious errors); a schema error (missing or unknown field, wrong type)
 /// stops at the first one, as serde does.
 pub fn read(file: &str, source: &Arc<str>) -> Result<RawModel, Vec<ModelError>> {
+    // Size (bounds the parser's memory) and control characters first.
+    super::diag::check_source(file, source).map_err(|e| e.0)?;
     let (_, syntax) = toml::de::DeTable::parse_recoverable(source);
     if let Some(first) = syntax
         .iter()
