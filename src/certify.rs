@@ -257,6 +257,13 @@ impl Linearisation {
     pub fn max_step_change(&self) -> f64 {
         self.times.iter().map(|f| f.step_change).fold(0.0, f64::max)
     }
+    /// Times with max Re λ > 0 beyond 10× its step change.
+    pub fn unstable_times(&self) -> usize {
+        self.times
+            .iter()
+            .filter(|f| f.max_re > 10.0 * f.step_change_abs)
+            .count()
+    }
     /// Unstable when any time has max Re λ > 0 (beyond 10× its step change),
     /// stable when all are < 0 so, otherwise undecided.
     pub fn verdict(&self) -> Verdict {
@@ -1272,11 +1279,19 @@ impl fmt::Display for Report {
             l.max_step_change()
         )?;
         match l.verdict() {
-            Verdict::Unstable => writeln!(
+            Verdict::Unstable if l.unstable_times() == l.times.len() => writeln!(
                 f,
-                "  verdict: locally unstable along the reference (max Re lambda = {:.4e} > 0 at t = {}): these gains cannot work",
+                "  verdict: locally unstable along the reference (max Re lambda = {:.4e} > 0 at t = {}; > 0 at every sampled time): these gains cannot work",
                 w.max_re,
                 g4(w.t)
+            )?,
+            Verdict::Unstable => writeln!(
+                f,
+                "  verdict: locally unstable along the reference (max Re lambda = {:.4e} > 0 at t = {}; > 0 at {} of {} sampled times): errors grow while it is positive and decay while it is negative; unless the decay wins every period these gains cannot work, and even then small errors burst (planar3 with kd = 7, measured: 1e-13 -> 1e-7 rad in 3 s): do not rely on them",
+                w.max_re,
+                g4(w.t),
+                l.unstable_times(),
+                l.times.len()
             )?,
             Verdict::Stable => writeln!(
                 f,

@@ -311,6 +311,7 @@ fn linearisation_verdicts() {
         ("two_link", None, Verdict::Stable),
         ("planar3", None, Verdict::Stable),
         ("planar3", Some(15.0), Verdict::Unstable),
+        ("planar3", Some(7.0), Verdict::Unstable),
     ];
     for (name, kd, want) in cases {
         let p = pipeline(name);
@@ -336,13 +337,22 @@ fn linearisation_verdicts() {
         assert!(l.max_residual() < 1e-6, "{}", l.max_residual());
         assert!(l.max_step_change() < 1e-5, "{}", l.max_step_change());
         // Measured (21 times): two_link −4.73 (t = 9.5), planar3 −1.28,
-        // planar3 kd = 15 +87.7 (an oscillation near 347 rad/s).
+        // planar3 kd = 15 +87.7 at t = 18 (an oscillation near 347 rad/s),
+        // positive at every time; kd = 7 +5.3, positive only in windows
+        // (at t = 0, 4, 6, 10, 12, 16, 18 of these 11 times): the simulation
+        // then shows bursts of the error in those windows (1e-13 → 1e-7 rad
+        // over 16…19 s) that the negative windows damp again.
         match (name, kd) {
             ("two_link", None) => assert!(w.max_re < -4.5 && w.max_re > -5.0, "{}", w.max_re),
             ("planar3", None) => assert!(w.max_re < -1.2 && w.max_re > -1.6, "{}", w.max_re),
-            _ => {
+            ("planar3", Some(15.0)) => {
                 assert!(w.max_re > 50.0, "{}", w.max_re);
                 assert!(w.im_at_max > 300.0, "{}", w.im_at_max);
+                assert_eq!(l.unstable_times(), 11);
+            }
+            _ => {
+                assert!(w.max_re > 4.0 && w.max_re < 7.0, "{}", w.max_re);
+                assert_eq!(l.unstable_times(), 7);
             }
         }
     }
