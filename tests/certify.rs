@@ -65,6 +65,24 @@ fn one_link_bounds_and_start_by_hand() {
     // = −49 + 0.05 cos q1, so β1 = 49.05 (at q1 = ±π).
     assert!(b.beta1.value <= 49.05 + 1e-9, "{}", b.beta1.value);
     assert!(b.beta1.value > 49.05 - 1e-6, "{}", b.beta1.value);
+    // μ1 by hand: with A1(q) = −49 + 0.05 cos q, (l1 − λ1) = 40 and
+    // (D λ1 + kd) l1 / K = 60,
+    // ∂α2/∂q1 = −l1 + k1 A1 + (l1 − λ1)(A1 + 60) − 0.05 sin q · q̂̇1,
+    // q̂̇1 = r̂1 + cos t − 10 (q − sin t), |r̂1| ≤ V_M = 10, t ∈ [0, 10]
+    // (cos t + 10 sin t spans ±√101 there): extreme at the ends of q̂̇1's range.
+    let mut mu1 = 0.0f64;
+    let m = 200_000;
+    for k in 0..=m {
+        let q = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / m as f64;
+        let a1 = -49.0 + 0.05 * q.cos();
+        let c = -50.0 + 40.0 * a1 + 40.0 * (a1 + 60.0);
+        for x in [10.0 + 101f64.sqrt(), -10.0 - 101f64.sqrt()] {
+            mu1 = mu1.max((c - 0.05 * q.sin() * (x - 10.0 * q)).abs());
+        }
+    }
+    eprintln!("one_link: mu1 {} (by hand {mu1})", b.mu1.value);
+    assert!(b.mu1.value <= mu1 * (1.0 + 1e-9), "{} > {mu1}", b.mu1.value);
+    assert!(close(b.mu1.value, mu1, 1e-6), "{} vs {mu1}", b.mu1.value);
     // (16), (30): e1(0) = 0.5, r1(0) = 0 − 1 + 10·0.5 = 4, V_M = 1 + 4 + 10·0.5.
     let c = &r.certificate;
     assert!((c.e1_0 - 0.5).abs() < 1e-15);
