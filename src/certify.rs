@@ -728,6 +728,9 @@ fn bounds(
             let mut e = vec![0.0; n];
             e[i] = 1.0;
             plant.coriolis(q, &e, &mut cbuf);
+            if cbuf.iter().any(|x| !x.is_finite()) {
+                return Err(format!("C(q1, e_{i}) is not finite at q1 = {q:?}"));
+            }
             cs.push(DMatrix::from_row_slice(n, n, &cbuf));
         }
         Ok(vec![tensor_norm(&cs)])
@@ -1062,6 +1065,9 @@ pub const JACOBIAN_STEP: f64 = 1e-5;
 /// The frozen-time linearisations at `times` equally spaced times over the
 /// scenario (both ends included).
 pub fn linearise(model: &SimModel, gains: &Gains, times: usize) -> Result<Linearisation, String> {
+    if times == 0 {
+        return Err("need at least one linearisation time".into());
+    }
     let n = model.plant.n();
     let duration = model.scenario.duration;
     let mut out = Vec::with_capacity(times);

@@ -393,6 +393,13 @@ fn bad_requests_are_errors_not_panics() {
     bad.kd = f64::NAN;
     assert!(certify::check(&p, &bad, &options()).is_err());
     assert!(certify::alpha_jacobians(&p, &g, &[0.0, 0.0], 0.0, &[0.0]).is_err());
+    let model = interpreted::from_pipeline(&p);
+    assert!(certify::linearise(&model, &g, 0).is_err());
+    let no_times = CheckOptions {
+        times: 0,
+        ..options()
+    };
+    assert!(certify::check(&p, &g, &no_times).is_err());
 }
 
 fn fj(args: &[&str]) -> (bool, String, String) {
