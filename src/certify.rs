@@ -48,7 +48,7 @@ use fjgen::generate::Pipeline;
 use fjgen::sym::{Graph, Id, Tape};
 use nalgebra::{DMatrix, Schur, SymmetricEigen};
 
-use crate::sim::{SimModel, closed_loop_derivative, interpreted};
+use crate::sim::{SimModel, closed_loop_derivative, interpreted, sampled_map};
 
 /// γ of (15): 1, where the printed κ2 (with `−½`) and the derivation of V̇1
 /// (with `−½γ`) agree.
@@ -66,6 +66,9 @@ pub struct CheckOptions {
     pub times: usize,
     /// Best samples refined by coordinate ascent per bound (0: none).
     pub refine: usize,
+    /// Controller rate (Hz) of the sampled-data linearisation; `None`
+    /// skips it. Default 1 kHz, the rate a robot runs at.
+    pub rate_hz: Option<f64>,
 }
 
 impl Default for CheckOptions {
@@ -75,6 +78,7 @@ impl Default for CheckOptions {
             seed: 1,
             times: 21,
             refine: 3,
+            rate_hz: Some(1000.0),
         }
     }
 }
@@ -295,6 +299,63 @@ pub struct Report {
     pub certificate: Certificate,
     /// The practical answer.
     pub linearisation: Linearisation,
+    /// The same for the sampled-data loop at `options.rate_hz`.
+    pub sampled: Option<SampledLinearisation>,
+}
+
+/// The frozen-time linearisation of one period of the sampled-data loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampledTime {
+    /// Sample time, s.
+    pub t: f64,
+    /// Spectral radius of ∂Φ/∂s (Φ: the state one period later).
+    pub radius: f64,
+    /// `|radius(h) − radius(h/10)|`: the finite-difference error.
+    pub step_change_abs: f64,
+}
+
+/// The sampled-data loop linearised along the reference: at each time the
+/// map Φ of one period (law on exact samples, u held, plant by RK4, p1, p2
+/// by forward Euler — `fj::sim::sampled_map`, what `Controller::step` does)
+/// is differentiated at the operating point; spectral radius > 1 means a
+/// small error grows from one sample to the next.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampledLinearisation {
+    /// Controller rate, Hz.
+    pub rate_hz: f64,
+    /// RK4 steps per period.
+    pub substeps: usize,
+    /// One per time.
+    pub times: Vec<SampledTime>,
+}
+
+impl SampledLinearisation {
+    /// The time with the largest spectral radius.
+    pub fn worst(&self) -> &SampledTime {
+        self.times
+            .iter()
+            .max_by(|a, b| a.radius.total_cmp(&b.radius))
+            .expect("at least one time")
+    }
+    /// Times whose spectral radius exceeds 1 beyond 10× its step change.
+    pub fn unstable_times(&self) -> usize {
+        self.times
+            .iter()
+            .filter(|f| f.radius > 1.0 + 10.0 * f.step_change_abs)
+            .count()
+    }
+    /// Unstable when any radius > 1, stable when all < 1 (beyond 10× the
+    /// step change), otherwise undecided.
+    pub fn verdict(&self) -> Verdict {
+        let tol = |f: &SampledTime| 10.0 * f.step_change_abs;
+        if self.unstable_times() > 0 {
+            Verdict::Unstable
+        } else if self.times.iter().all(|f| f.radius < 1.0 - tol(f)) {
+            Verdict::Stable
+        } else {
+            Verdict::Undecided
+        }
+    }
 }
 
 /// The gains written in the model file.
@@ -337,6 +398,10 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
     let bounds = bounds(p, &model, &jac, gains, options)?;
     let certificate = certificate(&model, &bounds, gains);
     let linearisation = linearise(&model, gains, options.times)?;
+    let sampled = match options.rate_hz {
+        Some(r) => Some(linearise_sampled(&model, gains, r, options.times)?),
+        None => None,
+    };
     Ok(Report {
         model: p.model.name.clone(),
         n: p.model.n,
@@ -345,6 +410,7 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
         bounds,
         certificate,
         linearisation,
+        sampled,
     })
 }
 
@@ -1059,6 +1125,101 @@ fn max_real_eigenvalue(mut a: DMatrix<f64>) -> Result<(f64, f64), String> {
         .ok_or_else(|| "no eigenvalues".to_string())
 }
 
+/// Largest modulus of the eigenvalues of `a`.
+fn spectral_radius(mut a: DMatrix<f64>) -> Result<f64, String> {
+    if a.iter().any(|x| !x.is_finite()) {
+        return Err("the linearised sampled-data loop is not finite".into());
+    }
+    balance(&mut a);
+    let schur = Schur::try_new(a, f64::EPSILON, 100_000)
+        .ok_or("the eigenvalue iteration (Schur) did not converge")?;
+    Ok(schur
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max))
+}
+
+/// Largest RK4 step inside one sampling period, s.
+pub const SAMPLED_RK4_STEP: f64 = 1e-4;
+
+/// `∂Φ/∂s` of one sampled period at (t, s) by central differences.
+fn sampled_jacobian(
+    model: &SimModel,
+    gains: &Gains,
+    t: f64,
+    period: f64,
+    substeps: usize,
+    s: &[f64],
+    rel: f64,
+) -> Result<DMatrix<f64>, String> {
+    let m = s.len();
+    let map = |y: &[f64]| -> Result<Vec<f64>, String> {
+        let mut out = vec![0.0; m];
+        sampled_map(model, *gains, t, period, substeps, y, &mut out)
+            .map_err(|e| format!("sampled-data map at t = {t}: {e}"))?;
+        if out.iter().any(|x: &f64| !x.is_finite()) {
+            return Err(format!("sampled-data map is not finite at t = {t}"));
+        }
+        Ok(out)
+    };
+    let mut a = DMatrix::zeros(m, m);
+    let mut y = s.to_vec();
+    for j in 0..m {
+        let h = rel * s[j].abs().max(1.0);
+        y[j] = s[j] + h;
+        let fp = map(&y)?;
+        y[j] = s[j] - h;
+        let fm = map(&y)?;
+        y[j] = s[j];
+        for i in 0..m {
+            a[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    Ok(a)
+}
+
+/// The sampled-data loop at `rate_hz` linearised at `times` equally spaced
+/// sample times over the scenario (see [`SampledLinearisation`]).
+pub fn linearise_sampled(
+    model: &SimModel,
+    gains: &Gains,
+    rate_hz: f64,
+    times: usize,
+) -> Result<SampledLinearisation, String> {
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(format!("--rate {rate_hz}: need a rate > 0 Hz"));
+    }
+    if times == 0 {
+        return Err("need at least one linearisation time".into());
+    }
+    let period = 1.0 / rate_hz;
+    let substeps = ((period / SAMPLED_RK4_STEP).ceil() as usize).clamp(1, 100_000);
+    let duration = model.scenario.duration;
+    let mut out = Vec::with_capacity(times);
+    for k in 0..times {
+        let t = if times == 1 {
+            0.0
+        } else {
+            duration * k as f64 / (times - 1) as f64
+        };
+        let (s, _) = operating_point(model, gains, t);
+        let jac = |rel| sampled_jacobian(model, gains, t, period, substeps, &s, rel);
+        let radius = spectral_radius(jac(JACOBIAN_STEP)?)?;
+        let fine = spectral_radius(jac(JACOBIAN_STEP / 10.0)?)?;
+        out.push(SampledTime {
+            t,
+            radius,
+            step_change_abs: (radius - fine).abs(),
+        });
+    }
+    Ok(SampledLinearisation {
+        rate_hz,
+        substeps,
+        times: out,
+    })
+}
+
 /// Step of the central differences, relative to `max(|s_j|, 1)`.
 pub const JACOBIAN_STEP: f64 = 1e-5;
 
@@ -1311,6 +1472,53 @@ impl fmt::Display for Report {
                 w.max_re,
                 g4(w.t)
             )?,
+        }
+        if let Some(sl) = &self.sampled {
+            writeln!(
+                f,
+                "\nsampled-data loop at {} Hz (law on exact samples, u held, observers by forward Euler: Controller::step), one period linearised along the reference at {} times (plant by RK4, {} steps per period):",
+                g4(sl.rate_hz),
+                sl.times.len(),
+                sl.substeps
+            )?;
+            writeln!(
+                f,
+                "  {:>8} {:>16} {:>12}",
+                "t", "spectral radius", "h vs h/10"
+            )?;
+            for ft in &sl.times {
+                writeln!(
+                    f,
+                    "  {:>8.3} {:>16.9} {:>12.2e}",
+                    ft.t, ft.radius, ft.step_change_abs
+                )?;
+            }
+            let w = sl.worst();
+            match sl.verdict() {
+                Verdict::Unstable => writeln!(
+                    f,
+                    "  verdict: locally unstable at {} Hz (spectral radius {:.6} > 1 at t = {}; > 1 at {} of {} sampled times): sample faster or lower the gains",
+                    g4(sl.rate_hz),
+                    w.radius,
+                    g4(w.t),
+                    sl.unstable_times(),
+                    sl.times.len()
+                )?,
+                Verdict::Stable => writeln!(
+                    f,
+                    "  verdict: locally stable at {} Hz at all sampled times (largest spectral radius {:.6} at t = {}; frozen-time, like the continuous one)",
+                    g4(sl.rate_hz),
+                    w.radius,
+                    g4(w.t)
+                )?,
+                Verdict::Undecided => writeln!(
+                    f,
+                    "  verdict: undecided at {} Hz (spectral radius {:.6} at t = {} is within the finite-difference error of 1)",
+                    g4(sl.rate_hz),
+                    w.radius,
+                    g4(w.t)
+                )?,
+            }
         }
         Ok(())
     }

@@ -79,6 +79,9 @@ enum Command {
         /// Times along the reference at which the closed loop is linearised.
         #[arg(long, default_value_t = fj::certify::CheckOptions::default().times)]
         times: usize,
+        /// Controller rate (Hz) of the sampled-data linearisation, or `none`.
+        #[arg(long, default_value = "1000")]
+        rate: String,
     },
     /// Graph sizes, operation counts per emitted function, emitted lines and times.
     Stats {
@@ -86,7 +89,7 @@ enum Command {
         model: String,
     },
     /// Simulate a model's scenario under its controller; print a summary, write CSV and plots.
-    Simulate(SimulateArgs),
+    Simulate(Box<SimulateArgs>),
     /// Monte-Carlo sweep of plant/model mismatch (K, J, B, D, g scaled), in parallel; summary table.
     Mismatch(MismatchArgs),
 }
@@ -235,6 +238,7 @@ fn run(cli: Cli) -> Result<(), String> {
             samples,
             seed,
             times,
+            rate,
         } => {
             let path = resolve(&model);
             let p = Pipeline::from_file(&path).map_err(|e| e.to_string())?;
@@ -253,10 +257,22 @@ fn run(cli: Cli) -> Result<(), String> {
             for spec in &gains {
                 parse_gain(&mut g, spec)?;
             }
+            let rate_hz = match rate.trim() {
+                "none" => None,
+                r => Some(
+                    r.parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite() && *v > 0.0)
+                        .ok_or_else(|| {
+                            format!("--rate `{r}`: expected a rate > 0 in Hz or `none`")
+                        })?,
+                ),
+            };
             let options = fj::certify::CheckOptions {
                 samples,
                 seed,
                 times,
+                rate_hz,
                 ..fj::certify::CheckOptions::default()
             };
             let report = fj::certify::check(&p, &g, &options)?;
@@ -330,7 +346,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 t_emit.as_secs_f64() * 1e3
             );
         }
-        Command::Simulate(args) => simulate(args)?,
+        Command::Simulate(args) => simulate(*args)?,
         Command::Mismatch(args) => mismatch(args)?,
     }
     Ok(())

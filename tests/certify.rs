@@ -28,6 +28,7 @@ fn options() -> CheckOptions {
         seed: 7,
         times: 5,
         refine: 2,
+        rate_hz: None,
     }
 }
 
@@ -455,4 +456,39 @@ fn cli_check_prints_the_verdicts() {
     let (ok, _, err) = fj(&["check", "planar3", "--gain", "kd=-1"]);
     assert!(!ok);
     assert!(err.contains("finite and positive"), "{err}");
+}
+
+/// The sampled-data linearisation (one period of `Controller::step`'s loop)
+/// against the simulator's lowest stable rates: two_link measured stable at
+/// 331 Hz and diverging at 327 Hz (tests/sim.rs), and here stable at 331
+/// (spectral radius 0.9960) and unstable at 320 (1.138); at 1 kHz its
+/// radius 0.99524 is e^(−4.77 · 1 ms), the continuous loop's slowest
+/// mode. The Panda, which does not track at 1 kHz in simulation (4.2 rad)
+/// and does at 1.25 kHz: radius 1.0064 at 1 kHz, 0.9987 at 1.25 kHz.
+#[test]
+fn sampled_data_verdicts_match_the_simulated_rates() {
+    let two = interpreted::from_pipeline(&pipeline("two_link"));
+    let g = two.gains;
+    let at = |m: &fj::sim::SimModel, g: &Gains, r: f64| {
+        certify::linearise_sampled(m, g, r, 3).expect("linearises")
+    };
+    let fast = at(&two, &g, 1000.0);
+    assert_eq!(fast.verdict(), Verdict::Stable);
+    let cont = certify::linearise(&two, &g, 3).unwrap();
+    for (d, c) in fast.times.iter().zip(&cont.times) {
+        let predicted = (c.max_re * 1e-3).exp();
+        assert!((d.radius - predicted).abs() < 1e-4, "{} vs {predicted}", d.radius);
+    }
+    assert_eq!(at(&two, &g, 331.0).verdict(), Verdict::Stable);
+    let slow = at(&two, &g, 320.0);
+    assert_eq!(slow.verdict(), Verdict::Unstable);
+    assert!(slow.worst().radius > 1.05, "{}", slow.worst().radius);
+
+    let panda = interpreted::from_pipeline(&pipeline("panda"));
+    let g = panda.gains;
+    let one = certify::linearise_sampled(&panda, &g, 1000.0, 1).unwrap();
+    assert_eq!(one.verdict(), Verdict::Unstable, "{:?}", one.times);
+    let ok = certify::linearise_sampled(&panda, &g, 1250.0, 1).unwrap();
+    assert_eq!(ok.verdict(), Verdict::Stable, "{:?}", ok.times);
+    assert!(certify::linearise_sampled(&panda, &g, f64::NAN, 1).is_err());
 }

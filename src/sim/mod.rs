@@ -15,7 +15,7 @@ pub mod sweep;
 
 pub use run::{
     Integrator, Mode, ObserverKind, ObserverTorque, Sensors, SimConfig, Trajectory, VelocitySource,
-    closed_loop_derivative, simulate,
+    closed_loop_derivative, sampled_map, simulate,
 };
 pub use summary::Summary;
 

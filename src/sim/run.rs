@@ -1184,6 +1184,64 @@ pub fn closed_loop_derivative(
     env.closed_loop_rhs(t, state, out)
 }
 
+/// One period of the sampled-data loop: from `state` = `[q1, q̇1, x1, x2,
+/// p1, p2]` (6n) at the sample time `t`, the law reads exact samples, u is
+/// held over `[t, t + period]` while the plant is integrated by RK4 in
+/// `substeps` equal steps, and p1, p2 advance by forward Euler; the state
+/// at `t + period` goes to `out`. What [`simulate`] does in
+/// [`Mode::Sampled`] with exact sensors, no torque limit and the linear
+/// observer (`fj check --rate` linearises it).
+pub fn sampled_map(
+    model: &SimModel,
+    gains: Gains,
+    t: f64,
+    period: f64,
+    substeps: usize,
+    state: &[f64],
+    out: &mut [f64],
+) -> Result<(), SimError> {
+    let n = model.plant.n();
+    if state.len() != 6 * n || out.len() != 6 * n {
+        return Err(SimError::BadConfig(format!(
+            "sampled state has {} entries and its image {}, need {}",
+            state.len(),
+            out.len(),
+            6 * n
+        )));
+    }
+    if !(period.is_finite() && period > 0.0) || substeps == 0 {
+        return Err(SimError::BadConfig(format!(
+            "period = {period} s in {substeps} steps: need a period > 0 and ≥ 1 step"
+        )));
+    }
+    let mut env = Env::new(model, gains, ObserverKind::Linear);
+    let law = env.law(
+        t,
+        &state[..n],
+        &state[n..2 * n],
+        &state[2 * n..3 * n],
+        &state[4 * n..5 * n],
+        &state[5 * n..6 * n],
+    )?;
+    let mut plant = state[..4 * n].to_vec();
+    let mut stepper = Stepper::new(
+        4 * n,
+        Integrator::Rk4 {
+            dt: period / substeps as f64,
+        },
+    )?;
+    let mut tt = t;
+    let u = &law.u;
+    let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| env.plant_rhs(t, x, u, dx);
+    stepper.integrate(&mut rhs, &mut tt, &mut plant, t + period)?;
+    out[..4 * n].copy_from_slice(&plant);
+    for i in 0..n {
+        out[4 * n + i] = state[4 * n + i] + period * law.p1_dot[i];
+        out[5 * n + i] = state[5 * n + i] + period * law.p2_dot[i];
+    }
+    Ok(())
+}
+
 /// True when a sampled-data run of the model's scenario at `rate_hz`
 /// finishes without an error and its max |e1| over the second half stays
 /// below `bound` rad.
