@@ -126,16 +126,17 @@ impl ModelError {
         &self.source[span]
     }
 
-    fn diagnostic(&self) -> Diagnostic<()> {
-        let mut labels = vec![
-            Label::primary((), clamp_span(&self.source, &self.span))
-                .with_message(shorten(&self.label)),
-        ];
+    /// The diagnostic, its spans moved by `map` (into the [`visible`] copy
+    /// of the text).
+    fn diagnostic(&self, map: &dyn Fn(usize) -> usize) -> Diagnostic<()> {
+        let span = |s: &FileSpan| {
+            let s = clamp_span(&self.source, s);
+            map(s.start)..map(s.end)
+        };
+        let mut labels =
+            vec![Label::primary((), span(&self.span)).with_message(shorten(&self.label))];
         for s in &self.secondary {
-            labels.push(
-                Label::secondary((), clamp_span(&self.source, &s.span))
-                    .with_message(shorten(&s.message)),
-            );
+            labels.push(Label::secondary((), span(&s.span)).with_message(shorten(&s.message)));
         }
         let mut notes: Vec<String> = Vec::new();
         if let Some(help) = &self.help {
@@ -149,6 +150,46 @@ impl ModelError {
             .with_labels(labels)
             .with_notes(notes)
     }
+}
+
+/// True for the control characters shown as pictures: C0 except tab, line
+/// feed and carriage return, and DEL.
+fn is_hidden_control(b: u8) -> bool {
+    matches!(b, 0x00..=0x08 | 0x0B | 0x0C | 0x0E..=0x1F | 0x7F)
+}
+
+/// `text` with each hidden control character replaced by its picture
+/// (`␀` for NUL, `␡` for DEL; 3 bytes each instead of 1), and the offsets
+/// of the replaced characters in `text`.
+fn visible(text: &str) -> (std::borrow::Cow<'_, str>, Vec<usize>) {
+    let replaced: Vec<usize> = text
+        .bytes()
+        .enumerate()
+        .filter(|&(_, b)| is_hidden_control(b))
+        .map(|(i, _)| i)
+        .collect();
+    if replaced.is_empty() {
+        return (text.into(), replaced);
+    }
+    let picture = |c: char| {
+        let code = if c == '\u{7f}' {
+            0x2421
+        } else {
+            0x2400 + u32::from(c)
+        };
+        char::from_u32(code).unwrap_or('\u{FFFD}')
+    };
+    let shown: String = text
+        .chars()
+        .map(|c| {
+            if c.is_ascii() && is_hidden_control(c as u8) {
+                picture(c)
+            } else {
+                c
+            }
+        })
+        .collect();
+    (shown.into(), replaced)
 }
 
 /// Keeps a span inside the text and on character boundaries, so rendering
@@ -242,7 +283,7 @@ pub fn check_source(file: &str, source: &Arc<str>) -> Result<(), ModelErrors> {
     for (i, &b) in bytes.iter().enumerate() {
         // A carriage return not before a line feed is left to the TOML
         // parser, which reports it well.
-        if matches!(b, 0x00..=0x08 | 0x0B | 0x0C | 0x0E..=0x1F | 0x7F) {
+        if is_hidden_control(b) {
             let name = control_name(b);
             return Err(ModelError::new(
                 file,
@@ -288,8 +329,13 @@ fn control_name(b: u8) -> &'static str {
 
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let file = SimpleFile::new(self.file.as_str(), &*self.source);
-        match term::emit_into_string(&Config::default(), &file, &self.diagnostic()) {
+        // Control characters of the file are shown as their Unicode
+        // pictures (U+2400 + c), not copied to the terminal.
+        let (source, replaced) = visible(&self.source);
+        let map = |offset: usize| offset + 2 * replaced.partition_point(|&p| p < offset);
+        let file = SimpleFile::new(self.file.as_str(), source.as_ref());
+        let diagnostic = self.diagnostic(&map);
+        match term::emit_into_string(&Config::default(), &file, &diagnostic) {
             Ok(text) => f.write_str(text.trim_end_matches('\n')),
             // Cannot happen with a clamped span; fall back to a one-liner.
             Err(_) => {
@@ -493,6 +539,18 @@ mod tests {
             e.message
         );
         assert!(e.source.len() <= 200 && e.to_string().contains("m.toml:1:1"));
+    }
+
+    #[test]
+    fn control_characters_are_shown_as_pictures() {
+        let e = err("a = \"\u{0}\u{1b}[31m\"\nb = \u{7f}2\n", 17..18);
+        let text = e.to_string();
+        assert!(!text.bytes().any(is_hidden_control), "{text:?}");
+        let first = err("a = \"\u{0}\u{1b}[31m\"\nb = \u{7f}2\n", 5..6).to_string();
+        assert!(first.contains("a = \"␀␛[31m\""), "{first}");
+        assert!(first.contains("m.toml:1:6"), "{first}");
+        assert!(text.contains("m.toml:2:5"), "{text}");
+        assert!(text.contains("b = ␡2\n  │     ^ here"), "{text}");
     }
 
     #[test]

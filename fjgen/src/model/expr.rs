@@ -52,7 +52,8 @@
 //!
 //! Constant parts (numbers only; names are resolved later) are evaluated:
 //! one that is not finite (`2^99999999`, `1/0`, `ln(0)`) is an error at
-//! that sub-expression, as is a constant exponent larger than
+//! that sub-expression, as is a division by a constant zero (`q1/(2-2)`)
+//! and a constant exponent larger than
 //! [`MAX_EXPONENT`] in magnitude on a base that varies (`q1^1e308`).
 
 use core::fmt;
@@ -248,6 +249,13 @@ fn check_constants(src: &str, root: &Expr) -> Result<(), ParseError> {
                     ));
                 }
                 divides_by_zero = *op == BinOp::Div && y == Some(0.0);
+                if divides_by_zero && x.is_none() {
+                    return Err(ParseError::new(
+                        rhs.span.clone(),
+                        format!("division by zero: `{}` is 0", text(&rhs.span)),
+                        "a divisor that is not zero",
+                    ));
+                }
                 match (x, y) {
                     (Some(x), Some(y)) => Some(match op {
                         BinOp::Add => x + y,
@@ -1485,11 +1493,18 @@ mod tests {
         assert_eq!(err("exp(exp(1000))").span, 4..13);
         assert_eq!(err("(2^9999)^2 + 1/0").span, 0..8);
         // Underflow and large finite values are fine; names are not known here.
+        let e = err("q1/(2 - 2) + 1");
+        assert_eq!(
+            (e.message.as_str(), e.span),
+            ("division by zero: `(2 - 2)` is 0", 3..10)
+        );
+        assert_eq!(err("sin(q1)/0").span, 8..9);
         for ok in [
             "0.5^99999999",
             "1e308",
             "2^1023",
-            "a/0",
+            "a/b",
+            "0/a",
             "q1^1e6",
             "(q1 + 1)^-1e6",
             "2^q1",
