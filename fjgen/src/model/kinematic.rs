@@ -213,8 +213,29 @@ impl Validator<'_> {
         let gravity = self.chain_gravity(&u.gravity, params);
         let written = u.file.get_ref().clone();
         let path = resolve(self.file, &written);
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
+        // Read as bytes (at most one past the size limit), so a huge file
+        // is refused and invalid UTF-8 is reported in the URDF.
+        let bytes = std::fs::File::open(&path).and_then(|f| {
+            use std::io::Read;
+            let mut bytes = Vec::new();
+            f.take(super::diag::MAX_FILE_LEN as u64 + 1)
+                .read_to_end(&mut bytes)
+                .map(|_| bytes)
+        });
+        let bytes = match bytes {
+            Ok(b) if b.len() > super::diag::MAX_FILE_LEN => {
+                self.err(
+                    u.file.span(),
+                    format!(
+                        "the URDF file `{}` is too large (more than {} bytes)",
+                        path.display(),
+                        super::diag::MAX_FILE_LEN
+                    ),
+                    "named here",
+                );
+                return None;
+            }
+            Ok(b) => b,
             Err(e) => {
                 self.err(
                     u.file.span(),
@@ -227,6 +248,19 @@ impl Validator<'_> {
             }
         };
         let urdf_name = path.display().to_string();
+        let text = match super::diag::decode_utf8(&urdf_name, bytes, "URDF file") {
+            Ok(t) => t,
+            Err(e) => {
+                let (line, col) = line_col(self.source, raw.span().start);
+                let here = format!(
+                    "read for the [dynamics.urdf] table at {}:{line}:{col}",
+                    self.file
+                );
+                self.errors
+                    .extend(e.0.into_iter().map(|e| e.with_note(here.clone())));
+                return None;
+            }
+        };
         let source: Arc<str> = Arc::from(text.as_str());
         let (line, col) = line_col(self.source, raw.span().start);
         let here = format!(
@@ -358,6 +392,28 @@ impl Positions<'_> {
     }
 }
 
+/// Deepest element nesting a URDF may have (real ones nest about 5 deep).
+const MAX_XML_DEPTH: usize = 256;
+
+/// The first element nested deeper than [`MAX_XML_DEPTH`], if any (an
+/// explicit stack, no recursion).
+fn too_deep<'a, 'input>(
+    doc: &'a roxmltree::Document<'input>,
+) -> Option<roxmltree::Node<'a, 'input>> {
+    let mut stack = vec![(doc.root(), 0usize)];
+    while let Some((node, depth)) = stack.pop() {
+        if depth > MAX_XML_DEPTH {
+            return Some(node);
+        }
+        stack.extend(
+            node.children()
+                .filter(|c| c.is_element())
+                .map(|c| (c, depth + 1)),
+        );
+    }
+    None
+}
+
 /// The chain's joints and the tip link's name.
 fn read_chain(
     ux: &mut UrdfErrors,
@@ -379,6 +435,16 @@ fn read_chain(
             return None;
         }
     };
+    // urdf-rs recurses over the elements (a stack overflow at 10⁵ levels).
+    if let Some(deep) = too_deep(&doc) {
+        let r = deep.range();
+        ux.push(
+            r.start..(r.start + 1).min(text.len()),
+            format!("the URDF file nests elements more than {MAX_XML_DEPTH} levels deep"),
+            "this element is too deep",
+        );
+        return None;
+    }
     let pos = Positions { doc: &doc };
     // urdf-rs does the URDF parsing; guard against a panic in it.
     let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text));
