@@ -161,6 +161,13 @@ struct SimulateArgs {
     /// Run both velocity sources under the same sensors and print both summaries.
     #[arg(long)]
     compare_velocity: bool,
+    /// The plant carries a payload of this many kg the controller does not know about
+    /// (a point mass merged into the tip body; arms given as a DH table or URDF only).
+    #[arg(long, value_name = "KG")]
+    payload: Option<f64>,
+    /// Where the payload sits, m, in the tip body's frame.
+    #[arg(long, value_name = "X,Y,Z", default_value = "0,0,0")]
+    payload_com: String,
 }
 
 #[derive(clap::Args)]
@@ -594,7 +601,32 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
             .map_err(|_| format!("--mismatch `{m}`: `{value}` is not a number"))?;
         mismatch.set(name.trim(), f)?;
     }
-    let model = sim_model(&args.model, args.interpret)?.with_mismatch(mismatch);
+    let mut model = sim_model(&args.model, args.interpret)?;
+    if let Some(kg) = args.payload {
+        let com: Vec<f64> = args
+            .payload_com
+            .split(',')
+            .map(|v| v.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("--payload-com `{}`: expected X,Y,Z in m", args.payload_com))?;
+        let com: [f64; 3] = com.try_into().map_err(|_| {
+            format!(
+                "--payload-com `{}`: expected three numbers",
+                args.payload_com
+            )
+        })?;
+        let p = Pipeline::from_file(&resolve(&args.model)).map_err(|e| e.to_string())?;
+        let heavy = p
+            .model
+            .with_payload(kg, com)
+            .map_err(|e| format!("--payload: {e}"))?;
+        let heavy = Pipeline::from_model(heavy).map_err(|e| e.to_string())?;
+        model.plant = fj::sim::interpreted::plant_from_pipeline(&heavy);
+        outln!(
+            "plant carries a {kg} kg payload at {com:?} m in the tip frame; the controller does not know"
+        );
+    }
+    let model = model.with_mismatch(mismatch);
     let how = if model.interpreted {
         "interpreted from the model file through the generator's graph (slower than compiled code)"
     } else {

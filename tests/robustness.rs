@@ -345,3 +345,37 @@ fn panda_at_one_kilohertz_with_its_torque_limits() {
         fast.max_e1_second_half
     );
 }
+
+/// A payload the controller does not know: a point mass at the Panda's
+/// flange (0.107 m along the last frame's z), merged into the tip body.
+/// Measured (continuous, `fj simulate panda --payload 3 --payload-com
+/// 0,0,0.107`): second-half max |e1| 1.6e-2 rad with 1 kg, 4.9e-2 rad with
+/// Franka's rated 3 kg — bounded, roughly proportional to the mass (no
+/// integral action); the arm without payload tracks to 3e-11.
+#[test]
+fn panda_with_an_unknown_payload_stays_bounded() {
+    use fjgen::generate::Pipeline;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/panda.toml");
+    let p = Pipeline::from_file(&path).unwrap();
+    let mut errs = vec![];
+    for kg in [1.0, 3.0] {
+        let heavy =
+            Pipeline::from_model(p.model.with_payload(kg, [0.0, 0.0, 0.107]).unwrap()).unwrap();
+        let mut m = compiled::model("panda").unwrap();
+        m.plant = fj::sim::interpreted::plant_from_pipeline(&heavy);
+        let s = Summary::of(&run(&m, |c| c.duration = 6.0).unwrap());
+        eprintln!("{kg} kg: {:.3e} rad", s.max_e1_second_half);
+        errs.push(s.max_e1_second_half);
+    }
+    assert!(errs[0] > 5e-3 && errs[0] < 3e-2, "{errs:?}");
+    assert!(errs[1] > 2.0 * errs[0] && errs[1] < 0.1, "{errs:?}");
+    let e = two_link_model_payload_error();
+    assert!(e.contains("kinematic chain"), "{e}");
+}
+
+fn two_link_model_payload_error() -> String {
+    use fjgen::generate::Pipeline;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/two_link.toml");
+    let p = Pipeline::from_file(&path).unwrap();
+    p.model.with_payload(1.0, [0.0; 3]).unwrap_err()
+}

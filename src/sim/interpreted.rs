@@ -216,23 +216,32 @@ pub fn from_file(path: &Path) -> Result<SimModel, Error> {
     Ok(from_pipeline(&p))
 }
 
-/// A simulation model from an already built pipeline.
-pub fn from_pipeline(p: &Pipeline) -> SimModel {
+/// The arm of a pipeline as a plant (D, C, g by graph evaluation; K, J, B):
+/// e.g. a payload-carrying variant of a model
+/// ([`fjgen::model::Model::with_payload`]) under the original controller.
+pub fn plant_from_pipeline(p: &Pipeline) -> Box<dyn Plant> {
     let n = p.law.n;
     let g = &p.graph;
     let flat = |m: &[Vec<Id>]| m.iter().flatten().copied().collect::<Vec<Id>>();
-    let slots = Slots::new(g, n);
-    let m = &p.model;
-    let plant = GraphPlant {
+    Box::new(GraphPlant {
         n,
         inertia: Tape::new(g, &flat(&p.law.arm.inertia)),
         coriolis: Tape::new(g, &flat(&p.law.arm.coriolis)),
         gravity: Tape::new(g, &p.law.arm.gravity),
-        slots: slots.clone(),
+        slots: Slots::new(g, n),
         stiffness: p.law.stiffness.clone(),
         actuator_inertia: p.law.actuator_inertia.clone(),
         actuator_damping: p.law.actuator_damping.clone(),
-    };
+    })
+}
+
+/// A simulation model from an already built pipeline.
+pub fn from_pipeline(p: &Pipeline) -> SimModel {
+    let n = p.law.n;
+    let g = &p.graph;
+    let slots = Slots::new(g, n);
+    let m = &p.model;
+    let plant = plant_from_pipeline(p);
     let law = GraphLaw {
         n,
         v: Tape::new(g, &p.law.v),
@@ -243,7 +252,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
     let gl = &m.gains;
     SimModel {
         name: m.name.clone(),
-        plant: Box::new(plant),
+        plant,
         law: Box::new(law),
         gains: Gains {
             lambda1: gl.lambda1,

@@ -211,6 +211,39 @@ pub struct Model {
 }
 
 impl Model {
+    /// The same arm carrying a payload: a point mass `mass` (kg) at `com`
+    /// (m, in the tip body's frame) merged into the last body (parallel-axis
+    /// theorem). Only for arms given as a kinematic chain (DH or URDF): an
+    /// arm written as D(q), g(q) expressions has no body to attach it to.
+    pub fn with_payload(&self, mass: f64, com: [f64; 3]) -> Result<Model, String> {
+        if !(mass.is_finite() && mass >= 0.0) || !com.iter().all(|c| c.is_finite()) {
+            return Err(format!(
+                "payload {mass} kg at {com:?}: need a finite mass ≥ 0 and a finite position"
+            ));
+        }
+        let Some(chain) = &self.chain else {
+            return Err(format!(
+                "model `{}` gives D(q) and g(q) as expressions: a payload needs an arm given as a kinematic chain ([dynamics.chain] or [dynamics.urdf])",
+                self.name
+            ));
+        };
+        let mut chain = chain.clone();
+        let Some(tip) = chain.joints.last_mut() else {
+            return Err(format!("model `{}` has no joints", self.name));
+        };
+        if mass > 0.0 {
+            tip.body = tip.body.merged(&chain::Inertial {
+                mass,
+                com: nalgebra::Vector3::new(com[0], com[1], com[2]),
+                inertia: nalgebra::Matrix3::zeros(),
+            });
+        }
+        Ok(Model {
+            chain: Some(chain),
+            ..self.clone()
+        })
+    }
+
     /// An error pointing at `span` of this model's file (for checks done
     /// after loading). Add help, notes and secondary labels with the
     /// `ModelError::with_*` builders.
