@@ -216,7 +216,7 @@ impl Model {
     /// theorem). Only for arms given as a kinematic chain (DH or URDF): an
     /// arm written as D(q), g(q) expressions has no body to attach it to.
     pub fn with_payload(&self, mass: f64, com: [f64; 3]) -> Result<Model, String> {
-        if !(mass.is_finite() && mass >= 0.0) || !com.iter().all(|c| c.is_finite()) {
+        if !(mass.is_finite() && mass >= 0.0 && com.iter().all(|c| c.is_finite())) {
             return Err(format!(
                 "payload {mass} kg at {com:?}: need a finite mass ≥ 0 and a finite position"
             ));
