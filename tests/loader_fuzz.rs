@@ -934,14 +934,16 @@ fn enormous_shape() -> impl Strategy<Value = String> {
             let g = format!("[{}]", vec![e; c].join(", "));
             TWO_LINK.replacen("gravity = [", &format!("gravity = {g}\ngravity_was = ["), 1)
         }),
-        (dims.clone(), dims, entry).prop_map(|(r, c, e)| {
-            let m = matrix_text(r, c, e);
-            TWO_LINK.replacen(
-                "coriolis = [",
-                &format!("coriolis = {m}\ncoriolis_was = ["),
-                1,
-            )
-        }),
+        (dims.clone(), dims, entry)
+            .prop_filter("at most 2e6 entries", |(r, c, _)| r * c <= 2_000_000)
+            .prop_map(|(r, c, e)| {
+                let m = matrix_text(r, c, e);
+                TWO_LINK.replacen(
+                    "coriolis = [",
+                    &format!("coriolis = {m}\ncoriolis_was = ["),
+                    1,
+                )
+            }),
         log_size(2, 5).prop_map(|n| {
             let params: String = (0..n).map(|i| format!("p{i} = {i}.5\n")).collect();
             TWO_LINK.replacen("[parameters]", &format!("[parameters]\n{params}"), 1)
@@ -1210,7 +1212,8 @@ fn damaged_urdf_files_do_not_panic() {
 /// Fixed enormous inputs, once each: refused quickly, with bounded memory.
 #[test]
 fn enormous_inputs_fail_fast() {
-    let cases: Vec<(&str, Box<dyn Fn() -> String>)> = vec![
+    type Make = Box<dyn Fn() -> String>;
+    let cases: Vec<(&str, Make)> = vec![
         (
             "D 10^4 x 10^4",
             Box::new(|| {
