@@ -1330,3 +1330,29 @@ fn mutations_reach_every_stage() {
         "ok {ok}, file errors {file}, physical errors {physical}"
     );
 }
+
+/// Found by the fuzz run, outside the loader: emitting the module of a
+/// model whose g is a product of 40 distinct factors takes 7–18 s in
+/// release (Pipeline::from_str itself takes 14 ms), and `exp(exp(…))` 150
+/// deep takes 27 s. Run with `--ignored` once emission is fixed.
+#[test]
+#[ignore = "known: emission is super-linear in long products and deep nesting"]
+fn emission_of_long_products_is_fast() {
+    let product: Vec<String> = (0..40)
+        .map(|i| format!("sin(q{}+{i})", i % 2 + 1))
+        .collect();
+    let gravity = TWO_LINK
+        .lines()
+        .find(|l| l.starts_with("gravity"))
+        .expect("gravity line");
+    let text = TWO_LINK.replacen(
+        gravity,
+        &format!("gravity = [\"{}\", \"0\"]", product.join("*")),
+        1,
+    );
+    let mut p = Pipeline::from_str(FILE, &text).unwrap_or_else(|e| panic!("{e}"));
+    let start = Instant::now();
+    p.emit(&fjgen::generate::Options::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(start.elapsed() < TIME_LIMIT, "took {:?}", start.elapsed());
+}
