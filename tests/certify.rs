@@ -477,7 +477,11 @@ fn sampled_data_verdicts_match_the_simulated_rates() {
     let cont = certify::linearise(&two, &g, 3).unwrap();
     for (d, c) in fast.times.iter().zip(&cont.times) {
         let predicted = (c.max_re * 1e-3).exp();
-        assert!((d.radius - predicted).abs() < 1e-4, "{} vs {predicted}", d.radius);
+        assert!(
+            (d.radius - predicted).abs() < 1e-4,
+            "{} vs {predicted}",
+            d.radius
+        );
     }
     assert_eq!(at(&two, &g, 331.0).verdict(), Verdict::Stable);
     let slow = at(&two, &g, 320.0);
