@@ -23,7 +23,7 @@
 //!
 //! # Case counts
 //!
-//! The default run is CI-sized (about 15 s in debug on 2 cores). Set
+//! The default run is CI-sized (about 11 s of tests in debug on 2 cores). Set
 //! `FJ_FUZZ_SCALE=k` to multiply every generator's case count by `k`
 //! (e.g. `FJ_FUZZ_SCALE=400`); `FJ_FUZZ_SEED=n` changes the seed (default:
 //! fixed, so runs are reproducible). Each generator prints its case count,
@@ -35,7 +35,36 @@
 //!
 //! # The long run (recorded)
 //!
-//! LONG_RUN_RECORD
+//! 2026-12-12, commit 2682677 (release, one thread):
+//! `FJ_FUZZ_SCALE=180 RUST_TEST_THREADS=1 cargo test --release --test
+//! loader_fuzz -- --nocapture`: 13 tests passed in 22 min 51 s wall,
+//! 595 080 generated cases plus the 6 fixed enormous inputs, no failure.
+//!
+//! | generator | cases | time |
+//! |---|---:|---:|
+//! | arbitrary_strings | 72 000 | 19 s |
+//! | damaged_urdf | 10 800 | 304 s |
+//! | deep_expressions | 18 000 | 175 s |
+//! | deep_toml | 18 000 | 174 s |
+//! | enormous_shapes | 10 800 | 169 s |
+//! | generated_documents | 108 000 | 80 s |
+//! | huge_exponents_and_literals | 54 000 | 38 s |
+//! | long_files | 1 080 | 184 s |
+//! | long_identifiers | 14 400 | 178 s |
+//! | mutated_two_link / mutated_one_link | 90 000 / 90 000 | 23 s / 13 s |
+//! | damaged_bytes / random_bytes | 54 000 / 54 000 | 4 s / 11 s |
+//!
+//! Peak RSS of the process 924 MiB (`/usr/bin/time`: 946 296 kB), set by
+//! [`enormous_inputs_fail_fast`] building its 200 MB 10⁴×10⁴ matrix text;
+//! before it the peak was 312 MiB (deep_toml). The slowest case stayed
+//! under the 10 s limit. Bugs this harness found and that are fixed (see
+//! `tests/bad_models/`): a URDF nested 10⁵ deep overflowed urdf-rs's stack
+//! (process abort); a 5.7 MB URDF took more than 10 s and 2.2 GB; 20 MB of
+//! model file took 1.6 GB to parse (files are now capped at 4 MiB);
+//! constants like `2^99999999`, `1/0`, `ln(0)` and exponents like
+//! `q1^1e308` were accepted and emitted as `f64::INFINITY`; a NUL in a
+//! string was reported as an unclosed string and control characters were
+//! copied into reports; invalid UTF-8 gave a bare I/O error.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::mpsc;
