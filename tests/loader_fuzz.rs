@@ -1361,11 +1361,12 @@ fn mutations_reach_every_stage() {
 }
 
 /// Found by the fuzz run, outside the loader: emitting the module of a
-/// model whose g is a product of 40 distinct factors takes 7–18 s in
+/// model whose g is a product of 40 distinct factors took 7–18 s in
 /// release (Pipeline::from_str itself takes 14 ms), and `exp(exp(…))` 150
-/// deep takes 27 s. Run with `--ignored` once emission is fixed.
+/// deep 27 s: `extract_common_pairs` pushed every decremented pair count
+/// back on its heap. With a lazy heap: 2.1 s and 4.2 s in release (same
+/// emitted code), ~4 s for this test in the test profile.
 #[test]
-#[ignore = "known: emission is super-linear in long products and deep nesting"]
 fn emission_of_long_products_is_fast() {
     let product: Vec<String> = (0..40)
         .map(|i| format!("sin(q{}+{i})", i % 2 + 1))

@@ -227,9 +227,19 @@ impl Graph {
             .map(|(k, c)| (*c, std::cmp::Reverse(*k)))
             .collect();
         let mut pairs: Vec<Key> = Vec::new();
+        // Lazy heap: a key whose count fell since it was pushed is re-pushed
+        // with its current count when it surfaces (counts of existing keys
+        // only fall; new keys are pushed as they grow), so the pops come in
+        // the same order as with eager updates at a fraction of the pushes
+        // (a product of 40 factors took 18 s here with eager updates).
         while let Some((c, std::cmp::Reverse(key))) = heap.pop() {
-            if count.get(&key).copied().unwrap_or(0) != c || c < 2 {
-                continue; // stale
+            let now = count.get(&key).copied().unwrap_or(0);
+            if now < 2 {
+                continue;
+            }
+            if now != c {
+                heap.push((now, std::cmp::Reverse(key)));
+                continue;
             }
             let (is_add, a, b) = key;
             let p = base + pairs.len() as u32;
@@ -249,7 +259,6 @@ impl Graph {
                         let k = (is_add, x.min(y), x.max(y));
                         if let Some(n) = count.get_mut(&k) {
                             *n -= 1;
-                            touched.push(k);
                         }
                     }
                     let k = (is_add, o.min(p), o.max(p));
@@ -263,6 +272,8 @@ impl Graph {
                 entry.ops.sort_unstable();
                 users.entry(p).or_default().push(e);
             }
+            touched.sort_unstable();
+            touched.dedup();
             for k in touched {
                 let n = count[&k];
                 if n >= 2 {
