@@ -141,6 +141,62 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
         .map(|_| (0..n).map(|_| 4.0 * rng.next_f64() - 2.0).collect())
         .collect();
 
+    // D, g and C finite at the samples: a parameter value can make an
+    // expression divide by zero or overflow (`q1/(a5 − 45.366)` with
+    // a5 = 45.366, `q1^(1e307·a5)`), which the file checks cannot see.
+    {
+        let entries: Vec<(&str, usize, Option<usize>, Id)> = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| ("D", i, Some(j), arm.inertia[i][j]))
+            .chain((0..n).map(|i| ("g", i, None, arm.gravity[i])))
+            .chain(
+                (0..n)
+                    .flat_map(|i| (0..n).map(move |j| (i, j)))
+                    .map(|(i, j)| ("C", i, Some(j), arm.coriolis[i][j])),
+            )
+            .collect();
+        let ids: Vec<Id> = entries.iter().map(|e| e.3).collect();
+        let mut ev = Evaluator::new(g, arm, &ids);
+        let bad = configs.iter().zip(&velocities).find_map(|(q, dq)| {
+            let v = ev.eval(q, dq);
+            v.iter()
+                .position(|x| !x.is_finite())
+                .map(|k| (k, v[k], q.clone(), dq.clone()))
+        });
+        if let Some((k, value, q, dq)) = bad {
+            let (what, i, j, _) = entries[k];
+            let name = match j {
+                Some(j) => format!("{what}[{}][{}]", i + 1, j + 1),
+                None => format!("{what}[{}]", i + 1),
+            };
+            let span = match (model.chain.as_ref(), what, j) {
+                (Some(c), _, _) => c.span.clone(),
+                (None, "D", Some(j)) => model.inertia[i][j].span.clone(),
+                (None, "g", _) => model.gravity[i].span.clone(),
+                (None, _, Some(j)) => match &model.coriolis {
+                    Some(c) => c[i][j].span.clone(),
+                    None => model.inertia[i][j].span.clone(),
+                },
+                (None, _, None) => model.spans.inertia.clone(),
+            };
+            let at = if what == "C" {
+                format!("q = {}, dq = {}", fmt_vec(&q), fmt_vec(&dq))
+            } else {
+                format!("q = {}", fmt_vec(&q))
+            };
+            errors.push(
+                model
+                    .error(
+                        span,
+                        format!("{name} is not finite with these parameter values"),
+                        format!("{name} = {value} at {at}"),
+                    )
+                    .with_help("a parameter makes this expression divide by zero or overflow (check the [parameters] it uses)"),
+            );
+            return Err(ModelErrors::new(errors));
+        }
+    }
+
     // D symmetric: proven by expansion, else compared at samples.
     if model.inertia_form == InertiaForm::Full && model.chain.is_none() {
         for i in 0..n {
