@@ -1055,15 +1055,25 @@ fn jacobian(
     s: &[f64],
     rel: f64,
 ) -> Result<DMatrix<f64>, String> {
+    central_differences(s, rel, |y| field(model, gains, t, y))
+}
+
+/// The Jacobian of `f` at `s` by central differences, step
+/// `rel · max(|s_j|, 1)` per component.
+fn central_differences(
+    s: &[f64],
+    rel: f64,
+    mut f: impl FnMut(&[f64]) -> Result<Vec<f64>, String>,
+) -> Result<DMatrix<f64>, String> {
     let m = s.len();
     let mut a = DMatrix::zeros(m, m);
     let mut y = s.to_vec();
     for j in 0..m {
         let h = rel * s[j].abs().max(1.0);
         y[j] = s[j] + h;
-        let fp = field(model, gains, t, &y)?;
+        let fp = f(&y)?;
         y[j] = s[j] - h;
-        let fm = field(model, gains, t, &y)?;
+        let fm = f(&y)?;
         y[j] = s[j];
         for i in 0..m {
             a[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
@@ -1163,20 +1173,7 @@ fn sampled_jacobian(
         }
         Ok(out)
     };
-    let mut a = DMatrix::zeros(m, m);
-    let mut y = s.to_vec();
-    for j in 0..m {
-        let h = rel * s[j].abs().max(1.0);
-        y[j] = s[j] + h;
-        let fp = map(&y)?;
-        y[j] = s[j] - h;
-        let fm = map(&y)?;
-        y[j] = s[j];
-        for i in 0..m {
-            a[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
-        }
-    }
-    Ok(a)
+    central_differences(s, rel, map)
 }
 
 /// The sampled-data loop at `rate_hz` linearised at `times` equally spaced

@@ -1171,17 +1171,23 @@ pub fn closed_loop_derivative(
     state: &[f64],
     out: &mut [f64],
 ) -> Result<(), SimError> {
+    check_closed_loop_len(model, state, out)?;
+    let mut env = Env::new(model, gains, ObserverKind::Linear);
+    env.closed_loop_rhs(t, state, out)
+}
+
+/// `state` and `out` of a closed-loop function hold 6n entries each.
+fn check_closed_loop_len(model: &SimModel, state: &[f64], out: &[f64]) -> Result<(), SimError> {
     let n = model.plant.n();
     if state.len() != 6 * n || out.len() != 6 * n {
         return Err(SimError::BadConfig(format!(
-            "closed-loop state has {} entries and its derivative {}, need {}",
+            "closed-loop state has {} entries and its image {}, need {}",
             state.len(),
             out.len(),
             6 * n
         )));
     }
-    let mut env = Env::new(model, gains, ObserverKind::Linear);
-    env.closed_loop_rhs(t, state, out)
+    Ok(())
 }
 
 /// One period of the sampled-data loop: from `state` = `[q1, q̇1, x1, x2,
@@ -1201,14 +1207,7 @@ pub fn sampled_map(
     out: &mut [f64],
 ) -> Result<(), SimError> {
     let n = model.plant.n();
-    if state.len() != 6 * n || out.len() != 6 * n {
-        return Err(SimError::BadConfig(format!(
-            "sampled state has {} entries and its image {}, need {}",
-            state.len(),
-            out.len(),
-            6 * n
-        )));
-    }
+    check_closed_loop_len(model, state, out)?;
     if !(period.is_finite() && period > 0.0) || substeps == 0 {
         return Err(SimError::BadConfig(format!(
             "period = {period} s in {substeps} steps: need a period > 0 and ≥ 1 step"
