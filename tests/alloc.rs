@@ -117,7 +117,7 @@ fn measure<M: ArmModel<N>, const N: usize>(
     });
     assert_eq!(ok, STEPS, "{}: every step must succeed", M::NAME);
 
-    // Saturated steps (every joint clipped: the path that also evaluates v)
+    // Saturated steps (every joint clipped: the path that moves ṗ2 by J⁻¹Δu − v)
     // and refused steps (NaN measurement, dt too large).
     let mut limited = ctrl;
     limited.torque_limits = Some([1e-3; N]);

@@ -288,6 +288,7 @@ fn check_fast_path<M: ArmModel<N>, const N: usize>() {
                 size(&[rho1, da1_r1, z1.map(|z| g.k1 * z)]),
             ),
             ("v", M::v(&x, &g), v, size(&[z1, da2_z2])),
+            ("v of control", fast.v, v, size(&[z1, da2_z2])),
             ("rho2", M::rho2(&x, &g), rho2, size(&terms2)),
             (
                 "u",

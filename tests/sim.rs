@@ -409,13 +409,11 @@ impl Law for Push {
             u: vec![self.0 * x.x1[0]],
             p1_dot: vec![0.0],
             p2_dot: vec![0.0],
+            v: vec![0.0],
         }
     }
     fn actuator_inertia(&self) -> &[f64] {
         &[1.0]
-    }
-    fn v(&self, _x: &Inputs, _gains: &Gains) -> Vec<f64> {
-        vec![0.0]
     }
 }
 

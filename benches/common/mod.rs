@@ -198,7 +198,12 @@ pub fn explicit<M: ArmModel<N>, const N: usize>(
     let p2_dot: [f64; N] = std::array::from_fn(|i| {
         k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2) * x2_hat[i] + u[i] / j[i] + v[i]
     });
-    Some(ControlOutput { u, p1_dot, p2_dot })
+    Some(ControlOutput {
+        u,
+        p1_dot,
+        p2_dot,
+        v,
+    })
 }
 
 // ------------------------------------------------------- by hand, num-dual
@@ -317,7 +322,12 @@ pub fn control_by_hand<M: ArmModel<N>, H: HandDynamics<N>, const N: usize>(
     let p2_dot: [f64; N] = std::array::from_fn(|i| {
         k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2) * x2_hat[i] + u[i] / j[i] + v[i]
     });
-    ControlOutput { u, p1_dot, p2_dot }
+    ControlOutput {
+        u,
+        p1_dot,
+        p2_dot,
+        v,
+    }
 }
 
 // -------------------------------------------------------------- agreement

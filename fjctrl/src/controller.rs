@@ -93,8 +93,8 @@ impl<const N: usize> LawInputs<f64, N> {
     }
 }
 
-/// The law's outputs: the torque u (eq 28) and the observer state
-/// derivatives ṗ1 (eq 11), ṗ2 (eq 24).
+/// The law's outputs: the torque u (eq 28), the observer state
+/// derivatives ṗ1 (eq 11), ṗ2 (eq 24), and v.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlOutput<T, const N: usize> {
     /// Actuator torques u.
@@ -103,6 +103,10 @@ pub struct ControlOutput<T, const N: usize> {
     pub p1_dot: [T; N],
     /// ṗ2.
     pub p2_dot: [T; N],
+    /// v (after eq 29), which u cancels inside ṗ2; computed on the way to u
+    /// and returned so that [`Controller::step`] can leave it out of ṗ2 on
+    /// a clipped joint without evaluating the law again.
+    pub v: [T; N],
 }
 
 /// What a generated model module provides (implemented by the `Model`
@@ -385,13 +389,10 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         let mut p2_dot = out.p2_dot;
         if applied != out.u {
             // Saturated: eq 24 with the applied torque and, on a clipped
-            // joint, without v (see the method docs). v is only evaluated
-            // here, so an unsaturated step costs one law evaluation.
-            let x = LawInputs::new(*q1, *x1, self.p1, self.p2, r);
-            let v = M::v(&x, &self.gains);
+            // joint, without v (see the method docs).
             for i in 0..N {
                 if applied[i] != out.u[i] {
-                    p2_dot[i] += (applied[i] - out.u[i]) / M::ACTUATOR_INERTIA[i] - v[i];
+                    p2_dot[i] += (applied[i] - out.u[i]) / M::ACTUATOR_INERTIA[i] - out.v[i];
                 }
             }
             if !all_finite(&p2_dot) {

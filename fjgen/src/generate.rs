@@ -151,12 +151,14 @@ impl Pipeline {
         })
     }
 
-    /// The outputs of the fast control path: u, ṗ1, ṗ2.
+    /// The outputs of the fast control path: u, ṗ1, ṗ2 and v (v is on the
+    /// way to u; `fjctrl::Controller::step` needs it under a torque limit).
     pub fn control_outputs(&self) -> Vec<Id> {
         let l = &self.law;
         l.u.iter()
             .chain(&l.p1_dot)
             .chain(&l.p2_dot)
+            .chain(&l.v)
             .copied()
             .collect()
     }
@@ -558,6 +560,7 @@ impl Pipeline {
         let mut outputs = law.u.clone();
         outputs.extend(&law.p1_dot);
         outputs.extend(&law.p2_dot);
+        outputs.extend(&law.v);
         let mut control = spec(
             "control",
             "The fast control path: the torque u (eq 28) and the observer derivatives ṗ1 (eq 11) and ṗ2 (eq 24),\n\
@@ -571,6 +574,7 @@ impl Pipeline {
                     ("u".to_string(), Shape::Vector(n)),
                     ("p1_dot".to_string(), Shape::Vector(n)),
                     ("p2_dot".to_string(), Shape::Vector(n)),
+                    ("v".to_string(), Shape::Vector(n)),
                 ],
             },
         );

@@ -54,10 +54,8 @@ impl<M: ArmModel<N>, const N: usize> Law for CompiledLaw<M, N> {
             u: o.u.to_vec(),
             p1_dot: o.p1_dot.to_vec(),
             p2_dot: o.p2_dot.to_vec(),
+            v: o.v.to_vec(),
         }
-    }
-    fn v(&self, x: &Inputs, gains: &Gains) -> Vec<f64> {
-        M::v(&law_inputs(x), gains).to_vec()
     }
     fn actuator_inertia(&self) -> &[f64] {
         &self.actuator_inertia

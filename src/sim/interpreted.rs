@@ -154,7 +154,6 @@ impl Plant for GraphPlant {
 
 struct GraphLaw {
     n: usize,
-    v: Tape,
     actuator_inertia: Vec<f64>,
     control: Tape,
     slots: Slots,
@@ -171,13 +170,11 @@ impl Law for GraphLaw {
             u: v[..n].to_vec(),
             p1_dot: v[n..2 * n].to_vec(),
             p2_dot: v[2 * n..3 * n].to_vec(),
+            v: v[3 * n..4 * n].to_vec(),
         }
     }
     fn actuator_inertia(&self) -> &[f64] {
         &self.actuator_inertia
-    }
-    fn v(&self, x: &Inputs, gains: &Gains) -> Vec<f64> {
-        self.v.eval(&self.slots.values(x, gains))
     }
 }
 
@@ -244,7 +241,6 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
     let plant = plant_from_pipeline(p);
     let law = GraphLaw {
         n,
-        v: Tape::new(g, &p.law.v),
         actuator_inertia: p.law.actuator_inertia.clone(),
         control: Tape::new(g, &p.control_outputs()),
         slots,

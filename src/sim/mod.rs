@@ -53,12 +53,14 @@ pub struct Inputs {
     pub q1d_d4: Vec<f64>,
 }
 
-/// u, ṗ1, ṗ2 with run-time length n.
+/// u, ṗ1, ṗ2 and v with run-time length n (see `fjctrl::ControlOutput`).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Output {
     pub u: Vec<f64>,
     pub p1_dot: Vec<f64>,
     pub p2_dot: Vec<f64>,
+    /// v (after eq 29): left out of ṗ2 on a joint whose torque is clipped.
+    pub v: Vec<f64>,
 }
 
 /// The control law of one model.
@@ -71,10 +73,6 @@ pub trait Law {
     /// possibly mismatched plant's): ṗ2 moves by J⁻¹Δu when the torque is
     /// limited.
     fn actuator_inertia(&self) -> &[f64];
-    /// The auxiliary signal v of ṗ2 (after eq 29), `z1 + (k1 + l2) z2`:
-    /// what a saturation-aware actuator observer leaves out while the
-    /// torque is limited.
-    fn v(&self, x: &Inputs, gains: &Gains) -> Vec<f64>;
 }
 
 /// A model ready to simulate: its plant, its law, defaults and how it is

@@ -655,18 +655,13 @@ impl<'a> Env<'a> {
             return;
         };
         let j = self.model.law.actuator_inertia();
-        let mut v: Option<Vec<f64>> = None;
         for i in 0..self.n {
             let u = out.u[i];
             let applied = u.clamp(-lim[i], lim[i]);
             if applied != u {
                 self.clipped = true;
                 match self.observer_torque {
-                    ObserverTorque::Applied => {
-                        let v =
-                            v.get_or_insert_with(|| self.model.law.v(&self.inputs, &self.gains));
-                        out.p2_dot[i] += (applied - u) / j[i] - v[i];
-                    }
+                    ObserverTorque::Applied => out.p2_dot[i] += (applied - u) / j[i] - out.v[i],
                     ObserverTorque::AppliedKeepingV => out.p2_dot[i] += (applied - u) / j[i],
                     ObserverTorque::Commanded => {}
                 }
