@@ -143,6 +143,29 @@ fn random_graph(rng: &mut Rng, steps: usize, n_out: usize) -> (Graph, Vec<Id>) {
     (g, outs)
 }
 
+/// A contracting ladder `a_k = ½ sin(a_{k−1}) + 0.3 a_{k−2} + 0.1 x_{k mod 4}`
+/// of `steps` rungs: every rung is read twice, so each is a `let`, far
+/// more than one block of lets survives in rustc's debug information
+/// (3 000 overflowed its stack). Outputs: the last rung and one midway.
+fn ladder(steps: usize) -> (Graph, Vec<Id>) {
+    let mut g = Graph::new();
+    let x: Vec<Id> = (0..NSYM).map(|k| g.symbol(&format!("x{k}"))).collect();
+    let (mut prev2, mut prev) = (x[0], x[1]);
+    let mut mid = prev;
+    for k in 0..steps {
+        let s = g.sin(prev);
+        let a = g.scale(0.5, s);
+        let b = g.scale(0.3, prev2);
+        let c = g.scale(0.1, x[k % NSYM]);
+        let next = g.sum([a, b, c]);
+        (prev2, prev) = (prev, next);
+        if k == steps / 2 {
+            mid = next;
+        }
+    }
+    (g, vec![prev, mid])
+}
+
 fn symbol_reader(k: u32) -> proc_macro2::TokenStream {
     let k = proc_macro2::Literal::u32_unsuffixed(k);
     quote!(x[#k])
@@ -257,6 +280,13 @@ fn emitted_code_compiles_and_matches_the_tape() {
         "std::iter::once(r)",
         &mut items,
     );
+
+    // A function longer than one block of lets, compiled with debug
+    // information (`cargo run`'s dev profile): emitted in blocks.
+    let (g, outs) = ladder(4 * fjgen::emit::MAX_FLAT_LETS);
+    let long = spec("ladder", true, outs, Shape::Vector(2));
+    assert!(fjgen::emit::fn_stats(&g, &long).lets > 3 * fjgen::emit::MAX_FLAT_LETS);
+    emit(&g, long, "r", &mut items);
 
     let real = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fjctrl/src/real.rs");
     let real = real.canonicalize().expect("fjctrl/src/real.rs exists");

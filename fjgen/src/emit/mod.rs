@@ -54,6 +54,13 @@ use expr::{Expr, Op};
 /// Inlined expressions deeper than this (in graph nodes) are `let`-bound.
 pub const MAX_INLINE_DEPTH: usize = 12;
 
+/// A function with more `let`s than this emits them in blocks of
+/// [`LET_BLOCK`] (see [`emit_fn`]).
+pub const MAX_FLAT_LETS: usize = 1024;
+
+/// `let`s per block in a function longer than [`MAX_FLAT_LETS`].
+pub const LET_BLOCK: usize = 256;
+
 /// How the outputs of a function are returned. The outputs of
 /// [`FnSpec::outputs`] are consumed in order, depth first.
 #[derive(Clone, Debug)]
@@ -128,6 +135,15 @@ pub struct FnStats {
 /// and the result is reused at every read (parenthesised if it is not a
 /// path, field, index, call or literal).
 ///
+/// Every `let` opens a scope nested in the previous one, and rustc's debug
+/// information recurses over that nesting: a few thousand `let`s in one
+/// block overflow rustc's stack (measured: 3 000 do at `-g`, whatever the
+/// optimisation level). A function with more than [`MAX_FLAT_LETS`] lets
+/// therefore emits them in blocks of [`LET_BLOCK`], each of which hands on
+/// the names later blocks read, `let (t7, t9) = { let t0 = …; …; (t7, t9) };`,
+/// so nesting stays below `LET_BLOCK + lets / LET_BLOCK` at any size. The
+/// values are the same; optimised code is the same straight-line program.
+///
 /// # Panics
 /// If `spec.shape` does not consume exactly `spec.outputs.len()` outputs,
 /// or if `spec.name` or a struct field name is not a Rust identifier.
@@ -148,9 +164,9 @@ pub fn emit_fn(graph: &Graph, spec: &FnSpec, symbol: &dyn Fn(u32) -> TokenStream
         symbols: symbols_of(graph, &plan.cone, symbol),
     };
 
-    let lets = plan.lets.iter().map(|l| em.let_stmt(l));
     let mut outputs = spec.outputs.iter();
     let body = em.shaped(&spec.shape, &mut outputs);
+    let lets = em.statements(&spec.outputs);
 
     let doc = spec.doc.lines().map(|line| {
         let line = if line.is_empty() {
@@ -173,7 +189,7 @@ pub fn emit_fn(graph: &Graph, spec: &FnSpec, symbol: &dyn Fn(u32) -> TokenStream
         #inline
         #[allow(unused_variables, clippy::approx_constant)]
         pub fn #name #generics (#params) -> #ret {
-            #(#lets)*
+            #lets
             #body
         }
     }
@@ -200,8 +216,13 @@ pub fn fn_stats(graph: &Graph, spec: &FnSpec) -> FnStats {
 enum Let {
     /// `let tK = <node>;`
     Single(Id, Ident),
-    /// `let (sK, cK) = <arg>.sin_cos();`
-    SinCos { arg: Id, sin: Ident, cos: Ident },
+    /// `let (sK, cK) = <arg>.sin_cos();`, binding the nodes `ids` (sine, cosine).
+    SinCos {
+        arg: Id,
+        ids: (Id, Id),
+        sin: Ident,
+        cos: Ident,
+    },
 }
 
 /// Which nodes get a name, and the `let`s in emission order.
@@ -254,7 +275,12 @@ impl Plan {
                 let (sin, cos) = (format_ident!("s{k}"), format_ident!("c{k}"));
                 names.insert(s, sin.clone());
                 names.insert(c, cos.clone());
-                lets.push(Let::SinCos { arg, sin, cos });
+                lets.push(Let::SinCos {
+                    arg,
+                    ids: (s, c),
+                    sin,
+                    cos,
+                });
                 continue;
             }
             let mut d = 0;
@@ -313,13 +339,84 @@ struct Emitter<'a> {
 }
 
 impl Emitter<'_> {
+    /// The `let` statements: flat, or in blocks for a long function (see
+    /// [`emit_fn`]).
+    fn statements(&self, outputs: &[Id]) -> TokenStream {
+        let lets = &self.plan.lets;
+        if lets.len() <= MAX_FLAT_LETS {
+            let stmts = lets.iter().map(|l| self.let_stmt(l));
+            return quote!(#(#stmts)*);
+        }
+        // The last block that reads each bound node (usize::MAX: the
+        // returned expression does).
+        let mut last_read: HashMap<Id, usize> = HashMap::new();
+        for (k, l) in lets.iter().enumerate() {
+            let block = k / LET_BLOCK;
+            let root = match l {
+                Let::Single(id, _) => *id,
+                Let::SinCos { arg, .. } => *arg,
+            };
+            let direct = matches!(l, Let::SinCos { .. });
+            self.names_read(root, direct, &mut |id| {
+                last_read.insert(id, block);
+            });
+        }
+        for &o in outputs {
+            self.names_read(o, true, &mut |id| {
+                last_read.insert(id, usize::MAX);
+            });
+        }
+        let mut out = TokenStream::new();
+        for (b, chunk) in lets.chunks(LET_BLOCK).enumerate() {
+            let mut live: Vec<&Ident> = Vec::new();
+            for l in chunk {
+                let defined: Vec<(Id, &Ident)> = match l {
+                    Let::Single(id, name) => vec![(*id, name)],
+                    Let::SinCos { ids, sin, cos, .. } => vec![(ids.0, sin), (ids.1, cos)],
+                };
+                for (id, name) in defined {
+                    if last_read.get(&id).is_some_and(|&r| r > b) {
+                        live.push(name);
+                    }
+                }
+            }
+            let stmts = chunk.iter().map(|l| self.let_stmt(l));
+            out.extend(quote! {
+                let (#(#live,)*) = {
+                    #(#stmts)*
+                    (#(#live,)*)
+                };
+            });
+        }
+        out
+    }
+
+    /// Calls `f` on every bound node that the expression of `id` reads: `id`
+    /// itself if `direct` and it is bound, else through its inlined operands.
+    fn names_read(&self, id: Id, direct: bool, f: &mut impl FnMut(Id)) {
+        if direct && self.is_named(id) {
+            f(id);
+            return;
+        }
+        let mut stack = vec![id];
+        let mut first = true;
+        while let Some(n) = stack.pop() {
+            if !first && self.is_named(n) {
+                f(n);
+                continue;
+            }
+            first = false;
+            self.graph.for_each_operand(n, |o| stack.push(o));
+        }
+    }
+
     fn let_stmt(&self, l: &Let) -> TokenStream {
         match l {
             Let::Single(id, name) => {
                 let e = self.node(*id);
                 quote!(let #name = #e;)
             }
-            Let::SinCos { arg, sin, cos } => {
+            Let::SinCos { arg, sin, cos, .. } => {
                 let a = self.operand(*arg).call("sin_cos");
                 quote!(let (#sin, #cos) = #a;)
             }
