@@ -131,7 +131,7 @@ pub trait ArmModel<const N: usize> {
     const SCENARIO: Scenario<N>;
     /// Whether [`ArmModel::alpha1_partials`] and [`ArmModel::alpha2_partials`]
     /// return the emitted Jacobians (the model file's `[options]
-    /// explicit_partials`, default true).
+    /// explicit_partials`; by default on when they are small).
     const EXPLICIT_PARTIALS: bool;
     /// u, ṗ1, ṗ2 by the fast path (directional derivatives).
     fn control(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> ControlOutput<f64, N>;

@@ -11,11 +11,23 @@ use crate::law::{GAIN_NAMES, Law};
 use crate::model::{self, Model, ModelErrors, Reference};
 use crate::sym::{Graph, Id};
 
+/// With `[options] explicit_partials` left out, the twelve explicit n×n
+/// partials are emitted when together they take at most this many
+/// operations. They are for diagnostics and checks (the control path never
+/// forms a Jacobian), and they grow much faster with the joint count than
+/// the control path: 900 operations for two_link, 5 000 for planar3,
+/// 113 000 for a six-joint arm (42 000 emitted lines, minutes of rustc time
+/// in every test binary that reads them). Without them, the checks use
+/// num-dual derivatives of the emitted α1 and α2 instead.
+pub const AUTO_PARTIALS_MAX_OPS: usize = 20_000;
+
 /// Options of the generator.
 #[derive(Clone, Copy, Debug)]
 pub struct Options {
-    /// Emit the explicit n×n partials of α1 and α2 (for diagnostics and
-    /// checks; the control path never uses them).
+    /// Allow the explicit n×n partials of α1 and α2 (for diagnostics and
+    /// checks; the control path never uses them). They are emitted when
+    /// this is on and the model file asks for them, or leaves the choice
+    /// out and they are small ([`AUTO_PARTIALS_MAX_OPS`]).
     pub explicit_partials: bool,
     /// Let sums and products reuse the partial sums and products their
     /// function already computes ([`crate::sym::Graph::share_partial_sums`]).
@@ -173,11 +185,12 @@ impl Pipeline {
     /// Emits the Rust module.
     pub fn emit(&mut self, options: &Options) -> Result<Generated, Error> {
         let n = self.law.n;
-        let options = &Options {
-            explicit_partials: options.explicit_partials && self.model.options.explicit_partials,
-            ..*options
+        let partials = if options.explicit_partials {
+            self.explicit_partials()
+        } else {
+            None
         };
-        let mut specs = self.specs(options);
+        let mut specs = self.specs(partials);
         if options.share_partial_sums {
             for (spec, _) in &mut specs {
                 spec.outputs = emission_passes(&mut self.graph, &spec.outputs);
@@ -200,7 +213,7 @@ impl Pipeline {
         }
         let items = self.constants();
         let n_lit = Literal::usize_unsuffixed(n);
-        let partials = options.explicit_partials;
+        let partials = specs.iter().any(|(s, _)| s.name == "dalpha1_dq1");
         let partials_impl = if partials {
             quote! {
                 #[inline]
@@ -244,8 +257,9 @@ impl Pipeline {
 
             /// Number of joints.
             pub const N: usize = #n_lit;
-            /// Whether this module has the explicit partials (`dalpha1_dq1` …);
-            /// the model file's `[options] explicit_partials` turns them off.
+            /// Whether this module has the explicit partials (`dalpha1_dq1` …):
+            /// the model file's `[options] explicit_partials`, by default on
+            /// when they are small.
             pub const EXPLICIT_PARTIALS: bool = #partials;
             #items
             #(#fns)*
@@ -409,11 +423,32 @@ impl Pipeline {
         }
     }
 
+    /// The explicit partials to emit, if the model file asks for them or
+    /// leaves the choice out and they are small ([`AUTO_PARTIALS_MAX_OPS`]).
+    fn explicit_partials(&mut self) -> Option<Vec<crate::law::Partial>> {
+        match self.model.options.explicit_partials {
+            Some(false) => None,
+            Some(true) => Some(self.law.partials(&mut self.graph)),
+            None => {
+                let partials = self.law.partials(&mut self.graph);
+                // The partials share much of their cones; each is emitted as
+                // a function of its own, so count them one by one.
+                let ops: usize = partials
+                    .iter()
+                    .map(|p| {
+                        let flat: Vec<Id> = p.matrix.iter().flatten().copied().collect();
+                        self.graph.op_counts(&flat).total()
+                    })
+                    .sum();
+                (ops <= AUTO_PARTIALS_MAX_OPS).then_some(partials)
+            }
+        }
+    }
+
     /// The functions to emit, with whether each reads arm-level inputs
     /// (`q1`, `dq1` arrays) rather than [`LawInputs`].
-    fn specs(&mut self, options: &Options) -> Vec<(FnSpec, bool)> {
+    fn specs(&self, partials: Option<Vec<crate::law::Partial>>) -> Vec<(FnSpec, bool)> {
         let n = self.law.n;
-        let g = &mut self.graph;
         let law = &self.law;
         let generic = quote!(<T: Real>);
         let law_params = quote!(x: &LawInputs<T, N>, gains: &Gains<T>);
@@ -528,8 +563,8 @@ impl Pipeline {
                 false,
             ),
         ];
-        if options.explicit_partials {
-            for p in law.clone().partials(g) {
+        if let Some(partials) = partials {
+            for p in partials {
                 let wrt_doc = match p.wrt {
                     "q1" => "q1",
                     "x1" => "x1",

@@ -44,7 +44,7 @@ pub struct RawModel {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, expecting = "an [options] table")]
 pub struct RawOptions {
-    /// Emit the explicit n×n partials of α1 and α2 (default true).
+    /// Emit the explicit n×n partials of α1 and α2 (default: when small).
     #[serde(default)]
     pub explicit_partials: Option<Spanned<bool>>,
     /// `"recursive"` (default for chains) or `"lagrangian"`.

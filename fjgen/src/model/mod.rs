@@ -148,8 +148,10 @@ pub enum Formulation {
 /// `[options]` of a model file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ModelOptions {
-    /// Emit the explicit n×n partials (default true).
-    pub explicit_partials: bool,
+    /// Emit the explicit n×n partials: `Some(choice)` as the file says, or
+    /// `None` (the default) for "when they are small": see
+    /// [`crate::generate::AUTO_PARTIALS_MAX_OPS`].
+    pub explicit_partials: Option<bool>,
     pub formulation: Formulation,
 }
 

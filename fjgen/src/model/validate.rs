@@ -407,7 +407,7 @@ impl Validator<'_> {
         // Measured (`fj stats`, control-path ops as emitted): planar3 1 296
         // Lagrangian vs 1 938 recursive; panda (7 joints) 47 532 vs 13 482.
         let default = ModelOptions {
-            explicit_partials: true,
+            explicit_partials: None,
             formulation: if is_chain && n >= RECURSIVE_FROM_JOINTS {
                 Formulation::Recursive
             } else {
@@ -420,7 +420,7 @@ impl Validator<'_> {
         let o = raw.get_ref();
         let mut out = default;
         if let Some(e) = &o.explicit_partials {
-            out.explicit_partials = *e.get_ref();
+            out.explicit_partials = Some(*e.get_ref());
         }
         if let Some(f) = &o.formulation {
             out.formulation = match f.get_ref().as_str() {
