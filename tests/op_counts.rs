@@ -11,6 +11,7 @@
 //!   insta snapshot (a small table), so changes show in review.
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::PathBuf;
 
 use fjgen::generate::{Options, Pipeline};
@@ -70,17 +71,31 @@ fn control_path_op_counts_are_pinned() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
-/// Every compiled model has a pin, and every pin a model.
+/// The pins are of the shipped models: a model a user adds has none, and
+/// that is reported, not failed, so adding a model never
+/// breaks the suite. Every shipped model is compiled in (a pin without its
+/// model means the table is stale, or the models folder is not this
+/// repository's).
 #[test]
-fn every_model_is_pinned() {
-    let mut pinned: Vec<&str> = CONTROL_PATH_OPS.iter().map(|(m, _, _)| *m).collect();
-    pinned.sort_unstable();
-    assert_eq!(
-        pinned,
-        fjctrl::models::MODEL_NAMES,
-        "add the new model's control-path op count to CONTROL_PATH_OPS in tests/op_counts.rs \
-         (its current value is printed by `cargo run --release -- stats MODEL`)"
-    );
+fn unpinned_models_are_reported() {
+    let pinned: Vec<&str> = CONTROL_PATH_OPS.iter().map(|(m, _, _)| *m).collect();
+    for m in fjctrl::models::MODEL_NAMES {
+        if !pinned.contains(m) {
+            // Straight to stderr, past the test harness's capture of
+            // `eprintln!`, so the note shows in a passing run.
+            let _ = writeln!(
+                std::io::stderr(),
+                "note: {m}: not a shipped model, so no op-count pin \
+                 (`cargo run --release -- stats {m}` prints its counts)"
+            );
+        }
+    }
+    for m in &pinned {
+        assert!(
+            fjctrl::models::MODEL_NAMES.contains(m),
+            "the shipped model `{m}` is pinned in tests/op_counts.rs but not compiled in"
+        );
+    }
 }
 
 #[test]
