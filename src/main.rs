@@ -332,7 +332,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     "off"
                 }
             );
-            let shared = p.emitted_control_outputs();
+            let (dag, shared) = p.emitted_control_path();
             outln!("control path (u, p1_dot, p2_dot): {control_cone} nodes");
             outln!(
                 "  as built:                    {}",
@@ -340,7 +340,7 @@ fn run(cli: Cli) -> Result<(), String> {
             );
             outln!(
                 "  as emitted (shared sums, common pairs): {}",
-                p.graph.op_counts(&shared)
+                dag.op_counts(&shared)
             );
             outln!("emitted: {} lines", g.code.lines().count());
             outln!("{:<20} {:>6} {:>8}  operations", "function", "lets", "ops");

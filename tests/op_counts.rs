@@ -34,10 +34,10 @@ fn pipeline(model: &str) -> Pipeline {
 
 /// (law, emitted) operation counts of the control path.
 fn control_path_ops(model: &str) -> (usize, usize) {
-    let mut p = pipeline(model);
+    let p = pipeline(model);
     let law = p.graph.op_counts(&p.control_outputs()).total();
-    let emitted = p.emitted_control_outputs();
-    (law, p.graph.op_counts(&emitted).total())
+    let (dag, emitted) = p.emitted_control_path();
+    (law, dag.op_counts(&emitted).total())
 }
 
 #[test]

@@ -4,8 +4,9 @@
 //! panic-free; the generated model modules supply the law itself through
 //! [`ArmModel`].
 
-use crate::Real;
+use crate::arm_model::ArmModel;
 use crate::reference::ReferenceSample;
+use crate::Real;
 
 /// The paper's design constants (section 3). Run-time values: changing a
 /// gain never needs regeneration.
@@ -108,65 +109,6 @@ pub struct ControlOutput<T, const N: usize> {
     /// a clipped joint without evaluating the law again.
     pub v: [T; N],
 }
-
-/// What a generated model module provides (implemented by the `Model`
-/// type of every `fjctrl::models::<name>`).
-pub trait ArmModel<const N: usize> {
-    /// The model's name.
-    const NAME: &'static str;
-    /// The model file's default gains.
-    const DEFAULT_GAINS: Gains<f64>;
-    /// K, the joint stiffness diagonal.
-    const STIFFNESS: [f64; N];
-    /// J, the actuator inertia diagonal.
-    const ACTUATOR_INERTIA: [f64; N];
-    /// B, the actuator damping diagonal.
-    const ACTUATOR_DAMPING: [f64; N];
-    /// Joint position limits (lower, upper), if the model gives them.
-    const LIMITS: Option<[(f64, f64); N]>;
-    /// Actuator torque limits (|u_i| ≤ limit_i), if the model file's
-    /// `[limits] torque` gives them; the default of [`Controller::torque_limits`].
-    const TORQUE_LIMITS: Option<[f64; N]>;
-    /// The model file's default scenario.
-    const SCENARIO: Scenario<N>;
-    /// Whether [`ArmModel::alpha1_partials`] and [`ArmModel::alpha2_partials`]
-    /// return the emitted Jacobians (the model file's `[options]
-    /// explicit_partials`; by default on when they are small).
-    const EXPLICIT_PARTIALS: bool;
-    /// u, ṗ1, ṗ2 by the fast path (directional derivatives).
-    fn control(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> ControlOutput<f64, N>;
-    /// D(q1), the link inertia matrix (eq 1).
-    fn inertia<T: Real>(q1: &[T; N]) -> [[T; N]; N];
-    /// C(q1, q̇1), Christoffel form (eq 1, Property P3).
-    fn coriolis<T: Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N];
-    /// g(q1), the gravity torques (eq 1).
-    fn gravity<T: Real>(q1: &[T; N]) -> [T; N];
-    /// α1 (eq 9).
-    fn alpha1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
-    /// ρ1 (after eq 19).
-    fn rho1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
-    /// α2 (eq 21).
-    fn alpha2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
-    /// v (after eq 29).
-    fn v<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
-    /// ρ2 (after eq 27).
-    fn rho2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
-    /// The explicit Jacobians of α1 with respect to the arguments in
-    /// [`ALPHA1_PARTIAL_ARGS`] order, if the model emits them.
-    fn alpha1_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 5]>;
-    /// The explicit Jacobians of α2 with respect to the arguments in
-    /// [`ALPHA2_PARTIAL_ARGS`] order, if the model emits them.
-    fn alpha2_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 7]>;
-}
-
-/// The arguments of [`ArmModel::alpha1_partials`], in order
-/// (`dalpha1_dq1`, `dalpha1_dq1d`, …).
-pub const ALPHA1_PARTIAL_ARGS: [&str; 5] = ["q1", "q1d", "q1d_dot", "q1d_ddot", "p1"];
-
-/// The arguments of [`ArmModel::alpha2_partials`], in order
-/// (`dalpha2_dq1`, `dalpha2_dx1`, …).
-pub const ALPHA2_PARTIAL_ARGS: [&str; 7] =
-    ["q1", "x1", "q1d", "q1d_dot", "q1d_ddot", "q1d_d3", "p1"];
 
 /// Why a [`Controller::step`] or [`Controller::reset`] was refused. The
 /// controller's state is left unchanged.

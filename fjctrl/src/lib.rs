@@ -10,13 +10,14 @@
 //! `std` feature the crate is `no_std` (maths from `libm`).
 #![cfg_attr(not(feature = "std"), no_std)]
 
+pub mod arm_model;
 pub mod controller;
 pub mod real;
 pub mod reference;
 
+pub use arm_model::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel};
 pub use controller::{
-    ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel, ControlOutput, Controller, Gains,
-    LawInputs, Scenario, StepError, saturate,
+    ControlOutput, Controller, Gains, LawInputs, Scenario, StepError, saturate,
 };
 pub use real::Real;
 

@@ -117,7 +117,7 @@ impl Config {
                     write_if_changed(&path, &g.code)?;
                     let _ = writeln!(
                         index,
-                        "#[doc = \"The controller generated from `{}`.\"]\n#[allow(clippy::approx_constant)]\npub mod {} {{ include!(concat!(env!(\"OUT_DIR\"), \"/{}.rs\")); }}",
+                        "#[doc = \"The controller generated from `{}`.\"]\npub mod {} {{ include!(concat!(env!(\"OUT_DIR\"), \"/{}.rs\")); }}",
                         f.file_name()
                             .map(|s| s.to_string_lossy().into_owned())
                             .unwrap_or_default(),

@@ -2,13 +2,11 @@
 
 use std::path::Path;
 
-use proc_macro2::{Literal, TokenStream};
-use quote::{format_ident, quote};
-
 use crate::dynamics::{Arm, check_arm, lower_model};
-use crate::emit::{FnSpec, Shape, emit_fn, fn_stats, pretty};
-use crate::law::{GAIN_NAMES, Law};
-use crate::model::{self, Model, ModelErrors, Reference};
+use crate::emit::EmitDag;
+use crate::emit::module::EmitOptions;
+use crate::law::{Law, Partial};
+use crate::model::{self, Model, ModelErrors};
 use crate::sym::{Graph, Id};
 
 /// With `[options] explicit_partials` left out, the twelve explicit n×n
@@ -29,8 +27,8 @@ pub struct Options {
     /// this is on and the model file asks for them, or leaves the choice
     /// out and they are small ([`AUTO_PARTIALS_MAX_OPS`]).
     pub explicit_partials: bool,
-    /// Let sums and products reuse the partial sums and products their
-    /// function already computes ([`crate::sym::Graph::share_partial_sums`]).
+    /// Run the emission passes on every function ([`crate::emit::passes`]):
+    /// shared partial sums and products, factored coefficients, common pairs.
     pub share_partial_sums: bool,
 }
 
@@ -43,25 +41,7 @@ impl Default for Options {
     }
 }
 
-/// One generated module and what it is made of.
-pub struct Generated {
-    /// The model name (the module's name).
-    pub name: String,
-    /// The module's source text (prettyplease-formatted Rust, no inner
-    /// attributes, so it can be `include!`d inside a `mod`).
-    pub code: String,
-    /// Per emitted function: (name, lets, operation count).
-    pub functions: Vec<(String, usize, crate::sym::OpCounts)>,
-    /// Nodes of the graph after building everything.
-    pub graph_nodes: usize,
-    /// Whether the explicit partials were emitted.
-    pub explicit_partials: bool,
-    /// Whether D and g came from a kinematic chain (DH table or URDF).
-    pub from_chain: bool,
-    /// Files besides the model file that the module was generated from
-    /// (a URDF), for build scripts' `rerun-if-changed`.
-    pub inputs: Vec<std::path::PathBuf>,
-}
+pub use crate::emit::module::Generated;
 
 /// Everything built from one model file.
 pub struct Pipeline {
@@ -175,257 +155,37 @@ impl Pipeline {
             .collect()
     }
 
-    /// The control path as emitted: [`Pipeline::control_outputs`] after
-    /// [`crate::sym::Graph::share_partial_sums`].
-    pub fn emitted_control_outputs(&mut self) -> Vec<Id> {
-        let outs = self.control_outputs();
-        emission_passes(&mut self.graph, &outs)
+    /// The control path as emitted: [`Pipeline::control_outputs`] rewritten
+    /// by the emission passes in an [`EmitDag`] copy of the graph; the DAG
+    /// and its outputs.
+    pub fn emitted_control_path(&self) -> (EmitDag, Vec<Id>) {
+        let mut dag = EmitDag::from_graph(&self.graph);
+        let passed = crate::emit::passes::run(&mut dag, &self.control_outputs());
+        (dag, passed.outputs)
     }
 
     /// Emits the Rust module.
     pub fn emit(&mut self, options: &Options) -> Result<Generated, Error> {
-        let n = self.law.n;
         let partials = if options.explicit_partials {
             self.explicit_partials()
         } else {
             None
         };
-        let mut specs = self.specs(partials);
-        if options.share_partial_sums {
-            for (spec, _) in &mut specs {
-                spec.outputs = emission_passes(&mut self.graph, &spec.outputs);
-            }
-        }
-        let g = &self.graph;
-        // Symbol → Rust expression, by the symbol's name (`q1_0`, `kd`, …).
-        let names: Vec<String> = (0..g.symbol_count())
-            .map(|s| g.symbol_name(s as u32).to_string())
-            .collect();
-        let law_symbol = |s: u32| -> TokenStream { symbol_tokens(&names[s as usize], true) };
-        let arm_symbol = |s: u32| -> TokenStream { symbol_tokens(&names[s as usize], false) };
-        let mut fns = Vec::new();
-        let mut functions = Vec::new();
-        for (spec, arm_level) in &specs {
-            let f: &dyn Fn(u32) -> TokenStream = if *arm_level { &arm_symbol } else { &law_symbol };
-            fns.push(emit_fn(g, spec, f));
-            let st = fn_stats(g, spec);
-            functions.push((spec.name.clone(), st.lets, st.ops));
-        }
-        let items = self.constants();
-        let n_lit = Literal::usize_unsuffixed(n);
-        let partials = specs.iter().any(|(s, _)| s.name == "dalpha1_dq1");
-        let partials_impl = if partials {
-            quote! {
-                #[inline]
-                fn alpha1_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 5]> {
-                    Some([
-                        dalpha1_dq1(x, gains),
-                        dalpha1_dq1d(x, gains),
-                        dalpha1_dq1d_dot(x, gains),
-                        dalpha1_dq1d_ddot(x, gains),
-                        dalpha1_dp1(x, gains),
-                    ])
-                }
-                #[inline]
-                fn alpha2_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 7]> {
-                    Some([
-                        dalpha2_dq1(x, gains),
-                        dalpha2_dx1(x, gains),
-                        dalpha2_dq1d(x, gains),
-                        dalpha2_dq1d_dot(x, gains),
-                        dalpha2_dq1d_ddot(x, gains),
-                        dalpha2_dq1d_d3(x, gains),
-                        dalpha2_dp1(x, gains),
-                    ])
-                }
-            }
-        } else {
-            quote! {
-                #[inline]
-                fn alpha1_partials(_: &LawInputs<f64, N>, _: &Gains<f64>) -> Option<[[[f64; N]; N]; 5]> {
-                    None
-                }
-                #[inline]
-                fn alpha2_partials(_: &LawInputs<f64, N>, _: &Gains<f64>) -> Option<[[[f64; N]; N]; 7]> {
-                    None
-                }
-            }
-        };
-        let tokens = quote! {
-            use crate::{ArmModel, ControlOutput, Gains, LawInputs, Real, Scenario};
-            use crate::reference::{JointReference, Reference};
-
-            /// Number of joints.
-            pub const N: usize = #n_lit;
-            /// Whether this module has the explicit partials (`dalpha1_dq1` …):
-            /// the model file's `[options] explicit_partials`, by default on
-            /// when they are small.
-            pub const EXPLICIT_PARTIALS: bool = #partials;
-            #items
-            #(#fns)*
-
-            /// This arm, for generic code ([`crate::Controller`]).
-            #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-            pub struct Model;
-
-            impl ArmModel<N> for Model {
-                const NAME: &'static str = NAME;
-                const DEFAULT_GAINS: Gains<f64> = DEFAULT_GAINS;
-                const STIFFNESS: [f64; N] = STIFFNESS;
-                const ACTUATOR_INERTIA: [f64; N] = ACTUATOR_INERTIA;
-                const ACTUATOR_DAMPING: [f64; N] = ACTUATOR_DAMPING;
-                const LIMITS: Option<[(f64, f64); N]> = LIMITS;
-                const TORQUE_LIMITS: Option<[f64; N]> = TORQUE_LIMITS;
-                const SCENARIO: Scenario<N> = SCENARIO;
-                const EXPLICIT_PARTIALS: bool = EXPLICIT_PARTIALS;
-                #[inline]
-                fn control(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> ControlOutput<f64, N> {
-                    control(x, gains)
-                }
-                #[inline]
-                fn inertia<T: Real>(q1: &[T; N]) -> [[T; N]; N] {
-                    inertia(q1)
-                }
-                #[inline]
-                fn coriolis<T: Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N] {
-                    coriolis(q1, dq1)
-                }
-                #[inline]
-                fn gravity<T: Real>(q1: &[T; N]) -> [T; N] {
-                    gravity(q1)
-                }
-                #[inline]
-                fn alpha1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
-                    alpha1(x, gains)
-                }
-                #[inline]
-                fn rho1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
-                    rho1(x, gains)
-                }
-                #[inline]
-                fn alpha2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
-                    alpha2(x, gains)
-                }
-                #[inline]
-                fn v<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
-                    v(x, gains)
-                }
-                #[inline]
-                fn rho2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N] {
-                    rho2(x, gains)
-                }
-                #partials_impl
-            }
-        };
-        let code = pretty(tokens).map_err(Error::Emit)?;
-        let header = format!(
-            "// Generated by fj from `{}` ({} joints). Do not edit: edit the model file and rebuild.\n\n",
-            Path::new(self.model.file()).file_name().map_or_else(
-                || self.model.file().to_string(),
-                |f| f.to_string_lossy().into_owned()
-            ),
-            n
-        );
-        Ok(Generated {
-            name: self.model.name.clone(),
-            code: header + &code,
-            functions,
-            graph_nodes: self.graph.len(),
-            explicit_partials: partials,
-            from_chain: self.model.chain.is_some(),
-            inputs: self.model.extra_inputs(),
-        })
-    }
-
-    fn constants(&self) -> TokenStream {
-        let m = &self.model;
-        let name = &m.name;
-        let f = |v: &[f64]| -> TokenStream {
-            let lits = v.iter().map(|x| f64_lit(*x));
-            quote!([#(#lits),*])
-        };
-        let k = f(&self.law.stiffness);
-        let j = f(&self.law.actuator_inertia);
-        let b = f(&self.law.actuator_damping);
-        let gains = {
-            let gl = &m.gains;
-            let vals = [gl.lambda1, gl.kd, gl.l1, gl.k1, gl.k2, gl.l2].map(f64_lit);
-            let names = GAIN_NAMES.map(|n| format_ident!("{}", n));
-            quote!(Gains { #(#names: #vals),* })
-        };
-        let limits = match &m.limits {
-            Some(l) => {
-                let pairs = l.lower.iter().zip(&l.upper).map(|(lo, up)| {
-                    let (lo, up) = (f64_lit(*lo), f64_lit(*up));
-                    quote!((#lo, #up))
-                });
-                quote!(Some([#(#pairs),*]))
-            }
-            None => quote!(None),
-        };
-        let torque_limits = match &m.torque_limits {
-            Some(t) => {
-                let t = f(t);
-                quote!(Some(#t))
-            }
-            None => quote!(None),
-        };
-        let s = &m.scenario;
-        let refs = s.reference.iter().map(|r| match *r {
-            Reference::Constant { value } => {
-                let v = f64_lit(value);
-                quote!(JointReference::Constant { value: #v })
-            }
-            Reference::Sinusoid {
-                amplitude,
-                omega,
-                phase,
-                offset,
-            } => {
-                let [a, w, p, o] = [amplitude, omega, phase, offset].map(f64_lit);
-                quote!(JointReference::Sinusoid { amplitude: #a, omega: #w, phase: #p, offset: #o })
-            }
-            Reference::PointToPoint {
-                from,
-                to,
-                start,
-                duration,
-            } => {
-                let [a, b, c, d] = [from, to, start, duration].map(f64_lit);
-                quote!(JointReference::PointToPoint { from: #a, to: #b, start: #c, duration: #d })
-            }
-        });
-        let (dur, q1, dq1, x1, x2) = (f64_lit(s.duration), f(&s.q1), f(&s.dq1), f(&s.x1), f(&s.x2));
-        quote! {
-            /// The model's name.
-            pub const NAME: &str = #name;
-            /// K, joint stiffness (diagonal).
-            pub const STIFFNESS: [f64; N] = #k;
-            /// J, actuator inertia (diagonal).
-            pub const ACTUATOR_INERTIA: [f64; N] = #j;
-            /// B, actuator damping (diagonal).
-            pub const ACTUATOR_DAMPING: [f64; N] = #b;
-            /// The model file's gains.
-            pub const DEFAULT_GAINS: Gains<f64> = #gains;
-            /// Joint position limits (lower, upper), if the model gives them.
-            pub const LIMITS: Option<[(f64, f64); N]> = #limits;
-            /// Actuator torque limits (|u_i| ≤ limit_i, N·m), if the model gives them.
-            pub const TORQUE_LIMITS: Option<[f64; N]> = #torque_limits;
-            /// The model file's default scenario.
-            pub const SCENARIO: Scenario<N> = Scenario {
-                duration: #dur,
-                q1: #q1,
-                dq1: #dq1,
-                x1: #x1,
-                x2: #x2,
-                reference: Reference { joints: [#(#refs),*] },
-            };
-        }
+        crate::emit::module::emit_module(
+            &self.model,
+            &self.law,
+            &self.graph,
+            partials.as_deref(),
+            EmitOptions {
+                passes: options.share_partial_sums,
+            },
+        )
+        .map_err(Error::Emit)
     }
 
     /// The explicit partials to emit, if the model file asks for them or
     /// leaves the choice out and they are small ([`AUTO_PARTIALS_MAX_OPS`]).
-    fn explicit_partials(&mut self) -> Option<Vec<crate::law::Partial>> {
+    fn explicit_partials(&mut self) -> Option<Vec<Partial>> {
         match self.model.options.explicit_partials {
             Some(false) => None,
             Some(true) => Some(self.law.partials(&mut self.graph)),
@@ -443,230 +203,6 @@ impl Pipeline {
                 (ops <= AUTO_PARTIALS_MAX_OPS).then_some(partials)
             }
         }
-    }
-
-    /// The functions to emit, with whether each reads arm-level inputs
-    /// (`q1`, `dq1` arrays) rather than [`LawInputs`].
-    fn specs(&self, partials: Option<Vec<crate::law::Partial>>) -> Vec<(FnSpec, bool)> {
-        let n = self.law.n;
-        let law = &self.law;
-        let generic = quote!(<T: Real>);
-        let law_params = quote!(x: &LawInputs<T, N>, gains: &Gains<T>);
-        let vec_ret = quote!([T; N]);
-        let mat_ret = quote!([[T; N]; N]);
-        let flat = |m: &[Vec<Id>]| m.iter().flatten().copied().collect::<Vec<Id>>();
-        let spec = |name: &str,
-                    doc: &str,
-                    params: TokenStream,
-                    ret: TokenStream,
-                    outputs: Vec<Id>,
-                    shape: Shape| FnSpec {
-            name: name.to_string(),
-            doc: doc.to_string(),
-            generics: generic.clone(),
-            params,
-            ret,
-            scalar: quote!(T),
-            outputs,
-            shape,
-            inline: false,
-        };
-        let mut out = vec![
-            (
-                spec(
-                    "inertia",
-                    "D(q1), the link inertia matrix (eq 1).",
-                    quote!(q1: &[T; N]),
-                    mat_ret.clone(),
-                    flat(&law.arm.inertia),
-                    Shape::Matrix(n, n),
-                ),
-                true,
-            ),
-            (
-                spec(
-                    "coriolis",
-                    "C(q1, q̇1), the Coriolis matrix in Christoffel form (eq 1, Property P3).",
-                    quote!(q1: &[T; N], dq1: &[T; N]),
-                    mat_ret.clone(),
-                    flat(&law.arm.coriolis),
-                    Shape::Matrix(n, n),
-                ),
-                true,
-            ),
-            (
-                spec(
-                    "gravity",
-                    "g(q1), the gravity vector (eq 1).",
-                    quote!(q1: &[T; N]),
-                    vec_ret.clone(),
-                    law.arm.gravity.clone(),
-                    Shape::Vector(n),
-                ),
-                true,
-            ),
-            (
-                spec(
-                    "alpha1",
-                    "α1, the virtual control for x1 (eq 9, with the contract's correction of D(q1)'s argument):\n\
-                     α1 = q1 + K⁻¹ [D(q1)(q̈1d − λ1 r̂1 + λ1² e1) + C(q1, q̂̇1) v1 + g(q1) − kd r̂1].",
-                    law_params.clone(),
-                    vec_ret.clone(),
-                    law.alpha1.clone(),
-                    Shape::Vector(n),
-                ),
-                false,
-            ),
-            (
-                spec(
-                    "rho1",
-                    "ρ1 (after eq 19): ∂α1/∂q1 (q̇1d − λ1 e1) + ∂α1/∂q1d q̇1d + ∂α1/∂q̇1d q̈1d + ∂α1/∂q̈1d q1d⁽³⁾ + ∂α1/∂p1 ṗ1.",
-                    law_params.clone(),
-                    vec_ret.clone(),
-                    law.rho1.clone(),
-                    Shape::Vector(n),
-                ),
-                false,
-            ),
-            (
-                spec(
-                    "alpha2",
-                    "α2, the virtual control for x̂2 (eq 21): α2 = −r̂1 − k1 z1 + ∂α1/∂q1 r̂1 + ρ1.",
-                    law_params.clone(),
-                    vec_ret.clone(),
-                    law.alpha2.clone(),
-                    Shape::Vector(n),
-                ),
-                false,
-            ),
-            (
-                spec(
-                    "v",
-                    "v (after eq 29): v = z1 − ∂α2/∂x1 z2 + l2 z2.",
-                    law_params.clone(),
-                    vec_ret.clone(),
-                    law.v.clone(),
-                    Shape::Vector(n),
-                ),
-                false,
-            ),
-            (
-                spec(
-                    "rho2",
-                    "ρ2 (after eq 27): J⁻¹K(x1 − q1) + J⁻¹B x̂2 − v + ∂α2/∂q1 (q̇1d − λ1 e1) + ∂α2/∂q1d q̇1d\n\
-                     + ∂α2/∂q̇1d q̈1d + ∂α2/∂q̈1d q1d⁽³⁾ + ∂α2/∂q1d⁽³⁾ q1d⁽⁴⁾ + ∂α2/∂p1 ṗ1.",
-                    law_params.clone(),
-                    vec_ret.clone(),
-                    law.rho2.clone(),
-                    Shape::Vector(n),
-                ),
-                false,
-            ),
-        ];
-        if let Some(partials) = partials {
-            for p in partials {
-                let wrt_doc = match p.wrt {
-                    "q1" => "q1",
-                    "x1" => "x1",
-                    "q1d" => "q1d",
-                    "q1d_dot" => "q̇1d",
-                    "q1d_ddot" => "q̈1d",
-                    "q1d_d3" => "q1d⁽³⁾",
-                    _ => "p1",
-                };
-                let eq = if p.alpha == 1 { "eq 9" } else { "eq 21" };
-                let doc = format!(
-                    "∂α{}/∂{} ({eq}), the explicit n×n Jacobian: entry [i][j] is ∂α{}_i/∂{}_j, all other arguments held fixed.",
-                    p.alpha, wrt_doc, p.alpha, wrt_doc
-                );
-                out.push((
-                    spec(
-                        &p.name,
-                        &doc,
-                        law_params.clone(),
-                        mat_ret.clone(),
-                        flat(&p.matrix),
-                        Shape::Matrix(n, n),
-                    ),
-                    false,
-                ));
-            }
-        }
-        let mut outputs = law.u.clone();
-        outputs.extend(&law.p1_dot);
-        outputs.extend(&law.p2_dot);
-        outputs.extend(&law.v);
-        let mut control = spec(
-            "control",
-            "The fast control path: the torque u (eq 28) and the observer derivatives ṗ1 (eq 11) and ṗ2 (eq 24),\n\
-             computed with directional derivatives of α1 and α2 along the estimated motion; no n×n Jacobian is formed.",
-            law_params,
-            quote!(ControlOutput<T, N>),
-            outputs,
-            Shape::Struct {
-                path: quote!(ControlOutput),
-                fields: vec![
-                    ("u".to_string(), Shape::Vector(n)),
-                    ("p1_dot".to_string(), Shape::Vector(n)),
-                    ("p2_dot".to_string(), Shape::Vector(n)),
-                    ("v".to_string(), Shape::Vector(n)),
-                ],
-            },
-        );
-        control.inline = true;
-        out.push((control, false));
-        out
-    }
-}
-
-/// The graph passes run on each emitted function before emission:
-/// constant coefficients factored, partial sums shared, shared factors
-/// factored out (kept only where that lowers the function's operation
-/// count: greedy factoring can cost common pairs), common pairs extracted.
-fn emission_passes(g: &mut Graph, outputs: &[Id]) -> Vec<Id> {
-    let factored = g.factor_constant_coefficients(outputs);
-    let shared = g.share_partial_sums(&factored);
-    let plain = g.extract_common_pairs(&shared);
-    let with_factors = g.factor_common_factors(&shared);
-    let with_factors = g.extract_common_pairs(&with_factors);
-    if g.op_counts(&with_factors).total() < g.op_counts(&plain).total() {
-        with_factors
-    } else {
-        plain
-    }
-}
-
-/// The Rust expression that reads a graph symbol inside an emitted function.
-fn symbol_tokens(name: &str, law_level: bool) -> TokenStream {
-    if let Some((vec, idx)) = name.rsplit_once('_')
-        && let Ok(i) = idx.parse::<usize>()
-    {
-        let i = Literal::usize_unsuffixed(i);
-        let v = format_ident!("{}", vec);
-        return if law_level && vec != "dq1" {
-            quote!(x.#v[#i])
-        } else {
-            quote!(#v[#i])
-        };
-    }
-    let g = format_ident!("{}", name);
-    quote!(gains.#g)
-}
-
-fn f64_lit(v: f64) -> TokenStream {
-    if v.is_finite() {
-        let lit = Literal::f64_unsuffixed(v.abs());
-        if v.is_sign_negative() && v != 0.0 {
-            quote!(-#lit)
-        } else {
-            quote!(#lit)
-        }
-    } else if v.is_nan() {
-        quote!(f64::NAN)
-    } else if v > 0.0 {
-        quote!(f64::INFINITY)
-    } else {
-        quote!(f64::NEG_INFINITY)
     }
 }
 

@@ -194,12 +194,18 @@ fn spec(name: &str, generic: bool, outputs: Vec<Id>, shape: Shape) -> FnSpec {
         name: name.to_string(),
         doc: format!("Test function `{name}`."),
         generics,
-        params: quote!(x: &[#scalar; 4], unused: #scalar),
+        params: vec![
+            ("x".to_string(), quote!(&[#scalar; 4])),
+            ("unused".to_string(), quote!(#scalar)),
+        ],
         ret,
         scalar,
         outputs,
         shape,
         inline: generic,
+        names: Default::default(),
+        factor_names: Default::default(),
+        constants: Default::default(),
     }
 }
 

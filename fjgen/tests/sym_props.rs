@@ -37,7 +37,8 @@
 
 use std::collections::HashMap;
 
-use fjgen::sym::{Func, Graph, Id, Node, OpCounts, Tape};
+use fjgen::emit::EmitDag;
+use fjgen::sym::{Dag, Func, Graph, Id, Node, OpCounts, Tape};
 use num_dual::{Dual64, DualNum, HyperDual64};
 use proptest::prelude::*;
 use proptest::test_runner::Config;
@@ -515,9 +516,9 @@ fn build(g: &mut Graph, syms: &[Id; 3], p: &Prog) -> Vec<Id> {
 
 /// Value and rounding-error magnitude of every node of the graph (indexed
 /// by id), computed from the node structure (independent of [`Tape`]).
-fn graph_mag(g: &Graph, x: &[f64]) -> Vec<(f64, f64)> {
+fn graph_mag<D: Dag>(g: &D, x: &[f64]) -> Vec<(f64, f64)> {
     let mut v: Vec<(f64, f64)> = Vec::with_capacity(g.len());
-    for node in g.nodes() {
+    for node in (0..g.len()).map(|i| g.node(Id::from_index(i))) {
         let r = match node {
             Node::Const(b) => {
                 let c = f64::from_bits(*b);
@@ -687,19 +688,21 @@ proptest! {
         ids.extend(d);
         let before = Tape::new(&g, &ids).eval(&x);
         let ops_before = g.op_counts(&ids).total();
-        let factored = g.factor_constant_coefficients(&ids);
-        let shared = g.share_partial_sums(&factored);
-        let shared = g.factor_common_factors(&shared);
-        let shared = g.extract_common_pairs(&shared);
-        let after = Tape::new(&g, &shared).eval(&x);
-        prop_assert!(g.op_counts(&shared).total() <= ops_before, "sharing never adds operations");
+        let mut dag = EmitDag::from_graph(&g);
+        let factored = dag.factor_constant_coefficients(&ids);
+        let shared = dag.share_partial_sums(&factored.outputs);
+        let shared = dag.factor_common_factors(&shared.outputs);
+        let shared = dag.extract_common_pairs(&shared.outputs).outputs;
+        let after = Tape::new(&dag, &shared).eval(&x);
+        prop_assert!(dag.op_counts(&shared).total() <= ops_before, "sharing never adds operations");
         let gm = graph_mag(&g, &x);
+        let dm = graph_mag(&dag, &x);
         for (i, (&a, &b)) in before.iter().zip(&after).enumerate() {
             if !usable(a) {
                 continue;
             }
             prop_assert!(
-                agree(a, b, &[gm[ids[i].index()].1, gm[shared[i].index()].1]),
+                agree(a, b, &[gm[ids[i].index()].1, dm[shared[i].index()].1]),
                 "output {i}: {} = {a} before sharing, {b} after, at {x:?}",
                 g.display(ids[i])
             );

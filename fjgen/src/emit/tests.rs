@@ -2,14 +2,14 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use super::*;
-use crate::sym::{Graph, Id};
+use crate::sym::{Graph, Id, Tape};
 
 fn spec(name: &str, outputs: Vec<Id>, shape: Shape) -> FnSpec {
     FnSpec {
         name: name.to_string(),
         doc: format!("`{name}` for the tests.\n\nSecond paragraph."),
         generics: quote!(<T: Real>),
-        params: quote!(x: T, y: T),
+        params: vec![("x".to_string(), quote!(T)), ("y".to_string(), quote!(T))],
         ret: match &shape {
             Shape::Scalar => quote!(T),
             Shape::Vector(n) => {
@@ -27,6 +27,9 @@ fn spec(name: &str, outputs: Vec<Id>, shape: Shape) -> FnSpec {
         outputs,
         shape,
         inline: false,
+        names: Default::default(),
+        factor_names: Default::default(),
+        constants: Default::default(),
     }
 }
 
@@ -117,7 +120,7 @@ fn plain_f64_constants() {
     let nan = g.num(f64::NAN);
     let mut s = spec("consts", vec![m, pi, t, nan], Shape::Vector(4));
     s.generics = TokenStream::new();
-    s.params = quote!(x: f64);
+    s.params = vec![("x".to_string(), quote!(f64))];
     s.ret = quote!([f64; 4]);
     s.scalar = quote!(f64);
     let text = emit_text(&g, &s);
@@ -173,3 +176,98 @@ fn shape_mismatch_panics() {
     let (g, f) = example();
     emit_fn(&g, &spec("f", vec![f], Shape::Vector(2)), &by_name(&g));
 }
+
+// ------------------------------------------------------------ the passes
+
+#[test]
+fn shared_partial_sums_reuse_existing_sums_and_keep_values() {
+    let mut g = Graph::new();
+    let [p, l, e, qd, lam] = ["p", "l", "e", "qd", "lam"].map(|s| g.symbol(s));
+    let le = g.mul(l, e);
+    let r_hat = g.add(p, le); // p + l e
+    let lame = g.mul(lam, e);
+    let v1 = g.sub(qd, lame); // qd − lam e
+    let q_hat = g.add(r_hat, v1); // flattened: p + l e + qd − lam e
+    let prod = g.product([l, e, lam]); // reuses l·e
+    let outs = [r_hat, v1, q_hat, prod];
+    let before = g.op_counts(&outs).total();
+    let mut dag = EmitDag::from_graph(&g);
+    let shared = dag.share_partial_sums(&outs).outputs;
+    let after = dag.op_counts(&shared).total();
+    // q̂ needs one addition of r̂ and v1 instead of three; l·e·lam one
+    // multiplication instead of two; and −lam·e, then used only by v1,
+    // becomes a subtraction there instead of a negation.
+    assert_eq!((before, after), (10, 6), "{before} → {after}");
+    let x: [f64; 5] = [0.3, -1.7, 2.1, 0.9, 4.0];
+    let a = g.eval(&outs, &x);
+    let b = Tape::new(&dag, &shared).eval(&x);
+    for (a, b) in a.iter().zip(&b) {
+        assert!((a - b).abs() <= 1e-15 * a.abs().max(1.0_f64), "{a} vs {b}");
+    }
+}
+
+#[test]
+fn common_pairs_are_extracted_once() {
+    let mut g = Graph::new();
+    let [a, b, c, d] = ["a", "b", "c", "d"].map(|s| g.symbol(s));
+    let abc = g.product([a, b, c]);
+    let abd = g.product([a, b, d]);
+    let s1 = g.sum([a, b, c]);
+    let s2 = g.sum([a, b, d]);
+    let outs = [abc, abd, s1, s2];
+    assert_eq!(g.op_counts(&outs).total(), 8);
+    let mut dag = EmitDag::from_graph(&g);
+    let shared = dag.extract_common_pairs(&outs).outputs;
+    // a·b and a + b computed once each: 1 + 2 multiplications, 1 + 2 additions.
+    assert_eq!(dag.op_counts(&shared).total(), 6);
+    let x: [f64; 4] = [1.5, -2.0, 0.25, 3.0];
+    assert_eq!(g.eval(&outs, &x), Tape::new(&dag, &shared).eval(&x));
+}
+
+#[test]
+fn constant_coefficients_are_factored_out_of_sums() {
+    let mut g = Graph::new();
+    let [a, b, c, d] = ["a", "b", "c", "d"].map(|s| g.symbol(s));
+    let ta = g.scale(0.16, a);
+    let bc = g.mul(b, c);
+    let tb = g.scale(-0.16, bc);
+    let tc = g.scale(0.32, c);
+    let s = g.sum([ta, tb, tc, d]); // 0.16a − 0.16bc + 0.32c + d
+    assert_eq!(g.op_counts(&[s]).total(), 7);
+    let mut dag = EmitDag::from_graph(&g);
+    let f = dag.factor_constant_coefficients(&[s]).outputs;
+    // 0.16(a − bc) + 0.32c + d: one multiplication fewer
+    assert_eq!(dag.op_counts(&f).total(), 6);
+    let x: [f64; 4] = [1.5, -2.0, 0.25, 3.0];
+    let (u, v) = (g.eval(&[s], &x)[0], Tape::new(&dag, &f).eval(&x)[0]);
+    assert!((u - v).abs() <= 1e-15 * u.abs(), "{u} vs {v}");
+}
+
+#[test]
+fn shared_factors_are_factored_out_of_sums() {
+    let mut g = Graph::new();
+    let [a, b, c, x] = ["a", "b", "c", "x"].map(|s| g.symbol(s));
+    let xa = g.mul(x, a);
+    let xbc = g.product([x, b, c]);
+    let nxc = g.mul(x, c);
+    let nxc = g.neg(nxc);
+    let s = g.sum([xa, xbc, nxc, b]); // xa + xbc − xc + b
+    let before = g.op_counts(&[s]).total();
+    let mut dag = EmitDag::from_graph(&g);
+    let f = dag.factor_common_factors(&[s]).outputs;
+    // x(a + bc − c) + b: two multiplications fewer
+    assert_eq!(dag.op_counts(&f).total(), before - 2);
+    let v: [f64; 4] = [1.5, -2.0, 0.25, 3.0];
+    let (u, w) = (g.eval(&[s], &v)[0], Tape::new(&dag, &f).eval(&v)[0]);
+    assert!((u - w).abs() <= 1e-15 * u.abs().max(1.0), "{u} vs {w}");
+    // all terms negated: the sign comes out with the factor
+    let (na, nb) = (g.neg(xa), g.neg(xbc));
+    let s2 = g.sum([na, nb, c]);
+    let before = g.op_counts(&[s2]).total();
+    let mut dag = EmitDag::from_graph(&g);
+    let f2 = dag.factor_common_factors(&[s2]).outputs;
+    assert_eq!(dag.op_counts(&f2).total(), before - 1);
+    let (u, w) = (g.eval(&[s2], &v)[0], Tape::new(&dag, &f2).eval(&v)[0]);
+    assert!((u - w).abs() <= 1e-15 * u.abs().max(1.0), "{u} vs {w}");
+}
+

@@ -39,6 +39,14 @@ pub struct Inputs {
 /// Names of the gains, in [`Inputs::gains`] order.
 pub const GAIN_NAMES: [&str; 6] = ["lambda1", "kd", "l1", "k1", "k2", "l2"];
 
+/// The arguments of α1's explicit partials, in order (`dalpha1_dq1`, …;
+/// the order of `fjctrl::ArmModel::alpha1_partials`).
+pub const ALPHA1_PARTIAL_ARGS: [&str; 5] = ["q1", "q1d", "q1d_dot", "q1d_ddot", "p1"];
+
+/// The arguments of α2's explicit partials, in order (`dalpha2_dq1`, …).
+pub const ALPHA2_PARTIAL_ARGS: [&str; 7] =
+    ["q1", "x1", "q1d", "q1d_dot", "q1d_ddot", "q1d_d3", "p1"];
+
 /// The input vectors, with their names, in a fixed order.
 impl Inputs {
     /// `(name, symbols)` for each input vector.
@@ -54,6 +62,14 @@ impl Inputs {
             ("q1d_d3", &self.q1d_d3),
             ("q1d_d4", &self.q1d_d4),
         ]
+    }
+
+    /// The input vector of that name (`"q1"`, `"q1d_dot"`, …).
+    pub fn vector(&self, name: &str) -> Option<&[Id]> {
+        self.vectors()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, v)| v)
     }
 }
 
@@ -74,6 +90,12 @@ pub struct Law {
     pub actuator_inertia: Vec<f64>,
     /// B diagonal.
     pub actuator_damping: Vec<f64>,
+    /// K⁻¹ diagonal, as α1 (eq 9) multiplies by it.
+    pub k_inv: Vec<f64>,
+    /// J⁻¹K diagonal, as ρ2 multiplies by it.
+    pub j_inv_k: Vec<f64>,
+    /// J⁻¹B diagonal, as ρ2 multiplies by it.
+    pub j_inv_b: Vec<f64>,
     /// `e1 = q1 − q1d`.
     pub e1: Vec<Id>,
     /// `r̂1 = p1 + l1 e1` (eq 10).
@@ -154,6 +176,8 @@ impl Law {
         let x = &inputs;
         let k_inv: Vec<f64> = arm.stiffness.iter().map(|k| 1.0 / k).collect();
         let j_inv: Vec<f64> = arm.actuator_inertia.iter().map(|j| 1.0 / j).collect();
+        let j_inv_k: Vec<f64> = (0..n).map(|i| j_inv[i] * arm.stiffness[i]).collect();
+        let j_inv_b: Vec<f64> = (0..n).map(|i| j_inv[i] * arm.actuator_damping[i]).collect();
 
         let e1: Vec<Id> = (0..n).map(|i| g.sub(x.q1[i], x.q1d[i])).collect();
         let r1_hat: Vec<Id> = (0..n)
@@ -323,8 +347,8 @@ impl Law {
         let actuator: Vec<Id> = (0..n)
             .map(|i| {
                 let d = g.sub(x.x1[i], x.q1[i]);
-                let t1 = g.scale(j_inv[i] * arm.stiffness[i], d);
-                let t2 = g.scale(j_inv[i] * arm.actuator_damping[i], x2_hat[i]);
+                let t1 = g.scale(j_inv_k[i], d);
+                let t2 = g.scale(j_inv_b[i], x2_hat[i]);
                 g.add(t1, t2)
             })
             .collect();
@@ -381,6 +405,9 @@ impl Law {
             stiffness: arm.stiffness.clone(),
             actuator_inertia: arm.actuator_inertia.clone(),
             actuator_damping: arm.actuator_damping.clone(),
+            k_inv,
+            j_inv_k,
+            j_inv_b,
             inputs,
             e1,
             r1_hat,
@@ -400,44 +427,49 @@ impl Law {
         }
     }
 
-    /// The explicit partials of α1 (w.r.t. q1, q1d, q̇1d, q̈1d, p1) and α2
-    /// (w.r.t. q1, x1, q1d, q̇1d, q̈1d, q1d⁽³⁾, p1), each an n×n Jacobian.
-    /// For diagnostics, bounds and checks; the control path never forms them.
+    /// The explicit partials of α1 (with respect to each argument of
+    /// [`ALPHA1_PARTIAL_ARGS`]) and α2 ([`ALPHA2_PARTIAL_ARGS`]), each an
+    /// n×n Jacobian. For diagnostics, bounds and checks; the control path
+    /// never forms them.
     pub fn partials(&self, g: &mut Graph) -> Vec<Partial> {
-        let x = &self.inputs;
-        let a1: [(&'static str, &[Id]); 5] = [
-            ("q1", &x.q1),
-            ("q1d", &x.q1d),
-            ("q1d_dot", &x.q1d_dot),
-            ("q1d_ddot", &x.q1d_ddot),
-            ("p1", &x.p1),
-        ];
-        let a2: [(&'static str, &[Id]); 7] = [
-            ("q1", &x.q1),
-            ("x1", &x.x1),
-            ("q1d", &x.q1d),
-            ("q1d_dot", &x.q1d_dot),
-            ("q1d_ddot", &x.q1d_ddot),
-            ("q1d_d3", &x.q1d_d3),
-            ("p1", &x.p1),
+        let lists: [(u8, &[Id], &[&'static str]); 2] = [
+            (1, &self.alpha1, &ALPHA1_PARTIAL_ARGS),
+            (2, &self.alpha2, &ALPHA2_PARTIAL_ARGS),
         ];
         let mut out = Vec::new();
-        for (wrt, syms) in a1 {
-            out.push(Partial {
-                name: format!("dalpha1_d{wrt}"),
-                wrt,
-                alpha: 1,
-                matrix: g.jacobian(&self.alpha1, syms),
-            });
-        }
-        for (wrt, syms) in a2 {
-            out.push(Partial {
-                name: format!("dalpha2_d{wrt}"),
-                wrt,
-                alpha: 2,
-                matrix: g.jacobian(&self.alpha2, syms),
-            });
+        for (alpha, of, args) in lists {
+            for &wrt in args {
+                let syms = self.inputs.vector(wrt).expect("a law input").to_vec();
+                out.push(Partial {
+                    name: format!("dalpha{alpha}_d{wrt}"),
+                    wrt,
+                    alpha,
+                    matrix: g.jacobian(of, &syms),
+                });
+            }
         }
         out
+    }
+
+    /// The law's named quantities, each a vector over the joints, by the
+    /// names the emitted code gives them (`e1_0`, `r1_hat_1`, …).
+    pub fn named(&self) -> [(&'static str, &[Id]); 15] {
+        [
+            ("e1", &self.e1),
+            ("r1_hat", &self.r1_hat),
+            ("v1", &self.v1),
+            ("q1_dot_hat", &self.q1_dot_hat),
+            ("alpha1", &self.alpha1),
+            ("p1_dot", &self.p1_dot),
+            ("z1", &self.z1),
+            ("rho1", &self.rho1),
+            ("alpha2", &self.alpha2),
+            ("x2_hat", &self.x2_hat),
+            ("z2", &self.z2),
+            ("v", &self.v),
+            ("rho2", &self.rho2),
+            ("u", &self.u),
+            ("p2_dot", &self.p2_dot),
+        ]
     }
 }

@@ -5,6 +5,7 @@
 
 use num_dual::DualNum;
 
+use super::dag::Dag;
 use super::graph::{Func, Graph, Id, Node, as_int_exponent};
 
 /// One instruction: writes slot `i` (its position in the tape).
@@ -30,7 +31,7 @@ pub struct Tape {
 
 impl Tape {
     /// Flattens the cone of `outputs`. Linear in the cone's size.
-    pub fn new(graph: &Graph, outputs: &[Id]) -> Tape {
+    pub fn new<D: Dag>(graph: &D, outputs: &[Id]) -> Tape {
         let cone = graph.cone(outputs);
         let mut slot = std::collections::HashMap::with_capacity(cone.len());
         let mut instrs = Vec::with_capacity(cone.len());

@@ -3,6 +3,8 @@
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 
+use super::dag::Dag;
+
 /// A node of the graph. Ids are dense and increase with creation, and every
 /// node refers only to nodes created before it, so ascending id order is a
 /// topological order.
@@ -13,6 +15,11 @@ impl Id {
     /// Position of the node in the graph.
     pub fn index(self) -> usize {
         self.0 as usize
+    }
+
+    /// The id of the node at position `i` of a [`crate::sym::Dag`].
+    pub fn from_index(i: usize) -> Id {
+        Id(u32::try_from(i).expect("expression graph exceeds 2^32 nodes"))
     }
 }
 
@@ -95,6 +102,8 @@ pub enum Node {
 }
 
 /// A hash-consed expression DAG: structurally equal expressions are one node.
+/// Every node is canonical (see [`Node`]); the emission stage rewrites
+/// cones into a structure of its own, never into the graph.
 ///
 /// All constructors simplify; see the module documentation of
 /// [`crate::sym`] for exactly what.
@@ -160,10 +169,7 @@ impl Graph {
 
     /// The symbol index of a symbol node.
     pub fn symbol_of(&self, id: Id) -> Option<u32> {
-        match self.node(id) {
-            Node::Sym(s) => Some(*s),
-            _ => None,
-        }
+        Dag::symbol_of(self, id)
     }
 
     fn intern(&mut self, node: Node) -> Id {
@@ -174,12 +180,6 @@ impl Graph {
         self.nodes.push(node.clone());
         self.index.insert(node, id);
         id
-    }
-
-    /// Interns a node as it is, without simplification (for passes such as
-    /// [`Graph::share_partial_sums`] whose results need not be canonical).
-    pub(crate) fn intern_raw(&mut self, node: Node) -> Id {
-        self.intern(node)
     }
 
     /// The symbol node named `name` (created on first use).
@@ -207,10 +207,7 @@ impl Graph {
 
     /// The value of a constant node.
     pub fn as_const(&self, id: Id) -> Option<f64> {
-        match self.node(id) {
-            Node::Const(b) => Some(f64::from_bits(*b)),
-            _ => None,
-        }
+        Dag::as_const(self, id)
     }
 
     /// True for the constant 0.
@@ -530,31 +527,12 @@ impl Graph {
     /// The nodes that `outputs` depend on (including themselves), in
     /// ascending (topological) order.
     pub fn cone(&self, outputs: &[Id]) -> Vec<Id> {
-        let mut seen = std::collections::HashSet::new();
-        let mut stack: Vec<Id> = outputs.to_vec();
-        let mut out = Vec::new();
-        while let Some(id) = stack.pop() {
-            if !seen.insert(id) {
-                continue;
-            }
-            out.push(id);
-            self.for_each_operand(id, |o| stack.push(o));
-        }
-        out.sort_unstable();
-        out
+        Dag::cone(self, outputs)
     }
 
     /// Calls `f` on each operand of a node.
-    pub fn for_each_operand(&self, id: Id, mut f: impl FnMut(Id)) {
-        match self.node(id) {
-            Node::Const(_) | Node::Sym(_) => {}
-            Node::Add(ops) | Node::Mul(ops) => ops.iter().for_each(|&o| f(o)),
-            Node::Pow(b, e) => {
-                f(*b);
-                f(*e);
-            }
-            Node::Func(_, a) => f(*a),
-        }
+    pub fn for_each_operand(&self, id: Id, f: impl FnMut(Id)) {
+        Dag::for_each_operand(self, id, f)
     }
 
     /// Replaces symbols by expressions in `outputs`, simplifying as it
@@ -648,5 +626,23 @@ impl Graph {
         } else {
             s.push_str(&text);
         }
+    }
+}
+
+impl Dag for Graph {
+    fn node(&self, id: Id) -> &Node {
+        Graph::node(self, id)
+    }
+
+    fn len(&self) -> usize {
+        Graph::len(self)
+    }
+
+    fn symbol_name(&self, s: u32) -> &str {
+        Graph::symbol_name(self, s)
+    }
+
+    fn symbol_count(&self) -> usize {
+        Graph::symbol_count(self)
     }
 }

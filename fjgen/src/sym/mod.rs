@@ -45,17 +45,18 @@
 //! `f64` or any num-dual number, so derivatives can be checked against
 //! automatic differentiation of the same graph.
 
+mod dag;
 mod diff;
 mod eval;
 mod expand;
 mod graph;
-mod share;
 mod stats;
 
+pub use dag::Dag;
 pub use eval::Tape;
 pub use expand::MAX_EXPANDED_TERMS;
 pub use graph::{Func, Graph, Id, Node};
-pub use stats::OpCounts;
+pub use stats::{OpCounts, op_counts};
 
 #[cfg(test)]
 mod tests;

@@ -1,18 +1,29 @@
-//! Sharing of partial sums and products before emission.
+//! The emission passes: rewrites of one function's cone, on the emission
+//! stage's own [`EmitDag`], that lower the operation count of the emitted
+//! straight-line code without changing its values beyond rounding (they
+//! only re-associate and factor):
 //!
-//! The simplifying constructors flatten sums and products whole, which makes
-//! equal expressions one node but hides sharing: with `r̂1 = p1 + l1 e1` and
-//! `v1 = q̇1d − λ1 e1`, the sum `q̂̇1 = r̂1 + v1` is stored as the four-operand
-//! `p1 + l1 e1 + q̇1d − λ1 e1`, and straight-line code would add four terms
-//! where one addition of two existing values does. [`Graph::share_partial_sums`]
-//! rewrites a cone so that every sum (product) whose operands include all
-//! operands of another sum (product) of the cone reuses that one. The result
-//! has the same values (it only re-associates) and is meant for emission:
-//! its nodes need not be canonical (a sum may have a sum as an operand).
+//! - [`EmitDag::factor_constant_coefficients`]: `c·a − c·b + d` → `c·(a − b) + d`;
+//! - [`EmitDag::share_partial_sums`]: the graph's constructors flatten sums
+//!   and products whole, which makes equal expressions one node but hides
+//!   sharing: with `r̂1 = p1 + l1 e1` and `v1 = q̇1d − λ1 e1`, the sum
+//!   `q̂̇1 = r̂1 + v1` is stored as the four-operand `p1 + l1 e1 + q̇1d − λ1 e1`,
+//!   and straight-line code would add four terms where one addition of two
+//!   existing values does; this pass makes every sum (product) whose
+//!   operands include all operands of another sum (product) of the cone
+//!   reuse that one;
+//! - [`EmitDag::factor_common_factors`]: `x·a + x·b + d` → `x·(a + b) + d`;
+//! - [`EmitDag::extract_common_pairs`]: operand pairs that several sums (or
+//!   products) share computed once.
+//!
+//! [`run`] chains them as the generator does. Each pass returns a
+//! [`Rewrite`]: the new outputs and the image of every node, so that the
+//! law's named quantities can be followed into the emitted code.
 
 use std::collections::HashMap;
 
-use super::graph::{Graph, Id, Node};
+use super::dag::{EmitDag, Rewrite};
+use crate::sym::{Dag, Id, Node};
 
 /// How many candidate sums per operand are looked at (bounds the pass on
 /// very large cones; more only finds more sharing).
@@ -84,7 +95,7 @@ impl Known {
     }
 }
 
-impl Graph {
+impl EmitDag {
     /// A power or function node with its operands replaced through `new`
     /// (the node itself when nothing changed).
     fn remap_unary(&mut self, id: Id, new: &HashMap<Id, Id>) -> Id {
@@ -96,7 +107,7 @@ impl Graph {
         if &node == self.node(id) {
             id
         } else {
-            self.intern_raw(node)
+            self.intern(node)
         }
     }
 
@@ -104,7 +115,7 @@ impl Graph {
     /// partial sums and products the cone already computes (see the module
     /// documentation). Returns the new outputs. Values are unchanged up to
     /// rounding; the operation count never grows.
-    pub fn share_partial_sums(&mut self, outputs: &[Id]) -> Vec<Id> {
+    pub fn share_partial_sums(&mut self, outputs: &[Id]) -> Rewrite {
         let cone = self.cone(outputs);
         let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
         let (mut sums, mut products) = (Known::default(), Known::default());
@@ -133,9 +144,9 @@ impl Graph {
                     let nid = if final_ops.len() == 1 {
                         final_ops[0]
                     } else if is_add {
-                        self.intern_raw(Node::Add(final_ops.into_boxed_slice()))
+                        self.intern(Node::Add(final_ops.into_boxed_slice()))
                     } else {
-                        self.intern_raw(Node::Mul(final_ops.into_boxed_slice()))
+                        self.intern(Node::Mul(final_ops.into_boxed_slice()))
                     };
                     if mapped.len() >= 2 {
                         // Without its constant, a product is only reusable
@@ -152,7 +163,10 @@ impl Graph {
             };
             new.insert(id, r);
         }
-        outputs.iter().map(|o| new[o]).collect()
+        Rewrite {
+            outputs: outputs.iter().map(|o| new[o]).collect(),
+            image: new,
+        }
     }
 }
 
@@ -165,13 +179,13 @@ struct Entry {
     ops: Vec<u32>,
 }
 
-impl Graph {
+impl EmitDag {
     /// Extracts operand pairs that several sums (or several products) of the
     /// cone have in common into one shared node each, most frequent first
     /// (greedy common-pair elimination), and returns the new outputs. Each
     /// extraction of a pair used by k nodes saves k − 1 operations; values
     /// only re-associate. Run after [`Graph::share_partial_sums`].
-    pub fn extract_common_pairs(&mut self, outputs: &[Id]) -> Vec<Id> {
+    pub fn extract_common_pairs(&mut self, outputs: &[Id]) -> Rewrite {
         use std::collections::{BTreeMap, BinaryHeap};
         let cone = self.cone(outputs);
         let pos: HashMap<Id, u32> = cone
@@ -283,7 +297,7 @@ impl Graph {
         }
         // Rebuild in cone order; pairs are built on first use.
         let mut built: Vec<Option<Id>> = vec![None; cone.len() + pairs.len()];
-        fn virt(g: &mut Graph, v: u32, base: u32, pairs: &[Key], built: &mut [Option<Id>]) -> Id {
+        fn virt(g: &mut EmitDag, v: u32, base: u32, pairs: &[Key], built: &mut [Option<Id>]) -> Id {
             if let Some(id) = built[v as usize] {
                 return id;
             }
@@ -293,7 +307,7 @@ impl Graph {
                 virt(g, b, base, pairs, built),
             );
             let ops = vec![na, nb].into_boxed_slice();
-            let id = g.intern_raw(if is_add {
+            let id = g.intern(if is_add {
                 Node::Add(ops)
             } else {
                 Node::Mul(ops)
@@ -316,9 +330,9 @@ impl Graph {
                     if new_ops.len() == 1 {
                         new_ops[0]
                     } else if entry.is_add {
-                        self.intern_raw(Node::Add(new_ops.into_boxed_slice()))
+                        self.intern(Node::Add(new_ops.into_boxed_slice()))
                     } else {
-                        self.intern_raw(Node::Mul(new_ops.into_boxed_slice()))
+                        self.intern(Node::Mul(new_ops.into_boxed_slice()))
                     }
                 }
                 (None, Node::Pow(b, e)) => {
@@ -329,7 +343,7 @@ impl Graph {
                     if (nb, ne) == (b, e) {
                         id
                     } else {
-                        self.intern_raw(Node::Pow(nb, ne))
+                        self.intern(Node::Pow(nb, ne))
                     }
                 }
                 (None, Node::Func(f, a)) => {
@@ -337,26 +351,34 @@ impl Graph {
                     if na == a {
                         id
                     } else {
-                        self.intern_raw(Node::Func(f, na))
+                        self.intern(Node::Func(f, na))
                     }
                 }
                 (None, _) => id,
             };
             built[i] = Some(r);
         }
-        outputs
+        let image = cone
             .iter()
-            .map(|o| built[pos[o] as usize].unwrap_or(*o))
-            .collect()
+            .enumerate()
+            .map(|(i, &id)| (id, built[i].unwrap_or(id)))
+            .collect();
+        Rewrite {
+            outputs: outputs
+                .iter()
+                .map(|o| built[pos[o] as usize].unwrap_or(*o))
+                .collect(),
+            image,
+        }
     }
 }
 
-impl Graph {
+impl EmitDag {
     /// Factors constant coefficients out of sums: `c·a − c·b + c·d + e`
     /// becomes `c·(a − b + d) + e` when at least two terms share `|c|`,
     /// saving one multiplication per extra term. Values only re-associate.
     /// Run before [`Graph::share_partial_sums`].
-    pub fn factor_constant_coefficients(&mut self, outputs: &[Id]) -> Vec<Id> {
+    pub fn factor_constant_coefficients(&mut self, outputs: &[Id]) -> Rewrite {
         use std::collections::BTreeMap;
         let cone = self.cone(outputs);
         // A term used elsewhere too stays as it is: factoring it would
@@ -398,7 +420,7 @@ impl Graph {
                             let k = self.num(if *neg { -c } else { c });
                             let mut f = vec![k];
                             f.extend(rest);
-                            others.push(self.intern_raw(Node::Mul(f.into_boxed_slice())));
+                            others.push(self.intern(Node::Mul(f.into_boxed_slice())));
                             continue;
                         }
                         changed = true;
@@ -409,46 +431,49 @@ impl Graph {
                                 let base = if rest.len() == 1 {
                                     rest[0]
                                 } else {
-                                    self.intern_raw(Node::Mul(rest.into_boxed_slice()))
+                                    self.intern(Node::Mul(rest.into_boxed_slice()))
                                 };
                                 if neg {
-                                    self.intern_raw(Node::Mul(vec![m1, base].into_boxed_slice()))
+                                    self.intern(Node::Mul(vec![m1, base].into_boxed_slice()))
                                 } else {
                                     base
                                 }
                             })
                             .collect();
-                        let sum = self.intern_raw(Node::Add(inner.into_boxed_slice()));
+                        let sum = self.intern(Node::Add(inner.into_boxed_slice()));
                         let k = self.num(c);
-                        others.push(self.intern_raw(Node::Mul(vec![k, sum].into_boxed_slice())));
+                        others.push(self.intern(Node::Mul(vec![k, sum].into_boxed_slice())));
                     }
                     if !changed && mapped == ops.to_vec() {
                         id
                     } else if !changed {
-                        self.intern_raw(Node::Add(mapped.into_boxed_slice()))
+                        self.intern(Node::Add(mapped.into_boxed_slice()))
                     } else if others.len() == 1 {
                         others[0]
                     } else {
                         others.sort_unstable();
-                        self.intern_raw(Node::Add(others.into_boxed_slice()))
+                        self.intern(Node::Add(others.into_boxed_slice()))
                     }
                 }
                 Node::Mul(_) | Node::Pow(..) | Node::Func(..) => self.remap_operands(id, &new),
             };
             new.insert(id, r);
         }
-        outputs.iter().map(|o| new[o]).collect()
+        Rewrite {
+            outputs: outputs.iter().map(|o| new[o]).collect(),
+            image: new,
+        }
     }
 }
 
-impl Graph {
+impl EmitDag {
     /// Factors shared factors out of sums: `x·a + x·b·c + d` becomes
     /// `x·(a + b·c) + d`, saving one multiplication per extra term (the
     /// distributive law, greedily: the factor shared by most terms first,
     /// then again among the terms left). Only terms used by this sum alone
     /// are touched, so no product is computed twice. Values only
     /// re-associate. Run after [`Graph::factor_constant_coefficients`].
-    pub fn factor_common_factors(&mut self, outputs: &[Id]) -> Vec<Id> {
+    pub fn factor_common_factors(&mut self, outputs: &[Id]) -> Rewrite {
         use std::collections::BTreeMap;
         let cone = self.cone(outputs);
         // A term used elsewhere too stays as it is: factoring it would
@@ -501,7 +526,7 @@ impl Graph {
                         // Negated terms are free inside a sum (subtractions);
                         // keep it so: if most of the group is negated, factor
                         // the sign out too.
-                        let negated = |g: &Graph, f: &[Id]| {
+                        let negated = |g: &EmitDag, f: &[Id]| {
                             f.first()
                                 .and_then(|&c| g.as_const(c))
                                 .is_some_and(|c| c < 0.0)
@@ -525,32 +550,32 @@ impl Graph {
                                 match f.len() {
                                     0 => self.num(1.0),
                                     1 => f[0],
-                                    _ => self.intern_raw(Node::Mul(f.into_boxed_slice())),
+                                    _ => self.intern(Node::Mul(f.into_boxed_slice())),
                                 }
                             })
                             .collect();
-                        let inner = self.intern_raw(Node::Add(rests.into_boxed_slice()));
+                        let inner = self.intern(Node::Add(rests.into_boxed_slice()));
                         let mut factors = vec![best, inner];
                         if flip {
                             factors.insert(0, self.num(-1.0));
                         }
-                        others.push(self.intern_raw(Node::Mul(factors.into_boxed_slice())));
+                        others.push(self.intern(Node::Mul(factors.into_boxed_slice())));
                     }
                     if !changed {
                         if mapped == ops.to_vec() {
                             id
                         } else {
-                            self.intern_raw(Node::Add(mapped.into_boxed_slice()))
+                            self.intern(Node::Add(mapped.into_boxed_slice()))
                         }
                     } else {
                         for f in cands {
-                            others.push(self.intern_raw(Node::Mul(f.into_boxed_slice())));
+                            others.push(self.intern(Node::Mul(f.into_boxed_slice())));
                         }
                         if others.len() == 1 {
                             others[0]
                         } else {
                             others.sort_unstable();
-                            self.intern_raw(Node::Add(others.into_boxed_slice()))
+                            self.intern(Node::Add(others.into_boxed_slice()))
                         }
                     }
                 }
@@ -558,11 +583,14 @@ impl Graph {
             };
             new.insert(id, r);
         }
-        outputs.iter().map(|o| new[o]).collect()
+        Rewrite {
+            outputs: outputs.iter().map(|o| new[o]).collect(),
+            image: new,
+        }
     }
 }
 
-impl Graph {
+impl EmitDag {
     /// How often each node is used within `cone` (an output counts twice, so
     /// it is never taken for a single-use term).
     fn use_counts(&self, outputs: &[Id], cone: &[Id]) -> HashMap<Id, usize> {
@@ -585,10 +613,28 @@ impl Graph {
                 if mapped == ops.to_vec() {
                     id
                 } else {
-                    self.intern_raw(Node::Mul(mapped.into_boxed_slice()))
+                    self.intern(Node::Mul(mapped.into_boxed_slice()))
                 }
             }
             _ => self.remap_unary(id, new),
         }
+    }
+}
+
+/// The passes as emission runs them on each function: constant coefficients
+/// factored, partial sums shared, then common pairs extracted — with shared
+/// factors factored out first where that lowers the function's operation
+/// count (greedy factoring can cost common pairs).
+pub fn run(dag: &mut EmitDag, outputs: &[Id]) -> Rewrite {
+    let factored = dag.factor_constant_coefficients(outputs);
+    let shared = dag.share_partial_sums(&factored.outputs);
+    let plain = dag.extract_common_pairs(&shared.outputs);
+    let with_factors = dag.factor_common_factors(&shared.outputs);
+    let with_pairs = dag.extract_common_pairs(&with_factors.outputs);
+    let before = factored.then(shared);
+    if dag.op_counts(&with_pairs.outputs).total() < dag.op_counts(&plain.outputs).total() {
+        before.then(with_factors).then(with_pairs)
+    } else {
+        before.then(plain)
     }
 }

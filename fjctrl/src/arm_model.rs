@@ -1,0 +1,161 @@
+//! What a generated model module provides: the [`ArmModel`] trait, and
+//! [`impl_arm_model!`](crate::impl_arm_model), the macro every generated
+//! module invokes to implement it for its `Model` by forwarding to the
+//! module's own functions and constants.
+
+use crate::Real;
+use crate::controller::{ControlOutput, Gains, LawInputs, Scenario};
+
+/// What a generated model module provides (implemented by the `Model`
+/// type of every `fjctrl::models::<name>`).
+pub trait ArmModel<const N: usize> {
+    /// The model's name.
+    const NAME: &'static str;
+    /// The model file's default gains.
+    const DEFAULT_GAINS: Gains<f64>;
+    /// K, the joint stiffness diagonal.
+    const STIFFNESS: [f64; N];
+    /// J, the actuator inertia diagonal.
+    const ACTUATOR_INERTIA: [f64; N];
+    /// B, the actuator damping diagonal.
+    const ACTUATOR_DAMPING: [f64; N];
+    /// Joint position limits (lower, upper), if the model gives them.
+    const LIMITS: Option<[(f64, f64); N]>;
+    /// Actuator torque limits (|u_i| ≤ limit_i), if the model file's
+    /// `[limits] torque` gives them; the default of [`crate::Controller::torque_limits`].
+    const TORQUE_LIMITS: Option<[f64; N]>;
+    /// The model file's default scenario.
+    const SCENARIO: Scenario<N>;
+    /// Whether [`ArmModel::alpha1_partials`] and [`ArmModel::alpha2_partials`]
+    /// return the emitted Jacobians (the model file's `[options]
+    /// explicit_partials`; by default on when they are small).
+    const EXPLICIT_PARTIALS: bool;
+    /// u, ṗ1, ṗ2 by the fast path (directional derivatives).
+    fn control(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> ControlOutput<f64, N>;
+    /// D(q1), the link inertia matrix (eq 1).
+    fn inertia<T: Real>(q1: &[T; N]) -> [[T; N]; N];
+    /// C(q1, q̇1), Christoffel form (eq 1, Property P3).
+    fn coriolis<T: Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N];
+    /// g(q1), the gravity torques (eq 1).
+    fn gravity<T: Real>(q1: &[T; N]) -> [T; N];
+    /// α1 (eq 9).
+    fn alpha1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    /// ρ1 (after eq 19).
+    fn rho1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    /// α2 (eq 21).
+    fn alpha2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    /// v (after eq 29).
+    fn v<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    /// ρ2 (after eq 27).
+    fn rho2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    /// The explicit Jacobians of α1 with respect to the arguments in
+    /// [`ALPHA1_PARTIAL_ARGS`] order, if the model emits them.
+    fn alpha1_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 5]>;
+    /// The explicit Jacobians of α2 with respect to the arguments in
+    /// [`ALPHA2_PARTIAL_ARGS`] order, if the model emits them.
+    fn alpha2_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 7]>;
+}
+
+/// The arguments of [`ArmModel::alpha1_partials`], in order
+/// (`dalpha1_dq1`, `dalpha1_dq1d`, …).
+pub const ALPHA1_PARTIAL_ARGS: [&str; 5] = ["q1", "q1d", "q1d_dot", "q1d_ddot", "p1"];
+
+/// The arguments of [`ArmModel::alpha2_partials`], in order
+/// (`dalpha2_dq1`, `dalpha2_dx1`, …).
+pub const ALPHA2_PARTIAL_ARGS: [&str; 7] =
+    ["q1", "x1", "q1d", "q1d_dot", "q1d_ddot", "q1d_d3", "p1"];
+
+/// Implements [`ArmModel`] for the `Model` of a generated module by
+/// forwarding to the module's functions (`control`, `inertia`, …, and the
+/// explicit partials listed, in [`ALPHA1_PARTIAL_ARGS`] and
+/// [`ALPHA2_PARTIAL_ARGS`] order) and constants (`NAME`, `DEFAULT_GAINS`, …).
+/// Invoked by every generated module, where those items are in scope:
+///
+/// ```ignore
+/// crate::impl_arm_model! {
+///     alpha1_partials: [dalpha1_dq1, dalpha1_dq1d, dalpha1_dq1d_dot, dalpha1_dq1d_ddot, dalpha1_dp1],
+///     alpha2_partials: [dalpha2_dq1, dalpha2_dx1, dalpha2_dq1d, dalpha2_dq1d_dot, dalpha2_dq1d_ddot, dalpha2_dq1d_d3, dalpha2_dp1],
+/// }
+/// ```
+///
+/// or with empty lists for a module without explicit partials.
+#[macro_export]
+macro_rules! impl_arm_model {
+    (alpha1_partials: [$($a1:ident),*], alpha2_partials: [$($a2:ident),*] $(,)?) => {
+        /// This arm, for generic code ([`crate::Controller`]).
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+        pub struct Model;
+
+        impl $crate::ArmModel<N> for Model {
+            const NAME: &'static str = NAME;
+            const DEFAULT_GAINS: $crate::Gains<f64> = DEFAULT_GAINS;
+            const STIFFNESS: [f64; N] = STIFFNESS;
+            const ACTUATOR_INERTIA: [f64; N] = ACTUATOR_INERTIA;
+            const ACTUATOR_DAMPING: [f64; N] = ACTUATOR_DAMPING;
+            const LIMITS: Option<[(f64, f64); N]> = LIMITS;
+            const TORQUE_LIMITS: Option<[f64; N]> = TORQUE_LIMITS;
+            const SCENARIO: $crate::Scenario<N> = SCENARIO;
+            const EXPLICIT_PARTIALS: bool = EXPLICIT_PARTIALS;
+            #[inline]
+            fn control(
+                x: &$crate::LawInputs<f64, N>,
+                gains: &$crate::Gains<f64>,
+            ) -> $crate::ControlOutput<f64, N> {
+                control(x, gains)
+            }
+            #[inline]
+            fn inertia<T: $crate::Real>(q1: &[T; N]) -> [[T; N]; N] {
+                inertia(q1)
+            }
+            #[inline]
+            fn coriolis<T: $crate::Real>(q1: &[T; N], dq1: &[T; N]) -> [[T; N]; N] {
+                coriolis(q1, dq1)
+            }
+            #[inline]
+            fn gravity<T: $crate::Real>(q1: &[T; N]) -> [T; N] {
+                gravity(q1)
+            }
+            #[inline]
+            fn alpha1<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+                alpha1(x, gains)
+            }
+            #[inline]
+            fn rho1<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+                rho1(x, gains)
+            }
+            #[inline]
+            fn alpha2<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+                alpha2(x, gains)
+            }
+            #[inline]
+            fn v<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+                v(x, gains)
+            }
+            #[inline]
+            fn rho2<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+                rho2(x, gains)
+            }
+            #[inline]
+            fn alpha1_partials(
+                x: &$crate::LawInputs<f64, N>,
+                gains: &$crate::Gains<f64>,
+            ) -> Option<[[[f64; N]; N]; 5]> {
+                $crate::impl_arm_model!(@partials x, gains, [$($a1),*])
+            }
+            #[inline]
+            fn alpha2_partials(
+                x: &$crate::LawInputs<f64, N>,
+                gains: &$crate::Gains<f64>,
+            ) -> Option<[[[f64; N]; N]; 7]> {
+                $crate::impl_arm_model!(@partials x, gains, [$($a2),*])
+            }
+        }
+    };
+    (@partials $x:ident, $g:ident, []) => {{
+        let _ = ($x, $g);
+        None
+    }};
+    (@partials $x:ident, $g:ident, [$($f:ident),+]) => {
+        Some([$($f($x, $g)),+])
+    };
+}
