@@ -67,7 +67,7 @@
     <parent link="panda_link4"/>
     <child link="panda_link5"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.8973" upper="2.8973" effort="87" velocity="2.175"/>
+    <limit lower="-2.8973" upper="2.8973" effort="12" velocity="2.175"/>
   </joint>
   <link name="panda_link5">
     <inertial>
@@ -81,7 +81,7 @@
     <parent link="panda_link5"/>
     <child link="panda_link6"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.0175" upper="3.7525" effort="87" velocity="2.175"/>
+    <limit lower="-0.0175" upper="3.7525" effort="12" velocity="2.175"/>
   </joint>
   <link name="panda_link6">
     <inertial>
@@ -95,7 +95,7 @@
     <parent link="panda_link6"/>
     <child link="panda_link7"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.8973" upper="2.8973" effort="87" velocity="2.175"/>
+    <limit lower="-2.8973" upper="2.8973" effort="12" velocity="2.175"/>
   </joint>
   <link name="panda_link7">
     <inertial>
