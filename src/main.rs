@@ -260,6 +260,10 @@ fn run(cli: Cli) -> Result<(), String> {
                         "derived by Christoffel symbols",
                 }
             );
+            // What fj did with a URDF: bodies merged with joints locked, limits taken.
+            for line in p.model.urdf_report() {
+                outln!("{line}");
+            }
             let mut g = fj::certify::model_gains(&p);
             for spec in &gains {
                 parse_gain(&mut g, spec)?;
@@ -314,6 +318,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 ),
             };
             outln!("arm: {source}");
+            for line in p.model.urdf_report() {
+                outln!("  {line}");
+            }
             outln!(
                 "law: alpha1's D a + C v1 + g {}",
                 match p.model.options.formulation {

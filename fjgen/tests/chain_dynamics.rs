@@ -219,3 +219,220 @@ reference = [{ kind = "constant", value = 0 }, { kind = "constant", value = 0 },
         assert!(rel_err(&x.1, &y.1) < 1e-13, "g differs at {q:?}");
     }
 }
+
+// ------------------------------------------------ the Panda with its hand
+
+/// The Panda's last body (link 7 with the flange, the hand and both
+/// fingers opened by `open` m each, or without them for `None`), built here by summing
+/// spatial inertias at link 7's origin with transforms composed from the
+/// URDF's numbers by hand: shares no code with fj's merging of locked
+/// joints or `Inertial::merged`.
+fn hand_body(
+    link7: &fjgen::model::chain::Inertial,
+    open: Option<f64>,
+) -> fjgen::model::chain::Inertial {
+    use nalgebra::{Isometry3, Matrix3, Matrix6, Translation3, UnitQuaternion, Vector3};
+    let skew =
+        |v: &Vector3<f64>| Matrix3::new(0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0);
+    // Spatial inertia at the origin of the frame `at` is placed in, for a
+    // body of mass m, centre c and tensor ic (about c) in frame `at`.
+    let spatial = |at: &Isometry3<f64>, m: f64, c: Vector3<f64>, ic: Matrix3<f64>| {
+        let r = at.rotation.to_rotation_matrix().into_inner();
+        let c0 = at * nalgebra::Point3::from(c);
+        let c0 = c0.coords;
+        let mut s = Matrix6::zeros();
+        let cx = skew(&c0);
+        s.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(r * ic * r.transpose() + cx * cx.transpose() * m));
+        s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(cx * m));
+        s.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(cx.transpose() * m));
+        s.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(Matrix3::identity() * m));
+        s
+    };
+    let id = Isometry3::identity();
+    let mut total = spatial(&id, link7.mass, link7.com, link7.inertia);
+    let link8 = Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, 0.107),
+        UnitQuaternion::identity(),
+    );
+    let hand = link8
+        * Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -std::f64::consts::FRAC_PI_4),
+        );
+    total += spatial(
+        &hand,
+        0.73,
+        Vector3::new(-0.01, 0.0, 0.03),
+        Matrix3::from_diagonal(&Vector3::new(0.001, 0.0025, 0.0017)),
+    );
+    let finger_i = Matrix3::from_diagonal(&Vector3::new(
+        2.3749999999999997e-06,
+        2.3749999999999997e-06,
+        7.5e-07,
+    ));
+    for side in open.map_or(&[][..], |_| &[1.0, -1.0][..]) {
+        let open = open.unwrap_or(0.0);
+        let f = hand
+            * Isometry3::from_parts(
+                Translation3::new(0.0, side * open, 0.0584),
+                UnitQuaternion::identity(),
+            );
+        total += spatial(&f, 0.015, Vector3::zeros(), finger_i);
+    }
+    let m = total[(3, 3)];
+    let h = Vector3::new(total[(2, 4)], total[(0, 5)], total[(1, 3)]);
+    let c = h / m;
+    let cx = skew(&c);
+    let io = total.fixed_view::<3, 3>(0, 0).into_owned();
+    fjgen::model::chain::Inertial {
+        mass: m,
+        com: c,
+        inertia: io - cx * cx.transpose() * m,
+    }
+}
+
+/// The hand model with the fingers locked at `open` m (0: the file as is).
+fn panda_hand(open: f64) -> Lowered {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/urdf/panda_hand.toml");
+    let text = std::fs::read_to_string(&path).expect("panda_hand.toml");
+    let text = if open == 0.0 {
+        text
+    } else {
+        text.replacen(
+            "gravity = [0.0, 0.0, -9.81]",
+            &format!("gravity = [0.0, 0.0, -9.81]\nlocked = {{ panda_finger_joint1 = {open} }}"),
+            1,
+        )
+    };
+    let model =
+        model::parse_str(&path.display().to_string(), &text).unwrap_or_else(|e| panic!("{e}"));
+    let mut graph = Graph::new();
+    let arm = lower_model(&mut graph, &model).unwrap_or_else(|e| panic!("{e}"));
+    Lowered { model, graph, arm }
+}
+
+#[test]
+fn panda_hand_matches_crba_and_rnea() {
+    check_against_numeric("tests/urdf/panda_hand.toml");
+}
+
+/// The check: the Panda with its two prismatic fingers (the second
+/// mimicking the first) gives the D and g of the arm with the fingers
+/// fixed at the lock value, here built independently ([`hand_body`]) and
+/// fed to the numerical CRBA and RNEA; closed and opened.
+#[test]
+fn locked_fingers_give_the_locked_finger_arm() {
+    let bare = lowered("tests/urdf/panda_urdf.toml");
+    let bare_chain = bare.model.chain.clone().expect("chain");
+    let mut d_by_open = Vec::new();
+    for open in [0.0, 0.04] {
+        let l = panda_hand(open);
+        let locked = &l
+            .model
+            .chain
+            .as_ref()
+            .expect("chain")
+            .urdf
+            .as_ref()
+            .expect("urdf")
+            .locked;
+        assert_eq!(locked.len(), 2);
+        assert!(
+            locked.iter().all(|j| j.value == open && j.into == 6),
+            "{locked:?}"
+        );
+        let mut reference = bare_chain.clone();
+        reference.joints[6].body = hand_body(&bare_chain.joints[6].body, Some(open));
+        let (mut wd, mut wg) = (0.0_f64, 0.0_f64);
+        let mut ds = Vec::new();
+        for (q, dq) in points(&l, 0x4A4D) {
+            let (d, g, _) = symbolic(&l, &q, &dq);
+            let d_num = numeric::crba(&reference, &q);
+            let g_num = numeric::gravity(&reference, &q);
+            wd = wd.max(rel_err(&d, d_num.transpose().as_slice()));
+            wg = wg.max(rel_err(&g, g_num.as_slice()));
+            ds.push(d);
+        }
+        eprintln!(
+            "fingers locked at {open} m: D vs the fixed-finger arm's CRBA {wd:.1e}, g vs RNEA {wg:.1e}"
+        );
+        assert!(wd <= 1e-12, "open {open}: D differs by {wd:e}");
+        assert!(wg <= 1e-12, "open {open}: g differs by {wg:e}");
+        d_by_open.push(ds);
+    }
+    // The lock value matters, and so do the fingers: neither check above
+    // could pass with the fingers left closed or dropped (as fj did before
+    // it locked movable joints off the chain).
+    let mut dropped_chain = bare_chain.clone();
+    dropped_chain.joints[6].body = hand_body(&bare_chain.joints[6].body, None);
+    let (mut opened, mut dropped) = (0.0_f64, 0.0_f64);
+    for (k, (q, _)) in points(&bare, 0x4A4D).into_iter().enumerate() {
+        let d = numeric::crba(&dropped_chain, &q);
+        opened = opened.max(rel_err(&d_by_open[1][k], &d_by_open[0][k]));
+        dropped = dropped.max(rel_err(d.transpose().as_slice(), &d_by_open[0][k]));
+    }
+    eprintln!(
+        "D with the fingers dropped vs locked: {dropped:.2e} relative; fingers open vs closed: {opened:.2e}"
+    );
+    assert!(
+        opened > 1e-6,
+        "opening the fingers changed D by only {opened:e}"
+    );
+    assert!(
+        dropped > 1e-4,
+        "dropping the fingers changed D by only {dropped:e}"
+    );
+}
+
+/// The same arm with the finger joints written as fixed joints at the lock
+/// value gives the same bodies (fj's fixed-joint merge, the path the five
+/// public URDFs were checked on against Pinocchio).
+#[test]
+fn locked_fingers_equal_fixed_fingers() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fixed_fingers");
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/urdf");
+    let urdf = std::fs::read_to_string(src.join("panda_hand.urdf")).expect("urdf");
+    let model_text = std::fs::read_to_string(src.join("panda_hand.toml")).expect("toml");
+    let open = 0.025;
+    let fixed = urdf
+        .replace("type=\"prismatic\"", "type=\"fixed\"")
+        .replace("<mimic joint=\"panda_finger_joint1\"/>", "")
+        .replacen(
+            "<origin xyz=\"0 0 0.0584\"",
+            &format!("<origin xyz=\"0 {open} 0.0584\""),
+            1,
+        )
+        .replacen(
+            "<origin xyz=\"0 0 0.0584\"",
+            &format!("<origin xyz=\"0 -{open} 0.0584\""),
+            1,
+        );
+    std::fs::write(dir.join("panda_hand.urdf"), fixed).expect("write urdf");
+    let file = dir.join("panda_hand.toml");
+    std::fs::write(&file, &model_text).expect("write toml");
+    let fixed = model::load(&file).unwrap_or_else(|e| panic!("{e}"));
+    let locked = panda_hand(open);
+    let (a, b) = (
+        fixed.chain.as_ref().expect("chain"),
+        locked.model.chain.as_ref().expect("chain"),
+    );
+    assert!(a.urdf.as_ref().expect("urdf").locked.is_empty());
+    for (x, y) in a.joints.iter().zip(&b.joints) {
+        assert!(
+            (x.body.mass - y.body.mass).abs() <= 1e-15 * x.body.mass,
+            "{}",
+            x.name
+        );
+        assert!((x.body.com - y.body.com).norm() <= 1e-15, "{}", x.name);
+        assert!(
+            (x.body.inertia - y.body.inertia).norm() <= 1e-15,
+            "{}",
+            x.name
+        );
+    }
+    assert!((b.joints[6].body.mass - (0.735522 + 0.73 + 0.03)).abs() < 1e-12);
+}

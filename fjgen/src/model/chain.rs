@@ -47,6 +47,23 @@ impl Frame {
         }
     }
 
+    /// A pure rotation by `angle` about the unit vector `axis`.
+    /// The identity for a zero angle or a zero (or non-finite) axis.
+    pub fn rot_axis(axis: &Vector3<f64>, angle: f64) -> Self {
+        let norm = axis.norm();
+        if angle == 0.0 || !(norm.is_finite() && norm > 0.0) {
+            return Frame::identity();
+        }
+        Frame {
+            rotation: *Rotation3::from_axis_angle(
+                &nalgebra::Unit::new_unchecked(axis / norm),
+                angle,
+            )
+            .matrix(),
+            translation: Vector3::zeros(),
+        }
+    }
+
     /// A pure translation.
     pub fn translate(x: f64, y: f64, z: f64) -> Self {
         Frame {
@@ -107,6 +124,30 @@ impl Inertial {
         Inertial { mass, com, inertia }
     }
 
+    /// `self` and `other` as one body, both in the same frame; a massless
+    /// side adds only its inertia tensor (a URDF link without `<inertial>`
+    /// has mass 0, and [`Inertial::merged`] of two such would divide 0 by 0).
+    pub fn combined(&self, other: &Inertial) -> Inertial {
+        if self.mass + other.mass > 0.0 {
+            self.merged(other)
+        } else {
+            Inertial {
+                mass: 0.0,
+                com: Vector3::zeros(),
+                inertia: self.inertia + other.inertia,
+            }
+        }
+    }
+
+    /// No mass, no inertia.
+    pub fn zero() -> Inertial {
+        Inertial {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        }
+    }
+
     /// The same body seen from a frame `f` (body frame = `f` · this frame).
     pub fn transformed(&self, f: &Frame) -> Inertial {
         Inertial {
@@ -162,6 +203,108 @@ pub struct Chain {
     pub source: ChainSource,
     /// The `[dynamics.chain]` or `[dynamics.urdf]` table in the model file.
     pub span: FileSpan,
+    /// What the URDF said besides the bodies, for a chain read from one.
+    pub urdf: Option<UrdfDetails>,
+}
+
+/// The kind of a URDF joint fj can move (on the chain) or lock (off it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    Revolute,
+    Continuous,
+    Prismatic,
+}
+
+impl JointKind {
+    /// The URDF `type` attribute.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+        }
+    }
+
+    /// The unit of the joint's position.
+    pub fn unit(self) -> &'static str {
+        match self {
+            JointKind::Prismatic => "m",
+            _ => "rad",
+        }
+    }
+}
+
+/// One chain joint as the URDF gives it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfJoint {
+    pub name: String,
+    /// The link the joint moves.
+    pub child_link: String,
+    pub kind: JointKind,
+    /// `<limit lower upper>` when both are given and `lower < upper`.
+    pub position_limits: Option<(f64, f64)>,
+    /// `<limit effort>` when given and > 0 (N·m at the joint, i.e. on the
+    /// link side of the gearbox).
+    pub effort: Option<f64>,
+}
+
+/// Why a locked joint sits where it does.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LockSource {
+    /// At 0, the default.
+    Zero,
+    /// At the nearest end of its limits, because 0 is outside them.
+    NearestLimit,
+    /// At the value of `[dynamics.urdf] locked`.
+    ModelFile,
+    /// By `<mimic joint multiplier offset>`: `multiplier · master + offset`.
+    Mimic {
+        master: String,
+        multiplier: f64,
+        offset: f64,
+    },
+}
+
+/// A movable joint off the chain that fj locked, merging the bodies below
+/// it into the chain body it hangs from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LockedJoint {
+    pub name: String,
+    pub kind: JointKind,
+    /// The position it is locked at (rad, or m for a prismatic joint).
+    pub value: f64,
+    pub source: LockSource,
+    /// `<limit lower upper>`, if given (and `lower < upper`).
+    pub limits: Option<(f64, f64)>,
+    /// The link it hangs from and the link it moves.
+    pub parent_link: String,
+    pub child_link: String,
+    /// Index of the chain joint whose body took the merged bodies.
+    pub into: usize,
+    /// Mass of everything below the joint (its child link and what hangs
+    /// off that), kg.
+    pub mass: f64,
+}
+
+/// The URDF side of a chain read from a URDF.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfDetails {
+    /// `<robot name>`.
+    pub robot: String,
+    pub base: String,
+    pub tip: String,
+    /// One per chain joint, base to tip.
+    pub joints: Vec<UrdfJoint>,
+    /// Movable joints off the chain, in the URDF's order below each chain
+    /// body (depth first).
+    pub locked: Vec<LockedJoint>,
+    /// Joint position limits from the URDF, when every chain joint has
+    /// them (lower, upper).
+    pub position_limits: Option<(Vec<f64>, Vec<f64>)>,
+    /// Torque limits from the URDF's efforts, when every chain joint has one.
+    pub torque_limits: Option<Vec<f64>>,
+    /// Why limits were not taken, and similar remarks for `fj check`.
+    pub notes: Vec<String>,
 }
 
 /// One row of a DH table, with the link's inertial data in the link frame

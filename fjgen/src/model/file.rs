@@ -162,6 +162,36 @@ pub struct RawUrdf {
     pub tip: Option<Spanned<String>>,
     /// Gravitational acceleration in the base link's frame, 3 entries (m/s²).
     pub gravity: RawVector,
+    /// Positions at which movable joints off the chain are locked:
+    /// joint name → value (rad, or m for a prismatic joint).
+    #[serde(default)]
+    pub locked: Option<Spanned<RawNamedEntries>>,
+}
+
+/// A table of name → number or constant expression, in file order.
+#[derive(Debug, Default)]
+pub struct RawNamedEntries(pub Vec<(Spanned<String>, Spanned<RawEntry>)>);
+
+impl<'de> Deserialize<'de> for RawNamedEntries {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawNamedEntries;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a table of joint names and values, e.g. `{ finger_joint = 0.04 }`")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+                let mut out = Vec::new();
+                while let Some(key) = map.next_key::<Spanned<String>>()? {
+                    let value = map.next_value::<Spanned<RawEntry>>()?;
+                    out.push((key, value));
+                }
+                out.sort_by_key(|(k, _)| k.span().start);
+                Ok(RawNamedEntries(out))
+            }
+        }
+        d.deserialize_map(V)
+    }
 }
 
 /// `[gains]`: the paper's design constants.

@@ -12,11 +12,13 @@ use toml::Spanned;
 
 use super::MAX_JOINTS;
 use super::chain::{
-    Chain, ChainJoint, ChainSource, Convention, DhRow, Frame, Inertial, inertia_problem,
+    Chain, ChainJoint, ChainSource, Convention, DhRow, Frame, Inertial, JointKind, LockSource,
+    LockedJoint, UrdfDetails, UrdfJoint, inertia_problem,
 };
-use super::diag::{FileSpan, ModelError};
-use super::file::{RawChain, RawEntry, RawInertiaTensor, RawLink, RawUrdf, RawVector};
+use super::diag::{self, FileSpan, ModelError, ModelErrors};
+use super::file::{RawChain, RawEntry, RawInertiaTensor, RawLimits, RawLink, RawUrdf, RawVector};
 use super::validate::{Params, Scope, Validator};
+use super::{LimitSource, Limits, LimitsOrigin};
 
 impl Validator<'_> {
     /// A constant entry's value (numbers or expressions of parameters).
@@ -115,6 +117,7 @@ impl Validator<'_> {
             gravity: gravity?,
             source: ChainSource::Dh(convention?),
             span: raw.span(),
+            urdf: None,
         })
     }
 
@@ -202,7 +205,8 @@ impl Validator<'_> {
     }
 
     /// `[dynamics.urdf]`: reads the URDF file and extracts the chain from
-    /// `base` to `tip`.
+    /// `base` to `tip`, merging what hangs off it (fixed joints, and
+    /// movable joints locked at 0 or at `locked`'s values).
     pub(super) fn urdf(
         &mut self,
         raw: &Spanned<RawUrdf>,
@@ -211,19 +215,22 @@ impl Validator<'_> {
     ) -> Option<Chain> {
         let u = raw.get_ref();
         let gravity = self.chain_gravity(&u.gravity, params);
+        let mut locked = Vec::new();
+        for (key, value) in u.locked.as_ref().map_or(&[][..], |l| &l.get_ref().0[..]) {
+            if let Some(v) = self.constant(value, "locked", params) {
+                locked.push(LockRequest {
+                    name: key.get_ref().clone(),
+                    key: key.span(),
+                    value: v,
+                    value_span: value.span(),
+                });
+            }
+        }
         let written = u.file.get_ref().clone();
         let path = resolve(self.file, &written);
-        // Read as bytes (at most one past the size limit), so a huge file
-        // is refused and invalid UTF-8 is reported in the URDF.
-        let bytes = std::fs::File::open(&path).and_then(|f| {
-            use std::io::Read;
-            let mut bytes = Vec::new();
-            f.take(super::diag::MAX_FILE_LEN as u64 + 1)
-                .read_to_end(&mut bytes)
-                .map(|_| bytes)
-        });
-        let bytes = match bytes {
-            Ok(b) if b.len() > super::diag::MAX_FILE_LEN => {
+        let text = match read_urdf_text(&path) {
+            Ok(t) => t,
+            Err(UrdfReadError::TooLarge) => {
                 self.err(
                     u.file.span(),
                     format!(
@@ -235,8 +242,7 @@ impl Validator<'_> {
                 );
                 return None;
             }
-            Ok(b) => b,
-            Err(e) => {
+            Err(UrdfReadError::Io(e)) => {
                 self.err(
                     u.file.span(),
                     format!("cannot read the URDF file `{}`: {e}", path.display()),
@@ -246,11 +252,7 @@ impl Validator<'_> {
                 .push("the path is relative to the model file's folder".to_owned());
                 return None;
             }
-        };
-        let urdf_name = path.display().to_string();
-        let text = match super::diag::decode_utf8(&urdf_name, bytes, "URDF file") {
-            Ok(t) => t,
-            Err(e) => {
+            Err(UrdfReadError::Utf8(e)) => {
                 let (line, col) = line_col(self.source, raw.span().start);
                 let here = format!(
                     "read for the [dynamics.urdf] table at {}:{line}:{col}",
@@ -261,29 +263,30 @@ impl Validator<'_> {
                 return None;
             }
         };
-        let source: Arc<str> = Arc::from(text.as_str());
         let (line, col) = line_col(self.source, raw.span().start);
         let here = format!(
             "read for the [dynamics.urdf] table at {}:{line}:{col}",
             self.file
         );
-        let mut ux = UrdfErrors {
-            file: urdf_name,
-            source: source.clone(),
-            note: here,
-            errors: Vec::new(),
-            in_model: Vec::new(),
+        let mut ux = UrdfErrors::new(path.display().to_string(), &text, here);
+        let request = UrdfRequest {
+            base: u.base.as_ref().map(|b| (b.get_ref().clone(), b.span())),
+            tip: u.tip.as_ref().map(|t| (t.get_ref().clone(), t.span())),
+            locked,
         };
-        let result = read_chain(&mut ux, &text, u, n);
+        let result = read_chain(&mut ux, &text, &request, n);
         let model_span = raw.span();
-        for (span, message, label) in std::mem::take(&mut ux.in_model) {
-            self.err(span, message, label);
+        let failed = !ux.errors.is_empty() || !ux.in_model.is_empty();
+        for m in std::mem::take(&mut ux.in_model) {
+            let e = self.err(m.span, m.message, m.label);
+            e.help = m.help;
+            e.notes = m.notes;
         }
-        if !ux.errors.is_empty() || !ux.in_model.is_empty() {
+        if failed {
             self.errors.extend(ux.errors);
             return None;
         }
-        let (mut joints, _) = result?;
+        let (mut joints, details) = result?;
         for j in &mut joints {
             j.span = model_span.clone();
         }
@@ -292,7 +295,144 @@ impl Validator<'_> {
             gravity: gravity?,
             source: ChainSource::Urdf { path: written },
             span: model_span,
+            urdf: Some(details),
         })
+    }
+
+    /// The model's limits with the URDF's where the file gives none: the
+    /// file's `[limits] lower`/`upper` and `torque` override the URDF's
+    /// `<limit lower upper>` and `<limit effort>` key by key (a key the file
+    /// gives but got wrong, already reported, is not replaced).
+    pub(super) fn limits_with_urdf(
+        chain: Option<&Chain>,
+        raw: Option<&Spanned<RawLimits>>,
+        limits: Option<Limits>,
+        torque: Option<Vec<f64>>,
+    ) -> (Option<Limits>, Option<Vec<f64>>, LimitsOrigin) {
+        let raw = raw.map(Spanned::get_ref);
+        let file_position = raw.is_some_and(|l| l.lower.is_some() || l.upper.is_some());
+        let file_torque = raw.is_some_and(|l| l.torque.is_some());
+        let urdf = chain.and_then(|c| c.urdf.as_ref());
+        let mut origin = LimitsOrigin {
+            position: if file_position {
+                LimitSource::ModelFile
+            } else {
+                LimitSource::None
+            },
+            torque: if file_torque {
+                LimitSource::ModelFile
+            } else {
+                LimitSource::None
+            },
+        };
+        let mut limits = limits;
+        let mut torque = torque;
+        if let Some(u) = urdf {
+            if !file_position && let Some((lower, upper)) = &u.position_limits {
+                limits = Some(Limits {
+                    lower: lower.clone(),
+                    upper: upper.clone(),
+                });
+                origin.position = LimitSource::Urdf;
+            }
+            if !file_torque && let Some(t) = &u.torque_limits {
+                torque = Some(t.clone());
+                origin.torque = LimitSource::Urdf;
+            }
+        }
+        (limits, torque, origin)
+    }
+}
+
+/// Why a URDF file could not be read.
+enum UrdfReadError {
+    TooLarge,
+    Io(std::io::Error),
+    Utf8(ModelErrors),
+}
+
+/// The URDF's text: read as bytes (at most one past the size limit), so a
+/// huge file is refused and invalid UTF-8 is reported in the URDF.
+fn read_urdf_text(path: &Path) -> Result<String, UrdfReadError> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| {
+            f.take(super::diag::MAX_FILE_LEN as u64 + 1)
+                .read_to_end(&mut bytes)
+        })
+        .map_err(UrdfReadError::Io)?;
+    if bytes.len() > super::diag::MAX_FILE_LEN {
+        return Err(UrdfReadError::TooLarge);
+    }
+    super::diag::decode_utf8(&path.display().to_string(), bytes, "URDF file")
+        .map_err(UrdfReadError::Utf8)
+}
+
+/// A URDF's chain from `base` to `tip` without a model file (for `fj new`):
+/// the chain joints with their merged bodies and the URDF's details. The
+/// command line's `--base` and `--tip` are reported as a one-line "file"
+/// named `command line`.
+pub(super) fn inspect(
+    path: &Path,
+    base: Option<&str>,
+    tip: Option<&str>,
+) -> Result<(Vec<ChainJoint>, UrdfDetails), ModelErrors> {
+    let file = path.display().to_string();
+    let fail = |message: String| {
+        ModelErrors::from(ModelError::new(
+            file.clone(),
+            Arc::from(""),
+            0..0,
+            message,
+            "",
+        ))
+    };
+    let text = match read_urdf_text(path) {
+        Ok(t) => t,
+        Err(UrdfReadError::TooLarge) => {
+            return Err(fail(format!(
+                "the URDF file `{file}` is too large (more than {} bytes)",
+                super::diag::MAX_FILE_LEN
+            )));
+        }
+        Err(UrdfReadError::Io(e)) => {
+            return Err(fail(format!("cannot read the URDF file `{file}`: {e}")));
+        }
+        Err(UrdfReadError::Utf8(e)) => return Err(e),
+    };
+    // The command line as a one-line source, so that a bad --base or --tip
+    // is shown with a caret under it.
+    let mut line = format!("fj new --urdf {file}");
+    let mut arg = |flag: &str, value: Option<&str>| {
+        value.map(|v| {
+            line.push_str(&format!(" --{flag} "));
+            let start = line.len();
+            line.push_str(v);
+            (v.to_owned(), start..line.len())
+        })
+    };
+    let base = arg("base", base);
+    let tip = arg("tip", tip);
+    let mut ux = UrdfErrors::new(file.clone(), &text, "read for `fj new`".to_owned());
+    let request = UrdfRequest {
+        base,
+        tip,
+        locked: Vec::new(),
+    };
+    let result = read_chain(&mut ux, &text, &request, None);
+    let command: Arc<str> = Arc::from(line.as_str());
+    let mut errors = std::mem::take(&mut ux.errors);
+    for m in std::mem::take(&mut ux.in_model) {
+        let mut e = ModelError::new("command line", command.clone(), m.span, m.message, m.label);
+        e.help = m.help;
+        e.notes = m.notes;
+        errors.push(e);
+    }
+    match result {
+        Some(r) if errors.is_empty() => Ok(r),
+        _ if errors.is_empty() => Err(fail("cannot read the chain from the URDF".to_owned())),
+        _ => Err(ModelErrors::new(errors)),
     }
 }
 
@@ -308,23 +448,83 @@ pub(super) fn resolve(model_file: &str, written: &str) -> PathBuf {
     }
 }
 
+/// What is asked of a URDF: the chain's ends and the locked positions, each
+/// with where it was written (the model file, or `fj new`'s command line).
+struct UrdfRequest {
+    base: Option<(String, FileSpan)>,
+    tip: Option<(String, FileSpan)>,
+    locked: Vec<LockRequest>,
+}
+
+/// One entry of `[dynamics.urdf] locked`.
+struct LockRequest {
+    name: String,
+    key: FileSpan,
+    value: f64,
+    value_span: FileSpan,
+}
+
+/// An error about what the model file (or command line) wrote.
+struct InModel {
+    span: FileSpan,
+    message: String,
+    label: String,
+    help: Option<String>,
+    notes: Vec<String>,
+}
+
 /// Errors pointing into the URDF file.
 struct UrdfErrors {
     file: String,
     source: Arc<str>,
     note: String,
     errors: Vec<ModelError>,
-    /// Errors about what the model file wrote (span in the model file,
-    /// message, label).
-    in_model: Vec<(FileSpan, String, String)>,
+    /// Errors about what the model file wrote.
+    in_model: Vec<InModel>,
 }
 
 impl UrdfErrors {
-    fn push(&mut self, span: FileSpan, message: impl Into<String>, label: impl Into<String>) {
+    fn new(file: String, text: &str, note: String) -> Self {
+        UrdfErrors {
+            file,
+            source: Arc::from(text),
+            note,
+            errors: Vec::new(),
+            in_model: Vec::new(),
+        }
+    }
+
+    fn push(
+        &mut self,
+        span: FileSpan,
+        message: impl Into<String>,
+        label: impl Into<String>,
+    ) -> &mut ModelError {
         self.errors.push(
             ModelError::new(self.file.clone(), self.source.clone(), span, message, label)
                 .with_note(self.note.clone()),
         );
+        self.errors.last_mut().expect("just pushed")
+    }
+
+    fn model(
+        &mut self,
+        span: FileSpan,
+        message: impl Into<String>,
+        label: impl Into<String>,
+    ) -> &mut InModel {
+        self.in_model.push(InModel {
+            span,
+            message: message.into(),
+            label: label.into(),
+            help: None,
+            notes: Vec::new(),
+        });
+        self.in_model.last_mut().expect("just pushed")
+    }
+
+    fn failed(&self) -> bool {
+        !self.errors.is_empty() || !self.in_model.is_empty()
     }
 }
 
@@ -349,20 +549,38 @@ fn offset_of(text: &str, row: u32, col: u32) -> usize {
     text.len()
 }
 
-/// Where things are in the URDF text.
-struct Positions<'a> {
-    doc: &'a roxmltree::Document<'a>,
+/// Where things are in the URDF text: the top-level `<link>` and `<joint>`
+/// elements by name (the first of each name, as urdf-rs reads them).
+struct Positions<'a, 'input> {
+    links: HashMap<&'a str, roxmltree::Node<'a, 'input>>,
+    joints: HashMap<&'a str, roxmltree::Node<'a, 'input>>,
 }
 
-impl Positions<'_> {
-    fn element(&self, tag: &str, name: &str) -> Option<roxmltree::Node<'_, '_>> {
-        self.doc
-            .root_element()
-            .children()
-            .find(|c| c.has_tag_name(tag) && c.attribute("name") == Some(name))
+impl<'a, 'input> Positions<'a, 'input> {
+    fn new(doc: &'a roxmltree::Document<'input>) -> Self {
+        let mut links = HashMap::new();
+        let mut joints = HashMap::new();
+        for c in doc.root_element().children().filter(|c| c.is_element()) {
+            let Some(name) = c.attribute("name") else {
+                continue;
+            };
+            if c.has_tag_name("link") {
+                links.entry(name).or_insert(c);
+            } else if c.has_tag_name("joint") {
+                joints.entry(name).or_insert(c);
+            }
+        }
+        Positions { links, joints }
     }
 
-    /// The span of `<tag name=…>` (its start tag), or of `name`'s value.
+    fn element(&self, tag: &str, name: &str) -> Option<roxmltree::Node<'a, 'input>> {
+        match tag {
+            "link" => self.links.get(name).copied(),
+            _ => self.joints.get(name).copied(),
+        }
+    }
+
+    /// The span of `<tag name=…>`'s name value (or of its start tag).
     fn of(&self, tag: &str, name: &str) -> FileSpan {
         match self.element(tag, name) {
             Some(e) => match e.attribute_node("name") {
@@ -390,6 +608,16 @@ impl Positions<'_> {
             None => e.range().start..e.range().start + 1,
         }
     }
+
+    /// Whether joint `name`'s `<limit>` writes attribute `attr` (urdf-rs
+    /// reads a missing `lower`, `upper` or `effort` as 0).
+    fn has_limit(&self, name: &str, attr: &str) -> bool {
+        self.element("joint", name).is_some_and(|e| {
+            e.children()
+                .find(|c| c.has_tag_name("limit"))
+                .is_some_and(|l| l.attribute(attr).is_some())
+        })
+    }
 }
 
 /// Deepest element nesting a URDF may have (real ones nest about 5 deep).
@@ -414,13 +642,56 @@ fn too_deep<'a, 'input>(
     None
 }
 
-/// The chain's joints and the tip link's name.
+/// The kind of a movable URDF joint, `None` for fixed, floating, planar and
+/// spherical ones.
+fn movable_kind(t: &urdf_rs::JointType) -> Option<JointKind> {
+    match t {
+        urdf_rs::JointType::Revolute => Some(JointKind::Revolute),
+        urdf_rs::JointType::Continuous => Some(JointKind::Continuous),
+        urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+        _ => None,
+    }
+}
+
+fn type_name(t: &urdf_rs::JointType) -> String {
+    format!("{t:?}").to_lowercase()
+}
+
+/// A link's own inertial data in its frame.
+fn link_inertial(link: &urdf_rs::Link) -> Inertial {
+    let i = &link.inertial;
+    let t = &i.inertia;
+    let tensor = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    let frame = Frame::from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
+    Inertial {
+        mass: i.mass.value,
+        com: Vector3::zeros(),
+        inertia: tensor,
+    }
+    .transformed(&frame)
+}
+
+/// A link off the chain, in depth-first order below the chain body it
+/// belongs to.
+struct OffChain<'r> {
+    /// Index of the chain joint whose body it joins.
+    body: usize,
+    link: &'r urdf_rs::Link,
+    /// The entry above it and the joint between them; `None` for a link of
+    /// the chain itself (placed at `root_frame` in the body frame).
+    parent: Option<(usize, &'r urdf_rs::Joint)>,
+    root_frame: Frame,
+}
+
+/// The chain's joints and the URDF's details.
 fn read_chain(
     ux: &mut UrdfErrors,
     text: &str,
-    u: &RawUrdf,
+    request: &UrdfRequest,
     n: Option<usize>,
-) -> Option<(Vec<ChainJoint>, String)> {
+) -> Option<(Vec<ChainJoint>, UrdfDetails)> {
     let doc = match roxmltree::Document::parse(text) {
         Ok(d) => d,
         Err(e) => {
@@ -445,7 +716,7 @@ fn read_chain(
         );
         return None;
     }
-    let pos = Positions { doc: &doc };
+    let pos = Positions::new(&doc);
     // urdf-rs does the URDF parsing; guard against a panic in it.
     let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text));
     let robot = match parsed {
@@ -466,17 +737,8 @@ fn read_chain(
     };
     let links: HashMap<&str, &urdf_rs::Link> =
         robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
-    // child link → joint
-    let parent_joint: HashMap<&str, &urdf_rs::Joint> = robot
-        .joints
-        .iter()
-        .map(|j| (j.child.link.as_str(), j))
-        .collect();
-    let children: HashMap<&str, Vec<&urdf_rs::Joint>> =
-        robot.joints.iter().fold(HashMap::new(), |mut m, j| {
-            m.entry(j.parent.link.as_str()).or_default().push(j);
-            m
-        });
+    let joint_by_name: HashMap<&str, &urdf_rs::Joint> =
+        robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
     for j in &robot.joints {
         for (role, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
             if !links.contains_key(l.as_str()) {
@@ -491,11 +753,31 @@ fn read_chain(
             }
         }
     }
-    if !ux.errors.is_empty() {
+    if ux.failed() {
         return None;
     }
-    let base = match &u.base {
-        Some(b) => b.get_ref().clone(),
+    // child link → joint; a URDF is a tree, so each link has one parent.
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for j in &robot.joints {
+        if let Some(first) = parent_joint.insert(j.child.link.as_str(), j) {
+            ux.push(
+                pos.attr("joint", &j.name, &["child"], "link"),
+                format!(
+                    "link `{}` is the child of two joints, `{}` and `{}`: a URDF must be a tree",
+                    j.child.link, first.name, j.name
+                ),
+                "second parent joint",
+            );
+            return None;
+        }
+    }
+    let children: HashMap<&str, Vec<&urdf_rs::Joint>> =
+        robot.joints.iter().fold(HashMap::new(), |mut m, j| {
+            m.entry(j.parent.link.as_str()).or_default().push(j);
+            m
+        });
+    let base = match &request.base {
+        Some((b, _)) => b.clone(),
         None => match robot
             .links
             .iter()
@@ -519,19 +801,38 @@ fn read_chain(
         )
     };
     if !links.contains_key(base.as_str()) {
-        let span = u.base.as_ref().map_or(0..0, Spanned::span);
-        ux.in_model
-            .push((span, format!("the URDF has no link `{base}`"), link_list()));
+        let span = request.base.as_ref().map_or(0..0, |b| b.1.clone());
+        ux.model(span, format!("the URDF has no link `{base}`"), link_list());
         return None;
     }
+    // Links that have a revolute or continuous joint somewhere below them:
+    // the default chain follows them (a gripper's prismatic fingers or a
+    // fixed tool do not make a branch).
+    let mut leads_to_revolute: std::collections::HashSet<&str> = std::collections::HashSet::new();
+    for j in &robot.joints {
+        if matches!(
+            j.joint_type,
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
+        ) {
+            let mut at = j.parent.link.as_str();
+            // Each link is marked once, so this stops on a loop too.
+            while leads_to_revolute.insert(at) {
+                match parent_joint.get(at) {
+                    Some(p) => at = p.parent.link.as_str(),
+                    None => break,
+                }
+            }
+        }
+    }
     // The path of joints from base to tip.
-    let path: Vec<&urdf_rs::Joint> = match &u.tip {
-        Some(tip) => {
-            let tip = tip.get_ref();
+    let path: Vec<&urdf_rs::Joint> = match &request.tip {
+        Some((tip, tip_span)) => {
             if !links.contains_key(tip.as_str()) {
-                let span = u.tip.as_ref().map_or(0..0, Spanned::span);
-                ux.in_model
-                    .push((span, format!("the URDF has no link `{tip}`"), link_list()));
+                ux.model(
+                    tip_span.clone(),
+                    format!("the URDF has no link `{tip}`"),
+                    link_list(),
+                );
                 return None;
             }
             let mut path = Vec::new();
@@ -560,26 +861,30 @@ fn read_chain(
             let mut at = base.as_str();
             loop {
                 let kids = children.get(at).map(Vec::as_slice).unwrap_or(&[]);
-                let movable: Vec<&&urdf_rs::Joint> = kids
+                let leading: Vec<&&urdf_rs::Joint> = kids
                     .iter()
-                    .filter(|j| j.joint_type != urdf_rs::JointType::Fixed)
+                    .filter(|j| {
+                        matches!(
+                            j.joint_type,
+                            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
+                        ) || leads_to_revolute.contains(j.child.link.as_str())
+                    })
                     .collect();
-                let next = match (kids.len(), movable.len()) {
-                    (0, _) => break,
-                    (1, _) => kids[0],
-                    (_, 1) => movable[0],
+                let next = match (kids.len(), leading.len()) {
+                    (_, 1) => leading[0],
+                    // A lone fixed link (a flange) still belongs to the chain.
+                    (1, 0) if kids[0].joint_type == urdf_rs::JointType::Fixed => kids[0],
                     (_, 0) => break,
                     _ => {
                         ux.push(
                             pos.of("link", at),
                             format!(
                                 "link `{at}` has several movable child joints ({}): the chain is ambiguous",
-                                names(movable.iter().map(|j| j.name.as_str()))
+                                names(leading.iter().map(|j| j.name.as_str()))
                             ),
                             "branches here",
-                        );
-                        ux.errors.last_mut().expect("pushed").help =
-                            Some("set `tip = \"<link name>\"` in [dynamics.urdf]".to_owned());
+                        )
+                        .help = Some("set `tip = \"<link name>\"` in [dynamics.urdf]".to_owned());
                         return None;
                     }
                 };
@@ -598,6 +903,9 @@ fn read_chain(
     // the first revolute joint) or into the current body (after it).
     let on_path: std::collections::HashSet<&str> = path.iter().map(|j| j.name.as_str()).collect();
     let mut joints: Vec<ChainJoint> = Vec::new();
+    let mut urdf_joints: Vec<UrdfJoint> = Vec::new();
+    // Each chain body's own links, where they sit in the body frame.
+    let mut roots: Vec<(usize, &urdf_rs::Link, Frame)> = Vec::new();
     let mut pending = Frame::identity(); // from the last body frame to here
     for j in &path {
         let origin = Frame::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
@@ -616,68 +924,396 @@ fn read_chain(
                 }
                 let pre = pending.then(&origin);
                 pending = Frame::identity();
-                let body = subtree_inertial(ux, &pos, link, &children, &links, &on_path, 0);
                 joints.push(ChainJoint {
                     name: j.name.clone(),
                     pre,
                     axis: axis / norm,
                     post: Frame::identity(),
-                    body: body.unwrap_or(Inertial {
-                        mass: 0.0,
-                        com: Vector3::zeros(),
-                        inertia: Matrix3::zeros(),
-                    }),
+                    body: Inertial::zero(),
                     span: 0..0,
                 });
+                let kind = if j.joint_type == urdf_rs::JointType::Revolute {
+                    JointKind::Revolute
+                } else {
+                    JointKind::Continuous
+                };
+                urdf_joints.push(UrdfJoint {
+                    name: j.name.clone(),
+                    child_link: j.child.link.clone(),
+                    kind,
+                    position_limits: position_limits(&pos, j, kind),
+                    effort: (pos.has_limit(&j.name, "effort")
+                        && j.limit.effort.is_finite()
+                        && j.limit.effort > 0.0)
+                        .then_some(j.limit.effort),
+                });
+                roots.push((joints.len() - 1, link, Frame::identity()));
             }
             urdf_rs::JointType::Fixed => {
                 if joints.is_empty() {
+                    // Before the first joint: fixed to the base.
                     pending = pending.then(&origin);
                 } else {
                     // A fixed link on the path: part of the current body.
-                    let body_frame = pending.then(&origin);
-                    pending = body_frame;
-                    if let Some(extra) =
-                        subtree_inertial(ux, &pos, link, &children, &links, &on_path, 0)
-                    {
-                        let last = joints.last_mut().expect("nonempty");
-                        let moved = extra.transformed(&body_frame);
-                        last.body = if last.body.mass > 0.0 {
-                            last.body.merged(&moved)
-                        } else {
-                            moved
-                        };
-                    }
+                    pending = pending.then(&origin);
+                    roots.push((joints.len() - 1, link, pending));
                 }
             }
             ref other => {
-                ux.push(
+                let e = ux.push(
                     pos.attr("joint", &j.name, &[], "type"),
                     format!(
                         "joint `{}` is {}: fj models serial chains of revolute joints only",
                         j.name,
-                        format!("{other:?}").to_lowercase()
+                        type_name(other)
                     ),
                     "expected type=\"revolute\", \"continuous\" or \"fixed\"",
                 );
+                if *other == urdf_rs::JointType::Prismatic {
+                    e.help = Some(format!(
+                        "if it moves a gripper or a tool, end the chain above it (`tip = \"{}\"` in [dynamics.urdf]): fj then locks it and merges what it carries",
+                        j.parent.link
+                    ));
+                }
                 return None;
             }
         }
     }
-    if !ux.errors.is_empty() {
+    if ux.failed() {
         return None;
     }
-    for j in &joints {
+
+    // Everything hanging off each chain body, depth first in the URDF's order.
+    let mut visited: std::collections::HashSet<&str> = std::collections::HashSet::new();
+    visited.insert(base.as_str());
+    for j in &path {
+        visited.insert(j.child.link.as_str());
+    }
+    let mut entries: Vec<OffChain<'_>> = Vec::new();
+    for (body, link, frame) in &roots {
+        let mut stack: Vec<OffChain<'_>> = vec![OffChain {
+            body: *body,
+            link,
+            parent: None,
+            root_frame: *frame,
+        }];
+        while let Some(e) = stack.pop() {
+            let here = entries.len();
+            let at = e.link.name.as_str();
+            entries.push(e);
+            let kids = children.get(at).map(Vec::as_slice).unwrap_or(&[]);
+            for j in kids.iter().rev() {
+                if on_path.contains(j.name.as_str()) {
+                    continue;
+                }
+                let child = j.child.link.as_str();
+                if !visited.insert(child) {
+                    ux.push(
+                        pos.attr("joint", &j.name, &["child"], "link"),
+                        format!("the URDF's joints form a loop through link `{child}`"),
+                        "this link is reached twice",
+                    );
+                    return None;
+                }
+                let fixed = j.joint_type == urdf_rs::JointType::Fixed;
+                if !fixed && movable_kind(&j.joint_type).is_none() {
+                    let e = ux.push(
+                        pos.attr("joint", &j.name, &[], "type"),
+                        format!(
+                            "joint `{}` is {} and hangs off the chain below link `{at}`: fj cannot lock it",
+                            j.name,
+                            type_name(&j.joint_type)
+                        ),
+                        "expected a fixed, revolute, continuous or prismatic joint off the chain",
+                    );
+                    e.notes.push(
+                        "fj merges what hangs off the chain into the chain's bodies, locking movable joints at one position; a floating, planar or spherical joint has no single position to lock, and the arm may not carry what it moves"
+                            .to_owned(),
+                    );
+                    e.help = Some(
+                        "if the arm carries that body rigidly, make the joint fixed in the URDF; if it does not carry it, remove it from the URDF".to_owned(),
+                    );
+                    continue;
+                }
+                stack.push(OffChain {
+                    body: *body,
+                    link: links[child],
+                    parent: Some((here, j)),
+                    root_frame: Frame::identity(),
+                });
+            }
+        }
+    }
+    if ux.failed() {
+        return None;
+    }
+
+    // Lock positions: `locked` first, then mimics, then 0 (or the nearest
+    // limit when 0 is outside the joint's limits).
+    let lockable: Vec<usize> = (0..entries.len())
+        .filter(|&e| {
+            entries[e]
+                .parent
+                .is_some_and(|(_, j)| movable_kind(&j.joint_type).is_some())
+        })
+        .collect();
+    let lock_index: HashMap<&str, usize> = lockable
+        .iter()
+        .enumerate()
+        .map(|(k, &e)| (entries[e].parent.expect("lockable").1.name.as_str(), k))
+        .collect();
+    let joint_of = |k: usize| entries[lockable[k]].parent.expect("lockable").1;
+    let kind_of = |k: usize| movable_kind(&joint_of(k).joint_type).expect("movable");
+    let limits_of = |k: usize| position_limits(&pos, joint_of(k), kind_of(k));
+    let lockable_names = || {
+        if lockable.is_empty() {
+            "this URDF has no movable joints off the chain".to_owned()
+        } else {
+            format!(
+                "the joints that can be locked: {}",
+                names((0..lockable.len()).map(|k| joint_of(k).name.as_str()))
+            )
+        }
+    };
+    let mut value: Vec<Option<(f64, LockSource)>> = vec![None; lockable.len()];
+    for r in &request.locked {
+        let Some(&k) = lock_index.get(r.name.as_str()) else {
+            let why = match joint_by_name.get(r.name.as_str()) {
+                None => format!("the URDF has no joint `{}`", r.name),
+                Some(_) if on_path.contains(r.name.as_str()) => format!(
+                    "joint `{}` is on the chain: it is one of the model's joints",
+                    r.name
+                ),
+                Some(j) if movable_kind(&j.joint_type).is_none() => format!(
+                    "joint `{}` is {}: only a revolute, continuous or prismatic joint off the chain can be locked",
+                    r.name,
+                    type_name(&j.joint_type)
+                ),
+                Some(_) => format!(
+                    "joint `{}` does not hang off the chain (it is not below a chain body)",
+                    r.name
+                ),
+            };
+            let help = diag::closest(
+                &r.name,
+                (0..lockable.len()).map(|k| joint_of(k).name.as_str()),
+            )
+            .map(|c| format!("did you mean `{c}`?"));
+            let m = ux.model(r.key.clone(), why, "not a joint fj can lock");
+            m.notes.push(lockable_names());
+            m.help = help;
+            continue;
+        };
+        let unit = kind_of(k).unit();
+        if let Some((lo, hi)) = limits_of(k)
+            && !(lo..=hi).contains(&r.value)
+        {
+            ux.model(
+                r.value_span.clone(),
+                format!(
+                    "joint `{}` cannot be locked at {} {unit}: outside its limits",
+                    r.name, r.value
+                ),
+                format!("expected a value in [{lo}, {hi}] {unit} (the URDF's <limit lower upper>)"),
+            );
+            continue;
+        }
+        value[k] = Some((r.value, LockSource::ModelFile));
+    }
+    let default_of = |k: usize| match limits_of(k) {
+        Some((lo, hi)) if !(lo..=hi).contains(&0.0) => {
+            (if lo > 0.0 { lo } else { hi }, LockSource::NearestLimit)
+        }
+        _ => (0.0, LockSource::Zero),
+    };
+    for k in 0..lockable.len() {
+        if value[k].is_some() {
+            continue;
+        }
+        // Follow the mimic masters to a joint with a position, then come back.
+        let mut seq = vec![k];
+        let mut in_seq: std::collections::HashSet<usize> = [k].into_iter().collect();
+        let resolved = loop {
+            let cur = *seq.last().expect("nonempty");
+            if value[cur].is_some() {
+                break true;
+            }
+            let j = joint_of(cur);
+            let Some(m) = &j.mimic else {
+                value[cur] = Some(default_of(cur));
+                break true;
+            };
+            match lock_index.get(m.joint.as_str()) {
+                Some(&mk) if in_seq.contains(&mk) => {
+                    ux.push(
+                        pos.attr("joint", &j.name, &["mimic"], "joint"),
+                        format!(
+                            "joint `{}` mimics `{}`, which mimics it back: a loop",
+                            j.name, m.joint
+                        ),
+                        "mimic loop",
+                    );
+                    break false;
+                }
+                Some(&mk) => {
+                    seq.push(mk);
+                    in_seq.insert(mk);
+                }
+                None => {
+                    let why = match joint_by_name.get(m.joint.as_str()) {
+                        None => "the URDF has no joint of this name".to_owned(),
+                        Some(_) if on_path.contains(m.joint.as_str()) => "a joint of the chain: the body would move with the arm's joint, which a locked body cannot".to_owned(),
+                        Some(mj) => format!("a {} joint, which has no position", type_name(&mj.joint_type)),
+                    };
+                    let e = ux.push(
+                        pos.attr("joint", &j.name, &["mimic"], "joint"),
+                        format!(
+                            "joint `{}` hangs off the chain and mimics `{}`: {why}",
+                            j.name, m.joint
+                        ),
+                        "mimicked joint",
+                    );
+                    e.help = Some(format!(
+                        "lock it at a position of your choice: `locked = {{ {} = <value> }}` in [dynamics.urdf]",
+                        toml_key(&j.name)
+                    ));
+                    break false;
+                }
+            }
+        };
+        if !resolved {
+            continue;
+        }
+        for i in (0..seq.len() - 1).rev() {
+            let (e, master) = (seq[i], seq[i + 1]);
+            let (mv, _) = value[master].clone().expect("resolved");
+            let j = joint_of(e);
+            let m = j.mimic.as_ref().expect("a mimic");
+            let (multiplier, offset) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
+            let v = multiplier * mv + offset;
+            if !v.is_finite() || limits_of(e).is_some_and(|(lo, hi)| !(lo..=hi).contains(&v)) {
+                let unit = kind_of(e).unit();
+                let range = limits_of(e).map_or(String::new(), |(lo, hi)| {
+                    format!(", outside its limits [{lo}, {hi}] {unit}")
+                });
+                ux.push(
+                    pos.attr("joint", &j.name, &["mimic"], "joint"),
+                    format!(
+                        "joint `{}` mimics `{}` locked at {mv}: {multiplier}·{mv} + {offset} = {v} {unit}{range}",
+                        j.name, m.joint
+                    ),
+                    "mimic",
+                )
+                .help = Some(format!(
+                    "lock it explicitly: `locked = {{ {} = <value> }}` in [dynamics.urdf]",
+                    toml_key(&j.name)
+                ));
+                break;
+            }
+            value[e] = Some((
+                v,
+                LockSource::Mimic {
+                    master: m.joint.clone(),
+                    multiplier,
+                    offset,
+                },
+            ));
+        }
+    }
+    if ux.failed() {
+        return None;
+    }
+
+    // Place every link in its chain body's frame and add it up.
+    let mut frames: Vec<Frame> = Vec::with_capacity(entries.len());
+    let mut subtree_mass: Vec<f64> = vec![0.0; entries.len()];
+    let mut lock_of_entry: HashMap<usize, usize> = HashMap::new();
+    for (k, &e) in lockable.iter().enumerate() {
+        lock_of_entry.insert(e, k);
+    }
+    for (e, entry) in entries.iter().enumerate() {
+        let m = entry.link.inertial.mass.value;
+        if !m.is_finite() || m < 0.0 {
+            ux.push(
+                pos.attr("link", &entry.link.name, &["inertial", "mass"], "value"),
+                format!(
+                    "link `{}` has a negative or non-finite mass",
+                    entry.link.name
+                ),
+                format!("found {m}"),
+            );
+        }
+        let frame = match entry.parent {
+            None => entry.root_frame,
+            Some((p, j)) => {
+                let origin = Frame::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+                let motion = match lock_of_entry.get(&e) {
+                    None => Frame::identity(),
+                    Some(&k) => {
+                        let v = value[k].as_ref().map_or(0.0, |(v, _)| *v);
+                        let axis = Vector3::from(j.axis.xyz.0);
+                        let norm = axis.norm();
+                        if v != 0.0 && !(norm.is_finite() && norm > 1e-9) {
+                            ux.push(
+                                pos.attr("joint", &j.name, &["axis"], "xyz"),
+                                format!("joint `{}` is locked at {v} but has a zero axis", j.name),
+                                "axis xyz must be a nonzero vector",
+                            );
+                            Frame::identity()
+                        } else if kind_of(k) == JointKind::Prismatic {
+                            let t = axis / norm.max(f64::MIN_POSITIVE) * v;
+                            Frame::translate(t[0], t[1], t[2])
+                        } else {
+                            Frame::rot_axis(&axis, v)
+                        }
+                    }
+                };
+                frames[p].then(&origin).then(&motion)
+            }
+        };
+        frames.push(frame);
+    }
+    if ux.failed() {
+        return None;
+    }
+    for (e, entry) in entries.iter().enumerate().rev() {
+        subtree_mass[e] += entry.link.inertial.mass.value;
+        if let Some((p, _)) = entry.parent {
+            subtree_mass[p] += subtree_mass[e];
+        }
+    }
+    for (e, entry) in entries.iter().enumerate() {
+        let body = &mut joints[entry.body].body;
+        *body = body.combined(&link_inertial(entry.link).transformed(&frames[e]));
+    }
+    let locked: Vec<LockedJoint> = lockable
+        .iter()
+        .enumerate()
+        .map(|(k, &e)| {
+            let j = joint_of(k);
+            let (v, source) = value[k].clone().unwrap_or((0.0, LockSource::Zero));
+            LockedJoint {
+                name: j.name.clone(),
+                kind: kind_of(k),
+                value: v,
+                source,
+                limits: limits_of(k),
+                parent_link: j.parent.link.clone(),
+                child_link: j.child.link.clone(),
+                into: entries[e].body,
+                mass: subtree_mass[e],
+            }
+        })
+        .collect();
+
+    for (j, uj) in joints.iter().zip(&urdf_joints) {
         let problem = if j.body.mass <= 0.0 {
             Some(format!("it has mass {} (must be > 0)", j.body.mass))
         } else {
             inertia_problem(&j.body.inertia).map(|w| format!("its inertia tensor: {w}"))
         };
         if let Some(why) = problem {
-            let child = path
-                .iter()
-                .find(|p| p.name == j.name)
-                .map_or("", |p| p.child.link.as_str());
+            let child = uj.child_link.as_str();
             ux.push(
                 pos.attr("link", child, &["inertial", "mass"], "value"),
                 format!("the body moved by joint `{}` (link `{child}` and what is fixed to it) is not physical", j.name),
@@ -692,76 +1328,117 @@ fn read_chain(
             _ => format!("fj handles 1 to {MAX_JOINTS}"),
         };
         let r = doc.root_element().range();
-        ux.push(
+        let e = ux.push(
             r.start..(r.start + 1).min(text.len()),
             format!("the chain from `{base}` to `{tip}` has {count} revolute joint(s), {what}"),
             "this robot",
         );
+        if !locked.is_empty() {
+            e.notes.push(format!(
+                "movable joints off the chain are locked, not counted: {}",
+                names(locked.iter().map(|l| l.name.as_str()))
+            ));
+        }
+        if request.tip.is_none() {
+            e.help = Some(
+                "set `tip = \"<link name>\"` in [dynamics.urdf] to choose where the chain ends"
+                    .to_owned(),
+            );
+        }
         return None;
     }
-    if !ux.errors.is_empty() {
+    if ux.failed() {
         return None;
     }
-    Some((joints, tip))
+
+    let mut notes = Vec::new();
+    let position_limits = match urdf_joints
+        .iter()
+        .map(|j| j.position_limits)
+        .collect::<Option<Vec<(f64, f64)>>>()
+    {
+        Some(l) => Some(l.into_iter().unzip()),
+        None => {
+            let missing: Vec<String> = urdf_joints
+                .iter()
+                .filter(|j| j.position_limits.is_none())
+                .map(|j| match j.kind {
+                    JointKind::Continuous => format!("`{}` is continuous", j.name),
+                    _ => format!("`{}` has no <limit lower upper> with lower < upper", j.name),
+                })
+                .collect();
+            notes.push(format!(
+                "no joint position limits from the URDF ({}); [limits] lower and upper in the model file give them",
+                missing.join(", ")
+            ));
+            None
+        }
+    };
+    let torque_limits = match urdf_joints
+        .iter()
+        .map(|j| j.effort)
+        .collect::<Option<Vec<f64>>>()
+    {
+        Some(t) => Some(t),
+        None => {
+            let missing: Vec<String> = urdf_joints
+                .iter()
+                .filter(|j| j.effort.is_none())
+                .map(|j| format!("`{}`", j.name))
+                .collect();
+            notes.push(format!(
+                "no torque limits from the URDF ({} without <limit effort> > 0); [limits] torque in the model file gives them",
+                missing.join(", ")
+            ));
+            None
+        }
+    };
+    let details = UrdfDetails {
+        robot: robot.name.clone(),
+        base,
+        tip,
+        joints: urdf_joints,
+        locked,
+        position_limits,
+        torque_limits,
+        notes,
+    };
+    Some((joints, details))
 }
 
-/// Inertial data of `link` and of everything fixed to it off the path,
-/// in `link`'s frame.
-fn subtree_inertial(
-    ux: &mut UrdfErrors,
-    pos: &Positions<'_>,
-    link: &urdf_rs::Link,
-    children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
-    links: &HashMap<&str, &urdf_rs::Link>,
-    on_path: &std::collections::HashSet<&str>,
-    depth: usize,
-) -> Option<Inertial> {
-    let i = &link.inertial;
-    let m = i.mass.value;
-    let t = &i.inertia;
-    if !m.is_finite() || m < 0.0 {
-        ux.push(
-            pos.attr("link", &link.name, &["inertial", "mass"], "value"),
-            format!("link `{}` has a negative or non-finite mass", link.name),
-            format!("found {m}"),
-        );
-        return None;
-    }
-    let tensor = Matrix3::new(
-        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
-    );
-    let frame = Frame::from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
-    let mut body = Inertial {
-        mass: m,
-        com: Vector3::zeros(),
-        inertia: tensor,
-    }
-    .transformed(&frame);
-    if depth > 64 {
-        return Some(body);
-    }
-    for j in children
-        .get(link.name.as_str())
-        .map(Vec::as_slice)
-        .unwrap_or(&[])
+/// A joint's `<limit lower upper>`, when both are written, finite and
+/// `lower < upper`; continuous joints have none.
+fn position_limits(
+    pos: &Positions<'_, '_>,
+    j: &urdf_rs::Joint,
+    kind: JointKind,
+) -> Option<(f64, f64)> {
+    let (lo, hi) = (j.limit.lower, j.limit.upper);
+    (kind != JointKind::Continuous
+        && pos.has_limit(&j.name, "lower")
+        && pos.has_limit(&j.name, "upper")
+        && lo.is_finite()
+        && hi.is_finite()
+        && lo < hi)
+        .then_some((lo, hi))
+}
+
+/// `name` as a TOML key: bare if it can be, else a quoted string.
+pub fn toml_key(name: &str) -> String {
+    if !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
     {
-        if on_path.contains(j.name.as_str()) || j.joint_type != urdf_rs::JointType::Fixed {
-            continue;
-        }
-        let Some(child) = links.get(j.child.link.as_str()) else {
-            continue;
-        };
-        let origin = Frame::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
-        if let Some(extra) = subtree_inertial(ux, pos, child, children, links, on_path, depth + 1) {
-            let moved = extra.transformed(&origin);
-            body = if body.mass > 0.0 {
-                body.merged(&moved)
-            } else {
-                moved
-            };
-        }
+        name.to_owned()
+    } else {
+        toml_string(name)
     }
-    Some(body)
+}
+
+/// `s` as a TOML basic string, quotes and escapes included.
+pub fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_owned()).to_string()
 }
 
 fn names<'a>(it: impl Iterator<Item = &'a str>) -> String {

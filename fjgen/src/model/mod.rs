@@ -19,7 +19,8 @@ use std::sync::Arc;
 
 pub use diag::{FileSpan, ModelError, ModelErrors, SecondaryLabel};
 use expr::{BinOp, Expr, ExprKind};
-pub use validate::RECURSIVE_FROM_JOINTS;
+pub use kinematic::{toml_key, toml_string};
+pub use validate::{RECURSIVE_FROM_JOINTS, name_problem};
 
 /// Most joints a model may have.
 pub const MAX_JOINTS: usize = 7;
@@ -93,6 +94,24 @@ pub struct Gains<T = f64> {
 pub struct Limits {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
+}
+
+/// Where a kind of limit came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitSource {
+    /// The model has none.
+    None,
+    /// `[limits]` in the model file.
+    ModelFile,
+    /// The URDF's `<limit>` of each chain joint (`lower`/`upper`, `effort`).
+    Urdf,
+}
+
+/// Where the model's position and torque limits came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LimitsOrigin {
+    pub position: LimitSource,
+    pub torque: LimitSource,
 }
 
 /// A joint's reference trajectory `q1d(t)`.
@@ -202,6 +221,8 @@ pub struct Model {
     /// Actuator torque limits `[limits] torque` (N·m, > 0): the controller
     /// applies `u_i` clamped to `[−torque_i, torque_i]`.
     pub torque_limits: Option<Vec<f64>>,
+    /// Where `limits` and `torque_limits` came from.
+    pub limits_origin: LimitsOrigin,
     pub scenario: Scenario,
     /// Generator choices (`[options]`).
     pub options: ModelOptions,
@@ -242,6 +263,44 @@ impl Model {
             chain: Some(chain),
             ..self.clone()
         })
+    }
+
+    /// For a chain read from a URDF, what fj did with it, one line each:
+    /// the chain's ends, every joint off the chain it locked and merged
+    /// (value, why that value, what it carried where), where the limits
+    /// came from, and the URDF's notes. Empty for other models.
+    pub fn urdf_report(&self) -> Vec<String> {
+        let Some(chain::Chain {
+            urdf: Some(u),
+            source: chain::ChainSource::Urdf { path },
+            joints,
+            ..
+        }) = &self.chain
+        else {
+            return Vec::new();
+        };
+        let mut out = vec![format!(
+            "URDF `{path}` (robot `{}`): chain `{}` → `{}`, {} joints",
+            u.robot,
+            u.base,
+            u.tip,
+            joints.len()
+        )];
+        for l in &u.locked {
+            out.push(locked_line(l, joints));
+        }
+        let source = |s: LimitSource, urdf: &str| match s {
+            LimitSource::None => "none".to_owned(),
+            LimitSource::ModelFile => "from the model file's [limits]".to_owned(),
+            LimitSource::Urdf => format!("from the URDF ({urdf})"),
+        };
+        out.push(format!(
+            "position limits {}; torque limits {}",
+            source(self.limits_origin.position, "<limit lower upper>"),
+            source(self.limits_origin.torque, "<limit effort>")
+        ));
+        out.extend(u.notes.iter().map(|n| format!("note: {n}")));
+        out
     }
 
     /// An error pointing at `span` of this model's file (for checks done
@@ -285,6 +344,61 @@ impl Model {
             .find(|(p, _)| p == name)
             .map(|&(_, v)| v)
     }
+}
+
+/// A URDF's chain as fj would read it for `[dynamics.urdf]` with this
+/// `base` and `tip` (defaults as there), without a model file: the chain
+/// joints with their merged bodies, and what the URDF says about them
+/// (limits, the joints off the chain that are locked, notes). Errors point
+/// into the URDF, or at `--base`/`--tip` on a one-line "command line".
+pub fn inspect_urdf(
+    path: &Path,
+    base: Option<&str>,
+    tip: Option<&str>,
+) -> Result<(Vec<chain::ChainJoint>, chain::UrdfDetails), ModelErrors> {
+    kinematic::inspect(path, base, tip)
+}
+
+/// One line about a locked joint: `merged: …`.
+pub fn locked_line(l: &chain::LockedJoint, joints: &[chain::ChainJoint]) -> String {
+    let unit = l.kind.unit();
+    let why = match &l.source {
+        chain::LockSource::Zero => "the default".to_owned(),
+        chain::LockSource::NearestLimit => "the nearest limit: 0 is outside them".to_owned(),
+        chain::LockSource::ModelFile => "[dynamics.urdf] locked".to_owned(),
+        chain::LockSource::Mimic {
+            master,
+            multiplier,
+            offset,
+        } => format!(
+            "mimics `{master}` with multiplier {} and offset {}",
+            short(*multiplier),
+            short(*offset)
+        ),
+    };
+    let into = joints.get(l.into).map_or(String::new(), |j| {
+        format!(" into the body of joint {} `{}`", l.into + 1, j.name)
+    });
+    format!(
+        "merged: `{}` ({}) locked at {} {unit} ({why}): link `{}` and below, {} kg,{into}",
+        l.name,
+        l.kind.as_str(),
+        short(l.value),
+        l.child_link,
+        short(l.mass)
+    )
+}
+
+/// A number with at most 6 significant digits, for reports (`0.04`,
+/// `0.745`, `1.5708`, `2.5e-7`).
+pub fn short(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let s = format!("{x:.5e}");
+    let back: f64 = s.parse().unwrap_or(x);
+    let plain = format!("{back}");
+    if plain.len() <= 10 { plain } else { s }
 }
 
 /// Reads and validates a model file.

@@ -11,8 +11,8 @@ use super::diag::{self, FileSpan, ModelError, SecondaryLabel};
 use super::expr::{self, Expr, ExprKind, Func};
 use super::file::{self, RawEntry, RawMatrix, RawModel, RawNumbers, RawReference, RawVector};
 use super::{
-    ConstExpr, EvalError, Formulation, Gains, InertiaForm, Limits, MAX_JOINTS, Model, ModelOptions,
-    ModelSpans, Reference, Scenario, SrcExpr, eval_f64,
+    ConstExpr, EvalError, Formulation, Gains, InertiaForm, LimitSource, Limits, MAX_JOINTS, Model,
+    ModelOptions, ModelSpans, Reference, Scenario, SrcExpr, eval_f64,
 };
 
 /// Checks everything the file alone can tell; `Ok` only if nothing is wrong.
@@ -85,6 +85,21 @@ fn is_identifier(s: &str, upper_ok: bool) -> bool {
                 || b.is_ascii_digit()
                 || (upper_ok && b.is_ascii_uppercase())
         })
+}
+
+/// Why `name` cannot be a model's name, if it cannot (the rule of the
+/// file's `name`: an identifier `[a-z_][a-z0-9_]*`, not a Rust keyword).
+pub fn name_problem(name: &str) -> Option<String> {
+    if RUST_KEYWORDS.contains(&name) {
+        Some(format!("`{name}` is a Rust keyword"))
+    } else if !is_identifier(name, false) {
+        Some(format!(
+            "`{name}` is not an identifier [a-z_][a-z0-9_]* (try `{}`)",
+            to_identifier(name)
+        ))
+    } else {
+        None
+    }
 }
 
 /// A snake_case identifier close to `s`.
@@ -265,7 +280,19 @@ impl Validator<'_> {
             Some(l) => self.limits(l, &params, n_sym, n),
             None => (None, None),
         };
-        let scenario = self.scenario(raw.scenario.get_ref(), n, limits.as_ref());
+        // Limits the file does not give come from a URDF's <limit>s.
+        let (limits, torque_limits, limits_origin) = Validator::limits_with_urdf(
+            chain.as_ref().and_then(Option::as_ref),
+            raw.limits.as_ref(),
+            limits,
+            torque_limits,
+        );
+        let scenario = self.scenario(
+            raw.scenario.get_ref(),
+            n,
+            limits.as_ref(),
+            limits_origin.position == LimitSource::Urdf,
+        );
 
         let options = self.options(raw.options.as_ref(), is_chain, n.unwrap_or(0));
         let description = raw.description.map(Spanned::into_inner);
@@ -314,6 +341,7 @@ impl Validator<'_> {
             gains,
             limits,
             torque_limits,
+            limits_origin,
             scenario: scenario?,
             options: options?,
             spans,
@@ -1131,6 +1159,7 @@ impl Validator<'_> {
         s: &file::RawScenario,
         n: Option<usize>,
         limits: Option<&Limits>,
+        limits_from_urdf: bool,
     ) -> Option<Scenario> {
         let duration = *s.duration.get_ref();
         let mut ok = true;
@@ -1159,11 +1188,14 @@ impl Validator<'_> {
                 let (lo, hi) = (lim.lower[i], lim.upper[i]);
                 if !(lo..=hi).contains(q) {
                     ok = false;
-                    self.err(
+                    let e = self.err(
                         s.q1.get_ref()[i].span(),
                         format!("initial position of joint {} is outside its limits", i + 1),
                         format!("{q} is not in [{lo}, {hi}]"),
                     );
+                    if limits_from_urdf {
+                        e.notes.push("the limits are the URDF's <limit lower upper>; `[limits] lower` and `upper` in the model file override them".to_owned());
+                    }
                 }
             }
         }
