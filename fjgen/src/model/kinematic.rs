@@ -129,6 +129,9 @@ impl Validator<'_> {
         params: &Params,
     ) -> Option<ChainJoint> {
         let l = link.get_ref();
+        if self.link_placeholders(l, i) {
+            return None;
+        }
         let a = self.constant(&l.a, "a", params);
         let alpha = self.constant(&l.alpha, "alpha", params);
         let d = self.constant(&l.d, "d", params);

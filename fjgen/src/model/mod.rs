@@ -12,6 +12,7 @@ pub mod diag;
 pub mod expr;
 pub mod file;
 mod kinematic;
+pub mod placeholder;
 mod validate;
 
 use std::path::Path;

@@ -231,22 +231,29 @@ impl Validator<'_> {
             .coriolis
             .as_ref()
             .map(|c| self.matrix_entries(c, "coriolis", Scope::Velocities, &params, n_sym));
-        let stiffness =
-            self.vector_entries(&dy.stiffness, "stiffness", Scope::Constants, &params, n_sym);
-        let act_inertia = self.vector_entries(
-            &dy.actuator_inertia,
-            "actuator_inertia",
-            Scope::Constants,
-            &params,
-            n_sym,
-        );
-        let act_damping = self.vector_entries(
-            &dy.actuator_damping,
-            "actuator_damping",
-            Scope::Constants,
-            &params,
-            n_sym,
-        );
+        // A "TODO" placeholder (as `fj new` writes) is reported once per
+        // field, not parsed as an unknown symbol.
+        let stiffness = self.unless_placeholder(&dy.stiffness, "stiffness", |v| {
+            v.vector_entries(&dy.stiffness, "stiffness", Scope::Constants, &params, n_sym)
+        });
+        let act_inertia = self.unless_placeholder(&dy.actuator_inertia, "actuator_inertia", |v| {
+            v.vector_entries(
+                &dy.actuator_inertia,
+                "actuator_inertia",
+                Scope::Constants,
+                &params,
+                n_sym,
+            )
+        });
+        let act_damping = self.unless_placeholder(&dy.actuator_damping, "actuator_damping", |v| {
+            v.vector_entries(
+                &dy.actuator_damping,
+                "actuator_damping",
+                Scope::Constants,
+                &params,
+                n_sym,
+            )
+        });
         let stiffness = self.positive_constants(stiffness, "stiffness", "K", &params);
         let act_inertia = self.positive_constants(act_inertia, "actuator_inertia", "J", &params);
         let act_damping = self.positive_constants(act_damping, "actuator_damping", "B", &params);
