@@ -92,6 +92,37 @@ enum Command {
     Simulate(Box<SimulateArgs>),
     /// Monte-Carlo sweep of plant/model mismatch (K, J, B, D, g scaled), in parallel; summary table.
     Mismatch(MismatchArgs),
+    /// Write a commented model file to start from: the chain and limits from a URDF
+    /// (or a blank DH table), with K, J, B marked "TODO" to fill in.
+    New(NewArgs),
+}
+
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["urdf", "dh"])))]
+struct NewArgs {
+    /// The model's name (becomes `<name>.toml` and the Rust module `fjctrl::models::<name>`).
+    name: String,
+    /// The URDF to read the arm from.
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<PathBuf>,
+    /// The chain's first link (default: the URDF's root link).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    base: Option<String>,
+    /// The chain's last link (default: the last link reached through revolute joints).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    tip: Option<String>,
+    /// A blank Denavit–Hartenberg table instead of a URDF.
+    #[arg(long, value_parser = ["standard", "modified"], requires = "joints")]
+    dh: Option<String>,
+    /// Number of links of the DH table.
+    #[arg(long, requires = "dh")]
+    joints: Option<usize>,
+    /// The folder to write `<name>.toml` into.
+    #[arg(long, value_name = "DIR", default_value = "models")]
+    out: PathBuf,
+    /// Replace an existing file.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(clap::Args)]
@@ -362,6 +393,35 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Simulate(args) => simulate(*args)?,
         Command::Mismatch(args) => mismatch(args)?,
+        Command::New(args) => {
+            let source = match (args.urdf, args.dh) {
+                (Some(file), _) => fj::scaffold::Source::Urdf {
+                    file,
+                    base: args.base,
+                    tip: args.tip,
+                },
+                (None, Some(convention)) => fj::scaffold::Source::Dh {
+                    convention,
+                    joints: args.joints.unwrap_or(0),
+                },
+                (None, None) => {
+                    return Err(
+                        "fj new: give --urdf FILE or --dh standard|modified --joints N".into(),
+                    );
+                }
+            };
+            let path = fj::scaffold::write(&args.name, &source, &args.out, args.force)?;
+            outln!("wrote {}", path.display());
+            outln!(
+                "next: replace every \"TODO\" (K, J, B{}), then `fj check {}`",
+                if matches!(source, fj::scaffold::Source::Dh { .. }) {
+                    ", the DH table"
+                } else {
+                    ""
+                },
+                path.display()
+            );
+        }
     }
     Ok(())
 }
