@@ -1256,7 +1256,10 @@ fn read_chain(
                         let v = value[k].as_ref().map_or(0.0, |(v, _)| *v);
                         let axis = Vector3::from(j.axis.xyz.0);
                         let norm = axis.norm();
-                        if v != 0.0 && !(norm.is_finite() && norm > 1e-9) {
+                        if v == 0.0 {
+                            // Any axis, even a bad one, moves nothing at 0.
+                            Frame::identity()
+                        } else if !(norm.is_finite() && norm > 1e-9) {
                             ux.push(
                                 pos.attr("joint", &j.name, &["axis"], "xyz"),
                                 format!("joint `{}` is locked at {v} but has a zero axis", j.name),
@@ -1264,7 +1267,7 @@ fn read_chain(
                             );
                             Frame::identity()
                         } else if kind_of(k) == JointKind::Prismatic {
-                            let t = axis / norm.max(f64::MIN_POSITIVE) * v;
+                            let t = axis / norm * v;
                             Frame::translate(t[0], t[1], t[2])
                         } else {
                             Frame::rot_axis(&axis, v)
