@@ -18,8 +18,6 @@ use super::diag::{ModelError, closest};
 pub type RawMatrix = Spanned<Vec<Spanned<Vec<Spanned<RawEntry>>>>>;
 /// A vector of expressions (or numbers), one per joint.
 pub type RawVector = Spanned<Vec<Spanned<RawEntry>>>;
-/// A vector of plain numbers, one per joint.
-pub type RawNumbers = Spanned<Vec<Spanned<f64>>>;
 
 /// The whole file.
 #[derive(Debug, Deserialize)]
@@ -52,9 +50,9 @@ pub struct RawOptions {
     pub formulation: Option<Spanned<String>>,
 }
 
-/// `[parameters]`: name → number, in file order.
+/// `[parameters]`: name → number or constant expression, in file order.
 #[derive(Debug, Default)]
-pub struct RawParameters(pub Vec<(Spanned<String>, Spanned<f64>)>);
+pub struct RawParameters(pub Vec<(Spanned<String>, Spanned<RawEntry>)>);
 
 impl<'de> Deserialize<'de> for RawParameters {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
@@ -62,12 +60,14 @@ impl<'de> Deserialize<'de> for RawParameters {
         impl<'de> Visitor<'de> for V {
             type Value = RawParameters;
             fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                f.write_str("a table of named numbers, e.g. `a1 = 3.31`")
+                f.write_str(
+                    "a table of named numbers or expressions, e.g. `a1 = 3.31` or `I1 = \"m1*L1^2/12\"`",
+                )
             }
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
                 let mut out = Vec::new();
                 while let Some(key) = map.next_key::<Spanned<String>>()? {
-                    let value = map.next_value::<Spanned<f64>>()?;
+                    let value = map.next_value::<Spanned<RawEntry>>()?;
                     out.push((key, value));
                 }
                 // toml hands keys over sorted by name; restore file order.
@@ -189,23 +189,24 @@ pub struct RawLimits {
     pub torque: Option<RawVector>,
 }
 
-/// `[scenario]`: the default simulation.
+/// `[scenario]`: the default simulation. Every number may be a constant
+/// expression (of `pi` and the parameters).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, expecting = "a [scenario] table")]
 pub struct RawScenario {
-    pub duration: Spanned<f64>,
-    pub q1: RawNumbers,
+    pub duration: Spanned<RawEntry>,
+    pub q1: RawVector,
     #[serde(default)]
-    pub dq1: Option<RawNumbers>,
-    pub x1: RawNumbers,
+    pub dq1: Option<RawVector>,
+    pub x1: RawVector,
     #[serde(default)]
-    pub x2: Option<RawNumbers>,
+    pub x2: Option<RawVector>,
     pub reference: Spanned<Vec<Spanned<RawReference>>>,
 }
 
 /// One entry of `scenario.reference`: every field any kind may have; which
 /// ones belong to which kind is checked during validation, so each misplaced
-/// field can be pointed at.
+/// field can be pointed at. Values are numbers or constant expressions.
 #[derive(Debug, Deserialize)]
 #[serde(
     deny_unknown_fields,
@@ -214,28 +215,28 @@ pub struct RawScenario {
 pub struct RawReference {
     pub kind: Spanned<String>,
     #[serde(default)]
-    pub value: Option<Spanned<f64>>,
+    pub value: Option<Spanned<RawEntry>>,
     #[serde(default)]
-    pub amplitude: Option<Spanned<f64>>,
+    pub amplitude: Option<Spanned<RawEntry>>,
     #[serde(default)]
-    pub omega: Option<Spanned<f64>>,
+    pub omega: Option<Spanned<RawEntry>>,
     #[serde(default)]
-    pub phase: Option<Spanned<f64>>,
+    pub phase: Option<Spanned<RawEntry>>,
     #[serde(default)]
-    pub offset: Option<Spanned<f64>>,
+    pub offset: Option<Spanned<RawEntry>>,
     #[serde(default)]
-    pub from: Option<Spanned<f64>>,
+    pub from: Option<Spanned<RawEntry>>,
     #[serde(default)]
-    pub to: Option<Spanned<f64>>,
+    pub to: Option<Spanned<RawEntry>>,
     #[serde(default)]
-    pub start: Option<Spanned<f64>>,
+    pub start: Option<Spanned<RawEntry>>,
     #[serde(default)]
-    pub duration: Option<Spanned<f64>>,
+    pub duration: Option<Spanned<RawEntry>>,
 }
 
 impl RawReference {
     /// The fields that are present, by name, in file order.
-    pub fn present_fields(&self) -> Vec<(&'static str, &Spanned<f64>)> {
+    pub fn present_fields(&self) -> Vec<(&'static str, &Spanned<RawEntry>)> {
         let all = [
             ("value", &self.value),
             ("amplitude", &self.amplitude),

@@ -717,6 +717,84 @@ mod tests {
     }
 
     #[test]
+    fn parameters_are_expressions_of_earlier_parameters() {
+        let text = two_link_with(
+            "a5 = 45.366\n",
+            "a5 = 45.366\nm1 = 2\nL1 = \"a1/2\"\nI1 = \"m1*L1^2/12\"\nhalf_turn = 'pi'\n",
+        )
+        .replacen(
+            "{ kind = \"sinusoid\", amplitude = 1.0, omega = 1.0 },\n]",
+            "{ kind = \"sinusoid\", amplitude = \"L1/L1\", omega = 1.0, phase = \"pi/2\", offset = \"-half_turn/4\" },\n]",
+            1,
+        )
+        .replacen("q1 = [0.5, 0.5]", "q1 = [\"pi/6\", 0.5]", 1)
+        .replacen("duration = 10.0", "duration = \"2*5\"", 1);
+        let m = parse_str("models/x.toml", &text).unwrap_or_else(|e| panic!("{e}"));
+        let names: Vec<&str> = m.parameters.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            ["a1", "a2", "a3", "a4", "a5", "m1", "L1", "I1", "half_turn"]
+        );
+        assert_eq!(m.parameter("L1"), Some(3.31 / 2.0));
+        assert_eq!(
+            m.parameter("I1"),
+            Some(2.0 * (3.31f64 / 2.0).powf(2.0) / 12.0)
+        );
+        assert_eq!(m.parameter("half_turn"), Some(core::f64::consts::PI));
+        assert_eq!(
+            m.scenario.reference[1],
+            Reference::Sinusoid {
+                amplitude: 1.0,
+                omega: 1.0,
+                phase: core::f64::consts::FRAC_PI_2,
+                offset: -core::f64::consts::PI / 4.0,
+            }
+        );
+        assert_eq!(m.scenario.q1, [core::f64::consts::PI / 6.0, 0.5]);
+        assert_eq!(m.scenario.duration, 10.0);
+    }
+
+    #[test]
+    fn parameter_expression_errors_point_at_the_use() {
+        // A parameter below the one that uses it.
+        let text = two_link_with("a1 = 3.31\n", "a1 = \"20*a3 + 0.11\"\n");
+        let e = only(&errors(&text)).clone();
+        assert_eq!(
+            e.message,
+            "parameter `a1` uses `a3`, which is defined below it"
+        );
+        assert_eq!(e.location(), pos_of(&text, "a3 + 0.11"));
+        let (line, _) = pos_of(&text, "a3 = 0.16");
+        assert_eq!(e.label, format!("`a3` is defined on line {line}"));
+        assert_eq!(e.secondary[0].span.start, text.find("a3 = 0.16").unwrap());
+        // A non-finite value: at the expression.
+        let text = two_link_with("a4 = 2.274\n", "a4 = \"1/(a1 - 3.31)\"\n");
+        let e = only(&errors(&text)).clone();
+        assert_eq!(e.message, "parameter `a4` is not finite");
+        assert_eq!(e.label, "evaluates to inf");
+        assert_eq!(e.location(), pos_of(&text, "\"1/(a1"));
+        // A parameter that failed does not cascade into the ones using it.
+        let text = two_link_with("a2 = 0.116\n", "a2 = \"0.116 + zz\"\nb = \"2*a2\"\n");
+        let e = only(&errors(&text)).clone();
+        assert_eq!(e.message, "unknown symbol `zz`");
+        // Not a joint variable, and a reference field is checked likewise.
+        let text = two_link_with("a3 = 0.16\n", "a3 = \"q2\"\n");
+        assert!(
+            only(&errors(&text))
+                .message
+                .contains("parameter `a3` must be constant, but uses `q2`")
+        );
+        let text = two_link_with(
+            "amplitude = 1.0, omega = 1.0 },\n]",
+            "amplitude = 1.0, omega = \"ln(a1 - 3.31)\" },\n]",
+        );
+        let e = only(&errors(&text)).clone();
+        assert!(e.message.contains("not finite"), "{e}");
+        assert_eq!(e.message, "reference field `omega` is not finite");
+        assert_eq!(e.location(), pos_of(&text, "\"ln(a1"));
+    }
+
+    #[test]
     fn eval_f64_evaluates() {
         let e = expr::parse("2*a + sqrt(4) - pi/pi").unwrap();
         let v = eval_f64(&e, &|n: &str| (n == "a").then_some(1.5)).unwrap();

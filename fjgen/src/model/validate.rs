@@ -9,7 +9,7 @@ use toml::Spanned;
 use super::chain::Chain;
 use super::diag::{self, FileSpan, ModelError, SecondaryLabel};
 use super::expr::{self, Expr, ExprKind, Func};
-use super::file::{self, RawEntry, RawMatrix, RawModel, RawNumbers, RawReference, RawVector};
+use super::file::{self, RawEntry, RawMatrix, RawModel, RawReference, RawVector};
 use super::{
     ConstExpr, EvalError, Formulation, Gains, InertiaForm, Limits, MAX_JOINTS, Model, ModelOptions,
     ModelSpans, Reference, Scenario, SrcExpr, eval_f64,
@@ -124,8 +124,10 @@ pub(super) enum Scope {
     Positions,
     /// Also `dq1..dqn` (only `coriolis`).
     Velocities,
-    /// Parameters and `pi` only (K, J, B).
+    /// Parameters and `pi` only (K, J, B, limits, scenario values).
     Constants,
+    /// The value of a parameter: `pi` and the parameters above it.
+    Parameter,
 }
 
 pub(super) struct Validator<'a> {
@@ -135,11 +137,18 @@ pub(super) struct Validator<'a> {
 }
 
 /// What the validator knows about the parameters.
+#[derive(Default)]
 pub(super) struct Params {
     /// Every declared name (also those with a bad value, to avoid cascades).
     pub(super) names: Vec<String>,
     /// Finite values.
     pub(super) values: HashMap<String, f64>,
+    /// The finite values in file order (the model's parameter list).
+    pub(super) ordered: Vec<(String, f64)>,
+    /// While `[parameters]` is read: the names not read yet (the current
+    /// one included) and where each is defined, so that a value using one
+    /// is reported as such rather than as an unknown symbol. Empty after.
+    pub(super) later: HashMap<String, FileSpan>,
 }
 
 impl Validator<'_> {
@@ -265,7 +274,7 @@ impl Validator<'_> {
             Some(l) => self.limits(l, &params, n_sym, n),
             None => (None, None),
         };
-        let scenario = self.scenario(raw.scenario.get_ref(), n, limits.as_ref());
+        let scenario = self.scenario(raw.scenario.get_ref(), n, limits.as_ref(), &params);
 
         let options = self.options(raw.options.as_ref(), is_chain, n.unwrap_or(0));
         let description = raw.description.map(Spanned::into_inner);
@@ -293,16 +302,7 @@ impl Validator<'_> {
             name,
             description,
             n: n?,
-            parameters: raw
-                .parameters
-                .map(|p| {
-                    p.into_inner()
-                        .0
-                        .into_iter()
-                        .map(|(k, v)| (k.into_inner(), v.into_inner()))
-                        .collect()
-                })
-                .unwrap_or_default(),
+            parameters: params.ordered,
             inertia,
             inertia_form,
             gravity: gravity_ok?,
@@ -447,12 +447,20 @@ impl Validator<'_> {
         Some(out)
     }
 
+    /// `[parameters]` in file order. A value is a number or a constant
+    /// expression of `pi` and the parameters above it.
     fn parameters(&mut self, raw: Option<&Spanned<file::RawParameters>>) -> Params {
-        let mut params = Params {
-            names: Vec::new(),
-            values: HashMap::new(),
-        };
+        let mut params = Params::default();
         let Some(raw) = raw else { return params };
+        for (key, _) in &raw.get_ref().0 {
+            let name = key.get_ref();
+            if is_identifier(name, true) && reserved_reason(name).is_none() {
+                params
+                    .later
+                    .entry(name.clone())
+                    .or_insert_with(|| key.span());
+            }
+        }
         let mut seen: HashMap<&str, FileSpan> = HashMap::new();
         for (key, value) in &raw.get_ref().0 {
             let name = key.get_ref().as_str();
@@ -490,12 +498,118 @@ impl Validator<'_> {
                 continue;
             }
             seen.insert(name, key.span());
+            let v = self.parameter_value(name, value, &params);
+            params.later.remove(name);
             params.names.push(name.to_owned());
-            if self.finite(value, &format!("parameter `{name}`")) {
-                params.values.insert(name.to_owned(), *value.get_ref());
+            if let Some(v) = v {
+                params.values.insert(name.to_owned(), v);
+                params.ordered.push((name.to_owned(), v));
             }
         }
+        params.later.clear();
         params
+    }
+
+    /// The value of parameter `name` (reported if it is not finite, or
+    /// uses itself, a parameter below it or anything not constant).
+    fn parameter_value(
+        &mut self,
+        name: &str,
+        value: &Spanned<RawEntry>,
+        params: &Params,
+    ) -> Option<f64> {
+        if let RawEntry::Number(x) = value.get_ref() {
+            let x = *x;
+            return self
+                .finite(
+                    &Spanned::new(value.span(), x),
+                    &format!("parameter `{name}`"),
+                )
+                .then_some(x);
+        }
+        let src = self.parse_entry(value, name)?;
+        let before = self.errors.len();
+        for (used, span) in identifiers(&src.expr) {
+            let Some(defined) = params.later.get(used) else {
+                continue;
+            };
+            let at = src.file_span(span);
+            if used == name {
+                self.err(
+                    at,
+                    format!("parameter `{name}` uses itself"),
+                    "a parameter cannot be defined by itself",
+                )
+                .with_help_mut(
+                    "give a number or an expression of `pi` and the parameters above it".to_owned(),
+                );
+            } else {
+                let line = line_of(self.source, defined.start);
+                let defined = defined.clone();
+                self.err(
+                    at,
+                    format!("parameter `{name}` uses `{used}`, which is defined below it"),
+                    format!("`{used}` is defined on line {line}"),
+                )
+                .with_help_mut(format!(
+                    "move `{used} = …` above `{name}`: a parameter may use only `pi` and the parameters above it (file order)"
+                ))
+                .secondary
+                .push(SecondaryLabel {
+                    span: defined,
+                    message: format!("`{used}` is defined here"),
+                });
+            }
+        }
+        self.check_symbols(&src, name, Scope::Parameter, params, MAX_JOINTS);
+        if self.errors.len() != before {
+            return None;
+        }
+        let lookup = |n: &str| params.values.get(n).copied();
+        let v = self.eval_const(&src, &lookup)?;
+        if v.is_finite() {
+            Some(v)
+        } else {
+            self.err(
+                src.span.clone(),
+                format!("parameter `{name}` is not finite"),
+                format!("evaluates to {v}"),
+            )
+            .with_help_mut("a parameter it uses makes it divide by zero or overflow".to_owned());
+            None
+        }
+    }
+
+    /// A constant number of the file (a scenario or reference value): a
+    /// TOML number or a constant expression of `pi` and the parameters.
+    /// Returns the value and whether the file gave a plain number; a value
+    /// that is not finite is reported as `what`.
+    pub(super) fn const_value(
+        &mut self,
+        raw: &Spanned<RawEntry>,
+        what: &str,
+        field: &str,
+        params: &Params,
+    ) -> Option<(f64, bool)> {
+        if let RawEntry::Number(x) = raw.get_ref() {
+            let x = *x;
+            return self
+                .finite(&Spanned::new(raw.span(), x), what)
+                .then_some((x, true));
+        }
+        let src = self.entry(raw, field, Scope::Constants, params, MAX_JOINTS)?;
+        let lookup = |n: &str| params.values.get(n).copied();
+        let v = self.eval_const(&src, &lookup)?;
+        if v.is_finite() {
+            Some((v, false))
+        } else {
+            self.err(
+                src.span.clone(),
+                format!("{what} is not finite"),
+                format!("evaluates to {v}"),
+            );
+            None
+        }
     }
 
     /// Reports a non-finite number; true if finite.
@@ -522,6 +636,15 @@ impl Validator<'_> {
         params: &Params,
         n: usize,
     ) -> Option<SrcExpr> {
+        let src = self.parse_entry(raw, field)?;
+        let before = self.errors.len();
+        self.check_symbols(&src, field, scope, params, n);
+        (self.errors.len() == before).then_some(src)
+    }
+
+    /// Parses one entry (a number, or an expression string) without
+    /// checking its symbols; `None` if it has errors (reported).
+    fn parse_entry(&mut self, raw: &Spanned<RawEntry>, field: &str) -> Option<SrcExpr> {
         let span = raw.span();
         let src = match raw.get_ref() {
             RawEntry::Number(x) => {
@@ -588,9 +711,7 @@ impl Validator<'_> {
                 }
             }
         };
-        let before = self.errors.len();
-        self.check_symbols(&src, field, scope, params, n);
-        (self.errors.len() == before).then_some(src)
+        Some(src)
     }
 
     fn check_symbols(
@@ -625,7 +746,10 @@ impl Validator<'_> {
         }
         for (name, span) in found {
             let at = src.file_span(span);
-            if name == "pi" || params.names.iter().any(|p| p == name) {
+            if name == "pi"
+                || params.names.iter().any(|p| p == name)
+                || params.later.contains_key(name)
+            {
                 continue;
             }
             let joint = joint_index(name, "q");
@@ -634,17 +758,26 @@ impl Validator<'_> {
                 (Some(i), _, Scope::Positions | Scope::Velocities)
                 | (_, Some(i), Scope::Velocities)
                     if (1..=n).contains(&i) => {}
-                (Some(i), _, Scope::Constants) | (_, Some(i), Scope::Constants)
+                (Some(i), _, Scope::Constants | Scope::Parameter)
+                | (_, Some(i), Scope::Constants | Scope::Parameter)
                     if (1..=n).contains(&i) =>
                 {
-                    self.err(
-                        at,
-                        format!("`{field}` must be constant, but uses `{name}`"),
-                        "joint variable",
-                    )
-                    .with_help_mut(format!(
-                        "`{field}` is a constant diagonal: use numbers, parameters and `pi` only"
-                    ));
+                    let help = match (scope, field) {
+                        (Scope::Parameter, _) => "a parameter is a constant: use numbers, `pi` and the parameters above it".to_owned(),
+                        (_, "stiffness" | "actuator_inertia" | "actuator_damping") => format!(
+                            "`{field}` is a constant diagonal: use numbers, parameters and `pi` only"
+                        ),
+                        _ => format!(
+                            "`{field}` is a constant: use numbers, parameters and `pi` only"
+                        ),
+                    };
+                    let message = match scope {
+                        Scope::Parameter => {
+                            format!("parameter `{field}` must be constant, but uses `{name}`")
+                        }
+                        _ => format!("`{field}` must be constant, but uses `{name}`"),
+                    };
+                    self.err(at, message, "joint variable").with_help_mut(help);
                 }
                 (_, Some(i), _) if (1..=n).contains(&i) => {
                     self.err(
@@ -680,7 +813,7 @@ impl Validator<'_> {
                 _ => {
                     let mut candidates: Vec<String> = params.names.clone();
                     candidates.push("pi".to_owned());
-                    if scope != Scope::Constants {
+                    if !matches!(scope, Scope::Constants | Scope::Parameter) {
                         candidates.extend((1..=n).map(|i| format!("q{i}")));
                     }
                     if scope == Scope::Velocities {
@@ -690,6 +823,7 @@ impl Validator<'_> {
                         .map(|c| format!("did you mean `{c}`?"));
                     let label = match scope {
                         Scope::Constants => "not a parameter",
+                        Scope::Parameter => "not a parameter defined above",
                         _ => "not a parameter or joint variable",
                     };
                     let e = self.err(at, format!("unknown symbol `{name}`"), label);
@@ -987,29 +1121,22 @@ impl Validator<'_> {
         (gains, spans)
     }
 
-    /// Checks a vector of numbers: all finite, n entries (if n is known).
-    fn numbers(&mut self, raw: &RawNumbers, n: Option<usize>, what: &str) -> Option<Vec<f64>> {
-        let mut ok = true;
+    /// A vector of constant numbers (numbers or constant expressions), all
+    /// finite, n entries (if n is known).
+    fn numbers(
+        &mut self,
+        raw: &RawVector,
+        n: Option<usize>,
+        what: &str,
+        params: &Params,
+    ) -> Option<Vec<f64>> {
+        let mut values = Vec::with_capacity(raw.get_ref().len());
         for (i, v) in raw.get_ref().iter().enumerate() {
-            ok &= self.finite(v, &format!("`{what}` entry {}", i + 1));
+            let value = self.const_value(v, &format!("`{what}` entry {}", i + 1), what, params);
+            values.push(value.map(|(x, _)| x));
         }
-        if let Some(n) = n {
-            let len = raw.get_ref().len();
-            if len != n {
-                self.err(
-                    raw.span(),
-                    format!(
-                        "`{what}` has {len} entr{}, expected {n}",
-                        if len == 1 { "y" } else { "ies" }
-                    ),
-                    format!("expected {n} (one per joint)"),
-                );
-                return None;
-            }
-        } else {
-            return None;
-        }
-        ok.then(|| raw.get_ref().iter().map(|v| *v.get_ref()).collect())
+        let n = n?;
+        self.vector_len(raw, values, n, what)
     }
 
     /// Constant entries (numbers or expressions of parameters) with their
@@ -1131,27 +1258,35 @@ impl Validator<'_> {
         s: &file::RawScenario,
         n: Option<usize>,
         limits: Option<&Limits>,
+        params: &Params,
     ) -> Option<Scenario> {
-        let duration = *s.duration.get_ref();
         let mut ok = true;
-        if self.finite(&s.duration, "`scenario.duration`") && duration <= 0.0 {
+        let duration = self.const_value(
+            &s.duration,
+            "`scenario.duration`",
+            "scenario.duration",
+            params,
+        );
+        if let Some((d, number)) = duration
+            && d <= 0.0
+        {
             ok = false;
             self.err(
                 s.duration.span(),
                 "`scenario.duration` must be positive",
-                format!("found {duration}"),
+                found(d, number),
             )
             .with_help_mut("the simulated time in seconds, e.g. `duration = 10.0`".to_owned());
         }
-        let q1 = self.numbers(&s.q1, n, "scenario.q1");
-        let x1 = self.numbers(&s.x1, n, "scenario.x1");
+        let q1 = self.numbers(&s.q1, n, "scenario.q1", params);
+        let x1 = self.numbers(&s.x1, n, "scenario.x1", params);
         let zeros = || n.map(|n| vec![0.0; n]);
         let dq1 = match &s.dq1 {
-            Some(v) => self.numbers(v, n, "scenario.dq1"),
+            Some(v) => self.numbers(v, n, "scenario.dq1", params),
             None => zeros(),
         };
         let x2 = match &s.x2 {
-            Some(v) => self.numbers(v, n, "scenario.x2"),
+            Some(v) => self.numbers(v, n, "scenario.x2", params),
             None => zeros(),
         };
         if let (Some(q1), Some(lim)) = (&q1, limits) {
@@ -1170,7 +1305,7 @@ impl Validator<'_> {
         let refs = s.reference.get_ref();
         let mut reference = Vec::with_capacity(refs.len());
         for r in refs {
-            match self.reference(r) {
+            match self.reference(r, params) {
                 Some(r) => reference.push(r),
                 None => ok = false,
             }
@@ -1190,7 +1325,7 @@ impl Validator<'_> {
             );
         }
         let scenario = Scenario {
-            duration,
+            duration: duration?.0,
             q1: q1?,
             dq1: dq1?,
             x1: x1?,
@@ -1200,7 +1335,7 @@ impl Validator<'_> {
         ok.then_some(scenario)
     }
 
-    fn reference(&mut self, r: &Spanned<RawReference>) -> Option<Reference> {
+    fn reference(&mut self, r: &Spanned<RawReference>, params: &Params) -> Option<Reference> {
         const KINDS: &[(&str, &[&str], &[&str])] = &[
             ("constant", &["value"], &[]),
             ("sinusoid", &["amplitude", "omega"], &["phase", "offset"]),
@@ -1222,6 +1357,8 @@ impl Validator<'_> {
         };
         let mut ok = true;
         let present = raw.present_fields();
+        // Evaluated fields: (name, value, whether the file gave a plain number).
+        let mut values: Vec<(&str, f64, bool)> = Vec::with_capacity(present.len());
         for (name, v) in &present {
             if !required.contains(name) && !optional.contains(name) {
                 ok = false;
@@ -1238,7 +1375,10 @@ impl Validator<'_> {
                 .notes
                 .push(format!("a `{kind}` reference has {}", fields.join(", ")));
             } else {
-                ok &= self.finite(v, &format!("reference field `{name}`"));
+                match self.const_value(v, &format!("reference field `{name}`"), name, params) {
+                    Some((x, number)) => values.push((name, x, number)),
+                    None => ok = false,
+                }
             }
         }
         for name in required {
@@ -1260,17 +1400,22 @@ impl Validator<'_> {
                 .with_help_mut(format!("add `{example}`"));
             }
         }
-        let get = |f: &Option<Spanned<f64>>| f.as_ref().map_or(0.0, |v| *v.get_ref());
+        let get = |f: &str| {
+            values
+                .iter()
+                .find(|(name, ..)| *name == f)
+                .map_or(0.0, |v| v.1)
+        };
         if kind == "point_to_point"
             && let Some(d) = &raw.duration
-            && d.get_ref().is_finite()
-            && *d.get_ref() <= 0.0
+            && let Some(&(_, x, number)) = values.iter().find(|(name, ..)| *name == "duration")
+            && x <= 0.0
         {
             ok = false;
             self.err(
                 d.span(),
                 "point-to-point `duration` must be positive",
-                format!("found {}", d.get_ref()),
+                found(x, number),
             )
             .with_help_mut("the time (s) the move takes".to_owned());
         }
@@ -1279,21 +1424,31 @@ impl Validator<'_> {
         }
         Some(match kind {
             "constant" => Reference::Constant {
-                value: get(&raw.value),
+                value: get("value"),
             },
             "sinusoid" => Reference::Sinusoid {
-                amplitude: get(&raw.amplitude),
-                omega: get(&raw.omega),
-                phase: get(&raw.phase),
-                offset: get(&raw.offset),
+                amplitude: get("amplitude"),
+                omega: get("omega"),
+                phase: get("phase"),
+                offset: get("offset"),
             },
             _ => Reference::PointToPoint {
-                from: get(&raw.from),
-                to: get(&raw.to),
-                start: get(&raw.start),
-                duration: get(&raw.duration),
+                from: get("from"),
+                to: get("to"),
+                start: get("start"),
+                duration: get("duration"),
             },
         })
+    }
+}
+
+/// The label of a value check: `found 0` for a number as written,
+/// `evaluates to 0` for an expression.
+fn found(x: f64, number: bool) -> String {
+    if number {
+        format!("found {x}")
+    } else {
+        format!("evaluates to {x}")
     }
 }
 
@@ -1333,6 +1488,33 @@ fn shape_note(n: usize) -> String {
     format!(
         "give {n} rows of lengths {full} (full matrix), or {tri} (upper triangle: row i lists D[i][i..{n}])"
     )
+}
+
+/// Every name an expression uses, with its span in the expression text
+/// (iterative: expressions may nest up to the parser's limit).
+fn identifiers(e: &Expr) -> Vec<(&str, &expr::Span)> {
+    let mut out = Vec::new();
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        match &e.kind {
+            ExprKind::Num(_) => {}
+            ExprKind::Ident(name) => out.push((name.as_str(), &e.span)),
+            ExprKind::Neg(a) => stack.push(a),
+            ExprKind::Binary(_, a, b) => {
+                stack.push(b);
+                stack.push(a);
+            }
+            ExprKind::Call { arg, .. } => stack.push(arg),
+        }
+    }
+    out
+}
+
+/// 1-based line of a byte offset.
+fn line_of(source: &str, offset: usize) -> usize {
+    source
+        .get(..offset.min(source.len()))
+        .map_or(1, |b| b.matches('\n').count() + 1)
 }
 
 /// `q7` → 7 for prefix "q"; `None` if not of that form.
