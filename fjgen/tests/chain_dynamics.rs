@@ -219,3 +219,88 @@ reference = [{ kind = "constant", value = 0 }, { kind = "constant", value = 0 },
         assert!(rel_err(&x.1, &y.1) < 1e-13, "g differs at {q:?}");
     }
 }
+
+#[test]
+fn a_planar_chain_needs_only_zz() {
+    // planar3 with each link's full tensor, with only `zz`, and with other
+    // (physical) xx, yy: every joint axis is parallel, so only zz may enter
+    // D, g and C. A second variant turns link 2's frame over (alpha = pi),
+    // still planar.
+    let full = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/planar3.toml"),
+    )
+    .expect("planar3.toml");
+    let tensors = [
+        (
+            r#"{ xx = 0.0018, yy = "4.0*0.5^2/12", zz = "4.0*0.5^2/12" }"#,
+            r#"{ zz = "4.0*0.5^2/12" }"#,
+            r#"{ xx = 0.2, yy = 0.15, zz = "4.0*0.5^2/12", xz = 0.01 }"#,
+        ),
+        (
+            r#"{ xx = 0.00135, yy = "3.0*0.4^2/12", zz = "3.0*0.4^2/12" }"#,
+            r#"{ zz = "3.0*0.4^2/12" }"#,
+            r#"{ xx = 0.03, yy = 0.06, zz = "3.0*0.4^2/12", yz = -0.005 }"#,
+        ),
+        (
+            r#"{ xx = 0.0009, yy = "2.0*0.3^2/12", zz = "2.0*0.3^2/12" }"#,
+            r#"{ zz = "2.0*0.3^2/12" }"#,
+            r#"{ xx = 0.01, yy = 0.012, zz = "2.0*0.3^2/12", xy = 0.002 }"#,
+        ),
+    ];
+    let variant = |text: &str, pick: usize| {
+        let mut t = text.to_owned();
+        for row in &tensors {
+            let to = [row.0, row.1, row.2][pick];
+            assert!(t.contains(row.0), "{} not in planar3.toml", row.0);
+            t = t.replacen(row.0, to, 1);
+        }
+        t
+    };
+    let flipped = full.replacen(
+        "{ a = 0.4, alpha = 0, d = 0,",
+        "{ a = 0.4, alpha = \"pi\", d = 0,",
+        1,
+    );
+    assert_ne!(flipped, full);
+    let mk = |text: &str| {
+        let model = model::parse_str("planar.toml", text).unwrap_or_else(|e| panic!("{e}"));
+        let mut graph = Graph::new();
+        let arm = lower_model(&mut graph, &model).unwrap_or_else(|e| panic!("{e}"));
+        Lowered { model, graph, arm }
+    };
+    for base in [&full, &flipped] {
+        let [a, b, c] = [0, 1, 2].map(|pick| mk(&variant(base, pick)));
+        // zz alone: xx = yy = zz (equal principal moments, a physical tensor).
+        let body = &b.model.chain.as_ref().expect("chain").joints[0].body;
+        let zz = 4.0 * 0.5f64.powi(2) / 12.0;
+        assert_eq!(body.inertia, nalgebra::Matrix3::from_diagonal_element(zz));
+        let mut worst = 0.0_f64;
+        for (q, dq) in points(&a, 11) {
+            let x = symbolic(&a, &q, &dq);
+            for other in [&b, &c] {
+                let y = symbolic(other, &q, &dq);
+                worst = worst
+                    .max(rel_err(&y.0, &x.0))
+                    .max(rel_err(&y.1, &x.1))
+                    .max(rel_err(&y.2, &x.2));
+            }
+        }
+        eprintln!(
+            "planar chain, zz only and other xx, yy vs planar3's tensors: worst relative difference of D, g, C q̇ {worst:.1e}"
+        );
+        assert!(worst < 1e-13, "{worst:e}");
+    }
+    // The comparison is sensitive: tilt link 2's axis and the other xx, yy
+    // change D.
+    let tilted = full.replacen(
+        "{ a = 0.4, alpha = 0, d = 0,",
+        "{ a = 0.4, alpha = \"pi/2\", d = 0,",
+        1,
+    );
+    let (a, c) = (mk(&variant(&tilted, 0)), mk(&variant(&tilted, 2)));
+    let differs = points(&a, 11)
+        .iter()
+        .map(|(q, dq)| rel_err(&symbolic(&c, q, dq).0, &symbolic(&a, q, dq).0))
+        .fold(0.0_f64, f64::max);
+    assert!(differs > 1e-3, "{differs:e}");
+}

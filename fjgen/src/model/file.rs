@@ -131,14 +131,18 @@ pub struct RawLink {
 }
 
 /// An inertia tensor about the centre of mass, in the link frame (kg m²).
+/// `xx` and `yy` may be left out together when the chain is planar (every
+/// joint axis parallel): then only `zz` enters D(q) (checked in validation).
 #[derive(Debug, Deserialize)]
 #[serde(
     deny_unknown_fields,
     expecting = "an inertia table { xx, yy, zz, xy, xz, yz }"
 )]
 pub struct RawInertiaTensor {
-    pub xx: Spanned<RawEntry>,
-    pub yy: Spanned<RawEntry>,
+    #[serde(default)]
+    pub xx: Option<Spanned<RawEntry>>,
+    #[serde(default)]
+    pub yy: Option<Spanned<RawEntry>>,
     pub zz: Spanned<RawEntry>,
     #[serde(default)]
     pub xy: Option<Spanned<RawEntry>>,
