@@ -1,7 +1,18 @@
 //! Figures of merit of a [`Trajectory`].
 //!
-//! |·| is the Euclidean norm over joints; maxima are over output samples.
-//! "Second half" is the samples with t ≥ t_end / 2.
+//! Two kinds of figure:
+//!
+//! * `|e1|`, `|u|`, `|r̃1|`, `|x̃2|` are Euclidean norms over the joints at
+//!   one sample (`|e1| = sqrt(Σᵢ e1ᵢ²)`), then the max (or rms) of that over
+//!   the output samples;
+//! * the per-joint peaks `max |e1_i|` and `max |u_i|` are the largest
+//!   magnitudes of one joint's own value over the output samples (what
+//!   sizing an actuator needs). Index i is 0-based here; the table prints
+//!   joint i + 1, the model file's `q{i+1}`.
+//!
+//! Maxima are over the output samples only (every `output_step`, t = 0
+//! included), not between them. "Second half" is the samples with
+//! t ≥ t_end / 2.
 //!
 //! The decay rate of |e1| is fitted to its envelope:
 //!
@@ -27,8 +38,9 @@ use super::run::Trajectory;
 /// Window length of the |e1| envelope, s.
 pub const ENVELOPE_WINDOW: f64 = 0.25;
 
-/// Figures of merit of one run (norms over joints, maxima over samples).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Figures of merit of one run (see the module docs: norms over joints
+/// and per-joint peaks, maxima over the output samples).
+#[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
     /// max |e1|, rad.
     pub max_e1: f64,
@@ -48,6 +60,14 @@ pub struct Summary {
     /// Times of the first and last envelope points of the fit, s
     /// (`(NaN, NaN)` without a fit).
     pub rate_window: (f64, f64),
+    /// Per joint (index 0 = joint 1): max |e1_i| over all samples, rad.
+    pub max_e1_joint: Vec<f64>,
+    /// Per joint: max |e1_i| over t ≥ t_end / 2, rad.
+    pub max_e1_second_half_joint: Vec<f64>,
+    /// Per joint: max |u_i| over all samples, N·m.
+    pub max_u_joint: Vec<f64>,
+    /// Time between the first two output samples, s (NaN with fewer).
+    pub output_step: f64,
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -136,6 +156,15 @@ impl Summary {
             (half.iter().map(|x| x * x).sum::<f64>() / half.len() as f64).sqrt()
         };
         let fit = fit_rate(&tr.t, &e);
+        let peak = |rows: &mut dyn Iterator<Item = &Vec<f64>>| -> Vec<f64> {
+            let mut out = vec![f64::NAN; tr.n];
+            for row in rows {
+                for (o, v) in out.iter_mut().zip(row) {
+                    *o = o.max(v.abs());
+                }
+            }
+            out
+        };
         Summary {
             max_e1: max(&mut e.iter().copied()),
             max_e1_second_half: max(&mut half.iter().copied()),
@@ -145,6 +174,20 @@ impl Summary {
             final_x2_tilde: tr.x2_tilde.last().map_or(f64::NAN, |v| norm(v)),
             rate: fit.map(|f| f.0),
             rate_window: fit.map_or((f64::NAN, f64::NAN), |f| f.1),
+            max_e1_joint: peak(&mut tr.e1.iter()),
+            max_e1_second_half_joint: peak(
+                &mut tr
+                    .t
+                    .iter()
+                    .zip(&tr.e1)
+                    .filter(|(t, _)| **t >= 0.5 * t_end)
+                    .map(|(_, e)| e),
+            ),
+            max_u_joint: peak(&mut tr.u.iter()),
+            output_step: match tr.t.as_slice() {
+                [a, b, ..] => b - a,
+                _ => f64::NAN,
+            },
         }
     }
 
@@ -180,6 +223,37 @@ impl Summary {
                 );
             }
         }
+        let every = if self.output_step.is_finite() {
+            format!(" (every {} s)", self.output_step)
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            s,
+            "  (|·|: Euclidean norm over the joints; max and rms over the output samples{every})"
+        );
+        let _ = writeln!(
+            s,
+            "{:<26}{:>12}{:>14}{:>14}",
+            "per joint (peaks)", "max |e1_i|", "2nd half", "max |u_i|"
+        );
+        let get = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+        let joints = self
+            .max_e1_joint
+            .len()
+            .max(self.max_e1_second_half_joint.len())
+            .max(self.max_u_joint.len());
+        for i in 0..joints {
+            let _ = writeln!(
+                s,
+                "{:<26}{:>12.4e}{:>14.4e}{:>14.4e}",
+                format!("  joint {} (q{})", i + 1, i + 1),
+                get(&self.max_e1_joint, i),
+                get(&self.max_e1_second_half_joint, i),
+                get(&self.max_u_joint, i),
+            );
+        }
+        let _ = writeln!(s, "{:<26}{:>12}{:>14}{:>14}", "", "rad", "rad", "N·m");
         s
     }
 }
@@ -256,6 +330,45 @@ mod tests {
             assert!(shown[37].is_ascii_digit(), "{l:?}");
             assert_eq!(shown[38], ' ', "{l:?}");
         }
+    }
+
+    #[test]
+    fn per_joint_peaks_are_each_joints_own_magnitude() {
+        // Two joints: e1 = (−0.3 cos t, 0.4 sin t), u = (5 sin t, −2) over
+        // t = 0…10 s: the norms mix the joints, the peaks do not.
+        let t: Vec<f64> = (0..=1000).map(|k| k as f64 * 0.01).collect();
+        let mut tr = traj(&t, &vec![0.0; t.len()]);
+        tr.n = 2;
+        tr.e1 = t
+            .iter()
+            .map(|t| vec![-0.3 * t.cos() * (-t).exp(), 0.4 * t.sin() * (-t).exp()])
+            .collect();
+        tr.u = t.iter().map(|t| vec![5.0 * t.sin(), -2.0]).collect();
+        let s = Summary::of(&tr);
+        assert_eq!(s.max_e1_joint[0], 0.3);
+        let e2 = (0..=1000)
+            .map(|k| 0.4 * (k as f64 * 0.01).sin() * (-(k as f64) * 0.01).exp())
+            .fold(0.0, f64::max);
+        assert_eq!(s.max_e1_joint[1], e2);
+        assert!(
+            (e2 - 0.4 * (0.25 * std::f64::consts::PI).sin() * (-0.25 * std::f64::consts::PI).exp())
+                .abs()
+                < 1e-4
+        );
+        // Second half: t ≥ 5 s.
+        let late = (500..=1000)
+            .map(|k| (0.3 * (k as f64 * 0.01).cos() * (-(k as f64) * 0.01).exp()).abs())
+            .fold(0.0, f64::max);
+        assert!(late > 5e-4 && late < 1e-3, "{late}");
+        assert_eq!(s.max_e1_second_half_joint[0], late);
+        assert_eq!(s.max_u_joint, [5.0 * (1.57f64).sin(), 2.0]);
+        // |u| at the sample of the largest 5 sin t is sqrt(25 sin² + 4).
+        assert!((s.max_u - (25.0 * (1.57f64).sin().powi(2) + 4.0).sqrt()).abs() < 1e-12);
+        assert_eq!(s.output_step, 0.01);
+        let table = s.table();
+        assert!(table.contains("joint 1 (q1)"), "{table}");
+        assert!(table.contains("joint 2 (q2)"), "{table}");
+        assert!(table.contains("every 0.01 s"), "{table}");
     }
 
     #[test]
