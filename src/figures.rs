@@ -144,10 +144,13 @@ pub fn write_run_figures(
             note: note.clone(),
         })
         .collect();
+    // A run that ends before the transient is over (one that stopped
+    // early) has nothing to show in the second panel: leave it out.
+    let detail = skip < tr.t.len();
     let torque: Vec<Figure> = torque
         .into_iter()
         .zip(torque_detail)
-        .flat_map(|(a, b)| [a, b])
+        .flat_map(|(a, b)| if detail { vec![a, b] } else { vec![a] })
         .collect();
     let mut out = Vec::new();
     for (suffix, panels) in [

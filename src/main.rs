@@ -572,8 +572,14 @@ fn mismatch(args: MismatchArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// Runs with a progress line on a terminal when the run takes more than a moment.
-fn run_sim(model: &SimModel, mut cfg: SimConfig, what: &str) -> Result<Trajectory, String> {
+/// Runs with a progress line on a terminal when the run takes more than a
+/// moment. A run that stops early returns what it recorded and why
+/// (`Display`: what diverged, when).
+fn run_sim(
+    model: &SimModel,
+    mut cfg: SimConfig,
+    what: &str,
+) -> Result<Trajectory, Box<fj::sim::Stopped>> {
     if std::io::stderr().is_terminal() {
         let start = Instant::now();
         let what = what.to_string();
@@ -586,7 +592,7 @@ fn run_sim(model: &SimModel, mut cfg: SimConfig, what: &str) -> Result<Trajector
             }
         }));
     }
-    fj::sim::simulate(model, &mut cfg).map_err(|e| format!("{what}: {e}"))
+    fj::sim::simulate_to_stop(model, &mut cfg)
 }
 
 fn simulate(args: SimulateArgs) -> Result<(), String> {
@@ -673,7 +679,7 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
                     out!("{}", Summary::of(&tr).table());
                     runs.push((label, tr, style));
                 }
-                Err(e) => outln!("  {e}"),
+                Err(e) => outln!("  {label}: {e}"),
             }
         }
         if let Some(dir) = &args.out {
@@ -734,18 +740,32 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
             outln!("\n{label}, {mode}:");
             match run_sim(&model, c, label) {
                 Ok(tr) => out!("{}", Summary::of(&tr).table()),
-                Err(e) => outln!("  {e}"),
+                Err(e) => outln!("  {label}: {e}"),
             }
         }
         return Ok(());
     }
-    let tr = run_sim(&model, cfg, "simulating")?;
-    outln!(
-        "{mode}, {} samples over {:.3} s",
-        tr.len(),
-        tr.t.last().copied().unwrap_or(0.0)
-    );
-    out!("{}", Summary::of(&tr).table());
+    let hint = check_hint(&args, &cfg, mismatch != Mismatch::default());
+    let (tr, stopped) = match run_sim(&model, cfg, "simulating") {
+        Ok(tr) => (tr, None),
+        Err(s) if s.trajectory.is_empty() => return Err(format!("simulating: {s}")),
+        Err(s) => {
+            let s = *s;
+            let message = s.to_string();
+            let diverged = s.divergence.is_some();
+            (s.trajectory, Some((message, diverged)))
+        }
+    };
+    let t_end = tr.t.last().copied().unwrap_or(0.0);
+    if stopped.is_some() {
+        outln!(
+            "{mode}: stopped early; {} samples recorded over {t_end:.3} s",
+            tr.len()
+        );
+    } else {
+        outln!("{mode}, {} samples over {t_end:.3} s", tr.len());
+        out!("{}", Summary::of(&tr).table());
+    }
     if tr.stats.saturated > 0 {
         outln!(
             "torque limited at {} of {} law evaluations",
@@ -766,12 +786,74 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         tr.write_csv(&mut f)
             .map_err(|e| format!("cannot write `{}`: {e}", csv.display()))?;
         outln!("wrote {}", csv.display());
-        let note = model.interpreted.then_some("interpreted model");
-        for p in fj::figures::write_run_figures(dir, &model.name, &tr, note)? {
+        let note = match (&stopped, model.interpreted) {
+            (Some(_), true) => Some(format!(
+                "interpreted model; stopped at t = {t_end:.3} s (see the message)"
+            )),
+            (Some(_), false) => Some(format!("stopped at t = {t_end:.3} s (see the message)")),
+            (None, true) => Some("interpreted model".to_owned()),
+            (None, false) => None,
+        };
+        for p in fj::figures::write_run_figures(dir, &model.name, &tr, note.as_deref())? {
             outln!("wrote {}", p.display());
         }
+        if stopped.is_some() {
+            outln!(
+                "(the CSV and figures end at t = {t_end:.3} s, the last output sample before the stop)"
+            );
+        }
+    }
+    if let Some((message, diverged)) = stopped {
+        let mut m = format!("simulating: {message}");
+        if diverged {
+            m.push_str(&format!("\n{hint}"));
+        }
+        return Err(m);
     }
     Ok(())
+}
+
+/// What to run to see whether these gains can work: `fj check` with the
+/// run's model, gains and (sampled) rate, and what it leaves out.
+fn check_hint(args: &SimulateArgs, cfg: &SimConfig, mismatched: bool) -> String {
+    let mut cmd = format!("fj check {}", args.model);
+    for g in &args.gains {
+        cmd.push_str(&format!(" --gain {}", g.trim()));
+    }
+    let what = match cfg.mode {
+        Mode::Sampled { rate_hz } => {
+            cmd.push_str(&format!(" --rate {rate_hz}"));
+            format!(
+                "whether this loop sampled at {rate_hz} Hz is stable along the reference (the spectral radius of one controller period), and in continuous time"
+            )
+        }
+        Mode::Continuous => "whether the closed loop is stable along the reference (the eigenvalues of its linearisation; a positive real part means these gains cannot work)".to_owned(),
+    };
+    let mut left_out = Vec::new();
+    if mismatched {
+        left_out.push("--mismatch");
+    }
+    if args.payload.is_some() {
+        left_out.push("--payload");
+    }
+    if cfg.torque_limits.is_some() {
+        left_out.push("the torque limits");
+    }
+    if !cfg.sensors.is_exact() {
+        left_out.push("the sensor model");
+    }
+    if cfg.velocity != VelocitySource::Observers {
+        left_out.push("--velocity fd");
+    }
+    let mut hint = format!("`{cmd}` computes {what}");
+    if !left_out.is_empty() {
+        hint.push_str(&format!(
+            "; it analyses the law as designed, without {} of this run",
+            left_out.join(", ")
+        ));
+    }
+    hint.push('.');
+    hint
 }
 
 fn main() -> ExitCode {

@@ -304,3 +304,51 @@ fn mismatch_sweep_prints_its_table() {
     assert!(out.contains("stopped with an error: 0"), "{out}");
     assert!(out.contains("worst run #"), "{out}");
 }
+
+#[test]
+fn a_diverging_run_writes_what_it_has_and_says_what_diverged() {
+    // two_link sampled at 300 Hz (its lowest stable rate is ≈ 331 Hz):
+    // measured, joint 1's torque passes 1e12 at the sample t = 0.13 s.
+    let dir = out_dir("two_link_300hz");
+    let (ok, stdout, stderr) = fj(&[
+        "simulate",
+        "two_link",
+        "--rate",
+        "300",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!ok, "a diverging run must fail:\n{stdout}");
+    for needle in [
+        "the simulation diverged at t ≈ 0.130 s",
+        "u (torque, N·m) of joint 1 reached",
+        "beyond the divergence bound ±1e12",
+        "`fj check two_link --rate 300`",
+    ] {
+        assert!(stderr.contains(needle), "no `{needle}` in:\n{stderr}");
+    }
+    assert!(
+        stdout.contains("stopped early; 13 samples recorded over 0.120 s"),
+        "{stdout}"
+    );
+    // The CSV and figures up to the divergence.
+    let csv = std::fs::read_to_string(dir.join("two_link.csv")).expect("csv written");
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 13, "t = 0 … 0.12 s");
+    assert!(
+        rows.last().unwrap().starts_with("0.12,"),
+        "{:?}",
+        rows.last()
+    );
+    for f in [
+        "two_link_position.png",
+        "two_link_velocity.png",
+        "two_link_torque.png",
+    ] {
+        assert_png(&dir.join(f), fj::figures::WIDTH, 10_000);
+    }
+    // The command it points at agrees: unstable at that rate.
+    let (ok, check, stderr) = fj(&["check", "two_link", "--rate", "300"]);
+    assert!(ok, "{stderr}");
+    assert!(check.contains("locally unstable at 300 Hz"), "{check}");
+}

@@ -522,3 +522,86 @@ fn bad_configurations_are_refused() {
     cfg.duration = 0.0;
     assert_eq!(simulate(&m, &mut cfg).unwrap().len(), 1);
 }
+
+#[test]
+fn a_stopped_run_keeps_its_samples_and_says_what_diverged() {
+    use fj::sim::run::DIVERGENCE_LIMIT;
+    use fj::sim::{Passed, Quantity, simulate_to_stop};
+    // two_link sampled at 300 Hz, below its ≈ 331 Hz limit. Measured: the
+    // torque of joint 1 passes 1e12 at the sample t = 0.13 s.
+    let m = paper("two_link");
+    let mut cfg = SimConfig::new(&m);
+    cfg.mode = Mode::Sampled { rate_hz: 300.0 };
+    let s = simulate_to_stop(&m, &mut cfg).expect_err("300 Hz diverges");
+    eprintln!("two_link at 300 Hz: {s}");
+    let SimError::Diverged { t } = s.error else {
+        panic!("{s}")
+    };
+    assert!(t > 0.1 && t < 0.2, "{t}");
+    let d = s.divergence.expect("what diverged");
+    assert_eq!(d.t, t);
+    assert_eq!(
+        (d.quantity, d.joint, d.passed),
+        (Quantity::Torque, 0, Passed::Limit)
+    );
+    assert!(d.value.abs() > DIVERGENCE_LIMIT, "{}", d.value);
+    let text = s.to_string();
+    assert!(
+        text.contains("diverged at t ≈ 0.130 s") && text.contains("u (torque, N·m) of joint 1"),
+        "{text}"
+    );
+    // The samples before the stop are those of a run that ends there.
+    let tr = &s.trajectory;
+    let last = *tr.t.last().expect("samples recorded");
+    assert!(last < t && t - last <= 0.01 + 1e-12, "{last} vs {t}");
+    assert_eq!(tr.len(), (last / 0.01).round() as usize + 1);
+    let mut cfg = SimConfig::new(&m);
+    cfg.mode = Mode::Sampled { rate_hz: 300.0 };
+    cfg.duration = last;
+    let short = simulate(&m, &mut cfg).expect("runs up to the last sample");
+    assert_eq!(short.t, tr.t);
+    assert_eq!(short.q1, tr.q1);
+    assert_eq!(short.u, tr.u);
+    assert_eq!(short.p2, tr.p2);
+
+    // Continuous time: u = 1000 x1 pushes the toy's actuator away; the
+    // stop names a state of the integrated vector.
+    let m = toy(1.0, 1000.0, 0.0);
+    let mut cfg = SimConfig::new(&m);
+    cfg.duration = 1000.0;
+    let s = simulate_to_stop(&m, &mut cfg).expect_err("diverges");
+    eprintln!("toy, continuous: {s}");
+    let d = s.divergence.expect("what diverged");
+    assert!(
+        matches!(d.passed, Passed::Limit | Passed::NotFinite),
+        "{d:?}"
+    );
+    assert_eq!(d.joint, 0);
+    assert!(!s.trajectory.is_empty());
+    assert!(*s.trajectory.t.last().unwrap() < d.t);
+    // With outputs 500 s apart the integrated state passes the bound
+    // first, inside one interval.
+    let mut cfg = SimConfig::new(&m);
+    cfg.duration = 1000.0;
+    cfg.output_step = 500.0;
+    let s = simulate_to_stop(&m, &mut cfg).expect_err("diverges");
+    eprintln!("toy, outputs 500 s apart: {s}");
+    let d = s.divergence.expect("what diverged");
+    assert!(
+        matches!(
+            d.quantity,
+            Quantity::LinkAngle
+                | Quantity::LinkVelocity
+                | Quantity::ActuatorAngle
+                | Quantity::ActuatorVelocity
+        ),
+        "{d:?}"
+    );
+    assert_eq!(s.trajectory.t, [0.0]);
+    // A refused configuration records nothing.
+    let mut cfg = SimConfig::new(&m);
+    cfg.output_step = 0.0;
+    let s = simulate_to_stop(&m, &mut cfg).expect_err("refused");
+    assert!(matches!(s.error, SimError::BadConfig(_)) && s.divergence.is_none());
+    assert!(s.trajectory.is_empty());
+}

@@ -14,8 +14,9 @@ pub mod summary;
 pub mod sweep;
 
 pub use run::{
-    Integrator, Mode, ObserverKind, ObserverTorque, Sensors, SimConfig, Trajectory, VelocitySource,
-    closed_loop_derivative, sampled_map, simulate,
+    Divergence, Integrator, Mode, ObserverKind, ObserverTorque, Passed, Quantity, Sensors,
+    SimConfig, Stopped, Trajectory, VelocitySource, closed_loop_derivative, sampled_map, simulate,
+    simulate_to_stop,
 };
 pub use summary::Summary;
 

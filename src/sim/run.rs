@@ -407,7 +407,9 @@ pub enum SimError {
 impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SimError::Diverged { t } => write!(f, "the simulation diverged at t = {t} s"),
+            SimError::Diverged { t } => {
+                write!(f, "the simulation diverged at t ≈ {} s", round_time(*t))
+            }
             SimError::NotPositiveDefinite { t, q1 } => write!(
                 f,
                 "D(q1) is not positive definite at t = {t} s, q1 = {q1:?}"
@@ -427,6 +429,158 @@ impl fmt::Display for SimError {
 }
 
 impl std::error::Error for SimError {}
+
+/// A time for a message: to the millisecond (the resolution of a sampled
+/// run at 1 kHz, and finer than an output step), in scientific notation
+/// below 1 ms.
+pub fn round_time(t: f64) -> String {
+    if t.abs() >= 1e-3 || t == 0.0 {
+        format!("{t:.3}")
+    } else {
+        format!("{t:.1e}")
+    }
+}
+
+/// A component of the simulated state, for saying what diverged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// q1, a link angle.
+    LinkAngle,
+    /// q̇1, a link velocity.
+    LinkVelocity,
+    /// x1, an actuator angle.
+    ActuatorAngle,
+    /// x2, an actuator velocity.
+    ActuatorVelocity,
+    /// p1, the link-velocity observer's state (r̂1 = p1 + l1 e1).
+    ObserverP1,
+    /// p2, the actuator-velocity observer's state (x̂2 = p2 + l2 x1).
+    ObserverP2,
+    /// u, the torque the law asks for.
+    Torque,
+}
+
+impl fmt::Display for Quantity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Quantity::LinkAngle => "q1 (link angle, rad)",
+            Quantity::LinkVelocity => "q̇1 (link velocity, rad/s)",
+            Quantity::ActuatorAngle => "x1 (actuator angle, rad)",
+            Quantity::ActuatorVelocity => "x2 (actuator velocity, rad/s)",
+            Quantity::ObserverP1 => "p1 (state of the link-velocity observer, r̂1 = p1 + l1 e1)",
+            Quantity::ObserverP2 => "p2 (state of the actuator-velocity observer, x̂2 = p2 + l2 x1)",
+            Quantity::Torque => "u (torque, N·m)",
+        })
+    }
+}
+
+/// How the diverging component showed it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Passed {
+    /// It became NaN or infinite.
+    NotFinite,
+    /// Its magnitude exceeded [`DIVERGENCE_LIMIT`].
+    Limit,
+    /// No component passed a bound, but the integrator could not go on
+    /// (its step budget used up while the state ran away, or its next step
+    /// not finite): the component is the largest one.
+    Largest,
+}
+
+/// What diverged: which state of which joint passed which bound, and when.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Divergence {
+    /// When, s (the time of the state examined).
+    pub t: f64,
+    /// Which state.
+    pub quantity: Quantity,
+    /// The joint, 0-based (joint `joint + 1` of the model file).
+    pub joint: usize,
+    /// Its value.
+    pub value: f64,
+    /// How it diverged.
+    pub passed: Passed,
+}
+
+impl Divergence {
+    /// The first component of `parts` (in order) that is not finite, else
+    /// the first beyond [`DIVERGENCE_LIMIT`], else the largest in magnitude;
+    /// `None` when there are no components.
+    pub fn locate(t: f64, parts: &[(Quantity, &[f64])]) -> Option<Divergence> {
+        let at = |passed, q: Quantity, i: usize, v: f64| Divergence {
+            t,
+            quantity: q,
+            joint: i,
+            value: v,
+            passed,
+        };
+        let all = || {
+            parts
+                .iter()
+                .flat_map(|(q, v)| v.iter().enumerate().map(move |(i, x)| (*q, i, *x)))
+        };
+        if let Some((q, i, v)) = all().find(|(_, _, v)| !v.is_finite()) {
+            return Some(at(Passed::NotFinite, q, i, v));
+        }
+        if let Some((q, i, v)) = all().find(|(_, _, v)| v.abs() > DIVERGENCE_LIMIT) {
+            return Some(at(Passed::Limit, q, i, v));
+        }
+        all()
+            .fold(None, |best: Option<(Quantity, usize, f64)>, c| match best {
+                Some(b) if b.2.abs() >= c.2.abs() => Some(b),
+                _ => Some(c),
+            })
+            .map(|(q, i, v)| at(Passed::Largest, q, i, v))
+    }
+}
+
+impl Divergence {
+    /// What diverged and how, without the time: `p2 (…) of joint 1
+    /// reached -1.03e12, beyond the divergence bound ±1e12`.
+    pub fn what(&self) -> String {
+        let what = format!("{} of joint {}", self.quantity, self.joint + 1);
+        match self.passed {
+            Passed::NotFinite => format!("{what} became {}", self.value),
+            Passed::Limit => format!(
+                "{what} reached {:.2e}, beyond the divergence bound ±{DIVERGENCE_LIMIT:.0e}",
+                self.value
+            ),
+            Passed::Largest => format!(
+                "the integrator could not go on (ever shorter steps: a state running away); the largest state was {what} = {:.2e}",
+                self.value
+            ),
+        }
+    }
+}
+
+impl fmt::Display for Divergence {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} at t ≈ {} s", self.what(), round_time(self.t))
+    }
+}
+
+/// A run that stopped early: why, what diverged (for a divergence), and
+/// the trajectory up to the last output sample before the stop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stopped {
+    /// Why it stopped.
+    pub error: SimError,
+    /// For [`SimError::Diverged`]: which state passed which bound.
+    pub divergence: Option<Divergence>,
+    /// The output samples recorded before the stop (empty when the
+    /// configuration was refused).
+    pub trajectory: Trajectory,
+}
+
+impl fmt::Display for Stopped {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.error)?;
+        if let Some(d) = &self.divergence {
+            write!(f, ": {}", d.what())?;
+        }
+        Ok(())
+    }
+}
 
 impl From<IntegrateError<SimError>> for SimError {
     fn from(e: IntegrateError<SimError>) -> Self {
@@ -1001,8 +1155,60 @@ impl Progress<'_> {
 
 /// Runs the model's scenario under `cfg`. Output rows at `k · output_step`
 /// for k = 0 ..= ⌊duration / output_step⌋ (with a 1e-9 relative slack).
+/// [`simulate_to_stop`] also returns what a stopped run recorded.
 pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, SimError> {
-    validate(model, cfg)?;
+    simulate_to_stop(model, cfg).map_err(|s| s.error)
+}
+
+/// [`simulate`], but a run that stops early (a divergence, an indefinite
+/// D, an integrator failure) returns what it recorded up to its last
+/// output sample, and for a divergence which state passed which bound.
+pub fn simulate_to_stop(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Box<Stopped>> {
+    let mut tr = Trajectory::with_capacity(model.plant.n(), 0, model.interpreted);
+    match run_into(model, cfg, &mut tr) {
+        Ok(()) => Ok(tr),
+        Err((error, divergence)) => Err(Box::new(Stopped {
+            error,
+            divergence,
+            trajectory: tr,
+        })),
+    }
+}
+
+/// Why a run stopped, with what diverged when it did.
+type Stop = (SimError, Option<Divergence>);
+
+/// A stop for `e`; a divergence is located among `parts`.
+fn stop(e: SimError, parts: &[(Quantity, &[f64])]) -> Stop {
+    match e {
+        SimError::Diverged { t } => (e, Divergence::locate(t, parts)),
+        e => (e, None),
+    }
+}
+
+/// The named parts of a plant state `[q1, q̇1, x1, x2]` and, if given,
+/// the observer states.
+fn parts<'a>(
+    n: usize,
+    plant: &'a [f64],
+    p: Option<(&'a [f64], &'a [f64])>,
+) -> Vec<(Quantity, &'a [f64])> {
+    let mut out = vec![
+        (Quantity::LinkAngle, &plant[..n]),
+        (Quantity::LinkVelocity, &plant[n..2 * n]),
+        (Quantity::ActuatorAngle, &plant[2 * n..3 * n]),
+        (Quantity::ActuatorVelocity, &plant[3 * n..4 * n]),
+    ];
+    if let Some((p1, p2)) = p {
+        out.push((Quantity::ObserverP1, p1));
+        out.push((Quantity::ObserverP2, p2));
+    }
+    out
+}
+
+/// The run itself, recording into `tr`.
+fn run_into(model: &SimModel, cfg: &mut SimConfig, tr: &mut Trajectory) -> Result<(), Stop> {
+    validate(model, cfg).map_err(|e| (e, None))?;
     let n = model.plant.n();
     let rows = (cfg.duration / cfg.output_step * (1.0 + 1e-9) + 1e-9).floor() as usize + 1;
     let out_time = |k: usize| k as f64 * cfg.output_step;
@@ -1010,7 +1216,7 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
     let mut env = Env::new(model, cfg.gains, cfg.observer);
     env.torque_limits = cfg.torque_limits.clone();
     env.observer_torque = cfg.observer_torque;
-    let mut tr = Trajectory::with_capacity(n, rows, model.interpreted);
+    *tr = Trajectory::with_capacity(n, rows, model.interpreted);
     let mut progress = Progress {
         cb: cfg.progress.as_mut(),
         end: t_last,
@@ -1038,29 +1244,43 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
             let mut s = plant0;
             s.extend_from_slice(&p1_0);
             s.extend_from_slice(&p2_0);
-            let mut stepper = Stepper::new(6 * n, cfg.integrator)?;
+            let mut stepper = Stepper::new(6 * n, cfg.integrator).map_err(|e| (e, None))?;
             let mut t = 0.0;
             for k in 0..rows {
                 let tk = out_time(k);
                 if k > 0 {
                     let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| env.closed_loop_rhs(t, x, dx);
-                    stepper.integrate(&mut rhs, &mut t, &mut s, tk)?;
+                    let r = stepper.integrate(&mut rhs, &mut t, &mut s, tk);
+                    tr.stats.integrator = stepper.stats();
+                    r.map_err(|e| {
+                        stop(
+                            e,
+                            &parts(n, &s[..4 * n], Some((&s[4 * n..5 * n], &s[5 * n..]))),
+                        )
+                    })?;
                     t = tk;
                 }
-                let out = env.law(
-                    tk,
-                    &s[..n],
-                    &s[n..2 * n],
-                    &s[2 * n..3 * n],
-                    &s[4 * n..5 * n],
-                    &s[5 * n..6 * n],
-                )?;
-                check_finite(tk, &out.u)?;
+                let out = env
+                    .law(
+                        tk,
+                        &s[..n],
+                        &s[n..2 * n],
+                        &s[2 * n..3 * n],
+                        &s[4 * n..5 * n],
+                        &s[5 * n..6 * n],
+                    )
+                    .map_err(|e| {
+                        stop(
+                            e,
+                            &parts(n, &s[..4 * n], Some((&s[4 * n..5 * n], &s[5 * n..]))),
+                        )
+                    })?;
+                check_finite(tk, &out.u).map_err(|e| stop(e, &[(Quantity::Torque, &out.u)]))?;
                 tr.stats.saturated += usize::from(env.clipped);
                 let (plant, obs) = s.split_at(4 * n);
                 let est =
                     env.estimates(tk, &plant[..n], &plant[2 * n..3 * n], &obs[..n], &obs[n..]);
-                env.record(&mut tr, tk, plant, &obs[..n], &obs[n..], &out.u, &est);
+                env.record(tr, tk, plant, &obs[..n], &obs[n..], &out.u, &est);
                 progress.at(tk);
             }
             tr.stats.integrator = stepper.stats();
@@ -1070,7 +1290,7 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
             let sample_time = |k: usize| k as f64 / rate_hz;
             let mut s = plant0;
             let (mut p1, mut p2) = (p1_0, p2_0);
-            let mut stepper = Stepper::new(4 * n, cfg.integrator)?;
+            let mut stepper = Stepper::new(4 * n, cfg.integrator).map_err(|e| (e, None))?;
             let mut u = vec![0.0; n];
             // Controller state for the current hold interval: the p used by
             // the last sample (recorded) and the p for the next one.
@@ -1095,7 +1315,9 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
                     let u_held = &u;
                     let mut rhs =
                         |t: f64, x: &[f64], dx: &mut [f64]| env.plant_rhs(t, x, u_held, dx);
-                    stepper.integrate(&mut rhs, &mut t, &mut s, te)?;
+                    let r = stepper.integrate(&mut rhs, &mut t, &mut s, te);
+                    tr.stats.integrator = stepper.stats();
+                    r.map_err(|e| stop(e, &parts(n, &s, Some((&p1, &p2)))))?;
                 }
                 t = te;
                 if is_sample {
@@ -1122,8 +1344,10 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
                         last_meas = Some((q_meas.clone(), x_meas.clone()));
                     }
                     // The law reads the reference at t_k = k / rate exactly.
-                    let out = env.law(ts, &q_meas, &s[n..2 * n], &x_meas, &p1, &p2)?;
-                    check_finite(ts, &out.u)?;
+                    let out = env
+                        .law(ts, &q_meas, &s[n..2 * n], &x_meas, &p1, &p2)
+                        .map_err(|e| stop(e, &parts(n, &s, Some((&p1, &p2)))))?;
+                    check_finite(ts, &out.u).map_err(|e| stop(e, &[(Quantity::Torque, &out.u)]))?;
                     tr.stats.saturated += usize::from(env.clipped);
                     p1_used.copy_from_slice(&p1);
                     p2_used.copy_from_slice(&p2);
@@ -1134,15 +1358,21 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
                             p2[i] += period * out.p2_dot[i];
                         }
                     }
-                    check_finite(ts, &p1)?;
-                    check_finite(ts, &p2)?;
+                    check_finite(ts, &p1)
+                        .and_then(|()| check_finite(ts, &p2))
+                        .map_err(|e| {
+                            stop(
+                                e,
+                                &[(Quantity::ObserverP1, &p1), (Quantity::ObserverP2, &p2)],
+                            )
+                        })?;
                     u = out.u;
                     stepper.restart();
                     next_sample += 1;
                     tr.stats.samples += 1;
                 }
                 if is_out {
-                    env.record(&mut tr, to, &s, &p1_used, &p2_used, &u, &est);
+                    env.record(tr, to, &s, &p1_used, &p2_used, &u, &est);
                     progress.at(to);
                     next_out += 1;
                 }
@@ -1151,7 +1381,7 @@ pub fn simulate(model: &SimModel, cfg: &mut SimConfig) -> Result<Trajectory, Sim
         }
     }
     tr.stats.law_evaluations = env.law_evaluations;
-    Ok(tr)
+    Ok(())
 }
 
 /// The continuous closed-loop right-hand side at time `t`: `state` is
