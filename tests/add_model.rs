@@ -476,6 +476,24 @@ fn a_broken_model_fails_the_build_with_its_message() {
         stderr.contains("did you mean `mgl`"),
         "no suggestion of the close parameter:\n{stderr}"
     );
+    // Easy to find: cargo prints the build script's `cargo::error` lines
+    // first, naming the file and the problem, before the failed command
+    // and its stderr.
+    let first = stderr.find("error: ").map(|i| &stderr[i..]);
+    let headline = "broken_arm.toml` is invalid: fj could not generate its controller (1 problem)";
+    assert!(
+        first.is_some_and(|f| f.lines().next().is_some_and(|l| l.contains(headline))),
+        "the first error does not name the file:\n{stderr}"
+    );
+    let summary = format!("{location}: unknown symbol `mgll`");
+    let (at_summary, at_failed) = (
+        stderr.find(&summary),
+        stderr.find("failed to run custom build command"),
+    );
+    assert!(
+        at_summary.is_some() && at_failed.is_some() && at_summary < at_failed,
+        "no `{summary}` before the failed command:\n{stderr}"
+    );
     assert!(
         !stderr.contains("panicked"),
         "the build script panicked:\n{stderr}"
