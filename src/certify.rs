@@ -30,8 +30,8 @@
 //! condition is linear in η (`gain ≥ a + b η`); the certified η is the
 //! smallest largest-η over the six conditions, if positive.
 //!
-//! The shared design notes (control-law.md, typo 6) say the paper's (14)
-//! drops a `D⁻¹K z1` term, so these conditions are indicative only.
+//! `docs/control-law.md` (correction 6) notes that the paper's (14) drops
+//! a `D⁻¹K z1` term, so these conditions are indicative only.
 //!
 //! # The practical answer
 //! The 6n-state closed loop (plant q1, q̇1, x1, x2 and observers p1, p2) is

@@ -6,7 +6,7 @@
 //!    derivative paths — at 128 seeded random points, to 1e-9 relative
 //!    (models that emit them; see `[options] explicit_partials`);
 //! 2. the fast control path equals u, ṗ1, ṗ2 computed from the partials by
-//!    the contract's formulas (control-law.md), and so do the emitted ρ1,
+//!    the formulas of `docs/control-law.md`, and so do the emitted ρ1,
 //!    α2, v, ρ2 — with the emitted partials, or, for a model that does not
 //!    emit them, num-dual's derivatives of the emitted α1, α2;
 //! 3. α1 equals eq (9) evaluated from the emitted D, C, g (for a chain

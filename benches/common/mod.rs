@@ -4,8 +4,7 @@
 //!
 //! - **fast**: the emitted `control` (directional derivatives, generated);
 //! - **explicit**: the emitted α1, α2 and explicit Jacobians of α2, combined
-//!   by the contract's formulas for v, ρ2, u and ṗ2
-//!   (`shared/design/control-law.md`);
+//!   by the formulas of `docs/control-law.md` for v, ρ2, u and ṗ2;
 //! - **by hand with num-dual**: what a Rust user writes without fj — α1
 //!   (eq 9) and α2 (eq 21) written once, generic over the scalar, on the
 //!   model's emitted D, C, g; the directional derivatives that α2 and u need

@@ -285,7 +285,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     }
 
     /// Starts the observers from the first measurement, assuming the arm is
-    /// at rest (control-law.md, "Observer start"): `r̂1(0) = λ1 e1(0) − q̇1d(0)`,
+    /// at rest (`docs/control-law.md`, "Observer start"): `r̂1(0) = λ1 e1(0) − q̇1d(0)`,
     /// so `p1(0) = r̂1(0) − l1 e1(0)`; `x̂2(0) = 0`, so `p2(0) = −l2 x1(0)`.
     pub fn reset(
         &mut self,
@@ -327,7 +327,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     /// the factor turns negative (the estimate overshoots every step) and
     /// at twice it the observer diverges whatever the arm does. A dt below
     /// this is not thereby stable: the closed loop needs a much faster rate
-    /// (two_link: ≥ 331 Hz against this bound's 120 Hz; `fj simulate --rate`).
+    /// (two_link: ≥ 331 Hz against this bound's 128 Hz; `fj simulate --rate`).
     pub fn max_dt(&self) -> f64 {
         let g = &self.gains;
         let mut fastest = g.l1;

@@ -1,7 +1,7 @@
 //! Closed-loop simulation of a [`SimModel`]: the plant of eqs 1–2 under the
 //! model's law, in continuous time or as a sampled-data loop.
 //!
-//! Plant (control-law.md, eqs 1–2):
+//! Plant (`docs/control-law.md`, eqs 1–2):
 //!
 //! ```text
 //! D(q1) q̈1 = −C(q1, q̇1) q̇1 − g(q1) − K (q1 − x1)
@@ -21,7 +21,8 @@
 //!   advance by forward Euler, `p ← p + ṗ / rate` — what
 //!   `fjctrl::Controller::step` does.
 //!
-//! Both start the observers as the contract pins (`fjctrl::Controller::reset`):
+//! Both start the observers as `docs/control-law.md` pins
+//! (`fjctrl::Controller::reset`):
 //! `p1(0) = (λ1 e1(0) − q̇1d(0)) − l1 e1(0)`, `p2(0) = −l2 x1(0)`.
 
 use std::fmt;
@@ -315,7 +316,8 @@ impl Trajectory {
 
     /// The CSV header: `t`, then for each quantity in the order q1, dq1, x1,
     /// x2, q1d, u, p1, p2, dq1d, r1_tilde, x2_tilde, e1 its columns
-    /// `name_0 … name_{n−1}`.
+    /// `name_0 … name_{n−1}`: the suffix is the 0-based joint index (the
+    /// Rust arrays' index), so `q1_0` is joint 1, the model file's `q1`.
     pub fn csv_header(&self) -> String {
         let mut h = String::from("t");
         for name in CSV_COLUMNS {

@@ -1,6 +1,5 @@
 //! The paper's control law on the graph, in the order of
-//! `shared/design/control-law.md` (eqs 9–11, 19, 21, 23–24, 28 and the v
-//! after 29).
+//! `docs/control-law.md` (eqs 9–11, 19, 21, 23–24, 28 and the v after 29).
 //!
 //! Every quantity is a graph node, a function of the law's inputs: link and
 //! actuator positions `q1`, `x1`, observer states `p1`, `p2`, the reference
