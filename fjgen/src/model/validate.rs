@@ -404,8 +404,8 @@ impl Validator<'_> {
         is_chain: bool,
         n: usize,
     ) -> Option<ModelOptions> {
-        // Measured (`fj stats`, control-path ops as emitted): planar3 1 296
-        // Lagrangian vs 1 938 recursive; panda (7 joints) 47 532 vs 13 482.
+        // Measured (`fj stats`, control-path ops as emitted): planar3 1 191
+        // Lagrangian vs 1 509 recursive; panda (7 joints) 45 496 vs 12 242.
         let default = ModelOptions {
             explicit_partials: true,
             formulation: if is_chain && n >= RECURSIVE_FROM_JOINTS {
