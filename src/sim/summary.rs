@@ -224,7 +224,7 @@ impl Summary {
             }
         }
         let every = if self.output_step.is_finite() {
-            format!(" (every {} s)", self.output_step)
+            format!(", every {} s", self.output_step)
         } else {
             String::new()
         };
@@ -368,7 +368,7 @@ mod tests {
         let table = s.table();
         assert!(table.contains("joint 1 (q1)"), "{table}");
         assert!(table.contains("joint 2 (q2)"), "{table}");
-        assert!(table.contains("every 0.01 s"), "{table}");
+        assert!(table.contains("output samples, every 0.01 s)"), "{table}");
     }
 
     #[test]
