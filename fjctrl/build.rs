@@ -12,8 +12,10 @@ fn main() {
             PathBuf::from(manifest).join("..").join("models")
         }
     };
-    // `…/fjctrl/../models/x.toml` reads worse in an error than the plain path.
-    let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
+    // Not canonicalised: cargo keeps a rerun-if-changed path under the
+    // package folder (`…/fjctrl/../models`) relative to the package, which
+    // copies of the workspace sharing one target folder rely on
+    // (tests/add_model.rs); a canonical `…/models` would be stored absolute.
     if let Err(rendered) = fjgen::build::compile_models(&dir) {
         report(&dir.display().to_string(), &rendered);
         std::process::exit(1);
