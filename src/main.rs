@@ -816,7 +816,17 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
 /// What to run to see whether these gains can work: `fj check` with the
 /// run's model, gains and (sampled) rate, and what it leaves out.
 fn check_hint(args: &SimulateArgs, cfg: &SimConfig, mismatched: bool) -> String {
-    let mut cmd = format!("fj check {}", args.model);
+    // A path with spaces or quotes is shown quoted, ready to paste.
+    let model = if args
+        .model
+        .chars()
+        .any(|c| c.is_whitespace() || "'\"$`\\".contains(c))
+    {
+        format!("'{}'", args.model.replace('\'', "'\\''"))
+    } else {
+        args.model.clone()
+    };
+    let mut cmd = format!("fj check {model}");
     for g in &args.gains {
         cmd.push_str(&format!(" --gain {}", g.trim()));
     }
