@@ -92,10 +92,14 @@ impl Validator<'_> {
             check("com", c);
         }
         let t = l.inertia.get_ref();
-        for (name, e) in [("xx", &t.xx), ("yy", &t.yy), ("zz", &t.zz)] {
-            check(name, e);
-        }
-        for (name, e) in [("xy", &t.xy), ("xz", &t.xz), ("yz", &t.yz)] {
+        check("zz", &t.zz);
+        for (name, e) in [
+            ("xx", &t.xx),
+            ("yy", &t.yy),
+            ("xy", &t.xy),
+            ("xz", &t.xz),
+            ("yz", &t.yz),
+        ] {
             if let Some(e) = e {
                 check(name, e);
             }
