@@ -107,7 +107,15 @@ impl Validator<'_> {
             .links
             .get_ref()
             .iter()
-            .map(|l| self.constant(&l.get_ref().alpha, "alpha", params))
+            .map(|l| {
+                let alpha = &l.get_ref().alpha;
+                // A placeholder is reported with its link (`link_placeholders`).
+                if super::placeholder::is_placeholder(alpha.get_ref()) {
+                    None
+                } else {
+                    self.constant(alpha, "alpha", params)
+                }
+            })
             .collect();
         let tilted = alphas.iter().enumerate().find_map(|(i, a)| match a {
             Some(a) if !is_multiple_of_pi(*a) => Some((i, *a)),

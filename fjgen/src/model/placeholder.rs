@@ -92,14 +92,13 @@ impl Validator<'_> {
             check("com", c);
         }
         let t = l.inertia.get_ref();
+        for (name, e) in [("xx", &t.xx), ("yy", &t.yy)] {
+            if let Some(e) = e {
+                check(name, e);
+            }
+        }
         check("zz", &t.zz);
-        for (name, e) in [
-            ("xx", &t.xx),
-            ("yy", &t.yy),
-            ("xy", &t.xy),
-            ("xz", &t.xz),
-            ("yz", &t.yz),
-        ] {
+        for (name, e) in [("xy", &t.xy), ("xz", &t.xz), ("yz", &t.yz)] {
             if let Some(e) = e {
                 check(name, e);
             }
