@@ -92,6 +92,37 @@ enum Command {
     Simulate(Box<SimulateArgs>),
     /// Monte-Carlo sweep of plant/model mismatch (K, J, B, D, g scaled), in parallel; summary table.
     Mismatch(MismatchArgs),
+    /// Write a commented model file to start from: the chain and limits from a URDF
+    /// (or a blank DH table), with K, J, B marked "TODO" to fill in.
+    New(NewArgs),
+}
+
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["urdf", "dh"])))]
+struct NewArgs {
+    /// The model's name (becomes `<name>.toml` and the Rust module `fjctrl::models::<name>`).
+    name: String,
+    /// The URDF to read the arm from.
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<PathBuf>,
+    /// The chain's first link (default: the URDF's root link).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    base: Option<String>,
+    /// The chain's last link (default: the last link reached through revolute joints).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    tip: Option<String>,
+    /// A blank Denavit–Hartenberg table instead of a URDF.
+    #[arg(long, value_parser = ["standard", "modified"], requires = "joints")]
+    dh: Option<String>,
+    /// Number of links of the DH table.
+    #[arg(long, requires = "dh")]
+    joints: Option<usize>,
+    /// The folder to write `<name>.toml` into.
+    #[arg(long, value_name = "DIR", default_value = "models")]
+    out: PathBuf,
+    /// Replace an existing file.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(clap::Args)]
@@ -260,6 +291,10 @@ fn run(cli: Cli) -> Result<(), String> {
                         "derived by Christoffel symbols",
                 }
             );
+            // What fj did with a URDF: bodies merged with joints locked, limits taken.
+            for line in p.model.urdf_report() {
+                outln!("{line}");
+            }
             let mut g = fj::certify::model_gains(&p);
             for spec in &gains {
                 parse_gain(&mut g, spec)?;
@@ -314,6 +349,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 ),
             };
             outln!("arm: {source}");
+            for line in p.model.urdf_report() {
+                outln!("  {line}");
+            }
             outln!(
                 "law: alpha1's D a + C v1 + g {}",
                 match p.model.options.formulation {
@@ -355,6 +393,35 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Simulate(args) => simulate(*args)?,
         Command::Mismatch(args) => mismatch(args)?,
+        Command::New(args) => {
+            let source = match (args.urdf, args.dh) {
+                (Some(file), _) => fj::scaffold::Source::Urdf {
+                    file,
+                    base: args.base,
+                    tip: args.tip,
+                },
+                (None, Some(convention)) => fj::scaffold::Source::Dh {
+                    convention,
+                    joints: args.joints.unwrap_or(0),
+                },
+                (None, None) => {
+                    return Err(
+                        "fj new: give --urdf FILE or --dh standard|modified --joints N".into(),
+                    );
+                }
+            };
+            let path = fj::scaffold::write(&args.name, &source, &args.out, args.force)?;
+            outln!("wrote {}", path.display());
+            outln!(
+                "next: replace every \"TODO\" (K, J, B{}), then `fj check {}`",
+                if matches!(source, fj::scaffold::Source::Dh { .. }) {
+                    ", the DH table"
+                } else {
+                    ""
+                },
+                path.display()
+            );
+        }
     }
     Ok(())
 }
@@ -572,8 +639,14 @@ fn mismatch(args: MismatchArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// Runs with a progress line on a terminal when the run takes more than a moment.
-fn run_sim(model: &SimModel, mut cfg: SimConfig, what: &str) -> Result<Trajectory, String> {
+/// Runs with a progress line on a terminal when the run takes more than a
+/// moment. A run that stops early returns what it recorded and why
+/// (`Display`: what diverged, when).
+fn run_sim(
+    model: &SimModel,
+    mut cfg: SimConfig,
+    what: &str,
+) -> Result<Trajectory, Box<fj::sim::Stopped>> {
     if std::io::stderr().is_terminal() {
         let start = Instant::now();
         let what = what.to_string();
@@ -586,7 +659,7 @@ fn run_sim(model: &SimModel, mut cfg: SimConfig, what: &str) -> Result<Trajector
             }
         }));
     }
-    fj::sim::simulate(model, &mut cfg).map_err(|e| format!("{what}: {e}"))
+    fj::sim::simulate_to_stop(model, &mut cfg)
 }
 
 fn simulate(args: SimulateArgs) -> Result<(), String> {
@@ -673,7 +746,7 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
                     out!("{}", Summary::of(&tr).table());
                     runs.push((label, tr, style));
                 }
-                Err(e) => outln!("  {e}"),
+                Err(e) => outln!("  {label}: {e}"),
             }
         }
         if let Some(dir) = &args.out {
@@ -734,18 +807,32 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
             outln!("\n{label}, {mode}:");
             match run_sim(&model, c, label) {
                 Ok(tr) => out!("{}", Summary::of(&tr).table()),
-                Err(e) => outln!("  {e}"),
+                Err(e) => outln!("  {label}: {e}"),
             }
         }
         return Ok(());
     }
-    let tr = run_sim(&model, cfg, "simulating")?;
-    outln!(
-        "{mode}, {} samples over {:.3} s",
-        tr.len(),
-        tr.t.last().copied().unwrap_or(0.0)
-    );
-    out!("{}", Summary::of(&tr).table());
+    let hint = check_hint(&args, &cfg, mismatch != Mismatch::default());
+    let (tr, stopped) = match run_sim(&model, cfg, "simulating") {
+        Ok(tr) => (tr, None),
+        Err(s) if s.trajectory.is_empty() => return Err(format!("simulating: {s}")),
+        Err(s) => {
+            let s = *s;
+            let message = s.to_string();
+            let diverged = s.divergence.is_some();
+            (s.trajectory, Some((message, diverged)))
+        }
+    };
+    let t_end = tr.t.last().copied().unwrap_or(0.0);
+    if stopped.is_some() {
+        outln!(
+            "{mode}: stopped early; {} samples recorded over {t_end:.3} s",
+            tr.len()
+        );
+    } else {
+        outln!("{mode}, {} samples over {t_end:.3} s", tr.len());
+        out!("{}", Summary::of(&tr).table());
+    }
     if tr.stats.saturated > 0 {
         outln!(
             "torque limited at {} of {} law evaluations",
@@ -766,12 +853,84 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         tr.write_csv(&mut f)
             .map_err(|e| format!("cannot write `{}`: {e}", csv.display()))?;
         outln!("wrote {}", csv.display());
-        let note = model.interpreted.then_some("interpreted model");
-        for p in fj::figures::write_run_figures(dir, &model.name, &tr, note)? {
+        let note = match (&stopped, model.interpreted) {
+            (Some(_), true) => Some(format!(
+                "interpreted model; stopped at t = {t_end:.3} s (see the message)"
+            )),
+            (Some(_), false) => Some(format!("stopped at t = {t_end:.3} s (see the message)")),
+            (None, true) => Some("interpreted model".to_owned()),
+            (None, false) => None,
+        };
+        for p in fj::figures::write_run_figures(dir, &model.name, &tr, note.as_deref())? {
             outln!("wrote {}", p.display());
         }
+        if stopped.is_some() {
+            outln!(
+                "(the CSV and figures end at t = {t_end:.3} s, the last output sample before the stop)"
+            );
+        }
+    }
+    if let Some((message, diverged)) = stopped {
+        let mut m = format!("simulating: {message}");
+        if diverged {
+            m.push_str(&format!("\n{hint}"));
+        }
+        return Err(m);
     }
     Ok(())
+}
+
+/// What to run to see whether these gains can work: `fj check` with the
+/// run's model, gains and (sampled) rate, and what it leaves out.
+fn check_hint(args: &SimulateArgs, cfg: &SimConfig, mismatched: bool) -> String {
+    // A path with spaces or quotes is shown quoted, ready to paste.
+    let model = if args
+        .model
+        .chars()
+        .any(|c| c.is_whitespace() || "'\"$`\\".contains(c))
+    {
+        format!("'{}'", args.model.replace('\'', "'\\''"))
+    } else {
+        args.model.clone()
+    };
+    let mut cmd = format!("fj check {model}");
+    for g in &args.gains {
+        cmd.push_str(&format!(" --gain {}", g.trim()));
+    }
+    let what = match cfg.mode {
+        Mode::Sampled { rate_hz } => {
+            cmd.push_str(&format!(" --rate {rate_hz}"));
+            format!(
+                "whether this loop sampled at {rate_hz} Hz is stable along the reference (the spectral radius of one controller period), and in continuous time"
+            )
+        }
+        Mode::Continuous => "whether the closed loop is stable along the reference (the eigenvalues of its linearisation; a positive real part means these gains cannot work)".to_owned(),
+    };
+    let mut left_out = Vec::new();
+    if mismatched {
+        left_out.push("--mismatch");
+    }
+    if args.payload.is_some() {
+        left_out.push("--payload");
+    }
+    if cfg.torque_limits.is_some() {
+        left_out.push("the torque limits");
+    }
+    if !cfg.sensors.is_exact() {
+        left_out.push("the sensor model");
+    }
+    if cfg.velocity != VelocitySource::Observers {
+        left_out.push("--velocity fd");
+    }
+    let mut hint = format!("`{cmd}` computes {what}");
+    if !left_out.is_empty() {
+        hint.push_str(&format!(
+            "; it analyses the law as designed, without {} of this run",
+            left_out.join(", ")
+        ));
+    }
+    hint.push('.');
+    hint
 }
 
 fn main() -> ExitCode {

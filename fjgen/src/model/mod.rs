@@ -12,6 +12,7 @@ pub mod diag;
 pub mod expr;
 pub mod file;
 mod kinematic;
+pub mod placeholder;
 mod validate;
 
 use std::path::Path;
@@ -19,7 +20,8 @@ use std::sync::Arc;
 
 pub use diag::{FileSpan, ModelError, ModelErrors, SecondaryLabel};
 use expr::{BinOp, Expr, ExprKind};
-pub use validate::RECURSIVE_FROM_JOINTS;
+pub use kinematic::{toml_key, toml_string};
+pub use validate::{RECURSIVE_FROM_JOINTS, name_problem};
 
 /// Most joints a model may have.
 pub const MAX_JOINTS: usize = 7;
@@ -93,6 +95,24 @@ pub struct Gains<T = f64> {
 pub struct Limits {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
+}
+
+/// Where a kind of limit came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitSource {
+    /// The model has none.
+    None,
+    /// `[limits]` in the model file.
+    ModelFile,
+    /// The URDF's `<limit>` of each chain joint (`lower`/`upper`, `effort`).
+    Urdf,
+}
+
+/// Where the model's position and torque limits came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LimitsOrigin {
+    pub position: LimitSource,
+    pub torque: LimitSource,
 }
 
 /// A joint's reference trajectory `q1d(t)`.
@@ -204,6 +224,8 @@ pub struct Model {
     /// Actuator torque limits `[limits] torque` (N·m, > 0): the controller
     /// applies `u_i` clamped to `[−torque_i, torque_i]`.
     pub torque_limits: Option<Vec<f64>>,
+    /// Where `limits` and `torque_limits` came from.
+    pub limits_origin: LimitsOrigin,
     pub scenario: Scenario,
     /// Generator choices (`[options]`).
     pub options: ModelOptions,
@@ -244,6 +266,44 @@ impl Model {
             chain: Some(chain),
             ..self.clone()
         })
+    }
+
+    /// For a chain read from a URDF, what fj did with it, one line each:
+    /// the chain's ends, every joint off the chain it locked and merged
+    /// (value, why that value, what it carried where), where the limits
+    /// came from, and the URDF's notes. Empty for other models.
+    pub fn urdf_report(&self) -> Vec<String> {
+        let Some(chain::Chain {
+            urdf: Some(u),
+            source: chain::ChainSource::Urdf { path },
+            joints,
+            ..
+        }) = &self.chain
+        else {
+            return Vec::new();
+        };
+        let mut out = vec![format!(
+            "URDF `{path}` (robot `{}`): chain `{}` → `{}`, {} joints",
+            u.robot,
+            u.base,
+            u.tip,
+            joints.len()
+        )];
+        for l in &u.locked {
+            out.push(locked_line(l, joints));
+        }
+        let source = |s: LimitSource, urdf: &str| match s {
+            LimitSource::None => "none".to_owned(),
+            LimitSource::ModelFile => "from the model file's [limits]".to_owned(),
+            LimitSource::Urdf => format!("from the URDF ({urdf})"),
+        };
+        out.push(format!(
+            "position limits {}; torque limits {}",
+            source(self.limits_origin.position, "<limit lower upper>"),
+            source(self.limits_origin.torque, "<limit effort>")
+        ));
+        out.extend(u.notes.iter().map(|n| format!("note: {n}")));
+        out
     }
 
     /// An error pointing at `span` of this model's file (for checks done
@@ -287,6 +347,61 @@ impl Model {
             .find(|(p, _)| p == name)
             .map(|&(_, v)| v)
     }
+}
+
+/// A URDF's chain as fj would read it for `[dynamics.urdf]` with this
+/// `base` and `tip` (defaults as there), without a model file: the chain
+/// joints with their merged bodies, and what the URDF says about them
+/// (limits, the joints off the chain that are locked, notes). Errors point
+/// into the URDF, or at `--base`/`--tip` on a one-line "command line".
+pub fn inspect_urdf(
+    path: &Path,
+    base: Option<&str>,
+    tip: Option<&str>,
+) -> Result<(Vec<chain::ChainJoint>, chain::UrdfDetails), ModelErrors> {
+    kinematic::inspect(path, base, tip)
+}
+
+/// One line about a locked joint: `merged: …`.
+pub fn locked_line(l: &chain::LockedJoint, joints: &[chain::ChainJoint]) -> String {
+    let unit = l.kind.unit();
+    let why = match &l.source {
+        chain::LockSource::Zero => "the default".to_owned(),
+        chain::LockSource::NearestLimit => "the nearest limit: 0 is outside them".to_owned(),
+        chain::LockSource::ModelFile => "[dynamics.urdf] locked".to_owned(),
+        chain::LockSource::Mimic {
+            master,
+            multiplier,
+            offset,
+        } => format!(
+            "mimics `{master}` with multiplier {} and offset {}",
+            short(*multiplier),
+            short(*offset)
+        ),
+    };
+    let into = joints.get(l.into).map_or(String::new(), |j| {
+        format!(" into the body of joint {} `{}`", l.into + 1, j.name)
+    });
+    format!(
+        "merged: `{}` ({}) locked at {} {unit} ({why}): link `{}` and below, {} kg,{into}",
+        l.name,
+        l.kind.as_str(),
+        short(l.value),
+        l.child_link,
+        short(l.mass)
+    )
+}
+
+/// A number with at most 6 significant digits, for reports (`0.04`,
+/// `0.745`, `1.5708`, `2.5e-7`).
+pub fn short(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let s = format!("{x:.5e}");
+    let back: f64 = s.parse().unwrap_or(x);
+    let plain = format!("{back}");
+    if plain.len() <= 10 { plain } else { s }
 }
 
 /// Reads and validates a model file.
@@ -716,6 +831,84 @@ mod tests {
             shown.contains("= help: give the upper triangle only"),
             "{shown}"
         );
+    }
+
+    #[test]
+    fn parameters_are_expressions_of_earlier_parameters() {
+        let text = two_link_with(
+            "a5 = 45.366\n",
+            "a5 = 45.366\nm1 = 2\nL1 = \"a1/2\"\nI1 = \"m1*L1^2/12\"\nhalf_turn = 'pi'\n",
+        )
+        .replacen(
+            "{ kind = \"sinusoid\", amplitude = 1.0, omega = 1.0 },\n]",
+            "{ kind = \"sinusoid\", amplitude = \"L1/L1\", omega = 1.0, phase = \"pi/2\", offset = \"-half_turn/4\" },\n]",
+            1,
+        )
+        .replacen("q1 = [0.5, 0.5]", "q1 = [\"pi/6\", 0.5]", 1)
+        .replacen("duration = 10.0", "duration = \"2*5\"", 1);
+        let m = parse_str("models/x.toml", &text).unwrap_or_else(|e| panic!("{e}"));
+        let names: Vec<&str> = m.parameters.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            ["a1", "a2", "a3", "a4", "a5", "m1", "L1", "I1", "half_turn"]
+        );
+        assert_eq!(m.parameter("L1"), Some(3.31 / 2.0));
+        assert_eq!(
+            m.parameter("I1"),
+            Some(2.0 * (3.31f64 / 2.0).powf(2.0) / 12.0)
+        );
+        assert_eq!(m.parameter("half_turn"), Some(core::f64::consts::PI));
+        assert_eq!(
+            m.scenario.reference[1],
+            Reference::Sinusoid {
+                amplitude: 1.0,
+                omega: 1.0,
+                phase: core::f64::consts::FRAC_PI_2,
+                offset: -core::f64::consts::PI / 4.0,
+            }
+        );
+        assert_eq!(m.scenario.q1, [core::f64::consts::PI / 6.0, 0.5]);
+        assert_eq!(m.scenario.duration, 10.0);
+    }
+
+    #[test]
+    fn parameter_expression_errors_point_at_the_use() {
+        // A parameter below the one that uses it.
+        let text = two_link_with("a1 = 3.31\n", "a1 = \"20*a3 + 0.11\"\n");
+        let e = only(&errors(&text)).clone();
+        assert_eq!(
+            e.message,
+            "parameter `a1` uses `a3`, which is defined below it"
+        );
+        assert_eq!(e.location(), pos_of(&text, "a3 + 0.11"));
+        let (line, _) = pos_of(&text, "a3 = 0.16");
+        assert_eq!(e.label, format!("`a3` is defined on line {line}"));
+        assert_eq!(e.secondary[0].span.start, text.find("a3 = 0.16").unwrap());
+        // A non-finite value: at the expression.
+        let text = two_link_with("a4 = 2.274\n", "a4 = \"1/(a1 - 3.31)\"\n");
+        let e = only(&errors(&text)).clone();
+        assert_eq!(e.message, "parameter `a4` is not finite");
+        assert_eq!(e.label, "evaluates to inf");
+        assert_eq!(e.location(), pos_of(&text, "\"1/(a1"));
+        // A parameter that failed does not cascade into the ones using it.
+        let text = two_link_with("a2 = 0.116\n", "a2 = \"0.116 + zz\"\nb = \"2*a2\"\n");
+        let e = only(&errors(&text)).clone();
+        assert_eq!(e.message, "unknown symbol `zz`");
+        // Not a joint variable, and a reference field is checked likewise.
+        let text = two_link_with("a3 = 0.16\n", "a3 = \"q2\"\n");
+        assert!(
+            only(&errors(&text))
+                .message
+                .contains("parameter `a3` must be constant, but uses `q2`")
+        );
+        let text = two_link_with(
+            "amplitude = 1.0, omega = 1.0 },\n]",
+            "amplitude = 1.0, omega = \"ln(a1 - 3.31)\" },\n]",
+        );
+        let e = only(&errors(&text)).clone();
+        assert!(e.message.contains("not finite"), "{e}");
+        assert_eq!(e.message, "reference field `omega` is not finite");
+        assert_eq!(e.location(), pos_of(&text, "\"ln(a1"));
     }
 
     #[test]
