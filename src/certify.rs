@@ -43,7 +43,7 @@
 
 use std::fmt;
 
-use fjctrl::Gains;
+use fjctrl::{Gains, Sample};
 use fjgen::generate::Pipeline;
 use fjgen::sym::{Graph, Id, Tape};
 use nalgebra::{DMatrix, Schur, SymmetricEigen};
@@ -360,19 +360,7 @@ impl SampledLinearisation {
 
 /// The gains written in the model file.
 pub fn model_gains(p: &Pipeline) -> Gains {
-    let g = &p.model.gains;
-    Gains {
-        lambda1: g.lambda1,
-        kd: g.kd,
-        l1: g.l1,
-        k1: g.k1,
-        k2: g.k2,
-        l2: g.l2,
-    }
-}
-
-fn gain_values(g: &Gains) -> [f64; 6] {
-    [g.lambda1, g.kd, g.l1, g.k1, g.k2, g.l2]
+    p.model.gains
 }
 
 /// Runs the whole analysis for `gains` on a built pipeline.
@@ -386,7 +374,7 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
     if options.times == 0 {
         return Err("need at least one linearisation time".into());
     }
-    for (name, v) in fjgen::law::GAIN_NAMES.iter().zip(gain_values(gains)) {
+    for (name, v) in fjgen::law::GAIN_NAMES.iter().zip(gains.to_array()) {
         if !(v.is_finite() && v > 0.0) {
             return Err(format!(
                 "gain {name} = {v}: gains must be finite and positive"
@@ -497,14 +485,10 @@ impl JacobianTape {
                 slots(&x.q1d_d3)?,
                 slots(&x.q1d_d4)?,
             ],
-            gains: [
-                slot(x.gains[0])?,
-                slot(x.gains[1])?,
-                slot(x.gains[2])?,
-                slot(x.gains[3])?,
-                slot(x.gains[4])?,
-                slot(x.gains[5])?,
-            ],
+            gains: {
+                let [a, b, c, d, e, f] = p.law.gains.to_array();
+                [slot(a)?, slot(b)?, slot(c)?, slot(d)?, slot(e)?, slot(f)?]
+            },
             w: slots(&w)?,
         })
     }
@@ -528,7 +512,7 @@ impl JacobianTape {
                 v[self.reference[k][i]] = r[k][i];
             }
         }
-        for (s, g) in self.gains.iter().zip(gain_values(gains)) {
+        for (s, g) in self.gains.iter().zip(gains.to_array()) {
             v[*s] = g;
         }
         let mut a1 = DMatrix::zeros(n, n);

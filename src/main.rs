@@ -459,19 +459,13 @@ fn parse_gain(g: &mut Gains, spec: &str) -> Result<(), String> {
             "--gain `{spec}`: gains must be finite and positive"
         ));
     }
-    let slot = match name.trim() {
-        "lambda1" => &mut g.lambda1,
-        "kd" => &mut g.kd,
-        "l1" => &mut g.l1,
-        "k1" => &mut g.k1,
-        "k2" => &mut g.k2,
-        "l2" => &mut g.l2,
-        other => {
-            return Err(format!(
-                "--gain: unknown gain `{other}` (gains: lambda1, kd, l1, k1, k2, l2)"
-            ));
-        }
-    };
+    let name = name.trim();
+    let slot = g.get_mut(name).ok_or_else(|| {
+        format!(
+            "--gain: unknown gain `{name}` (gains: {})",
+            fjcore::GAIN_NAMES.join(", ")
+        )
+    })?;
     *slot = v;
     Ok(())
 }

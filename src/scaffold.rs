@@ -29,14 +29,14 @@ pub enum Source {
 }
 
 /// The gains written into every scaffold: the paper's two-link case.
-const GAINS: [(&str, f64); 6] = [
-    ("lambda1", 9.0),
-    ("kd", 15.0),
-    ("l1", 120.0),
-    ("k1", 360.0),
-    ("k2", 180.0),
-    ("l2", 120.0),
-];
+const GAINS: fjcore::Gains = fjcore::Gains {
+    lambda1: 9.0,
+    kd: 15.0,
+    l1: 120.0,
+    k1: 360.0,
+    k2: 180.0,
+    l2: 120.0,
+};
 
 /// Amplitude (rad) and frequency (rad/s) of the scenario's sinusoids.
 const SWING: f64 = 0.1;
@@ -183,7 +183,7 @@ fn gains(out: &mut String) {
 # `--gain kd=10` before changing them here.
 ",
     );
-    for (k, v) in GAINS {
+    for (k, v) in fjcore::GAIN_NAMES.iter().zip(GAINS.to_array()) {
         let _ = writeln!(out, "{k} = {}", num(v));
     }
 }

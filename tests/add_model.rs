@@ -2,8 +2,8 @@
 //! `fjctrl::models::<name>`, and a broken model file fails the build with its
 //! rustc-style message.
 //!
-//! Each test copies the workspace sources (manifests, lock file, `fjgen/`,
-//! `fjctrl/`, `models/`, `src/`, `docs/`, never any `target/` or `.git/`) to
+//! Each test copies the workspace sources (manifests, lock file, `fjcore/`,
+//! `fjgen/`, `fjctrl/`, `models/`, `src/`, `docs/`, never any `target/` or `.git/`) to
 //! its own scratch folder under `CARGO_TARGET_TMPDIR`, changes the models
 //! there and runs the real `cargo` on it, offline. All scratch builds share
 //! one target folder, `<workspace target>/e2e-target`, so the registry
@@ -102,7 +102,7 @@ fn scratch_workspace(name: &str, probe_main: Option<&str>) -> PathBuf {
         copy_file(&ws.join(file), &root.join(file));
     }
     for dir in [
-        "fjgen", "fjctrl", "models", "src", "docs", "benches", "tests",
+        "fjcore", "fjgen", "fjctrl", "models", "src", "docs", "benches", "tests",
     ] {
         if ws.join(dir).is_dir() {
             copy_tree(&ws.join(dir), &root.join(dir));

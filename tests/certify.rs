@@ -7,7 +7,7 @@ use std::process::Command;
 
 use fj::certify::{self, CheckOptions, Report, Verdict};
 use fj::sim::interpreted;
-use fjctrl::Gains;
+use fjctrl::{Gains, Sample};
 use fjgen::generate::Pipeline;
 use fjgen::sym::Tape;
 use nalgebra::DMatrix;
@@ -194,7 +194,7 @@ fn two_link_bounds_against_a_dense_grid_and_hand_points() {
                 gains.k2,
                 gains.l2,
             ];
-            for (s, g) in x.gains.iter().zip(gv) {
+            for (s, g) in p.law.gains.to_array().iter().zip(gv) {
                 v[slot(*s)] = Dual64::from(g);
             }
             let out = tape.eval(&v);

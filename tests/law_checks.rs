@@ -50,7 +50,7 @@ fn dual_jacobian<const N: usize>(
     gains: &Gains<f64>,
     arg: &str,
 ) -> [[f64; N]; N] {
-    let gd = gains.cast::<Dual64>();
+    let gd = gains.map(Dual64::from);
     let mut out = [[0.0; N]; N];
     for j in 0..N {
         let mut xd = to_dual(x);

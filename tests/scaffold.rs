@@ -285,8 +285,11 @@ fn compile_and_run(code: &str, q: &[f64; 7]) -> Vec<f64> {
     let src = dir.join("src");
     std::fs::create_dir_all(&src).unwrap();
     let fjctrl = workspace().join("fjctrl/src");
-    for f in ["controller.rs", "real.rs", "reference.rs"] {
-        std::fs::copy(fjctrl.join(f), src.join(f)).unwrap();
+    for entry in std::fs::read_dir(&fjctrl).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "rs") {
+            std::fs::copy(&path, src.join(path.file_name().unwrap())).unwrap();
+        }
     }
     let lib = std::fs::read_to_string(fjctrl.join("lib.rs")).unwrap();
     let models = "include!(concat!(env!(\"OUT_DIR\"), \"/models.rs\"));";
@@ -323,9 +326,12 @@ fn main() {{
     .unwrap();
     std::fs::write(
         dir.join("Cargo.toml"),
-        "[package]\nname = \"scaffold-check\"\nversion = \"0.0.0\"\nedition = \"2024\"\n\n\
+        format!(
+            "[package]\nname = \"scaffold-check\"\nversion = \"0.0.0\"\nedition = \"2024\"\n\n\
          [features]\ndefault = [\"std\"]\nstd = []\ndual = []\n\n\
-         [dependencies]\nlibm = \"0.2\"\n\n[workspace]\n",
+         [dependencies]\nlibm = \"0.2\"\nfjcore = {{ path = {:?} }}\n\n[workspace]\n",
+            workspace().join("fjcore").display().to_string()
+        ),
     )
     .unwrap();
     std::fs::copy(workspace().join("Cargo.lock"), dir.join("Cargo.lock")).unwrap();

@@ -56,14 +56,7 @@ pub trait ArmModel<const N: usize> {
     fn alpha2_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 7]>;
 }
 
-/// The arguments of [`ArmModel::alpha1_partials`], in order
-/// (`dalpha1_dq1`, `dalpha1_dq1d`, …).
-pub const ALPHA1_PARTIAL_ARGS: [&str; 5] = ["q1", "q1d", "q1d_dot", "q1d_ddot", "p1"];
-
-/// The arguments of [`ArmModel::alpha2_partials`], in order
-/// (`dalpha2_dq1`, `dalpha2_dx1`, …).
-pub const ALPHA2_PARTIAL_ARGS: [&str; 7] =
-    ["q1", "x1", "q1d", "q1d_dot", "q1d_ddot", "q1d_d3", "p1"];
+pub use fjcore::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS};
 
 /// Implements [`ArmModel`] for the `Model` of a generated module by
 /// forwarding to the module's functions (`control`, `inertia`, …, and the

@@ -6,109 +6,20 @@
 
 use crate::arm_model::ArmModel;
 use crate::reference::ReferenceSample;
-use crate::Real;
 
-/// The paper's design constants (section 3). Run-time values: changing a
-/// gain never needs regeneration.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Gains<T = f64> {
-    /// λ1 > 0, the filtered-error slope (`r1 = ė1 + λ1 e1`).
-    pub lambda1: T,
-    /// kd > 0, the link damping gain of α1 (eq 9).
-    pub kd: T,
-    /// l1 > 0, the link velocity observer gain (eqs 10–11).
-    pub l1: T,
-    /// k1 > 0, the z1 gain of α2 (eq 21).
-    pub k1: T,
-    /// k2 > 0, the z2 gain of u (eq 28).
-    pub k2: T,
-    /// l2 > 0, the actuator velocity observer gain (eqs 23–24).
-    pub l2: T,
-}
+pub use fjcore::Gains;
 
-impl Gains<f64> {
-    /// The same gains in another scalar type.
-    pub fn cast<T: Real>(&self) -> Gains<T> {
-        Gains {
-            lambda1: T::from(self.lambda1),
-            kd: T::from(self.kd),
-            l1: T::from(self.l1),
-            k1: T::from(self.k1),
-            k2: T::from(self.k2),
-            l2: T::from(self.l2),
-        }
-    }
+/// Everything the law reads at one instant, `[T; N]` per input
+/// ([`fjcore::LawInputs`]).
+pub type LawInputs<T, const N: usize> = fjcore::LawInputs<[T; N]>;
 
-    /// True when every gain is finite and positive.
-    pub fn is_valid(&self) -> bool {
-        [self.lambda1, self.kd, self.l1, self.k1, self.k2, self.l2]
-            .iter()
-            .all(|g| g.is_finite() && *g > 0.0)
-    }
-}
+/// The law's outputs u, ṗ1, ṗ2 and v, `[T; N]` each
+/// ([`fjcore::ControlOutput`]).
+pub type ControlOutput<T, const N: usize> = fjcore::ControlOutput<[T; N]>;
 
-/// Everything the law reads at one instant: measurements, observer states
-/// and the reference with four derivatives.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LawInputs<T, const N: usize> {
-    /// Measured link positions q1.
-    pub q1: [T; N],
-    /// Measured actuator positions x1.
-    pub x1: [T; N],
-    /// Link velocity observer state p1 (eq 10).
-    pub p1: [T; N],
-    /// Actuator velocity observer state p2 (eq 23).
-    pub p2: [T; N],
-    /// Reference q1d.
-    pub q1d: [T; N],
-    /// q̇1d.
-    pub q1d_dot: [T; N],
-    /// q̈1d.
-    pub q1d_ddot: [T; N],
-    /// q1d⁽³⁾.
-    pub q1d_d3: [T; N],
-    /// q1d⁽⁴⁾.
-    pub q1d_d4: [T; N],
-}
-
-impl<const N: usize> LawInputs<f64, N> {
-    /// Assembles the inputs from measurements, states and a reference sample.
-    pub fn new(
-        q1: [f64; N],
-        x1: [f64; N],
-        p1: [f64; N],
-        p2: [f64; N],
-        r: &ReferenceSample<N>,
-    ) -> Self {
-        LawInputs {
-            q1,
-            x1,
-            p1,
-            p2,
-            q1d: r.q1d,
-            q1d_dot: r.q1d_dot,
-            q1d_ddot: r.q1d_ddot,
-            q1d_d3: r.q1d_d3,
-            q1d_d4: r.q1d_d4,
-        }
-    }
-}
-
-/// The law's outputs: the torque u (eq 28), the observer state
-/// derivatives ṗ1 (eq 11), ṗ2 (eq 24), and v.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ControlOutput<T, const N: usize> {
-    /// Actuator torques u.
-    pub u: [T; N],
-    /// ṗ1.
-    pub p1_dot: [T; N],
-    /// ṗ2.
-    pub p2_dot: [T; N],
-    /// v (after eq 29), which u cancels inside ṗ2; computed on the way to u
-    /// and returned so that [`Controller::step`] can leave it out of ṗ2 on
-    /// a clipped joint without evaluating the law again.
-    pub v: [T; N],
-}
+/// A model file's default simulation scenario, fixed-size
+/// ([`fjcore::Scenario`]).
+pub type Scenario<const N: usize> = fjcore::Scenario<[f64; N], crate::reference::Reference<N>>;
 
 /// Why a [`Controller::step`] or [`Controller::reset`] was refused. The
 /// controller's state is left unchanged.
@@ -258,7 +169,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         x1: &[f64; N],
         r: &ReferenceSample<N>,
     ) -> ControlOutput<f64, N> {
-        M::control(&LawInputs::new(*q1, *x1, self.p1, self.p2, r), &self.gains)
+        M::control(&r.law_inputs(*q1, *x1, self.p1, self.p2), &self.gains)
     }
 
     /// The longest time step [`Controller::step`] accepts, s:
@@ -349,21 +260,4 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         }
         Ok(applied)
     }
-}
-
-/// A model file's default simulation scenario.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Scenario<const N: usize> {
-    /// Seconds.
-    pub duration: f64,
-    /// Initial link positions.
-    pub q1: [f64; N],
-    /// Initial link velocities.
-    pub dq1: [f64; N],
-    /// Initial actuator positions.
-    pub x1: [f64; N],
-    /// Initial actuator velocities.
-    pub x2: [f64; N],
-    /// Reference trajectory per joint.
-    pub reference: crate::reference::Reference<N>,
 }

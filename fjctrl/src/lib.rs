@@ -16,10 +16,9 @@ pub mod real;
 pub mod reference;
 
 pub use arm_model::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel};
-pub use controller::{
-    ControlOutput, Controller, Gains, LawInputs, Scenario, StepError, saturate,
-};
+pub use controller::{ControlOutput, Controller, Gains, LawInputs, Scenario, StepError, saturate};
 pub use real::Real;
+pub use reference::Sample;
 
 /// The generated controllers, one module per model file.
 pub mod models {

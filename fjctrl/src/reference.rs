@@ -11,7 +11,7 @@
 //!
 //! # Example
 //! ```
-//! use fjctrl::reference::{JointReference, Reference};
+//! use fjctrl::reference::{JointReference, Reference, Sample};
 //!
 //! let r = Reference::new([
 //!     JointReference::Sinusoid { amplitude: 0.5, omega: 2.0, phase: 0.0, offset: 0.1 },
@@ -37,40 +37,7 @@ pub struct JointSample {
     pub d4q: f64,
 }
 
-/// One joint's reference trajectory.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum JointReference {
-    /// q(t) = offset + amplitude * sin(omega * t + phase); omega in rad/s.
-    Sinusoid {
-        /// Amplitude of the oscillation (same unit as `q`).
-        amplitude: f64,
-        /// Angular frequency in rad/s.
-        omega: f64,
-        /// Phase in rad.
-        phase: f64,
-        /// Constant offset added to the oscillation.
-        offset: f64,
-    },
-    /// Rest-to-rest motion from `from` to `to`, starting at time `start`, lasting `duration` > 0 s,
-    /// shaped by the degree-9 polynomial s(τ) = 126τ⁵ − 420τ⁶ + 540τ⁷ − 315τ⁸ + 70τ⁹ (τ = (t−start)/duration ∈ [0,1]),
-    /// whose derivatives 1..4 vanish at both ends, so the fourth derivative is continuous everywhere.
-    /// Holds `from` before `start` and `to` after the end.
-    PointToPoint {
-        /// Position held before `start`.
-        from: f64,
-        /// Position held after `start + duration`.
-        to: f64,
-        /// Time at which the motion begins, in s.
-        start: f64,
-        /// Length of the motion in s; must be > 0.
-        duration: f64,
-    },
-    /// Constant set point.
-    Constant {
-        /// The position held at all times.
-        value: f64,
-    },
-}
+pub use fjcore::{JointReference, ReferenceError};
 
 /// Coefficients of `s(τ)`, ascending powers `τ⁰ … τ⁹`.
 const S0: [f64; 10] = [0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0];
@@ -85,10 +52,6 @@ const S3: [f64; 7] = [0.0, 0.0, 7560.0, -50_400.0, 113_400.0, -105_840.0, 35_280
 /// Coefficients of `s''''(τ)`, ascending powers `τ⁰ … τ⁵`.
 const S4: [f64; 6] = [0.0, 15_120.0, -151_200.0, 453_600.0, -529_200.0, 211_680.0];
 
-/// Largest magnitude of `s''''` on `[0, 1]` is below this bound (used only to
-/// reject parameter sets whose fourth derivative would overflow).
-const S4_ABS_BOUND: f64 = 1.0e3;
-
 /// Evaluates the polynomial with ascending coefficients `c` at `x` by Horner's rule.
 #[inline]
 fn horner(c: &[f64], x: f64) -> f64 {
@@ -99,14 +62,18 @@ fn horner(c: &[f64], x: f64) -> f64 {
     acc
 }
 
-impl JointReference {
-    /// Evaluates the reference and its first four time derivatives at time `t` (s).
+/// Sampling a reference: its value and first four time derivatives.
+pub trait Sample {
+    /// The reference and its first four time derivatives at time `t` (s).
     ///
     /// Never panics and never allocates. Parameters that fail
-    /// [`validate`](Self::validate) give unspecified (possibly non-finite)
+    /// [`JointReference::validate`] give unspecified (possibly non-finite)
     /// numbers, and a NaN `t` yields NaN for time-varying references.
-    #[must_use]
-    pub fn sample(&self, t: f64) -> JointSample {
+    fn sample(&self, t: f64) -> JointSample;
+}
+
+impl Sample for JointReference {
+    fn sample(&self, t: f64) -> JointSample {
         match *self {
             JointReference::Sinusoid {
                 amplitude,
@@ -166,82 +133,6 @@ impl JointReference {
                 q: value,
                 ..JointSample::default()
             },
-        }
-    }
-
-    /// Checks parameters: all finite, `PointToPoint` duration > 0. Returns a static description of what is wrong.
-    ///
-    /// Additionally rejects parameter combinations whose derivatives would
-    /// overflow to infinity (e.g. a huge amplitude with a huge `omega`, or a
-    /// sub-normal `duration`), since such a reference cannot be tracked.
-    ///
-    /// # Errors
-    /// A short static message naming the offending parameter.
-    pub fn validate(&self) -> Result<(), &'static str> {
-        match *self {
-            JointReference::Sinusoid {
-                amplitude,
-                omega,
-                phase,
-                offset,
-            } => {
-                if !amplitude.is_finite() {
-                    return Err("sinusoid amplitude is not finite");
-                }
-                if !omega.is_finite() {
-                    return Err("sinusoid omega is not finite");
-                }
-                if !phase.is_finite() {
-                    return Err("sinusoid phase is not finite");
-                }
-                if !offset.is_finite() {
-                    return Err("sinusoid offset is not finite");
-                }
-                let w = libm::fabs(omega);
-                let a4 = libm::fabs(amplitude) * w * w * w * w;
-                if !a4.is_finite() || !(libm::fabs(offset) + libm::fabs(amplitude)).is_finite() {
-                    return Err("sinusoid derivatives overflow (amplitude * omega^4 too large)");
-                }
-                Ok(())
-            }
-            JointReference::PointToPoint {
-                from,
-                to,
-                start,
-                duration,
-            } => {
-                if !from.is_finite() {
-                    return Err("point-to-point `from` is not finite");
-                }
-                if !to.is_finite() {
-                    return Err("point-to-point `to` is not finite");
-                }
-                if !start.is_finite() {
-                    return Err("point-to-point `start` is not finite");
-                }
-                if !duration.is_finite() {
-                    return Err("point-to-point `duration` is not finite");
-                }
-                if duration <= 0.0 {
-                    return Err("point-to-point `duration` must be > 0");
-                }
-                if !(start + duration).is_finite() {
-                    return Err("point-to-point end time `start + duration` overflows");
-                }
-                let inv = 1.0 / duration;
-                let k4 = libm::fabs(to - from) * inv * inv * inv * inv * S4_ABS_BOUND;
-                if !k4.is_finite() {
-                    return Err("point-to-point derivatives overflow (`duration` too short)");
-                }
-                Ok(())
-            }
-            JointReference::Constant { value } => {
-                if value.is_finite() {
-                    Ok(())
-                } else {
-                    Err("constant value is not finite")
-                }
-            }
         }
     }
 }
@@ -320,16 +211,42 @@ impl<const N: usize> Reference<N> {
 
     /// Validates every joint (see [`JointReference::validate`]).
     ///
-    /// On failure returns the index of the first invalid joint together with
-    /// the description of what is wrong with it.
-    ///
     /// # Errors
-    /// `(joint index, message)` for the first joint that fails validation.
-    pub fn validate(&self) -> Result<(), (usize, &'static str)> {
+    /// `(joint index, what is wrong)` for the first joint that fails.
+    pub fn validate(&self) -> Result<(), (usize, ReferenceError)> {
         for (i, joint) in self.joints.iter().enumerate() {
             joint.validate().map_err(|e| (i, e))?;
         }
         Ok(())
+    }
+}
+
+impl<const N: usize> AsRef<[JointReference]> for Reference<N> {
+    fn as_ref(&self) -> &[JointReference] {
+        &self.joints
+    }
+}
+
+impl<const N: usize> ReferenceSample<N> {
+    /// The law's inputs from measurements, observer states and this sample.
+    pub fn law_inputs(
+        &self,
+        q1: [f64; N],
+        x1: [f64; N],
+        p1: [f64; N],
+        p2: [f64; N],
+    ) -> crate::LawInputs<f64, N> {
+        crate::LawInputs {
+            q1,
+            x1,
+            p1,
+            p2,
+            q1d: self.q1d,
+            q1d_dot: self.q1d_dot,
+            q1d_ddot: self.q1d_ddot,
+            q1d_d3: self.q1d_d3,
+            q1d_d4: self.q1d_d4,
+        }
     }
 }
 
@@ -501,7 +418,10 @@ mod tests {
         for i in 0..=10_000 {
             max4 = max4.max(horner(&S4, i as f64 / 10_000.0).abs());
         }
-        assert!(max4 > 600.0 && max4 < S4_ABS_BOUND, "max |s''''| = {max4}");
+        assert!(
+            max4 > 600.0 && max4 < fjcore::S4_ABS_BOUND,
+            "max |s''''| = {max4}"
+        );
     }
 
     #[test]
@@ -760,7 +680,7 @@ mod tests {
         assert!(p2p(0.0, 1.0, 0.0, nan).validate().is_err());
         assert_eq!(
             p2p(0.0, 1.0, 0.0, 0.0).validate(),
-            Err("point-to-point `duration` must be > 0")
+            Err(ReferenceError::DurationNotPositive)
         );
         assert!(p2p(0.0, 1.0, 0.0, -0.0).validate().is_err());
         assert!(p2p(0.0, 1.0, 0.0, -1.0).validate().is_err());
@@ -821,7 +741,7 @@ mod tests {
         ]);
         assert_eq!(
             bad.validate(),
-            Err((2, "point-to-point `duration` must be > 0"))
+            Err((2, ReferenceError::DurationNotPositive))
         );
     }
 

@@ -4,86 +4,44 @@
 
 use std::path::Path;
 
-use fjctrl::Gains;
-use fjctrl::reference::JointReference;
+use fjcore::{Gains, LawInputs};
 use fjgen::generate::{Error, Pipeline};
-use fjgen::law::GAIN_NAMES;
-use fjgen::model::Reference;
-use fjgen::sym::{Graph, Id, Tape};
+use fjgen::sym::{Id, Tape};
 
-use super::{Inputs, Law, Output, Plant, Scenario, SimModel};
+use super::{Inputs, Law, Output, Plant, SimModel};
 
-/// Where each law input lives in the graph's symbol table.
+/// Where each law input lives in the graph's symbol table: the law's own
+/// input and gain symbols, and the link velocities C reads.
 #[derive(Clone, Debug)]
 struct Slots {
-    /// (input vector index in [`Inputs`] order, joint, symbol index)
-    vectors: Vec<(usize, usize, usize)>,
-    /// (gain index in [`GAIN_NAMES`] order, symbol index)
-    gains: Vec<(usize, usize)>,
+    inputs: LawInputs<Vec<usize>>,
+    gains: Gains<usize>,
     /// symbol index of dq1_i (for C), per joint
-    dq: Vec<Option<usize>>,
+    dq: Vec<usize>,
     symbols: usize,
 }
 
-const VECTORS: [&str; 9] = [
-    "q1", "x1", "p1", "p2", "q1d", "q1d_dot", "q1d_ddot", "q1d_d3", "q1d_d4",
-];
-
 impl Slots {
-    fn new(g: &Graph, n: usize) -> Slots {
-        let idx = |name: &str| {
-            g.find_symbol(name)
-                .and_then(|id| g.symbol_of(id))
-                .map(|s| s as usize)
-        };
-        let mut vectors = Vec::new();
-        for (v, name) in VECTORS.iter().enumerate() {
-            for i in 0..n {
-                if let Some(s) = idx(&format!("{name}_{i}")) {
-                    vectors.push((v, i, s));
-                }
-            }
-        }
-        let gains = GAIN_NAMES
-            .iter()
-            .enumerate()
-            .filter_map(|(k, name)| idx(name).map(|s| (k, s)))
-            .collect();
-        let dq = (0..n).map(|i| idx(&fjgen::dynamics::dq_name(i))).collect();
+    fn new(p: &Pipeline) -> Slots {
+        let g = &p.graph;
+        let slot = |id: &Id| g.symbol_of(*id).expect("a law input is a symbol") as usize;
         Slots {
-            vectors,
-            gains,
-            dq,
+            inputs: p.law.inputs.clone().map(|v| v.iter().map(slot).collect()),
+            gains: p.law.gains.map(|id| slot(&id)),
+            dq: p.law.dq1.iter().map(slot).collect(),
             symbols: g.symbol_count(),
         }
     }
 
     fn values(&self, x: &Inputs, gains: &Gains) -> Vec<f64> {
         let mut v = vec![0.0; self.symbols];
-        let vecs = [
-            &x.q1,
-            &x.x1,
-            &x.p1,
-            &x.p2,
-            &x.q1d,
-            &x.q1d_dot,
-            &x.q1d_ddot,
-            &x.q1d_d3,
-            &x.q1d_d4,
-        ];
-        for &(k, i, s) in &self.vectors {
-            v[s] = vecs[k].get(i).copied().unwrap_or(f64::NAN);
+        for ((_, slots), (_, values)) in self.inputs.fields().into_iter().zip(x.fields()) {
+            for (i, &s) in slots.iter().enumerate() {
+                v[s] = values.get(i).copied().unwrap_or(f64::NAN);
+            }
         }
-        let gv = [
-            gains.lambda1,
-            gains.kd,
-            gains.l1,
-            gains.k1,
-            gains.k2,
-            gains.l2,
-        ];
-        for &(k, s) in &self.gains {
-            v[s] = gv[k];
+        for (s, g) in self.gains.to_array().into_iter().zip(gains.to_array()) {
+            v[s] = g;
         }
         v
     }
@@ -106,22 +64,10 @@ impl GraphPlant {
             q1: q.to_vec(),
             ..Inputs::default()
         };
-        let mut v = self.slots.values(
-            &x,
-            &Gains {
-                lambda1: 0.0,
-                kd: 0.0,
-                l1: 0.0,
-                k1: 0.0,
-                k2: 0.0,
-                l2: 0.0,
-            },
-        );
+        let mut v = self.slots.values(&x, &Gains::default());
         if let Some(w) = w {
-            for (i, s) in self.slots.dq.iter().enumerate() {
-                if let Some(s) = s {
-                    v[*s] = w[i];
-                }
+            for (&s, &wi) in self.slots.dq.iter().zip(w) {
+                v[s] = wi;
             }
         }
         out.copy_from_slice(&tape.eval(&v));
@@ -178,34 +124,6 @@ impl Law for GraphLaw {
     }
 }
 
-fn joint_reference(r: &Reference) -> JointReference {
-    match *r {
-        Reference::Constant { value } => JointReference::Constant { value },
-        Reference::Sinusoid {
-            amplitude,
-            omega,
-            phase,
-            offset,
-        } => JointReference::Sinusoid {
-            amplitude,
-            omega,
-            phase,
-            offset,
-        },
-        Reference::PointToPoint {
-            from,
-            to,
-            start,
-            duration,
-        } => JointReference::PointToPoint {
-            from,
-            to,
-            start,
-            duration,
-        },
-    }
-}
-
 /// Loads, checks and builds the law of a model file, for simulation by
 /// graph evaluation.
 pub fn from_file(path: &Path) -> Result<SimModel, Error> {
@@ -225,7 +143,7 @@ pub fn plant_from_pipeline(p: &Pipeline) -> Box<dyn Plant> {
         inertia: Tape::new(g, &flat(&p.law.arm.inertia)),
         coriolis: Tape::new(g, &flat(&p.law.arm.coriolis)),
         gravity: Tape::new(g, &p.law.arm.gravity),
-        slots: Slots::new(g, n),
+        slots: Slots::new(p),
         stiffness: p.law.stiffness.clone(),
         actuator_inertia: p.law.actuator_inertia.clone(),
         actuator_damping: p.law.actuator_damping.clone(),
@@ -236,7 +154,7 @@ pub fn plant_from_pipeline(p: &Pipeline) -> Box<dyn Plant> {
 pub fn from_pipeline(p: &Pipeline) -> SimModel {
     let n = p.law.n;
     let g = &p.graph;
-    let slots = Slots::new(g, n);
+    let slots = Slots::new(p);
     let m = &p.model;
     let plant = plant_from_pipeline(p);
     let law = GraphLaw {
@@ -245,27 +163,12 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
         control: Tape::new(g, &p.control_outputs()),
         slots,
     };
-    let gl = &m.gains;
     SimModel {
         name: m.name.clone(),
         plant,
         law: Box::new(law),
-        gains: Gains {
-            lambda1: gl.lambda1,
-            kd: gl.kd,
-            l1: gl.l1,
-            k1: gl.k1,
-            k2: gl.k2,
-            l2: gl.l2,
-        },
-        scenario: Scenario {
-            duration: m.scenario.duration,
-            q1: m.scenario.q1.clone(),
-            dq1: m.scenario.dq1.clone(),
-            x1: m.scenario.x1.clone(),
-            x2: m.scenario.x2.clone(),
-            reference: m.scenario.reference.iter().map(joint_reference).collect(),
-        },
+        gains: m.gains,
+        scenario: m.scenario.clone(),
         torque_limits: m.torque_limits.clone(),
         interpreted: true,
     }

@@ -40,29 +40,11 @@ pub trait Plant {
     fn actuator_damping(&self) -> &[f64];
 }
 
-/// Inputs of the law with run-time length n (see `fjctrl::LawInputs`).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Inputs {
-    pub q1: Vec<f64>,
-    pub x1: Vec<f64>,
-    pub p1: Vec<f64>,
-    pub p2: Vec<f64>,
-    pub q1d: Vec<f64>,
-    pub q1d_dot: Vec<f64>,
-    pub q1d_ddot: Vec<f64>,
-    pub q1d_d3: Vec<f64>,
-    pub q1d_d4: Vec<f64>,
-}
+/// Inputs of the law with run-time length n ([`fjcore::LawInputs`]).
+pub type Inputs = fjcore::LawInputs<Vec<f64>>;
 
-/// u, ṗ1, ṗ2 and v with run-time length n (see `fjctrl::ControlOutput`).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Output {
-    pub u: Vec<f64>,
-    pub p1_dot: Vec<f64>,
-    pub p2_dot: Vec<f64>,
-    /// v (after eq 29): left out of ṗ2 on a joint whose torque is clipped.
-    pub v: Vec<f64>,
-}
+/// u, ṗ1, ṗ2 and v with run-time length n ([`fjcore::ControlOutput`]).
+pub type Output = fjcore::ControlOutput<Vec<f64>>;
 
 /// The control law of one model.
 pub trait Law {
@@ -95,17 +77,9 @@ pub struct SimModel {
     pub interpreted: bool,
 }
 
-/// A scenario with run-time length n.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Scenario {
-    pub duration: f64,
-    pub q1: Vec<f64>,
-    pub dq1: Vec<f64>,
-    pub x1: Vec<f64>,
-    pub x2: Vec<f64>,
-    /// One reference per joint.
-    pub reference: Vec<fjctrl::reference::JointReference>,
-}
+/// A scenario with run-time length n: the model file's, as the generator
+/// reads it ([`fjcore::Scenario`]).
+pub type Scenario = fjgen::model::Scenario;
 
 /// Scale factors of the simulated plant against the model the controller
 /// was generated from (model-mismatch runs); 1.0 everywhere is the model.

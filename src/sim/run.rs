@@ -28,7 +28,7 @@
 use std::fmt;
 use std::io::{self, Write};
 
-use fjctrl::Gains;
+use fjctrl::{Gains, Sample};
 use nalgebra::{DMatrix, DVector};
 
 use super::integrate::{Dp5, DpOptions, IntegrateError, Rk4, Stats};
@@ -1026,31 +1026,10 @@ fn validate(model: &SimModel, cfg: &SimConfig) -> Result<(), SimError> {
     if model.law.n() != n {
         return bad(format!("law has {} joints, plant {n}", model.law.n()));
     }
-    let sc = &model.scenario;
-    for (name, v) in [
-        ("q1", &sc.q1),
-        ("dq1", &sc.dq1),
-        ("x1", &sc.x1),
-        ("x2", &sc.x2),
-    ] {
-        if v.len() != n {
-            return bad(format!("scenario {name} has {} entries, need {n}", v.len()));
-        }
-        if !v.iter().all(|x| x.is_finite()) {
-            return bad(format!("scenario {name} is not finite"));
-        }
-    }
-    if sc.reference.len() != n {
-        return bad(format!(
-            "scenario has {} references, need {n}",
-            sc.reference.len()
-        ));
-    }
-    for (i, r) in sc.reference.iter().enumerate() {
-        if let Err(m) = r.validate() {
-            return bad(format!("reference of joint {i}: {m}"));
-        }
-    }
+    model
+        .scenario
+        .validate(n)
+        .map_err(|e| SimError::BadConfig(e.to_string()))?;
     let p = &*model.plant;
     for (name, v) in [
         ("stiffness", p.stiffness()),

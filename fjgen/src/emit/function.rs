@@ -2,14 +2,13 @@
 //! `pub fn` of straight-line `let`s ([`emit_fn`]); see the module
 //! documentation of [`crate::emit`] for what the code looks like.
 
-
 use std::collections::{BTreeMap, HashMap, HashSet};
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{ToTokens, format_ident, quote};
 
-use crate::sym::{Dag, Func, Id, Node, OpCounts};
 use super::expr::{Expr, Op};
+use crate::sym::{Dag, Func, Id, Node, OpCounts};
 
 /// Inlined expressions deeper than this (in graph nodes) are `let`-bound.
 pub const MAX_INLINE_DEPTH: usize = 12;
@@ -181,10 +180,12 @@ pub fn emit_fn<D: Dag>(
     let lets = em.statements(&spec.outputs);
     // Parameters no symbol read starts with are unused: `_name`.
     let params = spec.params.iter().map(|(name, ty)| {
-        let used = em
-            .symbols
-            .values()
-            .any(|e| e.to_token_stream().into_iter().next().is_some_and(|t| t.to_string() == *name));
+        let used = em.symbols.values().any(|e| {
+            e.to_token_stream()
+                .into_iter()
+                .next()
+                .is_some_and(|t| t.to_string() == *name)
+        });
         let ident = if used {
             format_ident!("{}", name)
         } else {

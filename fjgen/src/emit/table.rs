@@ -88,7 +88,7 @@ pub const LAW_FUNCTIONS: [LawFn; 9] = [
         equation: "eq 9",
         formula: "α1, the virtual control for x1:\n\
                   α1 = q1 + K⁻¹ [D(q1)(q̈1d − λ1 r̂1 + λ1² e1) + C(q1, q̂̇1) v1 + g(q1) − kd r̂1]\n\
-                  (the printed D(q1)(q̂̇1 − …) corrected to q̈1d: docs/control-law.md, correction 1).",
+                  (the paper prints q̂̇1 for q̈1d: docs/control-law.md, section 5, correction 1).",
         reads: Reads::Law,
         returns: Returns::Vector,
         outputs: |l| l.alpha1.clone(),
@@ -97,7 +97,8 @@ pub const LAW_FUNCTIONS: [LawFn; 9] = [
     LawFn {
         name: "rho1",
         equation: "after eq 19",
-        formula: "ρ1 = ∂α1/∂q1 (q̇1d − λ1 e1) + ∂α1/∂q1d q̇1d + ∂α1/∂q̇1d q̈1d + ∂α1/∂q̈1d q1d⁽³⁾ + ∂α1/∂p1 ṗ1.",
+        formula: "ρ1, the known part of α1's derivative:\n\
+                  ρ1 = ∂α1/∂q1 (q̇1d − λ1 e1) + ∂α1/∂q1d q̇1d + ∂α1/∂q̇1d q̈1d + ∂α1/∂q̈1d q1d⁽³⁾ + ∂α1/∂p1 ṗ1.",
         reads: Reads::Law,
         returns: Returns::Vector,
         outputs: |l| l.rho1.clone(),
@@ -115,7 +116,7 @@ pub const LAW_FUNCTIONS: [LawFn; 9] = [
     LawFn {
         name: "v",
         equation: "after eq 29",
-        formula: "v = z1 − ∂α2/∂x1 z2 + l2 z2.",
+        formula: "v, the auxiliary signal u cancels inside ṗ2: v = z1 − ∂α2/∂x1 z2 + l2 z2.",
         reads: Reads::Law,
         returns: Returns::Vector,
         outputs: |l| l.v.clone(),
@@ -124,7 +125,8 @@ pub const LAW_FUNCTIONS: [LawFn; 9] = [
     LawFn {
         name: "rho2",
         equation: "after eq 27",
-        formula: "ρ2 = J⁻¹K(x1 − q1) + J⁻¹B x̂2 − v + ∂α2/∂q1 (q̇1d − λ1 e1) + ∂α2/∂q1d q̇1d\n\
+        formula: "ρ2, the known part of α2's derivative:\n\
+                  ρ2 = J⁻¹K(x1 − q1) + J⁻¹B x̂2 − v + ∂α2/∂q1 (q̇1d − λ1 e1) + ∂α2/∂q1d q̇1d\n\
                   + ∂α2/∂q̇1d q̈1d + ∂α2/∂q̈1d q1d⁽³⁾ + ∂α2/∂q1d⁽³⁾ q1d⁽⁴⁾ + ∂α2/∂p1 ṗ1.",
         reads: Reads::Law,
         returns: Returns::Vector,

@@ -270,4 +270,3 @@ fn shared_factors_are_factored_out_of_sums() {
     let (u, w) = (g.eval(&[s2], &v)[0], Tape::new(&dag, &f2).eval(&v)[0]);
     assert!((u - w).abs() <= 1e-15 * u.abs().max(1.0), "{u} vs {w}");
 }
-

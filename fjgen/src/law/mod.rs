@@ -6,71 +6,17 @@
 //! `q1d … q1d⁽⁴⁾`, and the gains, which stay symbols so that they remain
 //! tunable at run time. Physical parameters are folded in as constants.
 
+use fjcore::{Gains, LawInputs};
+
 use crate::dynamics::{Arm, NumericArm};
 use crate::model::Formulation;
 use crate::sym::{Graph, Id};
 
-/// The law's input symbols.
-#[derive(Clone, Debug)]
-pub struct Inputs {
-    /// Measured link positions.
-    pub q1: Vec<Id>,
-    /// Measured actuator positions.
-    pub x1: Vec<Id>,
-    /// Link velocity observer state (eq 10).
-    pub p1: Vec<Id>,
-    /// Actuator velocity observer state (eq 23).
-    pub p2: Vec<Id>,
-    /// Reference and its derivatives: `q1d, q̇1d, q̈1d, q1d⁽³⁾, q1d⁽⁴⁾`.
-    pub q1d: Vec<Id>,
-    /// `q̇1d`.
-    pub q1d_dot: Vec<Id>,
-    /// `q̈1d`.
-    pub q1d_ddot: Vec<Id>,
-    /// `q1d⁽³⁾`.
-    pub q1d_d3: Vec<Id>,
-    /// `q1d⁽⁴⁾`.
-    pub q1d_d4: Vec<Id>,
-    /// Gains `λ1, kd, l1, k1, k2, l2`, in that order.
-    pub gains: [Id; 6],
-}
+pub use fjcore::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, GAIN_NAMES, INPUT_NAMES};
 
-/// Names of the gains, in [`Inputs::gains`] order.
-pub const GAIN_NAMES: [&str; 6] = ["lambda1", "kd", "l1", "k1", "k2", "l2"];
-
-/// The arguments of α1's explicit partials, in order (`dalpha1_dq1`, …;
-/// the order of `fjctrl::ArmModel::alpha1_partials`).
-pub const ALPHA1_PARTIAL_ARGS: [&str; 5] = ["q1", "q1d", "q1d_dot", "q1d_ddot", "p1"];
-
-/// The arguments of α2's explicit partials, in order (`dalpha2_dq1`, …).
-pub const ALPHA2_PARTIAL_ARGS: [&str; 7] =
-    ["q1", "x1", "q1d", "q1d_dot", "q1d_ddot", "q1d_d3", "p1"];
-
-/// The input vectors, with their names, in a fixed order.
-impl Inputs {
-    /// `(name, symbols)` for each input vector.
-    pub fn vectors(&self) -> [(&'static str, &[Id]); 9] {
-        [
-            ("q1", &self.q1),
-            ("x1", &self.x1),
-            ("p1", &self.p1),
-            ("p2", &self.p2),
-            ("q1d", &self.q1d),
-            ("q1d_dot", &self.q1d_dot),
-            ("q1d_ddot", &self.q1d_ddot),
-            ("q1d_d3", &self.q1d_d3),
-            ("q1d_d4", &self.q1d_d4),
-        ]
-    }
-
-    /// The input vector of that name (`"q1"`, `"q1d_dot"`, …).
-    pub fn vector(&self, name: &str) -> Option<&[Id]> {
-        self.vectors()
-            .into_iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, v)| v)
-    }
-}
+/// The law's input symbols: one vector per input of [`LawInputs`], symbol
+/// `{name}_{i}` for joint i (`q1_0`, `q1d_dot_1`, …).
+pub type Inputs = LawInputs<Vec<Id>>;
 
 /// The control law of one arm, every quantity a vector of graph nodes.
 #[derive(Clone, Debug)]
@@ -79,6 +25,8 @@ pub struct Law {
     pub n: usize,
     /// Input symbols.
     pub inputs: Inputs,
+    /// The gains' symbols (`lambda1`, `kd`, …): run-time parameters.
+    pub gains: Gains<Id>,
     /// Link velocity symbols used by `coriolis` (not a controller input).
     pub dq1: Vec<Id>,
     /// D(q1), C(q1, dq1), g(q1) with constants folded.
@@ -169,52 +117,50 @@ impl Law {
             q1d_ddot: vec_syms(g, "q1d_ddot", n),
             q1d_d3: vec_syms(g, "q1d_d3", n),
             q1d_d4: vec_syms(g, "q1d_d4", n),
-            gains: GAIN_NAMES.map(|name| g.symbol(name)),
         };
-        let [lambda1, kd, l1, k1, k2, l2] = inputs.gains;
+        let gains = Gains::from_array(GAIN_NAMES.map(|name| g.symbol(name)));
+        let Gains {
+            lambda1,
+            kd,
+            l1,
+            k1,
+            k2,
+            l2,
+        } = gains;
         let x = &inputs;
         let k_inv: Vec<f64> = arm.stiffness.iter().map(|k| 1.0 / k).collect();
         let j_inv: Vec<f64> = arm.actuator_inertia.iter().map(|j| 1.0 / j).collect();
         let j_inv_k: Vec<f64> = (0..n).map(|i| j_inv[i] * arm.stiffness[i]).collect();
         let j_inv_b: Vec<f64> = (0..n).map(|i| j_inv[i] * arm.actuator_damping[i]).collect();
 
-        let e1: Vec<Id> = (0..n).map(|i| g.sub(x.q1[i], x.q1d[i])).collect();
-        let r1_hat: Vec<Id> = (0..n)
-            .map(|i| {
-                let t = g.mul(l1, e1[i]);
-                g.add(x.p1[i], t)
-            })
-            .collect();
-        let v1: Vec<Id> = (0..n)
-            .map(|i| {
-                let t = g.mul(lambda1, e1[i]);
-                g.sub(x.q1d_dot[i], t)
-            })
-            .collect();
-        let q1_dot_hat: Vec<Id> = (0..n).map(|i| g.add(r1_hat[i], v1[i])).collect();
-
-        // a = q̈1d − λ1 r̂1 + λ1² e1
+        // The link side: filtered-error observer and α1.
+        let e1 = g.vsub(&x.q1, &x.q1d); // e1 = q1 − q1d
+        let l1_e1 = g.vmul(l1, &e1);
+        let r1_hat = g.vadd(&x.p1, &l1_e1); // r̂1 = p1 + l1 e1 (10)
+        let lambda1_e1 = g.vmul(lambda1, &e1);
+        let v1 = g.vsub(&x.q1d_dot, &lambda1_e1); // v1 = q̇1d − λ1 e1
+        let q1_dot_hat = g.vadd(&r1_hat, &v1); // q̂̇1 = r̂1 + v1
         let lambda1_sq = g.powi(lambda1, 2);
-        let a: Vec<Id> = (0..n)
-            .map(|i| {
-                let t1 = g.mul(lambda1, r1_hat[i]);
-                let t2 = g.mul(lambda1_sq, e1[i]);
-                let s = g.sub(x.q1d_ddot[i], t1);
-                g.add(s, t2)
-            })
-            .collect();
+        let lambda1_r1 = g.vmul(lambda1, &r1_hat);
+        let lambda1_sq_e1 = g.vmul(lambda1_sq, &e1);
+        let a = {
+            // a = q̈1d − λ1 r̂1 + λ1² e1 (9, correction 1)
+            let s = g.vsub(&x.q1d_ddot, &lambda1_r1);
+            g.vadd(&s, &lambda1_sq_e1)
+        };
         // D(q1) a + C(q1, q̂̇1) v1 + g(q1)
         let dynamics: Vec<Id> = match (&arm.chain, arm.formulation) {
             (Some(chain), Formulation::Recursive) => {
-                // v = q̂̇1 = r̂1 + v1, w = v1: ½(v + w) = ½r̂1 + v1, ½(v − w) = ½r̂1.
-                let half_r1: Vec<Id> = r1_hat.iter().map(|&r| g.scale(0.5, r)).collect();
-                let half_sum: Vec<Id> = (0..n).map(|i| g.add(half_r1[i], v1[i])).collect();
+                // C(q, v) w by polarisation with v = q̂̇1 = r̂1 + v1, w = v1:
+                // ½(v + w) = ½r̂1 + v1, ½(v − w) = ½r̂1.
+                let half_r1 = g.vscale(&vec![0.5; n], &r1_hat);
+                let half_sum = g.vadd(&half_r1, &v1);
                 crate::dynamics::recursive::inverse_dynamics_polarised(
                     g, chain, &x.q1, &a, &half_sum, &half_r1,
                 )
             }
             _ => {
-                // C(q1, q̂̇1): substitute the velocity symbols by the estimate.
+                // C(q1, q̂̇1): the velocity symbols substituted by the estimate.
                 let c_flat: Vec<Id> = numeric.coriolis.iter().flatten().copied().collect();
                 let map = arm
                     .dq
@@ -222,48 +168,26 @@ impl Law {
                     .copied()
                     .zip(q1_dot_hat.iter().copied())
                     .collect();
-                let c_hat = g.substitute(&c_flat, &map);
-                (0..n)
-                    .map(|i| {
-                        let mut terms = Vec::with_capacity(2 * n + 1);
-                        for j in 0..n {
-                            terms.push(g.mul(numeric.inertia[i][j], a[j]));
-                            terms.push(g.mul(c_hat[i * n + j], v1[j]));
-                        }
-                        terms.push(numeric.gravity[i]);
-                        g.sum(terms)
-                    })
-                    .collect()
+                let c_hat: Vec<Vec<Id>> = g
+                    .substitute(&c_flat, &map)
+                    .chunks(n.max(1))
+                    .map(<[Id]>::to_vec)
+                    .collect();
+                let d_a = g.matvec(&numeric.inertia, &a);
+                let c_v1 = g.matvec(&c_hat, &v1);
+                g.vsum(&[&d_a, &c_v1, &numeric.gravity])
             }
         };
-        let alpha1: Vec<Id> = (0..n)
-            .map(|i| {
-                let mut terms = Vec::with_capacity(2);
-                terms.push(dynamics[i]);
-                let t = g.mul(kd, r1_hat[i]);
-                terms.push(g.neg(t));
-                let bracket = g.sum(terms);
-                let scaled = g.scale(k_inv[i], bracket);
-                g.add(x.q1[i], scaled)
-            })
-            .collect();
+        let kd_r1 = g.vmul(kd, &r1_hat);
+        let bracket = g.vsub(&dynamics, &kd_r1);
+        let k_inv_bracket = g.vscale(&k_inv, &bracket);
+        let alpha1 = g.vadd(&x.q1, &k_inv_bracket); // α1 = q1 + K⁻¹[…] (9)
         let l1_lambda1 = g.mul(l1, lambda1);
-        let p1_dot: Vec<Id> = (0..n)
-            .map(|i| {
-                let t1 = g.mul(l1, r1_hat[i]);
-                let t2 = g.mul(l1_lambda1, e1[i]);
-                g.sub(t2, t1)
-            })
-            .collect();
-        let z1: Vec<Id> = (0..n).map(|i| g.sub(x.x1[i], alpha1[i])).collect();
+        let l1_lambda1_e1 = g.vmul(l1_lambda1, &e1);
+        let l1_r1 = g.vmul(l1, &r1_hat);
+        let p1_dot = g.vsub(&l1_lambda1_e1, &l1_r1); // ṗ1 = −l1 r̂1 + l1 λ1 e1 (11)
+        let z1 = g.vsub(&x.x1, &alpha1); // z1 = x1 − α1
 
-        // ρ1 = ∂α1/∂q1 v1 + ∂α1/∂q1d q̇1d + ∂α1/∂q̇1d q̈1d + ∂α1/∂q̈1d q1d⁽³⁾ + ∂α1/∂p1 ṗ1
-        let ref_dirs1: [(&[Id], &[Id]); 4] = [
-            (&x.q1d, &x.q1d_dot),
-            (&x.q1d_dot, &x.q1d_ddot),
-            (&x.q1d_ddot, &x.q1d_d3),
-            (&x.p1, &p1_dot),
-        ];
         // Tangents of e1, r̂1, v1, q̂̇1 along the two kinds of direction the
         // law differentiates in (exact; the simplifier alone would leave
         // their cancellations as sums of products):
@@ -274,34 +198,36 @@ impl Law {
         //   above): ė1 = r̂1 − λ1 e1, r̂1' = ṗ1 + l1 ė1 = 0 (eqs 10–11),
         //   v1' = q̂̇1' = q̈1d − λ1 ė1.
         let lambda1_sq = g.mul(lambda1, lambda1);
-        let mut known_rho = Vec::with_capacity(4 * n);
-        let mut known_est = Vec::with_capacity(4 * n);
-        for i in 0..n {
-            let de = g.mul(lambda1, e1[i]);
-            let de = g.neg(de);
-            let dr = g.mul(l1, r1_hat[i]);
-            let dr = g.neg(dr);
-            let t = g.mul(lambda1_sq, e1[i]);
-            let dv = g.add(x.q1d_ddot[i], t);
-            let dq = g.add(dr, dv);
-            known_rho.extend([
-                (e1[i], de),
-                (r1_hat[i], dr),
-                (v1[i], dv),
-                (q1_dot_hat[i], dq),
-            ]);
-            let t = g.mul(lambda1, e1[i]);
-            let de = g.sub(r1_hat[i], t);
-            let t = g.mul(lambda1, de);
-            let dv = g.sub(x.q1d_ddot[i], t);
-            let zero = g.num(0.0);
-            known_est.extend([
-                (e1[i], de),
-                (r1_hat[i], zero),
-                (v1[i], dv),
-                (q1_dot_hat[i], dv),
-            ]);
-        }
+        let de_rho = g.vneg(&lambda1_e1);
+        let dr_rho = g.vneg(&l1_r1);
+        let lambda1_sq_e1 = g.vmul(lambda1_sq, &e1);
+        let dv_rho = g.vadd(&x.q1d_ddot, &lambda1_sq_e1);
+        let dq_rho = g.vadd(&dr_rho, &dv_rho);
+        let de_est = g.vsub(&r1_hat, &lambda1_e1);
+        let lambda1_de = g.vmul(lambda1, &de_est);
+        let dv_est = g.vsub(&x.q1d_ddot, &lambda1_de);
+        let zero = g.num(0.0);
+        let known_rho = seeds(&[
+            (&e1, &de_rho),
+            (&r1_hat, &dr_rho),
+            (&v1, &dv_rho),
+            (&q1_dot_hat, &dq_rho),
+        ]);
+        let known_est = seeds(&[
+            (&e1, &de_est),
+            (&r1_hat, &vec![zero; n]),
+            (&v1, &dv_est),
+            (&q1_dot_hat, &dv_est),
+        ]);
+
+        // ρ1 = ∂α1/∂q1 v1 + ∂α1/∂q1d q̇1d + ∂α1/∂q̇1d q̈1d + ∂α1/∂q̈1d q1d⁽³⁾
+        //      + ∂α1/∂p1 ṗ1 (19)
+        let ref_dirs1: [(&[Id], &[Id]); 4] = [
+            (&x.q1d, &x.q1d_dot),
+            (&x.q1d_dot, &x.q1d_ddot),
+            (&x.q1d_ddot, &x.q1d_d3),
+            (&x.p1, &p1_dot),
+        ];
         let mut s = seeds(&ref_dirs1);
         s.extend(seeds(&[(&x.q1, &v1)]));
         let rho1 = g.jvp_known(&alpha1, &s, &known_rho);
@@ -309,32 +235,32 @@ impl Law {
         let mut s = seeds(&ref_dirs1);
         s.extend(seeds(&[(&x.q1, &q1_dot_hat)]));
         let dalpha1_along = g.jvp_known(&alpha1, &s, &known_est);
-        let alpha2: Vec<Id> = (0..n)
-            .map(|i| {
-                let t = g.mul(k1, z1[i]);
-                let nr = g.neg(r1_hat[i]);
-                let s = g.sub(nr, t);
-                g.add(s, dalpha1_along[i])
-            })
-            .collect();
+        let k1_z1 = g.vmul(k1, &z1);
+        let alpha2 = {
+            // α2 = −r̂1 − k1 z1 + ∂α1/∂q1 r̂1 + ρ1 (21)
+            let minus_r1 = g.vneg(&r1_hat);
+            let s = g.vsub(&minus_r1, &k1_z1);
+            g.vadd(&s, &dalpha1_along)
+        };
 
-        let x2_hat: Vec<Id> = (0..n)
-            .map(|i| {
-                let t = g.mul(l2, x.x1[i]);
-                g.add(x.p2[i], t)
-            })
-            .collect();
-        let z2: Vec<Id> = (0..n).map(|i| g.sub(x2_hat[i], alpha2[i])).collect();
+        // The actuator side: observer, α2's derivatives, u.
+        let l2_x1 = g.vmul(l2, &x.x1);
+        let x2_hat = g.vadd(&x.p2, &l2_x1); // x̂2 = p2 + l2 x1 (23)
+        let z2 = g.vsub(&x2_hat, &alpha2); // z2 = x̂2 − α2
         // ∂α2/∂x1 z2, by a directional derivative (it simplifies to −k1 z2).
         let dalpha2_dx1_z2 = g.jvp(&alpha2, &seeds(&[(&x.x1, &z2)]));
-        let v: Vec<Id> = (0..n)
-            .map(|i| {
-                let t = g.mul(l2, z2[i]);
-                let s = g.sub(z1[i], dalpha2_dx1_z2[i]);
-                g.add(s, t)
-            })
-            .collect();
-
+        let l2_z2 = g.vmul(l2, &z2);
+        let v = {
+            // v = z1 − ∂α2/∂x1 z2 + l2 z2 (after 29)
+            let s = g.vsub(&z1, &dalpha2_dx1_z2);
+            g.vadd(&s, &l2_z2)
+        };
+        let x1_q1 = g.vsub(&x.x1, &x.q1);
+        let jk = g.vscale(&j_inv_k, &x1_q1);
+        let jb = g.vscale(&j_inv_b, &x2_hat);
+        let actuator = g.vadd(&jk, &jb); // J⁻¹K(x1 − q1) + J⁻¹B x̂2
+        // ρ2 = actuator − v + ∂α2/∂q1 v1 + ∂α2/∂q1d q̇1d + ∂α2/∂q̇1d q̈1d
+        //      + ∂α2/∂q̈1d q1d⁽³⁾ + ∂α2/∂q1d⁽³⁾ q1d⁽⁴⁾ + ∂α2/∂p1 ṗ1 (after 27)
         let ref_dirs2: [(&[Id], &[Id]); 5] = [
             (&x.q1d, &x.q1d_dot),
             (&x.q1d_dot, &x.q1d_ddot),
@@ -342,61 +268,41 @@ impl Law {
             (&x.q1d_d3, &x.q1d_d4),
             (&x.p1, &p1_dot),
         ];
-        // J⁻¹K(x1 − q1) + J⁻¹B x̂2
-        let actuator: Vec<Id> = (0..n)
-            .map(|i| {
-                let d = g.sub(x.x1[i], x.q1[i]);
-                let t1 = g.scale(j_inv_k[i], d);
-                let t2 = g.scale(j_inv_b[i], x2_hat[i]);
-                g.add(t1, t2)
-            })
-            .collect();
         let mut s = seeds(&ref_dirs2);
         s.extend(seeds(&[(&x.q1, &v1)]));
         let rho2_deriv = g.jvp_known(&alpha2, &s, &known_rho);
-        let rho2: Vec<Id> = (0..n)
-            .map(|i| {
-                let s = g.sub(actuator[i], v[i]);
-                g.add(s, rho2_deriv[i])
-            })
-            .collect();
-
+        let rho2 = {
+            let s = g.vsub(&actuator, &v);
+            g.vadd(&s, &rho2_deriv)
+        };
         // ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2 = actuator − v + (derivative of α2
         // along q̂̇1, x̂2 and the reference): one sweep.
         let mut s = seeds(&ref_dirs2);
         s.extend(seeds(&[(&x.q1, &q1_dot_hat), (&x.x1, &x2_hat)]));
         let dalpha2_along = g.jvp_known(&alpha2, &s, &known_est);
-        // u = J[−z1 − k2 z2 + ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2] (eq 28), written
+        // u = J[−z1 − k2 z2 + ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2] (28), written
         // as J[c − v + actuator] with c = −z1 − k2 z2 + (derivative of α2
         // along the estimated motion).
-        let c: Vec<Id> = (0..n)
-            .map(|i| {
-                let t = g.mul(k2, z2[i]);
-                let b = g.neg(z1[i]);
-                let b = g.sub(b, t);
-                g.add(b, dalpha2_along[i])
-            })
-            .collect();
-        let u: Vec<Id> = (0..n)
-            .map(|i| {
-                let b = g.sub(c[i], v[i]);
-                let b = g.add(b, actuator[i]);
-                g.scale(arm.actuator_inertia[i], b)
-            })
-            .collect();
-        // ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹u + v (eq 24) with u of
-        // eq 28 substituted: J⁻¹u + v = c + J⁻¹K(x1 − q1) + J⁻¹B x̂2, so
+        let k2_z2 = g.vmul(k2, &z2);
+        let c = {
+            let minus_z1 = g.vneg(&z1);
+            let s = g.vsub(&minus_z1, &k2_z2);
+            g.vadd(&s, &dalpha2_along)
+        };
+        let u = {
+            let s = g.vsub(&c, &v);
+            let s = g.vadd(&s, &actuator);
+            g.vscale(&arm.actuator_inertia, &s)
+        };
+        // ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹u + v (24) with u of
+        // (28) substituted: J⁻¹u + v = c + J⁻¹K(x1 − q1) + J⁻¹B x̂2, so
         // ṗ2 = c − l2 x̂2 exactly. Built in that form: the actuator terms
         // and v cancel by hand rather than in floating point (the
         // simplifier does not see through the scaled sum that is u).
         // `fjctrl::Controller::step` corrects ṗ2 by J⁻¹(u_applied − u) when
         // a torque limit clips u, which is the same eq 24 either way.
-        let p2_dot: Vec<Id> = (0..n)
-            .map(|i| {
-                let t = g.mul(l2, x2_hat[i]);
-                g.sub(c[i], t)
-            })
-            .collect();
+        let l2_x2 = g.vmul(l2, &x2_hat);
+        let p2_dot = g.vsub(&c, &l2_x2);
         Law {
             n,
             dq1: arm.dq.clone(),
@@ -408,6 +314,7 @@ impl Law {
             j_inv_k,
             j_inv_b,
             inputs,
+            gains,
             e1,
             r1_hat,
             v1,
@@ -438,7 +345,7 @@ impl Law {
         let mut out = Vec::new();
         for (alpha, of, args) in lists {
             for &wrt in args {
-                let syms = self.inputs.vector(wrt).expect("a law input").to_vec();
+                let syms = self.inputs.get(wrt).expect("a law input").clone();
                 out.push(Partial {
                     name: format!("dalpha{alpha}_d{wrt}"),
                     wrt,

@@ -371,7 +371,7 @@ const TABLE_FIELDS: &[&[&str]] = &[
         "actuator_inertia",
         "actuator_damping",
     ],
-    &["lambda1", "kd", "l1", "k1", "k2", "l2"],
+    &fjcore::GAIN_NAMES,
     &["lower", "upper"],
     &["duration", "q1", "dq1", "x1", "x2", "reference"],
     &[

@@ -80,15 +80,7 @@ pub enum InertiaForm {
 }
 
 /// The paper's design constants; `Gains<FileSpan>` holds where each was written.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Gains<T = f64> {
-    pub lambda1: T,
-    pub kd: T,
-    pub l1: T,
-    pub k1: T,
-    pub k2: T,
-    pub l2: T,
-}
+pub use fjcore::Gains;
 
 /// Joint position limits (rad), `lower[i] < upper[i]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -116,43 +108,11 @@ pub struct LimitsOrigin {
 }
 
 /// A joint's reference trajectory `q1d(t)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Reference {
-    /// `value` for all t.
-    Constant { value: f64 },
-    /// `offset + amplitude * sin(omega * t + phase)`, omega in rad/s.
-    Sinusoid {
-        amplitude: f64,
-        omega: f64,
-        phase: f64,
-        offset: f64,
-    },
-    /// Rest-to-rest from `from` to `to` over `[start, start + duration]`,
-    /// fourth derivative continuous; `duration > 0`.
-    PointToPoint {
-        from: f64,
-        to: f64,
-        start: f64,
-        duration: f64,
-    },
-}
+pub use fjcore::JointReference as Reference;
 
-/// The default simulation.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Scenario {
-    /// Seconds, > 0.
-    pub duration: f64,
-    /// Initial link positions.
-    pub q1: Vec<f64>,
-    /// Initial link velocities (zero if not given).
-    pub dq1: Vec<f64>,
-    /// Initial actuator positions.
-    pub x1: Vec<f64>,
-    /// Initial actuator velocities (zero if not given).
-    pub x2: Vec<f64>,
-    /// One per joint.
-    pub reference: Vec<Reference>,
-}
+/// The default simulation: initial state and one reference per joint
+/// (`dq1`, `x2` zero if the file does not give them).
+pub type Scenario = fjcore::Scenario<Vec<f64>, Vec<Reference>>;
 
 /// How α1's `D(q) a + C(q, q̂̇1) v1 + g(q)` is built for a chain model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

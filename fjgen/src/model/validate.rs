@@ -1462,7 +1462,7 @@ impl Validator<'_> {
         if !ok {
             return None;
         }
-        Some(match kind {
+        let reference = match kind {
             "constant" => Reference::Constant {
                 value: get("value"),
             },
@@ -1478,7 +1478,23 @@ impl Validator<'_> {
                 start: get("start"),
                 duration: get("duration"),
             },
-        })
+        };
+        // The one validation of a reference (the controller and the
+        // simulator run the same): what the checks above leave is a
+        // derivative that would overflow.
+        if let Err(e) = reference.validate() {
+            let span = present
+                .iter()
+                .find(|(name, _)| *name == e.field())
+                .map_or_else(|| r.span(), |(_, v)| v.span());
+            self.err(
+                span,
+                format!("this reference cannot be tracked: {e}"),
+                "the law needs q1d and its first four derivatives finite",
+            );
+            return None;
+        }
+        Some(reference)
     }
 }
 

@@ -51,6 +51,7 @@ mod eval;
 mod expand;
 mod graph;
 mod stats;
+mod vector;
 
 pub use dag::Dag;
 pub use eval::Tape;
