@@ -8,10 +8,11 @@
 //! Binary operators with an `f64` take the `Real` value on the left
 //! (`x * 2.5`, `x + 1.0`); the emitted code always writes them that way.
 //!
-//! Without the `dual` feature, `f64` implements `Real` with the inherent
-//! `f64` methods (feature `std`) or with [`libm`] (no `std`). With `dual`,
-//! one blanket impl covers every `num_dual::DualNum<Primitive = f64>`,
-//! `f64` included.
+//! `f64` implements `Real` with the inherent `f64` methods (feature `std`)
+//! or with [`libm`] (no `std`), with or without the `dual` feature: the
+//! tests run the production `f64` path. `dual` adds impls for num-dual's
+//! `Dual`, `Dual2` and `HyperDual` numbers over `f64` (nested ones
+//! included), which the checks differentiate the emitted code with.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -54,7 +55,7 @@ pub trait Real:
     fn powd(self, e: Self) -> Self;
 }
 
-#[cfg(all(not(feature = "dual"), feature = "std"))]
+#[cfg(feature = "std")]
 impl Real for f64 {
     #[inline]
     fn sin(self) -> Self {
@@ -102,7 +103,7 @@ impl Real for f64 {
     }
 }
 
-#[cfg(all(not(feature = "dual"), not(feature = "std")))]
+#[cfg(not(feature = "std"))]
 impl Real for f64 {
     #[inline]
     fn sin(self) -> Self {
@@ -151,7 +152,7 @@ impl Real for f64 {
 }
 
 /// `x^n` by repeated squaring; a negative `n` takes the reciprocal of `x^|n|`.
-#[cfg(all(not(feature = "dual"), not(feature = "std")))]
+#[cfg(not(feature = "std"))]
 fn powi_by_squaring(x: f64, n: i32) -> f64 {
     let mut base = x;
     let mut k = n.unsigned_abs();
@@ -168,58 +169,71 @@ fn powi_by_squaring(x: f64, n: i32) -> f64 {
     if n < 0 { 1.0 / acc } else { acc }
 }
 
+/// `Real` for a num-dual number type over an inner `T` (itself `f64` or
+/// another dual number): every function through `num_dual::DualNum`.
 #[cfg(feature = "dual")]
-impl<D> Real for D
-where
-    D: num_dual::DualNum<Primitive = f64> + Copy,
-{
-    #[inline]
-    fn sin(self) -> Self {
-        num_dual::DualNum::sin(&self)
-    }
-    #[inline]
-    fn cos(self) -> Self {
-        num_dual::DualNum::cos(&self)
-    }
-    #[inline]
-    fn sin_cos(self) -> (Self, Self) {
-        num_dual::DualNum::sin_cos(&self)
-    }
-    #[inline]
-    fn tan(self) -> Self {
-        num_dual::DualNum::tan(&self)
-    }
-    #[inline]
-    fn exp(self) -> Self {
-        num_dual::DualNum::exp(&self)
-    }
-    #[inline]
-    fn ln(self) -> Self {
-        num_dual::DualNum::ln(&self)
-    }
-    #[inline]
-    fn sqrt(self) -> Self {
-        num_dual::DualNum::sqrt(&self)
-    }
-    #[inline]
-    fn recip(self) -> Self {
-        num_dual::DualNum::recip(&self)
-    }
-    #[inline]
-    fn powi(self, n: i32) -> Self {
-        num_dual::DualNum::powi(&self, n)
-    }
-    #[inline]
-    fn powf(self, e: f64) -> Self {
-        num_dual::DualNum::powf(&self, e)
-    }
-    #[inline]
-    fn powd(self, e: Self) -> Self {
-        num_dual::DualNum::powd(&self, e)
-    }
+macro_rules! real_for_dual {
+    ($($ty:ident),*) => {$(
+        impl<T> Real for num_dual::$ty<T>
+        where
+            T: num_dual::DualNum<Primitive = f64> + Copy,
+            num_dual::$ty<T>: num_dual::DualNum<Primitive = f64> + Copy,
+        {
+            #[inline]
+            fn sin(self) -> Self {
+                num_dual::DualNum::sin(&self)
+            }
+            #[inline]
+            fn cos(self) -> Self {
+                num_dual::DualNum::cos(&self)
+            }
+            #[inline]
+            fn sin_cos(self) -> (Self, Self) {
+                num_dual::DualNum::sin_cos(&self)
+            }
+            #[inline]
+            fn tan(self) -> Self {
+                num_dual::DualNum::tan(&self)
+            }
+            #[inline]
+            fn exp(self) -> Self {
+                num_dual::DualNum::exp(&self)
+            }
+            #[inline]
+            fn ln(self) -> Self {
+                num_dual::DualNum::ln(&self)
+            }
+            #[inline]
+            fn sqrt(self) -> Self {
+                num_dual::DualNum::sqrt(&self)
+            }
+            #[inline]
+            fn recip(self) -> Self {
+                num_dual::DualNum::recip(&self)
+            }
+            #[inline]
+            fn powi(self, n: i32) -> Self {
+                num_dual::DualNum::powi(&self, n)
+            }
+            #[inline]
+            fn powf(self, e: f64) -> Self {
+                num_dual::DualNum::powf(&self, e)
+            }
+            #[inline]
+            fn powd(self, e: Self) -> Self {
+                num_dual::DualNum::powd(&self, e)
+            }
+        }
+    )*};
 }
 
-#[cfg(all(test, not(feature = "dual")))]
+// The dual numbers the checks use (`Dual64`, nested `Dual<Dual64>`,
+// second derivatives): each its own impl, so that `f64` keeps the one
+// production implementation above whether or not `dual` is on.
+#[cfg(feature = "dual")]
+real_for_dual!(Dual, Dual2, HyperDual);
+
+#[cfg(test)]
 mod tests {
     use super::Real;
 

@@ -7,7 +7,7 @@
 //! - [`dag`]: each function's cone copied out of the canonical graph into
 //!   an [`EmitDag`] of its own, which [`passes`] rewrite to fewer operations;
 //! - [`function`]: one function as straight-line `let`s ([`emit_fn`]),
-//!   printed with prettyplease ([`pretty`]); [`expr`] writes expressions
+//!   printed with prettyplease ([`pretty`]); `expr` writes expressions
 //!   with exactly the parentheses Rust's precedence needs.
 //!
 //! # What the emitted code looks like

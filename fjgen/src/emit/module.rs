@@ -73,7 +73,7 @@ pub fn emit_module(
             let wrt = argument_symbol(p.wrt);
             let eq = if p.alpha == 1 { "eq 9" } else { "eq 21" };
             let doc = format!(
-                "∂α{a}/∂{wrt}, the explicit n×n Jacobian of α{a} ({eq}): entry [i][j] is \
+                "∂α{a}/∂{wrt}, the explicit n×n Jacobian of α{a} ({eq}): entry `[i][j]` is \
                  ∂α{a}_i/∂{wrt}_j, all other arguments held fixed (docs/control-law.md, section 4).",
                 a = p.alpha
             );

@@ -184,7 +184,7 @@ impl EmitDag {
     /// cone have in common into one shared node each, most frequent first
     /// (greedy common-pair elimination), and returns the new outputs. Each
     /// extraction of a pair used by k nodes saves k − 1 operations; values
-    /// only re-associate. Run after [`Graph::share_partial_sums`].
+    /// only re-associate. Run after [`EmitDag::share_partial_sums`].
     pub fn extract_common_pairs(&mut self, outputs: &[Id]) -> Rewrite {
         use std::collections::{BTreeMap, BinaryHeap};
         let cone = self.cone(outputs);
@@ -377,7 +377,7 @@ impl EmitDag {
     /// Factors constant coefficients out of sums: `c·a − c·b + c·d + e`
     /// becomes `c·(a − b + d) + e` when at least two terms share `|c|`,
     /// saving one multiplication per extra term. Values only re-associate.
-    /// Run before [`Graph::share_partial_sums`].
+    /// Run before [`EmitDag::share_partial_sums`].
     pub fn factor_constant_coefficients(&mut self, outputs: &[Id]) -> Rewrite {
         use std::collections::BTreeMap;
         let cone = self.cone(outputs);
@@ -472,7 +472,7 @@ impl EmitDag {
     /// distributive law, greedily: the factor shared by most terms first,
     /// then again among the terms left). Only terms used by this sum alone
     /// are touched, so no product is computed twice. Values only
-    /// re-associate. Run after [`Graph::factor_constant_coefficients`].
+    /// re-associate. Run after [`EmitDag::factor_constant_coefficients`].
     pub fn factor_common_factors(&mut self, outputs: &[Id]) -> Rewrite {
         use std::collections::BTreeMap;
         let cone = self.cone(outputs);

@@ -2,7 +2,7 @@
 //! byte span on every value that a later check might point at, and the
 //! conversion of TOML and serde errors into [`ModelError`]s.
 //!
-//! Shapes, expressions and values are checked in [`super::validate`]; this
+//! Shapes, expressions and values are checked in `validate`; this
 //! file only knows the schema.
 
 use core::fmt;
