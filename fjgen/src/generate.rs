@@ -180,7 +180,7 @@ impl Pipeline {
                 passes: options.share_partial_sums,
             },
         )
-        .map_err(Error::Emit)
+        .map_err(|e| Error::Emit(e.to_string()))
     }
 
     /// The explicit partials to emit, if the model file asks for them or

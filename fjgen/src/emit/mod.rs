@@ -49,6 +49,7 @@
 //! not bit for bit: the emitted code divides where the graph multiplies by
 //! a reciprocal, and it writes constant factors last.
 
+mod constants;
 pub mod dag;
 mod expr;
 pub mod function;
@@ -59,8 +60,8 @@ pub mod table;
 #[cfg(test)]
 mod tests;
 
+pub use constants::{NamedConstants, is_near_named};
 pub use dag::{EmitDag, Rewrite};
 pub use function::{
-    FnSpec, FnStats, LET_BLOCK, MAX_FLAT_LETS, MAX_INLINE_DEPTH, NamedConstants, Shape, emit_fn,
-    fn_stats, pretty,
+    FnSpec, FnStats, LET_BLOCK, MAX_FLAT_LETS, MAX_INLINE_DEPTH, Shape, emit_fn, fn_stats, pretty,
 };

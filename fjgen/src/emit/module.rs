@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
-use super::function::{FnSpec, NamedConstants, Shape, emit_fn, f64_tokens, fn_stats, pretty};
+use super::constants::{NamedConstants, f64_tokens, is_near_named};
+use super::function::{FnSpec, Shape, emit_fn, fn_stats, pretty};
 use super::table::{LAW_FUNCTIONS, LawFn, Reads, Returns, argument_symbol};
 use super::{EmitDag, Rewrite, passes};
 use crate::law::{GAIN_NAMES, Law, Partial};
@@ -52,14 +53,15 @@ struct Function {
 }
 
 /// The module of `model`'s law: `partials` are the explicit partials to
-/// emit, if any. An error means the emitted tokens did not parse (a bug).
+/// emit, if any. An error means the emitted tokens did not parse (a bug in
+/// fj).
 pub fn emit_module(
     model: &Model,
     law: &Law,
     graph: &Graph,
     partials: Option<&[Partial]>,
     options: EmitOptions,
-) -> Result<Generated, String> {
+) -> Result<Generated, syn::Error> {
     let n = law.n;
     let constants = named_constants(model, law);
     let base = EmitDag::from_graph(graph);
@@ -344,7 +346,7 @@ fn parameter_constants(model: &Model) -> Vec<(String, f64)> {
 /// whether a literal near π & co. is written (`clippy::approx_constant`).
 fn value(v: f64, near: &mut bool) -> TokenStream {
     let t = f64_tokens(v.abs(), false);
-    *near |= super::function::is_near_named(v.abs());
+    *near |= is_near_named(v.abs());
     if v.is_sign_negative() && v != 0.0 {
         quote!(-#t)
     } else {
