@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::plot::{Figure, LineStyle, Series, write_png};
+use crate::plot::{Figure, LineStyle, PlotError, Series, write_png};
 use crate::sim::Trajectory;
 
 /// Width of every figure, px.
@@ -60,7 +60,7 @@ pub fn write_run_figures(
     model: &str,
     tr: &Trajectory,
     note: Option<&str>,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     let cols: Vec<Columns> = (0..tr.n).map(|i| columns(tr, i)).collect();
     let t = &tr.t;
     let joint = |i: usize| {
@@ -173,7 +173,7 @@ pub fn write_observer_comparison(
     model: &str,
     runs: &[(&str, &Trajectory, LineStyle)],
     kd: f64,
-) -> Result<PathBuf, String> {
+) -> Result<PathBuf, PlotError> {
     let n = runs.first().map_or(0, |r| r.1.n);
     let cols: Vec<Vec<Vec<f64>>> = runs
         .iter()

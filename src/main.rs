@@ -746,7 +746,8 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         if let Some(dir) = &args.out {
             let list: Vec<(&str, &Trajectory, LineStyle)> =
                 runs.iter().map(|(l, t, s)| (*l, t, *s)).collect();
-            let p = fj::figures::write_observer_comparison(dir, &model.name, &list, kd)?;
+            let p = fj::figures::write_observer_comparison(dir, &model.name, &list, kd)
+                .map_err(|e| e.to_string())?;
             outln!("\nwrote {}", p.display());
         }
         outln!(
@@ -855,7 +856,9 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
             (None, true) => Some("interpreted model".to_owned()),
             (None, false) => None,
         };
-        for p in fj::figures::write_run_figures(dir, &model.name, &tr, note.as_deref())? {
+        for p in fj::figures::write_run_figures(dir, &model.name, &tr, note.as_deref())
+            .map_err(|e| e.to_string())?
+        {
             outln!("wrote {}", p.display());
         }
         if stopped.is_some() {
