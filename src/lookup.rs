@@ -1,0 +1,63 @@
+//! Finding a model from what a user typed: a model name (`two_link`) or a
+//! path to a model file, and the model to simulate (compiled into `fjctrl`
+//! when it is there, interpreted from its file otherwise).
+
+use std::path::{Path, PathBuf};
+
+use crate::sim::{SimModel, compiled, interpreted};
+
+/// Why no model could be had.
+#[derive(Debug, thiserror::Error)]
+pub enum LookupError {
+    /// Neither compiled in nor a file.
+    #[error(
+        "no model `{name}`: not compiled in (compiled: {}) and no such file",
+        compiled::names().join(", ")
+    )]
+    NotFound { name: String },
+    /// The model file is wrong (rendered like rustc's diagnostics).
+    #[error(transparent)]
+    Model(#[from] fjgen::generate::Error),
+}
+
+/// A model name or path → the file: an existing path as given, else
+/// `models/<name>.toml` in the current folder, else in this workspace;
+/// failing all three, the argument as a path (which then fails to open,
+/// with the loader's message).
+pub fn model_path(model: &str) -> PathBuf {
+    let p = Path::new(model);
+    if p.exists() {
+        return p.to_path_buf();
+    }
+    let local = Path::new("models").join(format!("{model}.toml"));
+    if local.exists() {
+        return local;
+    }
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(format!("{model}.toml"));
+    if shipped.exists() {
+        return shipped;
+    }
+    p.to_path_buf()
+}
+
+/// The model to simulate: compiled if `model` names a compiled model (and
+/// `interpret` is off), otherwise interpreted from its file through the
+/// generator's graph.
+pub fn sim_model(model: &str, interpret: bool) -> Result<SimModel, LookupError> {
+    if !interpret
+        && !model.ends_with(".toml")
+        && !Path::new(model).exists()
+        && let Some(m) = compiled::model(model)
+    {
+        return Ok(m);
+    }
+    let path = model_path(model);
+    if !path.exists() {
+        return Err(LookupError::NotFound {
+            name: model.to_owned(),
+        });
+    }
+    Ok(interpreted::from_file(&path)?)
+}
