@@ -10,7 +10,8 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use fjgen::model::chain::{ChainJoint, LockSource, UrdfDetails};
+use fjgen::model::ModelErrors;
+use fjgen::model::chain::{ChainJoint, Convention, LockSource, UrdfDetails};
 use fjgen::model::placeholder::PLACEHOLDER;
 use fjgen::model::{MAX_JOINTS, short, toml_key, toml_string};
 
@@ -23,9 +24,57 @@ pub enum Source {
         base: Option<String>,
         tip: Option<String>,
     },
-    /// A blank DH table of `joints` links in `convention` (`standard` or
-    /// `modified`).
-    Dh { convention: String, joints: usize },
+    /// A blank DH table of `joints` links in `convention`.
+    Dh {
+        convention: Convention,
+        joints: usize,
+    },
+}
+
+/// Why `fj new` wrote nothing.
+#[derive(Debug, thiserror::Error)]
+pub enum ScaffoldError {
+    /// The name cannot be a Rust module ([`fjgen::model::name_problem`]).
+    #[error("fj new {name}: {why}; the name becomes the model's Rust module")]
+    BadName { name: String, why: String },
+    /// The file is there and `force` is off.
+    #[error("`{}` exists; give --force to replace it", .0.display())]
+    Exists(PathBuf),
+    /// A DH table of no joints or more than fj handles.
+    #[error("--joints {0}: fj handles arms of 1 to {MAX_JOINTS} joints")]
+    Joints(usize),
+    /// The URDF cannot be read or has no such chain (file:line:col).
+    #[error(transparent)]
+    Urdf(#[from] ModelErrors),
+    /// The URDF's path as seen from the output folder is not UTF-8 (a
+    /// model file holds text).
+    #[error("the path `{}` is not UTF-8", .0.display())]
+    NotUtf8(PathBuf),
+    /// A file system operation failed on `path`.
+    #[error("cannot {action} `{}`: {source}", path.display())]
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+impl ScaffoldError {
+    fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> ScaffoldError {
+        move |source| ScaffoldError::Io {
+            action,
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// The word the model file uses for a DH convention.
+fn convention_name(c: Convention) -> &'static str {
+    match c {
+        Convention::Standard => "standard",
+        Convention::Modified => "modified",
+    }
 }
 
 /// The gains written into every scaffold: the paper's two-link case.
@@ -44,41 +93,40 @@ const OMEGA: f64 = 1.0;
 
 /// Writes `<out>/<name>.toml` and returns its path; refuses to replace an
 /// existing file unless `force`.
-pub fn write(name: &str, source: &Source, out: &Path, force: bool) -> Result<PathBuf, String> {
+pub fn write(
+    name: &str,
+    source: &Source,
+    out: &Path,
+    force: bool,
+) -> Result<PathBuf, ScaffoldError> {
     if let Some(why) = fjgen::model::name_problem(name) {
-        return Err(format!(
-            "fj new {name}: {why}; the name becomes the model's Rust module"
-        ));
+        return Err(ScaffoldError::BadName {
+            name: name.to_owned(),
+            why,
+        });
     }
     let path = out.join(format!("{name}.toml"));
     if path.exists() && !force {
-        return Err(format!(
-            "`{}` exists; give --force to replace it",
-            path.display()
-        ));
+        return Err(ScaffoldError::Exists(path));
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create `{}`: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(ScaffoldError::io("create", out))?;
     let text = match source {
         Source::Urdf { file, base, tip } => {
             let (joints, details) =
-                fjgen::model::inspect_urdf(file, base.as_deref(), tip.as_deref())
-                    .map_err(|e| e.to_string())?;
+                fjgen::model::inspect_urdf(file, base.as_deref(), tip.as_deref())?;
             let written = relative_to(file, out)?;
             urdf_text(name, &written, &joints, &details)
         }
-        Source::Dh { convention, joints } => dh_text(name, convention, *joints)?,
+        Source::Dh { convention, joints } => dh_text(name, *convention, *joints)?,
     };
-    std::fs::write(&path, text).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+    std::fs::write(&path, text).map_err(ScaffoldError::io("write", &path))?;
     Ok(path)
 }
 
 /// `file`'s path as seen from folder `dir`, with `/` separators (what the
 /// model file's `file =` must hold, being resolved against its folder).
-fn relative_to(file: &Path, dir: &Path) -> Result<String, String> {
-    let canon = |p: &Path| {
-        p.canonicalize()
-            .map_err(|e| format!("cannot resolve `{}`: {e}", p.display()))
-    };
+fn relative_to(file: &Path, dir: &Path) -> Result<String, ScaffoldError> {
+    let canon = |p: &Path| p.canonicalize().map_err(ScaffoldError::io("resolve", p));
     let (file_abs, dir_abs) = (canon(file)?, canon(dir)?);
     let rel = pathdiff::diff_paths(&file_abs, &dir_abs).unwrap_or(file_abs);
     let parts: Vec<String> = rel
@@ -87,7 +135,7 @@ fn relative_to(file: &Path, dir: &Path) -> Result<String, String> {
             c.as_os_str()
                 .to_str()
                 .map(str::to_owned)
-                .ok_or_else(|| format!("the path `{}` is not UTF-8", rel.display()))
+                .ok_or_else(|| ScaffoldError::NotUtf8(rel.clone()))
         })
         .collect::<Result<_, _>>()?;
     Ok(parts.join("/"))
@@ -398,23 +446,19 @@ gravity = [0.0, 0.0, -9.81]
 }
 
 /// The scaffold for a blank DH table of `n` links.
-pub fn dh_text(name: &str, convention: &str, n: usize) -> Result<String, String> {
+pub fn dh_text(name: &str, convention: Convention, n: usize) -> Result<String, ScaffoldError> {
     if !(1..=MAX_JOINTS).contains(&n) {
-        return Err(format!(
-            "--joints {n}: fj handles arms of 1 to {MAX_JOINTS} joints"
-        ));
+        return Err(ScaffoldError::Joints(n));
     }
     let frames = match convention {
-        "standard" => {
+        Convention::Standard => {
             "standard DH: frame i sits at the distal end of link i; link i is\n#   Rz(q_i + theta) Tz(d) Tx(a) Rx(alpha)"
         }
-        "modified" => {
+        Convention::Modified => {
             "modified DH (Craig): frame i sits at joint i; row i holds a_{i-1},\n# alpha_{i-1}, d_i, theta_i:   Rx(alpha) Tx(a) Rz(q_i + theta) Tz(d)"
         }
-        other => {
-            return Err(format!("--dh `{other}`: expected `standard` or `modified`"));
-        }
     };
+    let convention = convention_name(convention);
     let mut out = String::new();
     header(
         &mut out,
@@ -505,12 +549,15 @@ mod tests {
 
     #[test]
     fn dh_rejects_bad_arguments() {
-        assert!(dh_text("arm", "craig2", 3).unwrap_err().contains("--dh"));
+        // A convention other than standard or modified cannot be passed
+        // here; `fj new --dh craig2` is refused by the command line
+        // (tests/scaffold.rs).
         assert!(
-            dh_text("arm", "standard", 8)
+            dh_text("arm", Convention::Standard, 8)
                 .unwrap_err()
+                .to_string()
                 .contains("1 to 7")
         );
-        assert!(dh_text("arm", "standard", 0).is_err());
+        assert!(dh_text("arm", Convention::Standard, 0).is_err());
     }
 }

@@ -273,8 +273,9 @@ fn sensor_and_torque_options_work_and_fail_clearly() {
             "finite and > 0",
         ),
         (
+            // clap reports a value outside a fixed list, with the list.
             &["simulate", "two_link", "--velocity", "magic"][..],
-            "`observers` or `fd`",
+            "[possible values: observers, fd]",
         ),
         (
             &["mismatch", "two_link", "--spread", "1.5"][..],
@@ -284,6 +285,66 @@ fn sensor_and_torque_options_work_and_fail_clearly() {
         let (ok, _, err) = fj(args);
         assert!(!ok, "{args:?} must fail");
         assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
+
+/// Every option is read into its type before anything runs: a value
+/// outside a list is refused with the list, a number with its rule, and
+/// the accepted aliases still work.
+#[test]
+fn typed_options_refuse_bad_values_and_keep_their_aliases() {
+    for (args, want) in [
+        (
+            &["simulate", "two_link", "--integrator", "foo"][..],
+            "[possible values: dp, rk4]",
+        ),
+        (
+            &["simulate", "two_link", "--observer-torque", "x"][..],
+            "[possible values: applied, applied-keeping-v, commanded]",
+        ),
+        (
+            &[
+                "simulate",
+                "panda",
+                "--payload",
+                "1",
+                "--payload-com",
+                "1,2",
+            ][..],
+            "expected three numbers",
+        ),
+        (
+            &["simulate", "two_link", "--duration", "0"][..],
+            "must be a positive number of seconds",
+        ),
+        (
+            &["check", "two_link", "--rate", "abc"][..],
+            "expected a rate > 0 in Hz or `none`",
+        ),
+        (
+            &["simulate", "two_link", "--mismatch", "mass=1.1"][..],
+            "unknown mismatch `mass`",
+        ),
+    ] {
+        let (ok, out, err) = fj(args);
+        assert!(!ok, "{args:?} must fail");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(out.is_empty(), "{args:?} ran before refusing: {out}");
+    }
+    for alias in ["observer", "finite-difference"] {
+        let args = [
+            "simulate",
+            "two_link",
+            "--duration",
+            "0.02",
+            "--rate",
+            "1000",
+            "--velocity",
+            alias,
+        ];
+        let (ok, out, err) = fj(&args);
+        assert!(ok, "{args:?}: {err}");
+        assert!(out.contains("sampled data at 1000 Hz"), "{out}");
     }
 }
 

@@ -459,5 +459,11 @@ fn bad_new_arguments_fail_clearly() {
         stderr.contains("--urdf") && stderr.contains("--dh"),
         "{stderr}"
     );
+    // An unknown DH convention is refused, naming the option.
+    let (ok, _, stderr) = fj(&[
+        "new", "arm", "--dh", "craig2", "--joints", "3", "--out", out,
+    ]);
+    assert!(!ok);
+    assert!(stderr.contains("--dh"), "{stderr}");
     assert!(!dir.join("arm.toml").exists());
 }

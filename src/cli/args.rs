@@ -1,0 +1,216 @@
+//! The command line's grammar: subcommands and their options, each option
+//! read into its type by clap ([`super::values`]).
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+use fj::certify::CheckOptions;
+
+use super::values::{
+    self, CheckRate, DhArg, GainSetting, IntegratorKind, MismatchSetting, ObserverTorqueArg,
+    TorqueLimits, VelocityArg,
+};
+
+#[derive(Parser)]
+#[command(
+    name = "fj",
+    version,
+    about = "Controllers for flexible-joint robot arms from a model file"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Print (or write) the Rust module generated for a model.
+    Generate {
+        /// A model name from `models/` (e.g. `two_link`) or a path to a model file.
+        model: String,
+        /// Write the module to this file instead of standard output.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Leave out the explicit n×n partials of α1 and α2.
+        #[arg(long)]
+        no_partials: bool,
+    },
+    /// Load a model and run every check (file, symmetry, positive definiteness, Christoffel form),
+    /// then the paper's gain conditions (sampled bounds) and the linearised closed loop's eigenvalues.
+    Check(CheckArgs),
+    /// Graph sizes, operation counts per emitted function, emitted lines and times.
+    Stats {
+        /// A model name from `models/` or a path to a model file.
+        model: String,
+    },
+    /// Simulate a model's scenario under its controller; print a summary, write CSV and plots.
+    Simulate(Box<SimulateArgs>),
+    /// Monte-Carlo sweep of plant/model mismatch (K, J, B, D, g scaled), in parallel; summary table.
+    Mismatch(MismatchArgs),
+    /// Write a commented model file to start from: the chain and limits from a URDF
+    /// (or a blank DH table), with K, J, B marked "TODO" to fill in.
+    New(NewArgs),
+}
+
+#[derive(clap::Args)]
+pub struct CheckArgs {
+    /// A model name from `models/` or a path to a model file.
+    pub model: String,
+    /// Check these gains instead of the model's, e.g. `--gain kd=15` (repeatable).
+    #[arg(long = "gain", value_name = "NAME=VALUE", value_parser = values::gain)]
+    pub gains: Vec<GainSetting>,
+    /// Random samples per sampled bound (D_M, D_m, C_M, beta1, mu1).
+    #[arg(long, default_value_t = CheckOptions::default().samples)]
+    pub samples: usize,
+    /// Seed of the sampler.
+    #[arg(long, default_value_t = CheckOptions::default().seed)]
+    pub seed: u64,
+    /// Times along the reference at which the closed loop is linearised.
+    #[arg(long, default_value_t = CheckOptions::default().times)]
+    pub times: usize,
+    /// Controller rate (Hz) of the sampled-data linearisation, or `none`.
+    #[arg(long, value_name = "HZ|none", default_value = "1000", value_parser = values::check_rate)]
+    pub rate: CheckRate,
+}
+
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["urdf", "dh"])))]
+pub struct NewArgs {
+    /// The model's name (becomes `<name>.toml` and the Rust module `fjctrl::models::<name>`).
+    pub name: String,
+    /// The URDF to read the arm from.
+    #[arg(long, value_name = "FILE")]
+    pub urdf: Option<PathBuf>,
+    /// The chain's first link (default: the URDF's root link).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub base: Option<String>,
+    /// The chain's last link (default: the last link reached through revolute joints).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub tip: Option<String>,
+    /// A blank Denavit–Hartenberg table instead of a URDF.
+    #[arg(long, requires = "joints")]
+    pub dh: Option<DhArg>,
+    /// Number of links of the DH table.
+    #[arg(long, requires = "dh")]
+    pub joints: Option<usize>,
+    /// The folder to write `<name>.toml` into.
+    #[arg(long, value_name = "DIR", default_value = "models")]
+    pub out: PathBuf,
+    /// Replace an existing file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    /// A model name compiled into fjctrl (`two_link`) or a path to a model file
+    /// (a file that is not compiled in runs through the generator's graph evaluator).
+    pub model: String,
+    /// Write `<model>.csv` and the figures (PNG) into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Simulated time in seconds (default: the model's scenario).
+    #[arg(long, value_parser = values::seconds)]
+    pub duration: Option<f64>,
+    /// Time between output samples, s.
+    #[arg(long, default_value_t = 0.01, value_parser = values::seconds)]
+    pub output_step: f64,
+    /// `dp` (adaptive Dormand–Prince 5(4)) or `rk4` (fixed step).
+    #[arg(long, value_enum, default_value_t = IntegratorKind::Dp)]
+    pub integrator: IntegratorKind,
+    /// Relative tolerance of `dp`.
+    #[arg(long, default_value_t = 1e-8)]
+    pub rtol: f64,
+    /// Absolute tolerance of `dp`.
+    #[arg(long, default_value_t = 1e-10)]
+    pub atol: f64,
+    /// Step of `rk4`, s.
+    #[arg(long, default_value_t = 1e-4)]
+    pub dt: f64,
+    /// Sampled-data control at this rate (Hz): zero-order hold on u, measurements sampled.
+    #[arg(long, value_name = "HZ", value_parser = values::hz)]
+    pub rate: Option<f64>,
+    /// Override a gain, e.g. `--gain kd=10` (repeatable).
+    #[arg(long = "gain", value_name = "NAME=VALUE", value_parser = values::gain)]
+    pub gains: Vec<GainSetting>,
+    /// Fig. 4: run with kd = 10 under the linear and the paper's nonlinear observer and plot both e1.
+    #[arg(long)]
+    pub compare_observers: bool,
+    /// Interpret the model from its file even if it is compiled in.
+    #[arg(long)]
+    pub interpret: bool,
+    /// Model mismatch: scale a plant parameter against the controller's model, e.g.
+    /// `--mismatch inertia=1.2` (inertia, gravity, stiffness, actuator_inertia, actuator_damping; repeatable).
+    #[arg(long = "mismatch", value_name = "NAME=FACTOR", value_parser = values::mismatch)]
+    pub mismatch: Vec<MismatchSetting>,
+    /// Torque limits, N·m: one value for every joint or one per joint (`80,20`);
+    /// `none` lifts the model file's `[limits] torque`.
+    #[arg(long, value_name = "LIMITS", value_parser = values::torque_limits)]
+    pub torque_limit: Option<TorqueLimits>,
+    /// What drives the actuator observer on a clipped joint: `applied` (the applied torque,
+    /// v left out: what fjctrl does), `applied-keeping-v` or `commanded` (for comparison).
+    #[arg(long, value_enum, default_value_t = ObserverTorqueArg::Applied)]
+    pub observer_torque: ObserverTorqueArg,
+    /// Encoder resolution on both q1 and x1, counts per revolution (`131072` or `2^17`);
+    /// needs --rate.
+    #[arg(long, value_name = "COUNTS", value_parser = values::encoder_counts)]
+    pub encoder_counts: Option<f64>,
+    /// Additive Gaussian noise on each position reading, standard deviation in rad; needs --rate.
+    #[arg(long, default_value_t = 0.0, value_name = "STD", value_parser = values::std_dev)]
+    pub noise: f64,
+    /// Seed of the measurement noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Velocities for the law: `observers` (the paper) or `fd` (finite differences of the
+    /// sampled positions fed to the same law: the naive full-state alternative); needs --rate.
+    #[arg(long, value_enum, default_value_t = VelocityArg::Observers)]
+    pub velocity: VelocityArg,
+    /// Run both velocity sources under the same sensors and print both summaries.
+    #[arg(long)]
+    pub compare_velocity: bool,
+    /// The plant carries a payload of this many kg the controller does not know about
+    /// (a point mass merged into the tip body; arms given as a DH table or URDF only).
+    #[arg(long, value_name = "KG", value_parser = values::mass)]
+    pub payload: Option<f64>,
+    /// Where the payload sits, m, in the tip body's frame.
+    #[arg(long, value_name = "X,Y,Z", default_value = "0,0,0", value_parser = values::point)]
+    pub payload_com: [f64; 3],
+}
+
+#[derive(clap::Args)]
+pub struct MismatchArgs {
+    /// A model name compiled into fjctrl or a path to a model file.
+    pub model: String,
+    /// Random runs after the 32 corner runs.
+    #[arg(long, default_value_t = 96)]
+    pub runs: usize,
+    /// Each factor in [1 − SPREAD, 1 + SPREAD].
+    #[arg(long, default_value_t = 0.2, value_parser = values::spread)]
+    pub spread: f64,
+    /// Seed of the random draws.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Sampled-data control at this rate (Hz) instead of continuous time.
+    #[arg(long, value_name = "HZ", value_parser = values::hz)]
+    pub rate: Option<f64>,
+    /// Simulated time, s (default: the model's scenario).
+    #[arg(long, value_parser = values::seconds)]
+    pub duration: Option<f64>,
+    /// A run tracks when its second-half max |e1| is at most this, rad.
+    #[arg(long, default_value_t = 0.05, value_parser = values::bound)]
+    pub bound: f64,
+    /// Interpret the model from its file even if it is compiled in.
+    #[arg(long)]
+    pub interpret: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn the_grammar_is_consistent() {
+        Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,102 @@
+//! The one error every command returns: each library's error, and the
+//! command line's own checks that need more than one option or the model.
+//! `main` prints it on standard error and exits with 1.
+
+use std::path::PathBuf;
+
+use fj::experiments::payload::PayloadError;
+use fj::lookup::LookupError;
+use fj::plot::PlotError;
+use fj::scaffold::ScaffoldError;
+use fj::sim::Stopped;
+use fj::sim::run::SimError;
+
+use super::values::{TorqueLimitCount, ValueError};
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A model file is wrong (rendered like rustc's diagnostics, with
+    /// file:line:col), or the generator failed.
+    #[error(transparent)]
+    Model(#[from] fjgen::generate::Error),
+    /// No such model, or its file is wrong.
+    #[error(transparent)]
+    Lookup(#[from] LookupError),
+    /// A figure could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// `fj new` wrote nothing.
+    #[error(transparent)]
+    Scaffold(#[from] ScaffoldError),
+    /// The simulator refused the run.
+    #[error("simulating: {0}")]
+    Sim(#[from] SimError),
+    /// A run stopped early; for a divergence, `hint` says which `fj check`
+    /// command analyses these gains.
+    #[error("simulating: {stopped}{}", on_next_line(.hint))]
+    Stopped {
+        stopped: Box<Stopped>,
+        hint: Option<String>,
+    },
+    /// The payload could not be attached to the plant.
+    #[error("--payload: {0}")]
+    Payload(String),
+    /// `fj check`'s gain analysis failed (its message).
+    #[error("{0}")]
+    Check(String),
+    /// The mismatch sweep refused its configuration or model (its message).
+    #[error("{0}")]
+    Sweep(String),
+    /// The simulator refused a mismatch factor.
+    #[error("--mismatch: {0}")]
+    Mismatch(ValueError),
+    /// `--torque-limit` does not have one value per joint of the model.
+    #[error(transparent)]
+    TorqueLimits(#[from] TorqueLimitCount),
+    /// A sensor option or `--velocity fd` without `--rate`.
+    #[error(
+        "--encoder-counts, --noise and --velocity fd model a sampled-data controller: give --rate too"
+    )]
+    SensorsNeedRate,
+    /// `--compare-velocity` without `--rate`.
+    #[error("--compare-velocity compares sampled-data controllers: give --rate")]
+    CompareVelocityNeedsRate,
+    /// `fj new` without `--urdf` or `--dh` (clap's argument group refuses
+    /// this first).
+    #[error("fj new: give --urdf FILE or --dh standard|modified --joints N")]
+    NewNeedsSource,
+    /// A file or folder could not be created or written.
+    #[error("cannot {action} `{}`: {source}", path.display())]
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+fn on_next_line(hint: &Option<String>) -> String {
+    hint.as_ref().map_or(String::new(), |h| format!("\n{h}"))
+}
+
+impl From<PayloadError> for Error {
+    fn from(e: PayloadError) -> Self {
+        match e {
+            PayloadError::Model(e) => Error::Model(e),
+            PayloadError::Placement(m) => Error::Payload(m),
+        }
+    }
+}
+
+impl Error {
+    /// An [`Error::Io`] for `path`, to hand to `map_err`.
+    pub fn io(
+        action: &'static str,
+        path: &std::path::Path,
+    ) -> impl FnOnce(std::io::Error) -> Error {
+        move |source| Error::Io {
+            action,
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}

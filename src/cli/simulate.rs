@@ -1,0 +1,262 @@
+//! `fj simulate`: one run (summary, CSV, figures; for a run that diverges,
+//! what it recorded and the `fj check` command for its gains), or one of
+//! the comparisons of [`fj::experiments`].
+
+use std::io::IsTerminal;
+use std::time::Instant;
+
+use fj::experiments::observers::{self, compare_observers};
+use fj::experiments::payload::{Payload, with_payload};
+use fj::experiments::velocity::compare_velocity;
+use fj::experiments::{Progress, describe_mode};
+use fj::lookup::{model_path, sim_model};
+use fj::sim::{
+    Mismatch, Mode, ObserverTorque, Sensors, SimConfig, SimModel, Summary, VelocitySource,
+};
+
+use super::Error;
+use super::args::SimulateArgs;
+use super::values::{GainSetting, MismatchSetting};
+
+/// A progress line on standard error when it is a terminal and the run
+/// takes more than a moment.
+fn progress(label: &str) -> Option<Progress> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let start = Instant::now();
+    let label = label.to_string();
+    Some(Box::new(move |f: f64| {
+        if start.elapsed().as_secs_f64() > 0.5 {
+            eprint!("\r{label}: {:3.0} %", 100.0 * f);
+            if f >= 1.0 {
+                eprintln!();
+            }
+        }
+    }))
+}
+
+/// The run's configuration from the model's defaults and the options.
+fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
+    let mut cfg = SimConfig::new(model);
+    if let Some(d) = args.duration {
+        cfg.duration = d;
+    }
+    cfg.output_step = args.output_step;
+    cfg.integrator = args.integrator.with(args.rtol, args.atol, args.dt);
+    if let Some(rate_hz) = args.rate {
+        cfg.mode = Mode::Sampled { rate_hz };
+    }
+    cfg.gains = GainSetting::apply_all(&args.gains, cfg.gains);
+    if let Some(limits) = &args.torque_limit {
+        cfg.torque_limits = limits.per_joint(model.plant.n())?;
+    }
+    cfg.observer_torque = args.observer_torque.into();
+    cfg.sensors = Sensors {
+        encoder_counts: args.encoder_counts,
+        noise_std: args.noise,
+        seed: args.seed,
+    };
+    cfg.velocity = args.velocity.into();
+    let sampled = matches!(cfg.mode, Mode::Sampled { .. });
+    if !sampled && (!cfg.sensors.is_exact() || cfg.velocity != VelocitySource::Observers) {
+        return Err(Error::SensorsNeedRate);
+    }
+    Ok(cfg)
+}
+
+pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
+    let mismatch = MismatchSetting::combine(&args.mismatch).map_err(Error::Mismatch)?;
+    let mut model = sim_model(&args.model, args.interpret)?;
+    if let Some(mass) = args.payload {
+        let payload = Payload {
+            mass,
+            com: args.payload_com,
+        };
+        model = with_payload(model, &model_path(&args.model), payload)?;
+        outln!("plant carries {payload}; the controller does not know");
+    }
+    let model = model.with_mismatch(mismatch);
+    let how = if model.interpreted {
+        "interpreted from the model file through the generator's graph (slower than compiled code)"
+    } else {
+        "compiled into fjctrl"
+    };
+    outln!("model {} ({} joints), {how}", model.name, model.plant.n());
+    if mismatch != Mismatch::default() {
+        outln!("plant mismatch against the controller's model: {mismatch:?}");
+    }
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
+    }
+    let cfg = config(&model, &args)?;
+    if args.compare_observers {
+        let kd = args
+            .gains
+            .iter()
+            .find(|g| g.name() == "kd")
+            .map(|_| cfg.gains.kd);
+        let comparison = compare_observers(&model, &cfg, kd, &progress);
+        out!("{comparison}");
+        if let Some(dir) = &args.out {
+            outln!(
+                "\nwrote {}",
+                comparison.write_figure(dir, &model.name)?.display()
+            );
+        }
+        outln!("\n{}", observers::NOTE);
+        return Ok(());
+    }
+    let mode = describe_mode(cfg.mode);
+    let se = cfg.sensors;
+    if !se.is_exact() {
+        outln!(
+            "sensors: {}, noise σ = {} rad (seed {})",
+            se.encoder_counts
+                .map_or("exact positions".to_string(), |c| format!(
+                    "{c} counts/rev encoders on q1 and x1 (step {:.3e} rad)",
+                    std::f64::consts::TAU / c
+                )),
+            se.noise_std,
+            se.seed
+        );
+    }
+    if let Some(lim) = &cfg.torque_limits {
+        outln!(
+            "torque limits {lim:?} N·m, actuator observer fed the {} torque",
+            match cfg.observer_torque {
+                ObserverTorque::Applied => "applied (v left out while clipped)",
+                ObserverTorque::Commanded => "commanded",
+                ObserverTorque::AppliedKeepingV => "applied, v kept (diverges)",
+            }
+        );
+    }
+    if args.compare_velocity {
+        let comparison = compare_velocity(&model, &cfg, &progress)
+            .map_err(|_| Error::CompareVelocityNeedsRate)?;
+        out!("{comparison}");
+        return Ok(());
+    }
+    let hint = check_hint(&args, &cfg, mismatch != Mismatch::default());
+    let mut run_cfg = fj::experiments::config_like(&cfg);
+    run_cfg.progress = progress("simulating");
+    let result = match fj::sim::simulate_to_stop(&model, &mut run_cfg) {
+        // Refused before the first sample: nothing to write.
+        Err(stopped) if stopped.trajectory.is_empty() => {
+            return Err(Error::Stopped {
+                stopped,
+                hint: None,
+            });
+        }
+        result => result,
+    };
+    let tr = match &result {
+        Ok(tr) => tr,
+        Err(s) => &s.trajectory,
+    };
+    let stopped = result.is_err();
+    let t_end = tr.t.last().copied().unwrap_or(0.0);
+    if stopped {
+        outln!(
+            "{mode}: stopped early; {} samples recorded over {t_end:.3} s",
+            tr.len()
+        );
+    } else {
+        outln!("{mode}, {} samples over {t_end:.3} s", tr.len());
+        out!("{}", Summary::of(tr).table());
+    }
+    if tr.stats.saturated > 0 {
+        outln!(
+            "torque limited at {} of {} law evaluations",
+            tr.stats.saturated,
+            if tr.stats.samples > 0 {
+                tr.stats.samples
+            } else {
+                tr.len()
+            }
+        );
+    }
+    if let Some(dir) = &args.out {
+        let csv = dir.join(format!("{}.csv", model.name));
+        let file = std::fs::File::create(&csv).map_err(Error::io("write", &csv))?;
+        tr.write_csv(&mut std::io::BufWriter::new(file))
+            .map_err(Error::io("write", &csv))?;
+        outln!("wrote {}", csv.display());
+        let note = match (stopped, model.interpreted) {
+            (true, true) => Some(format!(
+                "interpreted model; stopped at t = {t_end:.3} s (see the message)"
+            )),
+            (true, false) => Some(format!("stopped at t = {t_end:.3} s (see the message)")),
+            (false, true) => Some("interpreted model".to_owned()),
+            (false, false) => None,
+        };
+        for p in fj::figures::write_run_figures(dir, &model.name, tr, note.as_deref())? {
+            outln!("wrote {}", p.display());
+        }
+        if stopped {
+            outln!(
+                "(the CSV and figures end at t = {t_end:.3} s, the last output sample before the stop)"
+            );
+        }
+    }
+    match result {
+        Ok(_) => Ok(()),
+        Err(stopped) => Err(Error::Stopped {
+            hint: stopped.divergence.is_some().then_some(hint),
+            stopped,
+        }),
+    }
+}
+
+/// What to run to see whether these gains can work: `fj check` with the
+/// run's model, gains and (sampled) rate, and what it leaves out.
+fn check_hint(args: &SimulateArgs, cfg: &SimConfig, mismatched: bool) -> String {
+    // A path with spaces or quotes is shown quoted, ready to paste.
+    let model = if args
+        .model
+        .chars()
+        .any(|c| c.is_whitespace() || "'\"$`\\".contains(c))
+    {
+        format!("'{}'", args.model.replace('\'', "'\\''"))
+    } else {
+        args.model.clone()
+    };
+    let mut cmd = format!("fj check {model}");
+    for g in &args.gains {
+        cmd.push_str(&format!(" --gain {g}"));
+    }
+    let what = match cfg.mode {
+        Mode::Sampled { rate_hz } => {
+            cmd.push_str(&format!(" --rate {rate_hz}"));
+            format!(
+                "whether this loop sampled at {rate_hz} Hz is stable along the reference (the spectral radius of one controller period), and in continuous time"
+            )
+        }
+        Mode::Continuous => "whether the closed loop is stable along the reference (the eigenvalues of its linearisation; a positive real part means these gains cannot work)".to_owned(),
+    };
+    let mut left_out = Vec::new();
+    if mismatched {
+        left_out.push("--mismatch");
+    }
+    if args.payload.is_some() {
+        left_out.push("--payload");
+    }
+    if cfg.torque_limits.is_some() {
+        left_out.push("the torque limits");
+    }
+    if !cfg.sensors.is_exact() {
+        left_out.push("the sensor model");
+    }
+    if cfg.velocity != VelocitySource::Observers {
+        left_out.push("--velocity fd");
+    }
+    let mut hint = format!("`{cmd}` computes {what}");
+    if !left_out.is_empty() {
+        hint.push_str(&format!(
+            "; it analyses the law as designed, without {} of this run",
+            left_out.join(", ")
+        ));
+    }
+    hint.push('.');
+    hint
+}

@@ -1,0 +1,428 @@
+//! The typed values of the command line's options and the `value_parser`s
+//! that read them. A parser's error says what is wrong with the value;
+//! clap adds which option and which value.
+
+use std::fmt;
+
+use clap::ValueEnum;
+use fj::sim::{Integrator, Mismatch, ObserverTorque, VelocitySource};
+use fjcore::{GAIN_NAMES, Gains};
+use fjgen::model::chain::Convention;
+
+/// Why a value was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ValueError {
+    #[error("expected NAME=VALUE, e.g. kd=10")]
+    GainShape,
+    #[error("expected NAME=FACTOR, e.g. inertia=1.2")]
+    MismatchShape,
+    #[error("unknown gain `{0}` (gains: {gains})", gains = GAIN_NAMES.join(", "))]
+    UnknownGain(String),
+    #[error("gains must be finite and positive")]
+    Gain,
+    /// [`Mismatch::set`]'s message: an unknown name or a bad factor.
+    #[error("{0}")]
+    Mismatch(String),
+    #[error("`{0}` is not a number")]
+    NotANumber(String),
+    #[error("not a number (e.g. 131072 or 2^17)")]
+    Counts,
+    #[error("need a finite count ≥ 1")]
+    CountsRange,
+    #[error("limits must be finite and > 0")]
+    TorqueLimit,
+    #[error("expected X,Y,Z in m")]
+    Point,
+    #[error("expected three numbers")]
+    PointLength,
+    #[error("must be a positive number of seconds")]
+    Seconds,
+    #[error("must be a positive number of Hz")]
+    Hz,
+    #[error("expected a rate > 0 in Hz or `none`")]
+    RateOrNone,
+    #[error("must be a standard deviation ≥ 0 (rad)")]
+    StdDev,
+    #[error("need 0 ≤ spread < 1 (factors in [1 − spread, 1 + spread])")]
+    Spread,
+    #[error("need a finite bound > 0 (rad)")]
+    Bound,
+    #[error("need a finite mass ≥ 0 (kg)")]
+    Mass,
+}
+
+fn number(s: &str) -> Result<f64, ValueError> {
+    s.trim()
+        .parse()
+        .map_err(|_| ValueError::NotANumber(s.trim().to_owned()))
+}
+
+fn checked(s: &str, ok: impl Fn(f64) -> bool, e: ValueError) -> Result<f64, ValueError> {
+    number(s).and_then(|v| if ok(v) { Ok(v) } else { Err(e) })
+}
+
+/// A time > 0, s.
+pub fn seconds(s: &str) -> Result<f64, ValueError> {
+    checked(s, |v| v.is_finite() && v > 0.0, ValueError::Seconds)
+}
+
+/// A rate > 0, Hz.
+pub fn hz(s: &str) -> Result<f64, ValueError> {
+    checked(s, |v| v.is_finite() && v > 0.0, ValueError::Hz)
+}
+
+/// A standard deviation ≥ 0, rad.
+pub fn std_dev(s: &str) -> Result<f64, ValueError> {
+    checked(s, |v| v.is_finite() && v >= 0.0, ValueError::StdDev)
+}
+
+/// The mismatch sweep's half-width, 0 ≤ spread < 1.
+pub fn spread(s: &str) -> Result<f64, ValueError> {
+    checked(s, |v| (0.0..1.0).contains(&v), ValueError::Spread)
+}
+
+/// A tracking bound > 0, rad.
+pub fn bound(s: &str) -> Result<f64, ValueError> {
+    checked(s, |v| v.is_finite() && v > 0.0, ValueError::Bound)
+}
+
+/// A payload's mass ≥ 0, kg.
+pub fn mass(s: &str) -> Result<f64, ValueError> {
+    checked(s, |v| v.is_finite() && v >= 0.0, ValueError::Mass)
+}
+
+/// `fj check --rate`: a controller rate, or `none` to skip the
+/// sampled-data linearisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CheckRate(pub Option<f64>);
+
+/// `none` or a rate > 0 in Hz.
+pub fn check_rate(s: &str) -> Result<CheckRate, ValueError> {
+    if s.trim() == "none" {
+        return Ok(CheckRate(None));
+    }
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(CheckRate(Some(v))),
+        _ => Err(ValueError::RateOrNone),
+    }
+}
+
+/// Encoder resolution, counts per revolution: `131072` or `2^17`, ≥ 1.
+pub fn encoder_counts(s: &str) -> Result<f64, ValueError> {
+    let t = s.trim();
+    let v = match t.split_once('^') {
+        Some((b, e)) => number(b)?.powf(number(e)?),
+        None => t.parse().map_err(|_| ValueError::Counts)?,
+    };
+    if !(v.is_finite() && v >= 1.0) {
+        return Err(ValueError::CountsRange);
+    }
+    Ok(v)
+}
+
+/// `X,Y,Z` in m.
+pub fn point(s: &str) -> Result<[f64; 3], ValueError> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| ValueError::Point)?;
+    v.try_into().map_err(|_| ValueError::PointLength)
+}
+
+/// `--gain NAME=VALUE`: one gain of [`GAIN_NAMES`], finite and > 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GainSetting {
+    /// Index into [`GAIN_NAMES`] (and [`Gains::to_array`]).
+    index: usize,
+    value: f64,
+}
+
+impl GainSetting {
+    /// The gain's name.
+    pub fn name(&self) -> &'static str {
+        GAIN_NAMES[self.index]
+    }
+
+    /// `gains` with this one replaced.
+    pub fn apply(&self, gains: Gains) -> Gains {
+        let mut all = gains.to_array();
+        all[self.index] = self.value;
+        Gains::from_array(all)
+    }
+
+    /// `gains` with every setting applied, in order.
+    pub fn apply_all(settings: &[GainSetting], gains: Gains) -> Gains {
+        settings.iter().fold(gains, |g, s| s.apply(g))
+    }
+}
+
+/// `NAME=VALUE`, as `fj check` reads it back.
+impl fmt::Display for GainSetting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}={}", self.name(), self.value)
+    }
+}
+
+pub fn gain(s: &str) -> Result<GainSetting, ValueError> {
+    let (name, value) = s.split_once('=').ok_or(ValueError::GainShape)?;
+    let value = number(value)?;
+    if !(value.is_finite() && value > 0.0) {
+        return Err(ValueError::Gain);
+    }
+    let name = name.trim();
+    let index = GAIN_NAMES
+        .iter()
+        .position(|&g| g == name)
+        .ok_or_else(|| ValueError::UnknownGain(name.to_owned()))?;
+    Ok(GainSetting { index, value })
+}
+
+/// `--mismatch NAME=FACTOR`: one factor of [`Mismatch`], finite and > 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MismatchSetting {
+    /// One of [`Mismatch::NAMES`].
+    name: &'static str,
+    factor: f64,
+}
+
+impl MismatchSetting {
+    /// The factors of `settings`, in order, on the unscaled plant.
+    pub fn combine(settings: &[MismatchSetting]) -> Result<Mismatch, ValueError> {
+        let mut m = Mismatch::default();
+        for s in settings {
+            m.set(s.name, s.factor).map_err(ValueError::Mismatch)?;
+        }
+        Ok(m)
+    }
+}
+
+pub fn mismatch(s: &str) -> Result<MismatchSetting, ValueError> {
+    let (name, value) = s.split_once('=').ok_or(ValueError::MismatchShape)?;
+    let factor = number(value)?;
+    let name = name.trim();
+    // The simulator's own check, so that the names and the rule live in one place.
+    Mismatch::default()
+        .set(name, factor)
+        .map_err(ValueError::Mismatch)?;
+    let name = Mismatch::NAMES
+        .into_iter()
+        .find(|&n| n == name)
+        .ok_or_else(|| ValueError::Mismatch(format!("unknown mismatch `{name}`")))?;
+    Ok(MismatchSetting { name, factor })
+}
+
+/// `--torque-limit`: `none`, one value for every joint, or one per joint
+/// (the count is checked once the model is known: [`TorqueLimits::per_joint`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum TorqueLimits {
+    /// No limits, whatever the model file says.
+    None,
+    /// Limits, N·m, each finite and > 0.
+    Values(Vec<f64>),
+}
+
+/// The values as given, comma-separated.
+impl fmt::Display for TorqueLimits {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TorqueLimits::None => write!(f, "none"),
+            TorqueLimits::Values(v) => {
+                let v: Vec<String> = v.iter().map(f64::to_string).collect();
+                write!(f, "{}", v.join(","))
+            }
+        }
+    }
+}
+
+/// The limits were not one per joint.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("--torque-limit `{limits}`: {given} values for {joints} joints (give 1 or {joints})")]
+pub struct TorqueLimitCount {
+    limits: TorqueLimits,
+    given: usize,
+    joints: usize,
+}
+
+impl TorqueLimits {
+    /// One limit per joint of an `n`-joint arm (`None`: unlimited).
+    pub fn per_joint(&self, n: usize) -> Result<Option<Vec<f64>>, TorqueLimitCount> {
+        match self {
+            TorqueLimits::None => Ok(None),
+            TorqueLimits::Values(v) if v.len() == 1 => Ok(Some(vec![v[0]; n])),
+            TorqueLimits::Values(v) if v.len() == n => Ok(Some(v.clone())),
+            TorqueLimits::Values(v) => Err(TorqueLimitCount {
+                limits: self.clone(),
+                given: v.len(),
+                joints: n,
+            }),
+        }
+    }
+}
+
+pub fn torque_limits(s: &str) -> Result<TorqueLimits, ValueError> {
+    if s.trim() == "none" {
+        return Ok(TorqueLimits::None);
+    }
+    let v: Vec<f64> = s.split(',').map(number).collect::<Result<_, _>>()?;
+    if !v.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return Err(ValueError::TorqueLimit);
+    }
+    Ok(TorqueLimits::Values(v))
+}
+
+/// `--integrator`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorKind {
+    /// Adaptive Dormand–Prince 5(4), with --rtol and --atol.
+    Dp,
+    /// Fixed-step RK4, with --dt.
+    Rk4,
+}
+
+impl IntegratorKind {
+    /// The integrator with its tolerances or step.
+    pub fn with(self, rtol: f64, atol: f64, dt: f64) -> Integrator {
+        match self {
+            IntegratorKind::Dp => Integrator::DormandPrince { rtol, atol },
+            IntegratorKind::Rk4 => Integrator::Rk4 { dt },
+        }
+    }
+}
+
+/// `--observer-torque` ([`ObserverTorque`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ObserverTorqueArg {
+    /// The applied torque, v left out (what fjctrl does).
+    Applied,
+    /// The applied torque with v kept (eq 24 as printed; diverges).
+    AppliedKeepingV,
+    /// The torque the law commanded.
+    Commanded,
+}
+
+impl From<ObserverTorqueArg> for ObserverTorque {
+    fn from(a: ObserverTorqueArg) -> Self {
+        match a {
+            ObserverTorqueArg::Applied => ObserverTorque::Applied,
+            ObserverTorqueArg::AppliedKeepingV => ObserverTorque::AppliedKeepingV,
+            ObserverTorqueArg::Commanded => ObserverTorque::Commanded,
+        }
+    }
+}
+
+/// `--velocity` ([`VelocitySource`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum VelocityArg {
+    /// The paper's observers, from positions only.
+    #[value(alias = "observer")]
+    Observers,
+    /// Backward differences of the sampled positions.
+    #[value(alias = "finite-difference")]
+    Fd,
+}
+
+impl From<VelocityArg> for VelocitySource {
+    fn from(a: VelocityArg) -> Self {
+        match a {
+            VelocityArg::Observers => VelocitySource::Observers,
+            VelocityArg::Fd => VelocitySource::FiniteDifference,
+        }
+    }
+}
+
+/// `fj new --dh`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum DhArg {
+    /// Standard (distal) DH.
+    Standard,
+    /// Modified (proximal, Craig) DH.
+    Modified,
+}
+
+impl From<DhArg> for Convention {
+    fn from(a: DhArg) -> Self {
+        match a {
+            DhArg::Standard => Convention::Standard,
+            DhArg::Modified => Convention::Modified,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gains_are_named_positive_and_applied() {
+        let g = gain(" kd = 15").unwrap();
+        assert_eq!(g.name(), "kd");
+        assert_eq!(g.to_string(), "kd=15");
+        let gains = g.apply(Gains::from_array([1.0; 6]));
+        assert_eq!(gains.kd, 15.0);
+        assert_eq!(gains.l1, 1.0);
+        assert_eq!(gain("kd"), Err(ValueError::GainShape));
+        assert_eq!(gain("kd=x"), Err(ValueError::NotANumber("x".into())));
+        assert_eq!(gain("kd=-1"), Err(ValueError::Gain));
+        assert_eq!(gain("kd=inf"), Err(ValueError::Gain));
+        let e = gain("kdd=1").unwrap_err().to_string();
+        assert!(
+            e.contains("unknown gain `kdd`") && e.contains("lambda1, kd"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn mismatch_uses_the_simulators_names_and_rule() {
+        let m = MismatchSetting::combine(&[mismatch("inertia=1.2").unwrap()]).unwrap();
+        assert_eq!(m.inertia, 1.2);
+        assert!(mismatch("inertia").is_err());
+        assert!(
+            mismatch("mass=1.1")
+                .unwrap_err()
+                .to_string()
+                .contains("unknown mismatch `mass`")
+        );
+        assert!(mismatch("inertia=-1").is_err());
+    }
+
+    #[test]
+    fn numbers_with_rules() {
+        assert_eq!(encoder_counts("2^17"), Ok(131072.0));
+        assert_eq!(encoder_counts(" 4096 "), Ok(4096.0));
+        assert_eq!(encoder_counts("0"), Err(ValueError::CountsRange));
+        assert_eq!(
+            encoder_counts("2^x"),
+            Err(ValueError::NotANumber("x".into()))
+        );
+        assert_eq!(encoder_counts("abc"), Err(ValueError::Counts));
+        assert_eq!(point("0, 0,0.107"), Ok([0.0, 0.0, 0.107]));
+        assert_eq!(point("1,2"), Err(ValueError::PointLength));
+        assert_eq!(point("1,2,a"), Err(ValueError::Point));
+        assert_eq!(check_rate("none"), Ok(CheckRate(None)));
+        assert_eq!(check_rate("300"), Ok(CheckRate(Some(300.0))));
+        assert_eq!(check_rate("0"), Err(ValueError::RateOrNone));
+        assert_eq!(check_rate("abc"), Err(ValueError::RateOrNone));
+        assert_eq!(seconds("0"), Err(ValueError::Seconds));
+        assert_eq!(hz("nan"), Err(ValueError::Hz));
+        assert_eq!(std_dev("0"), Ok(0.0));
+        assert_eq!(spread("1.5"), Err(ValueError::Spread));
+        assert_eq!(spread("0"), Ok(0.0));
+    }
+
+    #[test]
+    fn torque_limits_one_or_per_joint() {
+        assert_eq!(torque_limits("none"), Ok(TorqueLimits::None));
+        let one = torque_limits("80").unwrap();
+        assert_eq!(one.per_joint(2), Ok(Some(vec![80.0, 80.0])));
+        let two = torque_limits("80, 20").unwrap();
+        assert_eq!(two.per_joint(2), Ok(Some(vec![80.0, 20.0])));
+        let e = torque_limits("1,2,3").unwrap().per_joint(2).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "--torque-limit `1,2,3`: 3 values for 2 joints (give 1 or 2)"
+        );
+        assert_eq!(torque_limits("-5"), Err(ValueError::TorqueLimit));
+        assert_eq!(torque_limits("a"), Err(ValueError::NotANumber("a".into())));
+    }
+}
