@@ -232,3 +232,55 @@ impl fmt::Display for ChecksPassed {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(name: &str) -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("models/{name}.toml"))
+    }
+
+    #[test]
+    fn stats_say_what_the_graph_holds() {
+        let s = stats(&model("one_link")).unwrap();
+        assert_eq!((s.model.as_str(), s.joints), ("one_link", 1));
+        assert_eq!(s.partials, Partials::Emitted);
+        assert!(s.graph_nodes > s.law_nodes);
+        assert!(s.control_emitted.total() <= s.control_built.total());
+        let text = s.to_string();
+        assert!(
+            text.contains(&format!(
+                "graph: {} nodes after the law, {} with the explicit partials (emitted)",
+                s.law_nodes, s.graph_nodes
+            )),
+            "{text}"
+        );
+        assert!(text.contains("arm: D, g (and C) as written in the model file"));
+        for (name, _, _) in &s.functions {
+            assert!(
+                text.contains(&format!("\n{name} ")),
+                "{name} missing:\n{text}"
+            );
+        }
+        let off = Stats {
+            partials: Partials::Off,
+            graph_nodes: s.law_nodes,
+            ..s
+        };
+        assert!(
+            off.to_string()
+                .contains("nodes after the law (explicit partials off)")
+        );
+    }
+
+    #[test]
+    fn checks_passed_names_the_coriolis_source() {
+        let p = Pipeline::from_file(&model("two_link")).unwrap();
+        let text = ChecksPassed::of(&p).to_string();
+        assert!(
+            text.starts_with("two_link: 2 joints, all checks passed (D symmetric and positive definite at 256 sampled configurations, C given and of Christoffel form)\n"),
+            "{text}"
+        );
+    }
+}

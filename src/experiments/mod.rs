@@ -67,3 +67,75 @@ fn write_outcome(f: &mut fmt::Formatter<'_>, label: &str, outcome: &Outcome) -> 
         Err(e) => writeln!(f, "  {label}: {e}"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::observers::{FIG4_KD, OBSERVERS, compare_observers};
+    use super::payload::{Payload, PayloadError, with_payload};
+    use super::velocity::{NeedsSampledData, compare_velocity};
+    use super::*;
+    use crate::sim::{ObserverKind, compiled};
+
+    fn short(model: &SimModel, rate_hz: Option<f64>) -> SimConfig {
+        let mut cfg = SimConfig::new(model);
+        cfg.duration = 0.2;
+        if let Some(rate_hz) = rate_hz {
+            cfg.mode = Mode::Sampled { rate_hz };
+        }
+        cfg
+    }
+
+    #[test]
+    fn observer_comparison_runs_each_observer_at_the_papers_kd() {
+        let m = compiled::model("one_link").unwrap();
+        let c = compare_observers(&m, &short(&m, None), None, &no_progress);
+        assert_eq!(c.kd, FIG4_KD);
+        let kinds: Vec<ObserverKind> = c.runs.iter().map(|r| r.kind).collect();
+        assert_eq!(kinds, OBSERVERS.map(|o| o.0));
+        assert!(c.runs.iter().all(|r| r.outcome.is_ok()));
+        let text = c.to_string();
+        assert!(
+            text.contains("e1, linear observer (eq 11) (kd = 10):"),
+            "{text}"
+        );
+        assert!(text.contains("max |e1|"), "{text}");
+        let c = compare_observers(&m, &short(&m, None), Some(4.0), &no_progress);
+        assert!(c.to_string().contains("(kd = 4):"));
+    }
+
+    #[test]
+    fn velocity_comparison_needs_a_rate_and_runs_both_sources() {
+        let m = compiled::model("two_link").unwrap();
+        assert!(matches!(
+            compare_velocity(&m, &short(&m, None), &no_progress),
+            Err(NeedsSampledData)
+        ));
+        let c = compare_velocity(&m, &short(&m, Some(1000.0)), &no_progress).unwrap();
+        assert_eq!(c.runs.len(), 2);
+        let text = c.to_string();
+        assert!(
+            text.contains("observers (the paper: positions only), sampled data at 1000 Hz:"),
+            "{text}"
+        );
+        assert!(text.contains("finite-difference velocities"), "{text}");
+    }
+
+    #[test]
+    fn a_payload_needs_a_chain() {
+        let m = compiled::model("two_link").unwrap();
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/two_link.toml");
+        let payload = Payload {
+            mass: 1.0,
+            com: [0.0; 3],
+        };
+        match with_payload(m, &file, payload) {
+            Err(PayloadError::Placement(e)) => assert!(e.contains("kinematic chain"), "{e}"),
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("two_link has no chain"),
+        }
+        assert_eq!(
+            payload.to_string(),
+            "a 1 kg payload at [0.0, 0.0, 0.0] m in the tip frame"
+        );
+    }
+}
