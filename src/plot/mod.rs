@@ -3,8 +3,8 @@
 //! No system font library is touched: the DejaVu Sans font is embedded from
 //! the `dejavu` crate, registered with plotters' `ab_glyph` font backend (for
 //! text layout) and, for PNG output, rasterised by our own glyph placement
-//! ([`text`]) so that side bearings and combining marks (q̇, r̃) come out
-//! right. Each [`Figure`] becomes one panel ([`draw`]); panels are stacked
+//! (module `text`) so that side bearings and combining marks (q̇, r̃) come out
+//! right. Each [`Figure`] becomes one panel (module `draw`); panels are stacked
 //! vertically in one file.
 
 mod draw;
@@ -40,7 +40,7 @@ pub struct Series<'a> {
 }
 
 /// One panel: a title, an optional small note under it, a y-axis label and
-/// the curves. The x axis is always "t [s]".
+/// the curves. The x axis is always "t \[s\]".
 #[derive(Debug, Clone)]
 pub struct Figure<'a> {
     pub title: String,
@@ -103,7 +103,7 @@ pub enum PlotError {
 }
 
 /// Writes a PNG (`width` × `height_per_panel * panels.len()` px) with one
-/// panel per figure stacked vertically, x axis "t [s]".
+/// panel per figure stacked vertically, x axis "t \[s\]".
 pub fn write_png(
     path: &Path,
     panels: &[Figure],
