@@ -2,11 +2,14 @@
 //!
 //! Everything here is fixed-size (`[T; N]`), allocation-free and
 //! panic-free; the generated model modules supply the law itself through
-//! [`ArmModel`].
+//! [`ArmModel`], and [`crate::step`] the observer start, saturation and
+//! forward-Euler update the step is made of.
 
 use crate::arm_model::ArmModel;
 use crate::reference::ReferenceSample;
+use crate::step::{self, StepOptions, StepSettings, Stepped};
 
+pub use crate::step::StepError;
 pub use fjcore::Gains;
 
 /// Everything the law reads at one instant, `[T; N]` per input
@@ -21,67 +24,10 @@ pub type ControlOutput<T, const N: usize> = fjcore::ControlOutput<[T; N]>;
 /// ([`fjcore::Scenario`]).
 pub type Scenario<const N: usize> = fjcore::Scenario<[f64; N], crate::reference::Reference<N>>;
 
-/// Why a [`Controller::step`] or [`Controller::reset`] was refused. The
-/// controller's state is left unchanged.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum StepError {
-    /// A measurement (q1 or x1) is NaN or infinite.
-    NonFiniteMeasurement,
-    /// A reference value is NaN or infinite.
-    NonFiniteReference,
-    /// `dt` is not a finite positive number.
-    BadTimeStep,
-    /// `dt` is larger than [`Controller::max_dt`]: one forward-Euler step
-    /// that long would overshoot the observers' own decay (the state would
-    /// be corrupted, not merely inaccurate). Re-[`Controller::reset`] after
-    /// a stall instead.
-    TimeStepTooLarge,
-    /// A torque limit in [`Controller::torque_limits`] is not a finite
-    /// positive number.
-    BadTorqueLimit,
-    /// The law produced a non-finite torque or state derivative.
-    NonFiniteOutput,
-}
-
-impl core::fmt::Display for StepError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(match self {
-            StepError::NonFiniteMeasurement => "a measurement is not finite",
-            StepError::NonFiniteReference => "a reference value is not finite",
-            StepError::BadTimeStep => "the time step is not a finite positive number",
-            StepError::TimeStepTooLarge => {
-                "the time step is longer than the observers allow (Controller::max_dt)"
-            }
-            StepError::BadTorqueLimit => "a torque limit is not a finite positive number",
-            StepError::NonFiniteOutput => "the control law produced a non-finite value",
-        })
-    }
-}
-
-fn all_finite<const N: usize>(v: &[f64; N]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-fn reference_finite<const N: usize>(r: &ReferenceSample<N>) -> bool {
-    all_finite(&r.q1d)
-        && all_finite(&r.q1d_dot)
-        && all_finite(&r.q1d_ddot)
-        && all_finite(&r.q1d_d3)
-        && all_finite(&r.q1d_d4)
-}
-
 /// `u` clamped to `[−limit_i, limit_i]` per joint (unchanged without limits).
 pub fn saturate<const N: usize>(u: &[f64; N], limits: Option<&[f64; N]>) -> [f64; N] {
     let mut out = *u;
-    if let Some(lim) = limits {
-        for i in 0..N {
-            if out[i] > lim[i] {
-                out[i] = lim[i];
-            } else if out[i] < -lim[i] {
-                out[i] = -lim[i];
-            }
-        }
-    }
+    step::saturate(&mut out, limits.map(|l| &l[..]));
     out
 }
 
@@ -138,27 +84,27 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     }
 
     /// Starts the observers from the first measurement, assuming the arm is
-    /// at rest (`docs/control-law.md`, "Observer start"): `r̂1(0) = λ1 e1(0) − q̇1d(0)`,
+    /// at rest ([`step::observer_start`]): `r̂1(0) = λ1 e1(0) − q̇1d(0)`,
     /// so `p1(0) = r̂1(0) − l1 e1(0)`; `x̂2(0) = 0`, so `p2(0) = −l2 x1(0)`.
+    ///
+    /// # Errors
+    /// A non-finite measurement or reference value; the state is unchanged.
     pub fn reset(
         &mut self,
         q1: &[f64; N],
         x1: &[f64; N],
         r: &ReferenceSample<N>,
     ) -> Result<(), StepError> {
-        if !all_finite(q1) || !all_finite(x1) {
-            return Err(StepError::NonFiniteMeasurement);
-        }
-        if !reference_finite(r) {
-            return Err(StepError::NonFiniteReference);
-        }
-        let g = &self.gains;
-        for i in 0..N {
-            let e1 = q1[i] - r.q1d[i];
-            let r1_hat = g.lambda1 * e1 - r.q1d_dot[i];
-            self.p1[i] = r1_hat - g.l1 * e1;
-            self.p2[i] = -g.l2 * x1[i];
-        }
+        step::check_inputs(&r.law_inputs(*q1, *x1, self.p1, self.p2))?;
+        step::observer_start(
+            &self.gains,
+            q1,
+            x1,
+            &r.q1d,
+            &r.q1d_dot,
+            &mut self.p1,
+            &mut self.p2,
+        );
         Ok(())
     }
 
@@ -173,24 +119,13 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     }
 
     /// The longest time step [`Controller::step`] accepts, s:
-    /// `1 / max(l1, l2 + max_i B_i/J_i)`. p1's own dynamics are
-    /// `ṗ1 = −l1 p1 + …` (eq 11 with r̂1 = p1 + l1 e1) and p2's
-    /// `ṗ2 = −(l2 + J⁻¹B) p2 + …` (eq 24 with x̂2 = p2 + l2 x1), so a forward
-    /// Euler step multiplies their own mode by `1 − dt·l`: beyond this dt
-    /// the factor turns negative (the estimate overshoots every step) and
-    /// at twice it the observer diverges whatever the arm does. A dt below
-    /// this is not thereby stable: the closed loop needs a much faster rate
-    /// (two_link: ≥ 331 Hz against this bound's 128 Hz; `fj simulate --rate`).
+    /// `1 / max(l1, l2 + max_i B_i/J_i)` ([`step::max_dt`]): beyond it the
+    /// forward-Euler factor of the observers' own decay turns negative. A
+    /// dt below this is not thereby stable: the closed loop needs a much
+    /// faster rate (two_link: ≥ 331 Hz against this bound's 128 Hz;
+    /// `fj simulate --rate`, `fj check --rate`).
     pub fn max_dt(&self) -> f64 {
-        let g = &self.gains;
-        let mut fastest = g.l1;
-        for i in 0..N {
-            let own = g.l2 + M::ACTUATOR_DAMPING[i] / M::ACTUATOR_INERTIA[i];
-            if own > fastest {
-                fastest = own;
-            }
-        }
-        if fastest > 0.0 { 1.0 / fastest } else { 0.0 }
+        step::max_dt(&self.gains, &M::ACTUATOR_INERTIA, &M::ACTUATOR_DAMPING)
     }
 
     /// One sampled-data step: computes u from the measurements, clamps it
@@ -208,6 +143,9 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     /// inside u, and a frozen u no longer does — x̂2 has positive feedback
     /// at rate ≈ k1 − J⁻¹B and the loop diverges within a fraction of a
     /// second of the first clip.
+    ///
+    /// # Errors
+    /// See [`step::step`]; a `dt` beyond [`Controller::max_dt`] is refused.
     pub fn step(
         &mut self,
         dt: f64,
@@ -215,49 +153,37 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         x1: &[f64; N],
         r: &ReferenceSample<N>,
     ) -> Result<[f64; N], StepError> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(StepError::BadTimeStep);
-        }
-        // A NaN max_dt (NaN gains) refuses the step too.
-        let max_dt = self.max_dt();
-        if dt > max_dt || max_dt.is_nan() {
-            return Err(StepError::TimeStepTooLarge);
-        }
-        if let Some(lim) = &self.torque_limits
-            && !lim.iter().all(|l| l.is_finite() && *l > 0.0)
-        {
-            return Err(StepError::BadTorqueLimit);
-        }
-        if !all_finite(q1) || !all_finite(x1) {
-            return Err(StepError::NonFiniteMeasurement);
-        }
-        if !reference_finite(r) {
-            return Err(StepError::NonFiniteReference);
-        }
-        let out = self.derivative(q1, x1, r);
-        if !all_finite(&out.u) || !all_finite(&out.p1_dot) || !all_finite(&out.p2_dot) {
-            return Err(StepError::NonFiniteOutput);
-        }
-        let applied = saturate(&out.u, self.torque_limits.as_ref());
-        let mut p2_dot = out.p2_dot;
-        if applied != out.u {
-            // Saturated: eq 24 with the applied torque and, on a clipped
-            // joint, without v (see the method docs).
-            for i in 0..N {
-                if applied[i] != out.u[i] {
-                    p2_dot[i] += (applied[i] - out.u[i]) / M::ACTUATOR_INERTIA[i] - out.v[i];
-                }
-            }
-            if !all_finite(&p2_dot) {
-                return Err(StepError::NonFiniteOutput);
-            }
-        }
-        for (p, d) in self.p1.iter_mut().zip(&out.p1_dot) {
-            *p += dt * d;
-        }
-        for (p, d) in self.p2.iter_mut().zip(&p2_dot) {
-            *p += dt * d;
-        }
-        Ok(applied)
+        self.step_with(dt, q1, x1, r, StepOptions::default())
+            .map(|s| s.output.u)
+    }
+
+    /// [`Controller::step`] with its options spelled out, returning
+    /// everything the step computed (u applied, ṗ1, ṗ2 as integrated, v)
+    /// and whether a limit clipped. `StepOptions::default()` is
+    /// [`Controller::step`]; the other options are for comparisons in
+    /// simulation (a real-time loop has no use for them).
+    ///
+    /// # Errors
+    /// See [`step::step`].
+    pub fn step_with(
+        &mut self,
+        dt: f64,
+        q1: &[f64; N],
+        x1: &[f64; N],
+        r: &ReferenceSample<N>,
+        options: StepOptions,
+    ) -> Result<Stepped<[f64; N]>, StepError> {
+        let settings = StepSettings {
+            dt,
+            max_dt: (!options.allow_long_steps).then(|| self.max_dt()),
+            torque_limits: self.torque_limits.as_ref().map(|l| &l[..]),
+            actuator_inertia: &M::ACTUATOR_INERTIA,
+            observer_torque: options.observer_torque,
+        };
+        let gains = self.gains;
+        let x = r.law_inputs(*q1, *x1, self.p1, self.p2);
+        step::step(&settings, &x, &mut self.p1, &mut self.p2, |x| {
+            M::control(x, &gains)
+        })
     }
 }

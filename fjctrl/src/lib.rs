@@ -4,7 +4,9 @@
 //! `fjctrl::models::<name>` at build time (see `build.rs`): its D, C, g,
 //! the paper's α1, ρ1, α2, ρ2, v, their explicit partials, and the fast
 //! `control` function that returns u, ṗ1, ṗ2. [`Controller`] holds the
-//! observer states and steps the law at a fixed rate.
+//! observer states and steps the law at a fixed rate; [`step`] is that step
+//! over slices (observer start, saturation, forward Euler), which the
+//! simulator uses too.
 //!
 //! The f64 path allocates nothing and cannot panic; without the default
 //! `std` feature the crate is `no_std` (maths from `libm`).
@@ -14,11 +16,13 @@ pub mod arm_model;
 pub mod controller;
 pub mod real;
 pub mod reference;
+pub mod step;
 
 pub use arm_model::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel};
-pub use controller::{ControlOutput, Controller, Gains, LawInputs, Scenario, StepError, saturate};
+pub use controller::{ControlOutput, Controller, Gains, LawInputs, Scenario, saturate};
 pub use real::Real;
 pub use reference::Sample;
+pub use step::{ObserverTorque, StepError, StepOptions, Stepped};
 
 /// The generated controllers, one module per model file.
 pub mod models {
