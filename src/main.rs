@@ -622,7 +622,9 @@ fn mismatch(args: MismatchArgs) -> Result<(), String> {
         tracking_bound: args.bound,
     };
     let start = Instant::now();
-    let report = fj::sim::sweep::mismatch_sweep(|| sim_model(&args.model, args.interpret), cfg)?;
+    let report =
+        fj::sim::sweep::mismatch_sweep(|| Ok(sim_model(&args.model, args.interpret)?), cfg)
+            .map_err(|e| e.to_string())?;
     out!("{}", report.table());
     outln!(
         "{} runs on {} threads in {:.1} s",
@@ -666,7 +668,7 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
             .trim()
             .parse()
             .map_err(|_| format!("--mismatch `{m}`: `{value}` is not a number"))?;
-        mismatch.set(name.trim(), f)?;
+        mismatch.set(name.trim(), f).map_err(|e| e.to_string())?;
     }
     let mut model = sim_model(&args.model, args.interpret)?;
     if let Some(kg) = args.payload {

@@ -10,10 +10,9 @@ use std::rc::Rc;
 use std::time::Instant;
 
 use fj::sim::compiled::model;
-use fj::sim::run::{SimError, lowest_stable_rate, stable_at};
 use fj::sim::{
-    Inputs, Integrator, Law, Mode, ObserverKind, Output, Plant, Scenario, SimConfig, SimModel,
-    Summary, Trajectory, simulate,
+    Inputs, Integrator, Law, Mode, ObserverKind, Output, Plant, Scenario, SimConfig, SimError,
+    SimModel, Summary, Trajectory, lowest_stable_rate, simulate, stable_at,
 };
 use fjctrl::Gains;
 use fjctrl::reference::JointReference;
@@ -525,7 +524,7 @@ fn bad_configurations_are_refused() {
 
 #[test]
 fn a_stopped_run_keeps_its_samples_and_says_what_diverged() {
-    use fj::sim::run::DIVERGENCE_LIMIT;
+    use fj::sim::DIVERGENCE_LIMIT;
     use fj::sim::{Passed, Quantity, simulate_to_stop};
     // two_link sampled at 300 Hz, below its ≈ 331 Hz limit. Measured: the
     // torque of joint 1 passes 1e12 at the sample t = 0.13 s.

@@ -1,8 +1,11 @@
 //! Models compiled into `fjctrl` (one per `models/*.toml` at build time),
-//! as [`SimModel`]s.
+//! as [`SimModel`]s whose sampled-data runs step the model's own
+//! [`fjctrl::Controller`].
 
-use fjctrl::{ArmModel, Gains, LawInputs};
+use fjctrl::reference::{JointSample, ReferenceSample};
+use fjctrl::{ArmModel, Controller, Gains, LawInputs, StepError, StepOptions};
 
+use super::controller::{ControllerSettings, SampledController};
 use super::{Inputs, Law, Output, Plant, Scenario, SimModel};
 
 /// The plant functions of a compiled model with joint count `N`.
@@ -44,7 +47,7 @@ struct CompiledLaw<M: ArmModel<N>, const N: usize> {
     model: std::marker::PhantomData<M>,
 }
 
-impl<M: ArmModel<N>, const N: usize> Law for CompiledLaw<M, N> {
+impl<M: ArmModel<N> + 'static, const N: usize> Law for CompiledLaw<M, N> {
     fn n(&self) -> usize {
         N
     }
@@ -59,6 +62,83 @@ impl<M: ArmModel<N>, const N: usize> Law for CompiledLaw<M, N> {
     }
     fn actuator_inertia(&self) -> &[f64] {
         &self.actuator_inertia
+    }
+    fn controller(&self, settings: &ControllerSettings) -> Option<Box<dyn SampledController>> {
+        let mut ctrl = Controller::<M, N>::new(settings.gains);
+        ctrl.torque_limits = settings.torque_limits.as_deref().map(arr::<N>);
+        Some(Box::new(Compiled {
+            ctrl,
+            options: StepOptions {
+                observer_torque: settings.observer_torque,
+                allow_long_steps: true,
+            },
+        }))
+    }
+}
+
+/// A compiled model's [`Controller`] behind [`SampledController`], with
+/// the options the simulator steps it with (any period, and the
+/// comparison feeds of the actuator observer).
+struct Compiled<M: ArmModel<N>, const N: usize> {
+    ctrl: Controller<M, N>,
+    options: StepOptions,
+}
+
+/// The reference samples as the controller's arrays (NaN for a missing
+/// joint, which the controller refuses).
+fn reference<const N: usize>(r: &[JointSample]) -> ReferenceSample<N> {
+    let at = |i: usize, f: fn(&JointSample) -> f64| r.get(i).map_or(f64::NAN, f);
+    ReferenceSample {
+        q1d: std::array::from_fn(|i| at(i, |s| s.q)),
+        q1d_dot: std::array::from_fn(|i| at(i, |s| s.dq)),
+        q1d_ddot: std::array::from_fn(|i| at(i, |s| s.ddq)),
+        q1d_d3: std::array::from_fn(|i| at(i, |s| s.d3q)),
+        q1d_d4: std::array::from_fn(|i| at(i, |s| s.d4q)),
+    }
+}
+
+impl<M: ArmModel<N>, const N: usize> SampledController for Compiled<M, N> {
+    fn n(&self) -> usize {
+        N
+    }
+    fn reset(&mut self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Result<(), StepError> {
+        self.ctrl.reset(&arr(q1), &arr(x1), &reference(r))
+    }
+    fn step(
+        &mut self,
+        dt: f64,
+        q1: &[f64],
+        x1: &[f64],
+        r: &[JointSample],
+        u: &mut [f64],
+    ) -> Result<bool, StepError> {
+        let s = self
+            .ctrl
+            .step_with(dt, &arr(q1), &arr(x1), &reference(r), self.options)?;
+        for (u, a) in u.iter_mut().zip(&s.output.u) {
+            *u = *a;
+        }
+        Ok(s.clipped)
+    }
+    fn observer_states(&self) -> (&[f64], &[f64]) {
+        (&self.ctrl.p1, &self.ctrl.p2)
+    }
+    fn set_observer_states(&mut self, p1: &[f64], p2: &[f64]) {
+        for (p, v) in self.ctrl.p1.iter_mut().zip(p1) {
+            *p = *v;
+        }
+        for (p, v) in self.ctrl.p2.iter_mut().zip(p2) {
+            *p = *v;
+        }
+    }
+    fn output(&self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Output {
+        let o = self.ctrl.derivative(&arr(q1), &arr(x1), &reference(r));
+        Output {
+            u: o.u.to_vec(),
+            p1_dot: o.p1_dot.to_vec(),
+            p2_dot: o.p2_dot.to_vec(),
+            v: o.v.to_vec(),
+        }
     }
 }
 

@@ -5,22 +5,54 @@
 //! run-time joint counts, so the same simulator runs a model compiled into
 //! `fjctrl` ([`compiled`]) and one interpreted from its model file through
 //! the generator's graph ([`interpreted`]).
+//!
+//! * [`Mode::Continuous`] ([`continuous`]): the state
+//!   `[q1, q̇1, x1, x2, p1, p2]` is integrated as one ODE, the law
+//!   evaluated inside the derivative with the reference at the same t.
+//! * [`Mode::Sampled`] ([`sampled`]): at t_k = k / rate a
+//!   [`SampledController`] — the compiled model's own `fjctrl::Controller`
+//!   — reads samples of q1 and x1 (through the [`Sensors`]) and the
+//!   reference at t_k; its torque is held until t_{k+1} (zero-order hold)
+//!   while the plant `[q1, q̇1, x1, x2]` is integrated.
+//!
+//! Both start the observers as `docs/control-law.md` pins, and saturate
+//! and correct ṗ2 under a torque limit, with `fjctrl::step`'s functions:
+//! `p1(0) = (λ1 e1(0) − q̇1d(0)) − l1 e1(0)`, `p2(0) = −l2 x1(0)`.
 
 pub mod compiled;
+pub mod config;
+pub mod continuous;
+pub mod controller;
+mod dynamics;
+pub mod error;
 pub mod integrate;
 pub mod interpreted;
+pub mod mismatch;
+mod observer_comparison;
+pub mod rates;
 pub mod run;
+pub mod sampled;
+mod sensors;
+mod stepper;
 pub mod summary;
 pub mod sweep;
+pub mod trajectory;
 
-pub use run::{
-    Divergence, Integrator, Mode, ObserverKind, ObserverTorque, Passed, Quantity, Sensors,
-    SimConfig, Stopped, Trajectory, VelocitySource, closed_loop_derivative, sampled_map, simulate,
-    simulate_to_stop,
-};
+pub use config::{Integrator, Mode, ObserverKind, ObserverTorque, SimConfig, VelocitySource};
+pub use continuous::closed_loop_derivative;
+pub use controller::{ControllerSettings, LawController, SampledController};
+pub use error::{DIVERGENCE_LIMIT, Divergence, Passed, Quantity, SimError, Stopped, round_time};
+pub use mismatch::{Mismatch, MismatchError, ScaledPlant};
+pub use rates::{lowest_stable_rate, lowest_stable_rate_in, stable_at};
+pub use run::{simulate, simulate_to_stop};
+pub use sampled::sampled_map;
+pub use sensors::Sensors;
+pub use stepper::{MAX_STEPS_PER_SECOND, MIN_STEPS_PER_INTERVAL};
 pub use summary::Summary;
+pub use trajectory::{CSV_COLUMNS, RunStats, Trajectory};
 
 use fjctrl::Gains;
+use fjctrl::reference::{JointSample, Sample};
 
 /// The rigid-link flexible-joint plant: D, C, g of the arm and its K, J, B.
 pub trait Plant {
@@ -56,6 +88,13 @@ pub trait Law {
     /// possibly mismatched plant's): ṗ2 moves by J⁻¹Δu when the torque is
     /// limited.
     fn actuator_inertia(&self) -> &[f64];
+    /// The run-time controller that ships with this law, if it is compiled
+    /// into `fjctrl` (its `fjctrl::Controller`); `None` (the default) has
+    /// the simulator step the law with a [`LawController`].
+    fn controller(&self, settings: &ControllerSettings) -> Option<Box<dyn SampledController>> {
+        let _ = settings;
+        None
+    }
 }
 
 /// A model ready to simulate: its plant, its law, defaults and how it is
@@ -77,130 +116,17 @@ pub struct SimModel {
     pub interpreted: bool,
 }
 
+impl SimModel {
+    /// The scenario's reference and its four derivatives at `t`, per joint.
+    pub fn reference(&self, t: f64) -> Vec<JointSample> {
+        self.scenario
+            .reference
+            .iter()
+            .map(|r| r.sample(t))
+            .collect()
+    }
+}
+
 /// A scenario with run-time length n: the model file's, as the generator
 /// reads it ([`fjcore::Scenario`]).
 pub type Scenario = fjgen::model::Scenario;
-
-/// Scale factors of the simulated plant against the model the controller
-/// was generated from (model-mismatch runs); 1.0 everywhere is the model.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Mismatch {
-    /// Scales D(q) and C(q, q̇) (link inertia).
-    pub inertia: f64,
-    /// Scales g(q) (link and payload mass in gravity).
-    pub gravity: f64,
-    /// Scales K.
-    pub stiffness: f64,
-    /// Scales J.
-    pub actuator_inertia: f64,
-    /// Scales B.
-    pub actuator_damping: f64,
-}
-
-impl Default for Mismatch {
-    fn default() -> Self {
-        Mismatch {
-            inertia: 1.0,
-            gravity: 1.0,
-            stiffness: 1.0,
-            actuator_inertia: 1.0,
-            actuator_damping: 1.0,
-        }
-    }
-}
-
-impl Mismatch {
-    /// Names accepted by [`Mismatch::set`].
-    pub const NAMES: [&'static str; 5] = [
-        "inertia",
-        "gravity",
-        "stiffness",
-        "actuator_inertia",
-        "actuator_damping",
-    ];
-
-    /// Sets one factor by name.
-    pub fn set(&mut self, name: &str, factor: f64) -> Result<(), String> {
-        if !(factor.is_finite() && factor > 0.0) {
-            return Err(format!(
-                "mismatch factor for `{name}` must be finite and positive, not {factor}"
-            ));
-        }
-        let slot = match name {
-            "inertia" => &mut self.inertia,
-            "gravity" => &mut self.gravity,
-            "stiffness" => &mut self.stiffness,
-            "actuator_inertia" => &mut self.actuator_inertia,
-            "actuator_damping" => &mut self.actuator_damping,
-            other => {
-                return Err(format!(
-                    "unknown mismatch `{other}` (one of: {})",
-                    Self::NAMES.join(", ")
-                ));
-            }
-        };
-        *slot = factor;
-        Ok(())
-    }
-}
-
-/// A plant whose parameters are those of another scaled by a [`Mismatch`].
-pub struct ScaledPlant {
-    inner: Box<dyn Plant>,
-    m: Mismatch,
-    stiffness: Vec<f64>,
-    actuator_inertia: Vec<f64>,
-    actuator_damping: Vec<f64>,
-}
-
-impl ScaledPlant {
-    /// `inner` with its parameters scaled.
-    pub fn new(inner: Box<dyn Plant>, m: Mismatch) -> Self {
-        let scale = |v: &[f64], f: f64| v.iter().map(|x| x * f).collect();
-        ScaledPlant {
-            stiffness: scale(inner.stiffness(), m.stiffness),
-            actuator_inertia: scale(inner.actuator_inertia(), m.actuator_inertia),
-            actuator_damping: scale(inner.actuator_damping(), m.actuator_damping),
-            inner,
-            m,
-        }
-    }
-}
-
-impl Plant for ScaledPlant {
-    fn n(&self) -> usize {
-        self.inner.n()
-    }
-    fn inertia(&self, q: &[f64], out: &mut [f64]) {
-        self.inner.inertia(q, out);
-        out.iter_mut().for_each(|x| *x *= self.m.inertia);
-    }
-    fn coriolis(&self, q: &[f64], w: &[f64], out: &mut [f64]) {
-        self.inner.coriolis(q, w, out);
-        out.iter_mut().for_each(|x| *x *= self.m.inertia);
-    }
-    fn gravity(&self, q: &[f64], out: &mut [f64]) {
-        self.inner.gravity(q, out);
-        out.iter_mut().for_each(|x| *x *= self.m.gravity);
-    }
-    fn stiffness(&self) -> &[f64] {
-        &self.stiffness
-    }
-    fn actuator_inertia(&self) -> &[f64] {
-        &self.actuator_inertia
-    }
-    fn actuator_damping(&self) -> &[f64] {
-        &self.actuator_damping
-    }
-}
-
-impl SimModel {
-    /// The same model with its plant's parameters scaled (the controller is
-    /// unchanged: it still assumes the model's values).
-    pub fn with_mismatch(mut self, m: Mismatch) -> SimModel {
-        if m != Mismatch::default() {
-            self.plant = Box::new(ScaledPlant::new(self.plant, m));
-        }
-        self
-    }
-}

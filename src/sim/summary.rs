@@ -33,7 +33,7 @@
 
 use std::fmt::Write as _;
 
-use super::run::Trajectory;
+use super::trajectory::Trajectory;
 
 /// Window length of the |e1| envelope, s.
 pub const ENVELOPE_WINDOW: f64 = 0.25;

@@ -21,7 +21,36 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Uniform};
 use rayon::prelude::*;
 
-use super::{Mismatch, Mode, SimConfig, SimModel, Summary, simulate};
+use super::{Mismatch, Mode, SimConfig, SimError, SimModel, Summary, simulate};
+
+/// What builds the model of each run ([`mismatch_sweep`]'s `make`) may
+/// fail with.
+pub type ModelError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Why a sweep could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The spread is not in `[0, 1)`.
+    #[error("spread = {0}: need 0 ≤ spread < 1 (factors in [1 − spread, 1 + spread])")]
+    Spread(f64),
+    /// The tracking bound is not a finite positive number.
+    #[error("tracking bound = {0}: need > 0")]
+    TrackingBound(f64),
+    /// The model could not be built.
+    #[error("{0}")]
+    Model(ModelError),
+}
+
+/// Why one run of a sweep has no figures.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RunError {
+    /// The model could not be built for this run (it was for the first).
+    #[error("{0}")]
+    Model(String),
+    /// The simulation stopped: a divergence, an indefinite D, ….
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
 
 /// Number of corner runs (2⁵: each factor at 1 − spread or 1 + spread).
 pub const CORNERS: usize = 32;
@@ -65,7 +94,7 @@ pub struct SweepRun {
     /// The plant's factors.
     pub mismatch: Mismatch,
     /// The run's figures, or why it stopped (divergence, an indefinite D).
-    pub outcome: Result<Summary, String>,
+    pub outcome: Result<Summary, RunError>,
 }
 
 /// All runs and their summary.
@@ -111,39 +140,39 @@ pub fn draw(k: usize, spread: f64, seed: u64) -> Mismatch {
 
 /// Runs the sweep: `make` builds a fresh model (the controller's) for each
 /// run; its plant is then scaled. Runs in parallel on rayon's pool.
-pub fn mismatch_sweep<F>(make: F, config: SweepConfig) -> Result<SweepReport, String>
+///
+/// # Errors
+/// A spread outside `[0, 1)`, a tracking bound that is not positive, or a
+/// model that cannot be built.
+pub fn mismatch_sweep<F>(make: F, config: SweepConfig) -> Result<SweepReport, SweepError>
 where
-    F: Fn() -> Result<SimModel, String> + Sync,
+    F: Fn() -> Result<SimModel, ModelError> + Sync,
 {
     if !(config.spread.is_finite() && (0.0..1.0).contains(&config.spread)) {
-        return Err(format!(
-            "spread = {}: need 0 ≤ spread < 1 (factors in [1 − spread, 1 + spread])",
-            config.spread
-        ));
+        return Err(SweepError::Spread(config.spread));
     }
     if !(config.tracking_bound.is_finite() && config.tracking_bound > 0.0) {
-        return Err(format!(
-            "tracking bound = {}: need > 0",
-            config.tracking_bound
-        ));
+        return Err(SweepError::TrackingBound(config.tracking_bound));
     }
-    let name = make()?.name;
+    let name = make().map_err(SweepError::Model)?.name;
     let total = CORNERS + config.random_runs;
     let runs: Vec<SweepRun> = (0..total)
         .into_par_iter()
         .map(|k| {
             let mismatch = draw(k, config.spread, config.seed);
-            let outcome = make().and_then(|m| {
-                let m = m.with_mismatch(mismatch);
-                let mut cfg = SimConfig::new(&m);
-                cfg.mode = config.mode;
-                if let Some(d) = config.duration {
-                    cfg.duration = d;
-                }
-                simulate(&m, &mut cfg)
-                    .map(|tr| Summary::of(&tr))
-                    .map_err(|e| e.to_string())
-            });
+            let outcome = make()
+                .map_err(|e| RunError::Model(e.to_string()))
+                .and_then(|m| {
+                    let m = m.with_mismatch(mismatch);
+                    let mut cfg = SimConfig::new(&m);
+                    cfg.mode = config.mode;
+                    if let Some(d) = config.duration {
+                        cfg.duration = d;
+                    }
+                    simulate(&m, &mut cfg)
+                        .map(|tr| Summary::of(&tr))
+                        .map_err(RunError::from)
+                });
             SweepRun {
                 index: k,
                 mismatch,
@@ -284,7 +313,7 @@ impl SweepReport {
             let m = &w.mismatch;
             let what = match &w.outcome {
                 Ok(sm) => format!("second-half max |e1| {:.3e} rad", sm.max_e1_second_half),
-                Err(e) => e.clone(),
+                Err(e) => e.to_string(),
             };
             let _ = writeln!(
                 s,

@@ -1,0 +1,281 @@
+//! The controller a sampled-data run steps, behind an object-safe trait
+//! with run-time joint counts ([`SampledController`]):
+//!
+//! - for a model compiled into `fjctrl`, the real
+//!   [`fjctrl::Controller`] (its `reset` and `step_with`; slices become
+//!   arrays at the boundary, [`super::compiled`]);
+//! - for any other [`Law`] (a model interpreted from its file, a test's
+//!   law), [`LawController`]: the same step, [`fjctrl::step::step`], over
+//!   vectors.
+//!
+//! The simulator adds no observer start, saturation, ṗ2 correction or
+//! Euler update of its own: what it runs is what `fjctrl` ships.
+
+use fjctrl::reference::JointSample;
+use fjctrl::step::{self, StepSettings};
+use fjctrl::{Gains, ObserverTorque, StepError};
+
+use super::{Inputs, Law, Output, SimModel};
+
+/// How the simulator sets a controller up.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerSettings {
+    /// The law's gains.
+    pub gains: Gains,
+    /// Per-joint torque limits (|u_i| ≤ limit_i), if any.
+    pub torque_limits: Option<Vec<f64>>,
+    /// What drives the actuator observer on a clipped joint
+    /// ([`ObserverTorque::Applied`] is what the controller ships with; the
+    /// others are comparisons).
+    pub observer_torque: ObserverTorque,
+}
+
+/// A sampled-data controller with run-time joint count: observer states
+/// p1, p2, started from a first measurement and stepped at each sample.
+///
+/// The simulator steps it with any period, also beyond the observers'
+/// forward-Euler bound (`fjctrl::Controller::max_dt`, which the real-time
+/// `step` refuses), to show how a loop sampled too slowly diverges.
+pub trait SampledController {
+    /// Number of joints.
+    fn n(&self) -> usize;
+    /// Starts the observers from the first measurement
+    /// ([`fjctrl::step::observer_start`]).
+    ///
+    /// # Errors
+    /// A non-finite measurement or reference.
+    fn reset(&mut self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Result<(), StepError>;
+    /// One sample: the torque to hold over the next `dt` s into `u`, and
+    /// the observers advanced; true when a torque limit clipped.
+    ///
+    /// # Errors
+    /// As [`fjctrl::step::step`]; the state is then unchanged.
+    fn step(
+        &mut self,
+        dt: f64,
+        q1: &[f64],
+        x1: &[f64],
+        r: &[JointSample],
+        u: &mut [f64],
+    ) -> Result<bool, StepError>;
+    /// The observer states (p1, p2).
+    fn observer_states(&self) -> (&[f64], &[f64]);
+    /// Sets the observer states (finite-difference velocities are fed to
+    /// the law this way; linearisations start from a given state).
+    fn set_observer_states(&mut self, p1: &[f64], p2: &[f64]);
+    /// The law's outputs at the current observer states, before any limit
+    /// and without stepping (to say which output of a refused step was not
+    /// finite).
+    fn output(&self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Output;
+}
+
+/// The controller of `model`: its compiled `fjctrl::Controller` when the
+/// law is compiled in, else a [`LawController`] on its law.
+pub fn for_model<'a>(
+    model: &'a SimModel,
+    settings: &ControllerSettings,
+) -> Box<dyn SampledController + 'a> {
+    match model.law.controller(settings) {
+        Some(c) => c,
+        None => Box::new(LawController::new(&*model.law, settings)),
+    }
+}
+
+/// Fills the reference part of `x` from the samples `r`.
+pub(crate) fn set_reference(x: &mut Inputs, r: &[JointSample]) {
+    for (i, s) in r.iter().enumerate() {
+        let slots = [
+            (&mut x.q1d, s.q),
+            (&mut x.q1d_dot, s.dq),
+            (&mut x.q1d_ddot, s.ddq),
+            (&mut x.q1d_d3, s.d3q),
+            (&mut x.q1d_d4, s.d4q),
+        ];
+        for (v, value) in slots {
+            if let Some(slot) = v.get_mut(i) {
+                *slot = value;
+            }
+        }
+    }
+}
+
+/// Law inputs of n joints, all zero.
+pub(crate) fn zero_inputs(n: usize) -> Inputs {
+    Inputs::default().map(|_: Vec<f64>| vec![0.0; n])
+}
+
+/// Any [`Law`] stepped by [`fjctrl::step::step`]: the sampled-data
+/// controller of a model that is not compiled in.
+pub struct LawController<'a> {
+    law: &'a dyn Law,
+    gains: Gains,
+    torque_limits: Option<Vec<f64>>,
+    observer_torque: ObserverTorque,
+    p1: Vec<f64>,
+    p2: Vec<f64>,
+    inputs: Inputs,
+}
+
+impl<'a> LawController<'a> {
+    /// `law` with `settings`, observer states zero.
+    pub fn new(law: &'a dyn Law, settings: &ControllerSettings) -> Self {
+        let n = law.n();
+        LawController {
+            law,
+            gains: settings.gains,
+            torque_limits: settings.torque_limits.clone(),
+            observer_torque: settings.observer_torque,
+            p1: vec![0.0; n],
+            p2: vec![0.0; n],
+            inputs: zero_inputs(n),
+        }
+    }
+
+    /// The law's inputs from the measurements, the observer states and the
+    /// reference (an entry missing for some joint reads NaN, which the
+    /// step refuses).
+    fn set_inputs(&mut self, q1: &[f64], x1: &[f64], r: &[JointSample]) {
+        let x = &mut self.inputs;
+        copy_padded(&mut x.q1, q1);
+        copy_padded(&mut x.x1, x1);
+        x.p1.clone_from(&self.p1);
+        x.p2.clone_from(&self.p2);
+        for v in [
+            &mut x.q1d,
+            &mut x.q1d_dot,
+            &mut x.q1d_ddot,
+            &mut x.q1d_d3,
+            &mut x.q1d_d4,
+        ] {
+            v.fill(f64::NAN);
+        }
+        set_reference(x, r);
+    }
+}
+
+/// `src` copied into `dst` (same length), NaN where `src` is short.
+fn copy_padded(dst: &mut [f64], src: &[f64]) {
+    for (i, d) in dst.iter_mut().enumerate() {
+        *d = src.get(i).copied().unwrap_or(f64::NAN);
+    }
+}
+
+impl SampledController for LawController<'_> {
+    fn n(&self) -> usize {
+        self.law.n()
+    }
+
+    fn reset(&mut self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Result<(), StepError> {
+        self.set_inputs(q1, x1, r);
+        step::check_inputs(&self.inputs)?;
+        let x = &self.inputs;
+        step::observer_start(
+            &self.gains,
+            &x.q1,
+            &x.x1,
+            &x.q1d,
+            &x.q1d_dot,
+            &mut self.p1,
+            &mut self.p2,
+        );
+        Ok(())
+    }
+
+    fn step(
+        &mut self,
+        dt: f64,
+        q1: &[f64],
+        x1: &[f64],
+        r: &[JointSample],
+        u: &mut [f64],
+    ) -> Result<bool, StepError> {
+        self.set_inputs(q1, x1, r);
+        let settings = StepSettings {
+            dt,
+            max_dt: None,
+            torque_limits: self.torque_limits.as_deref(),
+            actuator_inertia: self.law.actuator_inertia(),
+            observer_torque: self.observer_torque,
+        };
+        let (law, gains) = (self.law, self.gains);
+        let s = step::step(&settings, &self.inputs, &mut self.p1, &mut self.p2, |x| {
+            law.control(x, &gains)
+        })?;
+        for (u, a) in u.iter_mut().zip(&s.output.u) {
+            *u = *a;
+        }
+        Ok(s.clipped)
+    }
+
+    fn observer_states(&self) -> (&[f64], &[f64]) {
+        (&self.p1, &self.p2)
+    }
+
+    fn set_observer_states(&mut self, p1: &[f64], p2: &[f64]) {
+        for (p, v) in self.p1.iter_mut().zip(p1) {
+            *p = *v;
+        }
+        for (p, v) in self.p2.iter_mut().zip(p2) {
+            *p = *v;
+        }
+    }
+
+    fn output(&self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Output {
+        let mut x = Inputs {
+            q1: q1.to_vec(),
+            x1: x1.to_vec(),
+            p1: self.p1.clone(),
+            p2: self.p2.clone(),
+            ..zero_inputs(self.law.n())
+        };
+        set_reference(&mut x, r);
+        self.law.control(&x, &self.gains)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::compiled;
+
+    /// The run-time-n step over a law gives the compiled controller's
+    /// numbers exactly: two_link clipped on both joints, with each feed of
+    /// the actuator observer, also for a period beyond the Euler bound.
+    #[test]
+    fn a_law_steps_exactly_like_its_compiled_controller() {
+        let m = compiled::model("two_link").expect("two_link is compiled in");
+        for observer_torque in [
+            ObserverTorque::Applied,
+            ObserverTorque::AppliedKeepingV,
+            ObserverTorque::Commanded,
+        ] {
+            let settings = ControllerSettings {
+                gains: m.gains,
+                torque_limits: Some(vec![100.0, 50.0]),
+                observer_torque,
+            };
+            assert!(m.law.controller(&settings).is_some());
+            let mut a = for_model(&m, &settings);
+            let mut b = LawController::new(&*m.law, &settings);
+            let r0 = m.reference(0.0);
+            a.reset(&m.scenario.q1, &m.scenario.x1, &r0).unwrap();
+            b.reset(&m.scenario.q1, &m.scenario.x1, &r0).unwrap();
+            assert_eq!(a.observer_states(), b.observer_states());
+            let (mut ua, mut ub) = (vec![0.0; 2], vec![0.0; 2]);
+            for (k, dt) in [1e-3, 1e-3, 1e-3, 0.02].into_iter().enumerate() {
+                let r = m.reference(k as f64 * 1e-3);
+                let q1 = [0.5 + 0.01 * k as f64, 0.5];
+                let x1 = [0.5, 0.5 - 0.01 * k as f64];
+                let clipped_a = a.step(dt, &q1, &x1, &r, &mut ua).unwrap();
+                let clipped_b = b.step(dt, &q1, &x1, &r, &mut ub).unwrap();
+                assert!(clipped_a, "{observer_torque:?}, sample {k}");
+                assert_eq!((clipped_a, &ua), (clipped_b, &ub));
+                assert_eq!(a.observer_states(), b.observer_states());
+            }
+            assert_eq!(
+                a.output(&[0.5; 2], &[0.5; 2], &r0),
+                b.output(&[0.5; 2], &[0.5; 2], &r0)
+            );
+        }
+    }
+}

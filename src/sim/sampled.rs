@@ -1,0 +1,275 @@
+//! The sampled-data loop: at t_k = k / rate the model's controller
+//! ([`SampledController`]: the compiled `fjctrl::Controller`, or the same
+//! step over a law that is not compiled in) reads the sensors' q1 and x1
+//! and the reference at t_k, returns u and advances its observers; u is
+//! held until t_{k+1} (zero-order hold) while the plant `[q1, q̇1, x1, x2]`
+//! is integrated.
+//!
+//! What the simulator adds is what a bench would: sensors (quantization,
+//! noise), the finite-difference velocity source (differenced readings
+//! written into the observer states, so the same law reads them), and the
+//! Fig. 4 comparison observer's term (which needs the true q̇1).
+
+use fjctrl::reference::JointSample;
+use fjctrl::{Gains, ObserverTorque, StepError, step};
+
+use super::SimModel;
+use super::config::{Integrator, SimConfig, VelocitySource};
+use super::continuous::check_closed_loop_len;
+use super::controller::{self, ControllerSettings, SampledController};
+use super::dynamics::Arm;
+use super::error::{Quantity, SimError, Stop, check_finite, parts, stop};
+use super::observer_comparison::extra_p1_dot;
+use super::run::Progress;
+use super::sensors::SensorModel;
+use super::stepper::Stepper;
+use super::trajectory::Trajectory;
+
+/// Why the controller refused the sample at `t`: a law output (or a
+/// reading) that is not finite is the loop diverging, located by
+/// evaluating the law again at the same state; anything else is
+/// [`SimError::Refused`].
+fn refused(
+    e: StepError,
+    t: f64,
+    dt: f64,
+    ctrl: &dyn SampledController,
+    reading: (&[f64], &[f64]),
+    r: &[JointSample],
+) -> Stop {
+    match e {
+        StepError::NonFiniteOutput | StepError::NonFiniteMeasurement => {
+            let out = ctrl.output(reading.0, reading.1, r);
+            let (p1, p2) = ctrl.observer_states();
+            let next = |p: &[f64], d: &[f64]| -> Vec<f64> {
+                p.iter().zip(d).map(|(p, d)| p + dt * d).collect()
+            };
+            let (p1, p2) = (next(p1, &out.p1_dot), next(p2, &out.p2_dot));
+            stop(
+                SimError::Diverged { t },
+                &[
+                    (Quantity::LinkAngle, reading.0),
+                    (Quantity::ActuatorAngle, reading.1),
+                    (Quantity::Torque, &out.u),
+                    (Quantity::ObserverP1, &p1),
+                    (Quantity::ObserverP2, &p2),
+                ],
+            )
+        }
+        error => (SimError::Refused { t, error }, None),
+    }
+}
+
+/// Finite-difference velocities: the observer states that make the law
+/// read `r̂1 = q̇1 − q̇1d + λ1 e1` and `x̂2 = ẋ1`, with q̇1 and ẋ1 the backward
+/// differences of the readings (0 at the first sample).
+struct FiniteDifference {
+    last: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl FiniteDifference {
+    fn states(
+        &mut self,
+        gains: &Gains,
+        rate_hz: f64,
+        reading: (&[f64], &[f64]),
+        r: &[JointSample],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (q, x) = reading;
+        let n = q.len();
+        let diff = |y: &[f64], y0: Option<&Vec<f64>>| -> Vec<f64> {
+            match y0 {
+                Some(y0) => y.iter().zip(y0).map(|(a, b)| (a - b) * rate_hz).collect(),
+                None => vec![0.0; y.len()],
+            }
+        };
+        let dq = diff(q, self.last.as_ref().map(|l| &l.0));
+        let dx = diff(x, self.last.as_ref().map(|l| &l.1));
+        let q1d: Vec<f64> = r.iter().map(|s| s.q).collect();
+        let r1: Vec<f64> = (0..n)
+            .map(|i| {
+                let e1 = q[i] - r[i].q;
+                dq[i] - r[i].dq + gains.lambda1 * e1
+            })
+            .collect();
+        let (mut p1, mut p2) = (vec![0.0; n], vec![0.0; n]);
+        step::p1_for(gains, q, &q1d, &r1, &mut p1);
+        step::p2_for(gains, x, &dx, &mut p2);
+        self.last = Some((q.to_vec(), x.to_vec()));
+        (p1, p2)
+    }
+}
+
+/// A sampled-data run at `rate_hz` of `rows` output samples, recorded
+/// into `tr`.
+pub(crate) fn run(
+    model: &SimModel,
+    cfg: &SimConfig,
+    rate_hz: f64,
+    rows: usize,
+    tr: &mut Trajectory,
+    progress: &mut Progress<'_>,
+) -> Result<(), Stop> {
+    let n = model.plant.n();
+    let g = cfg.gains;
+    let period = 1.0 / rate_hz;
+    let sample_time = |k: usize| k as f64 / rate_hz;
+    let out_time = |k: usize| k as f64 * cfg.output_step;
+    let settings = ControllerSettings {
+        gains: g,
+        torque_limits: cfg.torque_limits.clone(),
+        observer_torque: cfg.observer_torque,
+    };
+    let mut ctrl = controller::for_model(model, &settings);
+    let sc = &model.scenario;
+    ctrl.reset(&sc.q1, &sc.x1, &model.reference(0.0))
+        .map_err(|error| (SimError::Refused { t: 0.0, error }, None))?;
+    let mut s = Vec::with_capacity(4 * n);
+    for v in [&sc.q1, &sc.dq1, &sc.x1, &sc.x2] {
+        s.extend_from_slice(v);
+    }
+    let mut arm = Arm::new(&*model.plant);
+    let mut stepper = Stepper::new(4 * n, cfg.integrator).map_err(|e| (e, None))?;
+    // The torque held over the current interval, and the observer states
+    // its sample read (recorded) with the estimates formed from them.
+    let (mut u, mut u_next) = (vec![0.0; n], vec![0.0; n]);
+    let (p1, p2) = ctrl.observer_states();
+    let (mut p1_used, mut p2_used) = (p1.to_vec(), p2.to_vec());
+    let (mut r1_hat, mut x2_hat) = (vec![0.0; n], vec![0.0; n]);
+    let mut sensors = SensorModel::new(cfg.sensors);
+    let (mut q_meas, mut x_meas) = (vec![0.0; n], vec![0.0; n]);
+    let mut fd = FiniteDifference { last: None };
+    let tol = 1e-9 * period.min(cfg.output_step);
+    let mut t = 0.0;
+    let (mut next_sample, mut next_out) = (0usize, 0usize);
+    while next_out < rows {
+        let ts = sample_time(next_sample);
+        let to = out_time(next_out);
+        let is_sample = ts <= to + tol;
+        let is_out = to <= ts + tol;
+        let te = if is_out { to } else { ts };
+        if te > t {
+            let u_held = &u;
+            let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, u_held, dx);
+            let r = stepper.integrate(&mut rhs, &mut t, &mut s, te);
+            tr.stats.integrator = stepper.stats();
+            r.map_err(|e| stop(e, &parts(n, &s, Some(ctrl.observer_states()))))?;
+        }
+        t = te;
+        if is_sample {
+            // What the controller reads: positions through the sensors, the
+            // reference at t_k = k / rate exactly.
+            sensors.read(&s[..n], &mut q_meas);
+            sensors.read(&s[2 * n..3 * n], &mut x_meas);
+            let r = model.reference(ts);
+            if cfg.velocity == VelocitySource::FiniteDifference {
+                let (p1, p2) = fd.states(&g, rate_hz, (&q_meas, &x_meas), &r);
+                ctrl.set_observer_states(&p1, &p2);
+            }
+            let (p1, p2) = ctrl.observer_states();
+            p1_used.copy_from_slice(p1);
+            p2_used.copy_from_slice(p2);
+            let q1d: Vec<f64> = r.iter().map(|x| x.q).collect();
+            step::r1_hat(&g, &q_meas, &q1d, &p1_used, &mut r1_hat);
+            step::x2_hat(&g, &x_meas, &p2_used, &mut x2_hat);
+            tr.stats.law_evaluations += 1;
+            let clipped = ctrl
+                .step(period, &q_meas, &x_meas, &r, &mut u_next)
+                .map_err(|e| refused(e, ts, period, &*ctrl, (&q_meas, &x_meas), &r))?;
+            let dq1 = &s[n..2 * n];
+            let extra = extra_p1_dot(cfg.observer, &mut arm, &g, ts, &q_meas, dq1, &p1_used, &r)
+                .map_err(|e| stop(e, &parts(n, &s, Some((&p1_used, &p2_used)))))?;
+            if let Some(extra) = extra {
+                let (p1, p2) = ctrl.observer_states();
+                let p1: Vec<f64> = p1.iter().zip(&extra).map(|(p, d)| p + period * d).collect();
+                let p2 = p2.to_vec();
+                ctrl.set_observer_states(&p1, &p2);
+            }
+            check_finite(ts, &u_next).map_err(|e| stop(e, &[(Quantity::Torque, &u_next)]))?;
+            tr.stats.saturated += usize::from(clipped);
+            // Finite differences overwrite the states at every sample: the
+            // ones read are what can diverge.
+            let (p1, p2) = match cfg.velocity {
+                VelocitySource::Observers => ctrl.observer_states(),
+                VelocitySource::FiniteDifference => (&p1_used[..], &p2_used[..]),
+            };
+            check_finite(ts, p1)
+                .and_then(|()| check_finite(ts, p2))
+                .map_err(|e| stop(e, &[(Quantity::ObserverP1, p1), (Quantity::ObserverP2, p2)]))?;
+            u.copy_from_slice(&u_next);
+            stepper.restart();
+            next_sample += 1;
+            tr.stats.samples += 1;
+        }
+        if is_out {
+            let r = model.reference(to);
+            tr.push(to, &s, (&p1_used, &p2_used), &u, (&r1_hat, &x2_hat), &r, &g);
+            progress.at(to);
+            next_out += 1;
+        }
+    }
+    tr.stats.integrator = stepper.stats();
+    Ok(())
+}
+
+/// One period of the sampled-data loop: from `state` = `[q1, q̇1, x1, x2,
+/// p1, p2]` (6n) at the sample time `t`, the model's controller reads exact
+/// samples and advances p1, p2 (forward Euler), u is held over
+/// `[t, t + period]` while the plant is integrated by RK4 in `substeps`
+/// equal steps; the state at `t + period` goes to `out`. What
+/// [`super::simulate`] does in [`super::Mode::Sampled`] with exact sensors,
+/// no torque limit and the linear observer (`fj check --rate` linearises
+/// it).
+///
+/// # Errors
+/// Bad lengths, period or substeps ([`SimError::BadConfig`]); a step the
+/// controller refuses; a plant integration that fails.
+pub fn sampled_map(
+    model: &SimModel,
+    gains: Gains,
+    t: f64,
+    period: f64,
+    substeps: usize,
+    state: &[f64],
+    out: &mut [f64],
+) -> Result<(), SimError> {
+    let n = model.plant.n();
+    check_closed_loop_len(model, state, out)?;
+    if !(period.is_finite() && period > 0.0) || substeps == 0 {
+        return Err(SimError::BadConfig(format!(
+            "period = {period} s in {substeps} steps: need a period > 0 and ≥ 1 step"
+        )));
+    }
+    let settings = ControllerSettings {
+        gains,
+        torque_limits: None,
+        observer_torque: ObserverTorque::Applied,
+    };
+    let mut ctrl = controller::for_model(model, &settings);
+    ctrl.set_observer_states(&state[4 * n..5 * n], &state[5 * n..6 * n]);
+    let mut u = vec![0.0; n];
+    ctrl.step(
+        period,
+        &state[..n],
+        &state[2 * n..3 * n],
+        &model.reference(t),
+        &mut u,
+    )
+    .map_err(|error| SimError::Refused { t, error })?;
+    let mut plant = state[..4 * n].to_vec();
+    let mut stepper = Stepper::new(
+        4 * n,
+        Integrator::Rk4 {
+            dt: period / substeps as f64,
+        },
+    )?;
+    let mut arm = Arm::new(&*model.plant);
+    let mut tt = t;
+    let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, &u, dx);
+    stepper.integrate(&mut rhs, &mut tt, &mut plant, t + period)?;
+    out[..4 * n].copy_from_slice(&plant);
+    let (p1, p2) = ctrl.observer_states();
+    out[4 * n..5 * n].copy_from_slice(p1);
+    out[5 * n..6 * n].copy_from_slice(p2);
+    Ok(())
+}
