@@ -71,13 +71,13 @@ enum Command {
         #[arg(long = "gain", value_name = "NAME=VALUE")]
         gains: Vec<String>,
         /// Random samples per sampled bound (D_M, D_m, C_M, beta1, mu1).
-        #[arg(long, default_value_t = fj::certify::CheckOptions::default().samples)]
+        #[arg(long, default_value_t = fj::check::CheckOptions::default().samples)]
         samples: usize,
         /// Seed of the sampler.
-        #[arg(long, default_value_t = fj::certify::CheckOptions::default().seed)]
+        #[arg(long, default_value_t = fj::check::CheckOptions::default().seed)]
         seed: u64,
         /// Times along the reference at which the closed loop is linearised.
-        #[arg(long, default_value_t = fj::certify::CheckOptions::default().times)]
+        #[arg(long, default_value_t = fj::check::CheckOptions::default().times)]
         times: usize,
         /// Controller rate (Hz) of the sampled-data linearisation, or `none`.
         #[arg(long, default_value = "1000")]
@@ -295,7 +295,7 @@ fn run(cli: Cli) -> Result<(), String> {
             for line in p.model.urdf_report() {
                 outln!("{line}");
             }
-            let mut g = fj::certify::model_gains(&p);
+            let mut g = fj::check::model_gains(&p);
             for spec in &gains {
                 parse_gain(&mut g, spec)?;
             }
@@ -310,14 +310,14 @@ fn run(cli: Cli) -> Result<(), String> {
                         })?,
                 ),
             };
-            let options = fj::certify::CheckOptions {
+            let options = fj::check::CheckOptions {
                 samples,
                 seed,
                 times,
                 rate_hz,
-                ..fj::certify::CheckOptions::default()
+                ..fj::check::CheckOptions::default()
             };
-            let report = fj::certify::check(&p, &g, &options)?;
+            let report = fj::check::check(&p, &g, &options).map_err(|e| e.to_string())?;
             out!("{report}");
         }
         Command::Stats { model } => {

@@ -1,11 +1,11 @@
-//! `fj check`'s gain analysis (src/certify.rs): the sampled bounds against
+//! `fj check`'s gain analysis (src/check/): the sampled bounds against
 //! hand computations, the paper's conditions, the linearisation's verdicts
 //! and the command line.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use fj::certify::{self, CheckOptions, Report, Verdict};
+use fj::check::{self, CheckOptions, Report, Verdict};
 use fj::sim::interpreted;
 use fjctrl::{Gains, Sample};
 use fjgen::generate::Pipeline;
@@ -34,8 +34,8 @@ fn options() -> CheckOptions {
 
 fn report(name: &str, gains: Option<Gains>) -> Report {
     let p = pipeline(name);
-    let g = gains.unwrap_or_else(|| certify::model_gains(&p));
-    certify::check(&p, &g, &options()).expect("check runs")
+    let g = gains.unwrap_or_else(|| check::model_gains(&p));
+    check::check(&p, &g, &options()).expect("check runs")
 }
 
 fn close(a: f64, b: f64, rel: f64) -> bool {
@@ -126,8 +126,8 @@ fn norm2(a: &DMatrix<f64>) -> f64 {
 #[test]
 fn two_link_bounds_against_a_dense_grid_and_hand_points() {
     let p = pipeline("two_link");
-    let gains = certify::model_gains(&p);
-    let r = certify::check(&p, &gains, &options()).expect("check runs");
+    let gains = check::model_gains(&p);
+    let r = check::check(&p, &gains, &options()).expect("check runs");
     let b = &r.bounds;
     assert!(b.limits_from_model);
     let (mut d_max, mut dm_inv) = (0.0f64, 0.0f64);
@@ -153,7 +153,7 @@ fn two_link_bounds_against_a_dense_grid_and_hand_points() {
 
     // β1 ≥ ‖∂α1/∂q1‖ at hand points of the domain (q1 in the box, t in
     // the scenario, ‖r̂1‖ ≤ V_M); the Jacobian by num-dual Dual64 on α1's
-    // own tape (independent of certify's graph jvp, which must agree).
+    // own tape (independent of check's graph jvp, which must agree).
     let v_m = r.certificate.v_m;
     let tape = Tape::new(&p.graph, &p.law.alpha1);
     let model = interpreted::from_pipeline(&p);
@@ -202,7 +202,7 @@ fn two_link_bounds_against_a_dense_grid_and_hand_points() {
                 a[(i, j)] = out[i].eps;
             }
         }
-        let (mine, _) = certify::alpha_jacobians(&p, &gains, &q, t, &rh).unwrap();
+        let (mine, _) = check::alpha_jacobians(&p, &gains, &q, t, &rh).unwrap();
         assert!(
             (&mine - &a).norm() <= 1e-10 * a.norm(),
             "graph jvp {mine} vs Dual64 {a}"
@@ -287,8 +287,8 @@ reference = [{ kind = "sinusoid", amplitude = 0.1, omega = 1.0 }]
 #[test]
 fn a_synthetic_case_is_certified() {
     let p = Pipeline::from_str("tiny.toml", TINY).expect("tiny model loads");
-    let g = certify::model_gains(&p);
-    let r = certify::check(&p, &g, &options()).expect("check runs");
+    let g = check::model_gains(&p);
+    let r = check::check(&p, &g, &options()).expect("check runs");
     eprintln!("{r}");
     let c = &r.certificate;
     let eta = c.eta.expect("certified");
@@ -317,7 +317,7 @@ fn a_synthetic_case_is_certified() {
     // The same model with kd = 1 fails kd's condition (1 < 1.006).
     let mut g2 = g;
     g2.kd = 1.0;
-    let r2 = certify::check(&p, &g2, &options()).unwrap();
+    let r2 = check::check(&p, &g2, &options()).unwrap();
     assert_eq!(r2.certificate.eta, None);
     let failing: Vec<&str> = r2.certificate.failing().iter().map(|k| k.gain).collect();
     assert!(failing.contains(&"kd"), "{failing:?}");
@@ -334,12 +334,12 @@ fn linearisation_verdicts() {
     ];
     for (name, kd, want) in cases {
         let p = pipeline(name);
-        let mut g = certify::model_gains(&p);
+        let mut g = check::model_gains(&p);
         if let Some(kd) = kd {
             g.kd = kd;
         }
         let model = interpreted::from_pipeline(&p);
-        let l = certify::linearise(&model, &g, 11).expect("linearises");
+        let l = check::linearise(&model, &g, 11).expect("linearises");
         let w = l.worst();
         eprintln!(
             "{name} kd {}: max Re {} at t {} (residual {:e}, step change {:e})",
@@ -380,27 +380,28 @@ fn linearisation_verdicts() {
 #[test]
 fn bad_requests_are_errors_not_panics() {
     let p = pipeline("one_link");
-    let g = certify::model_gains(&p);
+    let g = check::model_gains(&p);
     let few = CheckOptions {
         samples: 2,
         ..options()
     };
     assert!(
-        certify::check(&p, &g, &few)
+        check::check(&p, &g, &few)
             .unwrap_err()
+            .to_string()
             .contains("at least 4")
     );
     let mut bad = g;
     bad.kd = f64::NAN;
-    assert!(certify::check(&p, &bad, &options()).is_err());
-    assert!(certify::alpha_jacobians(&p, &g, &[0.0, 0.0], 0.0, &[0.0]).is_err());
+    assert!(check::check(&p, &bad, &options()).is_err());
+    assert!(check::alpha_jacobians(&p, &g, &[0.0, 0.0], 0.0, &[0.0]).is_err());
     let model = interpreted::from_pipeline(&p);
-    assert!(certify::linearise(&model, &g, 0).is_err());
+    assert!(check::linearise(&model, &g, 0).is_err());
     let no_times = CheckOptions {
         times: 0,
         ..options()
     };
-    assert!(certify::check(&p, &g, &no_times).is_err());
+    assert!(check::check(&p, &g, &no_times).is_err());
 }
 
 fn fj(args: &[&str]) -> (bool, String, String) {
@@ -470,11 +471,11 @@ fn sampled_data_verdicts_match_the_simulated_rates() {
     let two = interpreted::from_pipeline(&pipeline("two_link"));
     let g = two.gains;
     let at = |m: &fj::sim::SimModel, g: &Gains, r: f64| {
-        certify::linearise_sampled(m, g, r, 3).expect("linearises")
+        check::linearise_sampled(m, g, r, 3).expect("linearises")
     };
     let fast = at(&two, &g, 1000.0);
     assert_eq!(fast.verdict(), Verdict::Stable);
-    let cont = certify::linearise(&two, &g, 3).unwrap();
+    let cont = check::linearise(&two, &g, 3).unwrap();
     for (d, c) in fast.times.iter().zip(&cont.times) {
         let predicted = (c.max_re * 1e-3).exp();
         assert!(
@@ -490,9 +491,9 @@ fn sampled_data_verdicts_match_the_simulated_rates() {
 
     let panda = interpreted::from_pipeline(&pipeline("panda"));
     let g = panda.gains;
-    let one = certify::linearise_sampled(&panda, &g, 1000.0, 1).unwrap();
+    let one = check::linearise_sampled(&panda, &g, 1000.0, 1).unwrap();
     assert_eq!(one.verdict(), Verdict::Unstable, "{:?}", one.times);
-    let ok = certify::linearise_sampled(&panda, &g, 1250.0, 1).unwrap();
+    let ok = check::linearise_sampled(&panda, &g, 1250.0, 1).unwrap();
     assert_eq!(ok.verdict(), Verdict::Stable, "{:?}", ok.times);
-    assert!(certify::linearise_sampled(&panda, &g, f64::NAN, 1).is_err());
+    assert!(check::linearise_sampled(&panda, &g, f64::NAN, 1).is_err());
 }
