@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use fj::certify::CheckOptions;
+use fj::check::CheckOptions;
 
 use super::values::{
     self, CheckRate, DhArg, GainSetting, IntegratorKind, MismatchSetting, ObserverTorqueArg,

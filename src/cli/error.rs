@@ -4,12 +4,13 @@
 
 use std::path::PathBuf;
 
+use fj::check::CheckError;
 use fj::experiments::payload::PayloadError;
 use fj::lookup::LookupError;
 use fj::plot::PlotError;
 use fj::scaffold::ScaffoldError;
-use fj::sim::Stopped;
-use fj::sim::run::SimError;
+use fj::sim::sweep::SweepError;
+use fj::sim::{SimError, Stopped};
 
 use super::values::{TorqueLimitCount, ValueError};
 
@@ -41,12 +42,12 @@ pub enum Error {
     /// The payload could not be attached to the plant.
     #[error("--payload: {0}")]
     Payload(String),
-    /// `fj check`'s gain analysis failed (its message).
-    #[error("{0}")]
-    Check(String),
-    /// The mismatch sweep refused its configuration or model (its message).
-    #[error("{0}")]
-    Sweep(String),
+    /// `fj check`'s gain analysis failed.
+    #[error(transparent)]
+    Check(#[from] CheckError),
+    /// The mismatch sweep refused its configuration or model.
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
     /// The simulator refused a mismatch factor.
     #[error("--mismatch: {0}")]
     Mismatch(ValueError),

@@ -53,15 +53,15 @@ pub fn run(cli: Cli) -> Result<(), Error> {
 fn check(args: CheckArgs) -> Result<(), Error> {
     let p = Pipeline::from_file(&model_path(&args.model))?;
     out!("{}", ChecksPassed::of(&p));
-    let gains = GainSetting::apply_all(&args.gains, fj::certify::model_gains(&p));
-    let options = fj::certify::CheckOptions {
+    let gains = GainSetting::apply_all(&args.gains, fj::check::model_gains(&p));
+    let options = fj::check::CheckOptions {
         samples: args.samples,
         seed: args.seed,
         times: args.times,
         rate_hz: args.rate.0,
-        ..fj::certify::CheckOptions::default()
+        ..fj::check::CheckOptions::default()
     };
-    let report = fj::certify::check(&p, &gains, &options).map_err(Error::Check)?;
+    let report = fj::check::check(&p, &gains, &options)?;
     out!("{report}");
     Ok(())
 }
@@ -80,8 +80,8 @@ fn mismatch(args: MismatchArgs) -> Result<(), Error> {
         tracking_bound: args.bound,
     };
     let start = Instant::now();
-    let make = || sim_model(&args.model, args.interpret).map_err(|e| e.to_string());
-    let report = fj::sim::sweep::mismatch_sweep(make, cfg).map_err(Error::Sweep)?;
+    let make = || sim_model(&args.model, args.interpret).map_err(Into::into);
+    let report = fj::sim::sweep::mismatch_sweep(make, cfg)?;
     out!("{}", report.table());
     outln!(
         "{} runs on {} threads in {:.1} s",

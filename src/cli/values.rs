@@ -20,9 +20,9 @@ pub enum ValueError {
     UnknownGain(String),
     #[error("gains must be finite and positive")]
     Gain,
-    /// [`Mismatch::set`]'s message: an unknown name or a bad factor.
-    #[error("{0}")]
-    Mismatch(String),
+    /// [`Mismatch::set`] refused: an unknown name or a bad factor.
+    #[error(transparent)]
+    Mismatch(#[from] fj::sim::MismatchError),
     #[error("`{0}` is not a number")]
     NotANumber(String),
     #[error("not a number (e.g. 131072 or 2^17)")]
@@ -208,7 +208,7 @@ pub fn mismatch(s: &str) -> Result<MismatchSetting, ValueError> {
     let name = Mismatch::NAMES
         .into_iter()
         .find(|&n| n == name)
-        .ok_or_else(|| ValueError::Mismatch(format!("unknown mismatch `{name}`")))?;
+        .ok_or_else(|| fj::sim::MismatchError::Unknown(name.to_string()))?;
     Ok(MismatchSetting { name, factor })
 }
 
