@@ -1,0 +1,147 @@
+//! Pins the size of the generated code, so that a change in the symbolic
+//! engine or the law that makes it bigger — or smaller — is seen:
+//!
+//! - the operation count of each model's fast control path (u, ṗ1, ṗ2)
+//!   must equal its pins exactly, both as the law builds it
+//!   (`graph.op_counts(&control_outputs()).total()`) and as it is emitted,
+//!   after partial sums and products are shared
+//!   (`emitted_control_outputs()`): a regression and an unnoticed
+//!   improvement both fail, with a message saying to update the pin;
+//! - the operation count of every function emitted for `two_link` is an
+//!   insta snapshot (a small table), so changes show in review.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::PathBuf;
+
+use fjgen::generate::{Options, Pipeline};
+
+/// (model, operations of the control path as the law builds it, as
+/// emitted), measured when pinned.
+const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
+    ("one_link", 97, 72),
+    ("panda", 19157, 12242),
+    ("planar3", 1662, 1191),
+    ("two_link", 443, 298),
+];
+
+fn pipeline(model: &str) -> Pipeline {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../models")
+        .join(format!("{model}.toml"));
+    Pipeline::from_file(&path).unwrap_or_else(|e| panic!("{model}: {e}"))
+}
+
+/// The folder of models that `fjctrl`'s build script compiles in:
+/// `FJ_MODELS_DIR` when set (at build time, as for that script), else the
+/// workspace's `models/`.
+fn compiled_models_dir() -> PathBuf {
+    match option_env!("FJ_MODELS_DIR") {
+        Some(dir) => PathBuf::from(dir),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models"),
+    }
+}
+
+/// The names of the models compiled into `fjctrl` (its `MODEL_NAMES`):
+/// the `name` of every `*.toml` in [`compiled_models_dir`], sorted.
+fn compiled_model_names() -> Vec<String> {
+    let dir = compiled_models_dir();
+    let entries = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("cannot read the models folder {}: {e}", dir.display()));
+    let mut names: Vec<String> = entries
+        .map(|e| e.expect("directory entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .map(|p| match fjgen::model::load(&p) {
+            Ok(m) => m.name,
+            Err(e) => panic!("{e}"),
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+/// (law, emitted) operation counts of the control path.
+fn control_path_ops(model: &str) -> (usize, usize) {
+    let p = pipeline(model);
+    let law = p.graph.op_counts(&p.control_outputs()).total();
+    let (dag, emitted) = p.emitted_control_path();
+    (law, dag.op_counts(&emitted).total())
+}
+
+#[test]
+fn control_path_op_counts_are_pinned() {
+    let mut wrong = Vec::new();
+    for &(model, pinned_law, pinned_emitted) in CONTROL_PATH_OPS {
+        let (law, emitted) = control_path_ops(model);
+        eprintln!(
+            "{model}: control path {law} ops as built (pinned {pinned_law}), \
+             {emitted} as emitted (pinned {pinned_emitted})"
+        );
+        for (what, now, pinned, column) in [
+            ("as the law builds it", law, pinned_law, "second"),
+            ("as emitted", emitted, pinned_emitted, "third"),
+        ] {
+            if now != pinned {
+                let change = if now > pinned {
+                    "REGRESSION: more"
+                } else {
+                    "improvement: fewer"
+                };
+                wrong.push(format!(
+                    "{model}: the control path {what} now takes {now} ops, pinned {pinned} \
+                     ({change} ops by {}). If this is intended, update the pin in \
+                     fjgen/tests/op_counts.rs (CONTROL_PATH_OPS, {column} column) to {now}",
+                    now.abs_diff(pinned)
+                ));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// The pins are of the shipped models: a model a user adds has none, and
+/// that is reported, not failed, so adding a model never
+/// breaks the suite. Every shipped model is compiled in (a pin without its
+/// model means the table is stale, or the models folder is not this
+/// repository's).
+#[test]
+fn unpinned_models_are_reported() {
+    let pinned: Vec<&str> = CONTROL_PATH_OPS.iter().map(|(m, _, _)| *m).collect();
+    let compiled = compiled_model_names();
+    for m in &compiled {
+        if !pinned.contains(&m.as_str()) {
+            // Straight to stderr, past the test harness's capture of
+            // `eprintln!`, so the note shows in a passing run.
+            let _ = writeln!(
+                std::io::stderr(),
+                "note: {m}: not a shipped model, so no op-count pin \
+                 (`cargo run --release -- stats {m}` prints its counts)"
+            );
+        }
+    }
+    for m in &pinned {
+        assert!(
+            compiled.iter().any(|c| c == m),
+            "the shipped model `{m}` is pinned in fjgen/tests/op_counts.rs but not compiled in \
+             (no model of that name in {})",
+            compiled_models_dir().display()
+        );
+    }
+}
+
+#[test]
+fn two_link_emitted_function_op_counts() {
+    let mut p = pipeline("two_link");
+    let generated = p.emit(&Options::default()).expect("two_link emits");
+    let width = generated
+        .functions
+        .iter()
+        .map(|(name, _, _)| name.len())
+        .max()
+        .unwrap_or(0);
+    let mut table = format!("{:<width$}  {:>5}\n", "function", "ops");
+    for (name, _lets, ops) in &generated.functions {
+        writeln!(table, "{name:<width$}  {:>5}", ops.total()).unwrap();
+    }
+    insta::assert_snapshot!("two_link_function_ops", table);
+}
