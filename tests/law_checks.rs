@@ -21,21 +21,10 @@ use num_dual::Dual64;
 const POINTS: usize = 128;
 const REL: f64 = 1e-9;
 
-/// SplitMix64: seeded, reproducible points.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    fn vec<const N: usize>(&mut self, lo: f64, hi: f64) -> [f64; N] {
-        std::array::from_fn(|_| self.uniform(lo, hi))
-    }
-}
+/// The tests' seeded generator (SplitMix64), shared with fjgen's tests.
+#[path = "../fjgen/tests/support/rng.rs"]
+mod rng;
+use rng::Rng;
 
 fn close(a: f64, b: f64, scale: f64) -> bool {
     (a - b).abs() <= REL * a.abs().max(b.abs()).max(scale)
@@ -126,7 +115,7 @@ fn mat_vec<const N: usize>(m: &[[f64; N]; N], v: &[f64; N]) -> [f64; N] {
 }
 
 fn points<M: ArmModel<N>, const N: usize>(seed: u64) -> Vec<(LawInputs<f64, N>, Gains<f64>)> {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let (lo, hi): (Vec<f64>, Vec<f64>) = match M::LIMITS {
         Some(l) => l.iter().copied().unzip(),
         None => (vec![-3.0; N], vec![3.0; N]),
@@ -137,13 +126,13 @@ fn points<M: ArmModel<N>, const N: usize>(seed: u64) -> Vec<(LawInputs<f64, N>, 
             let x = LawInputs {
                 q1,
                 x1: std::array::from_fn(|i| q1[i] + rng.uniform(-0.5, 0.5)),
-                p1: rng.vec(-2.0, 2.0),
-                p2: rng.vec(-2.0, 2.0),
+                p1: rng.array(-2.0, 2.0),
+                p2: rng.array(-2.0, 2.0),
                 q1d: std::array::from_fn(|i| q1[i] + rng.uniform(-0.5, 0.5)),
-                q1d_dot: rng.vec(-1.0, 1.0),
-                q1d_ddot: rng.vec(-1.0, 1.0),
-                q1d_d3: rng.vec(-1.0, 1.0),
-                q1d_d4: rng.vec(-1.0, 1.0),
+                q1d_dot: rng.array(-1.0, 1.0),
+                q1d_ddot: rng.array(-1.0, 1.0),
+                q1d_d3: rng.array(-1.0, 1.0),
+                q1d_d4: rng.array(-1.0, 1.0),
             };
             // Every other point with gains scaled at random: gains are run-time inputs.
             let g = M::DEFAULT_GAINS;
@@ -404,10 +393,10 @@ fjctrl::for_each_model!(model_checks);
 fn two_link_dynamics_are_the_papers() {
     use fjctrl::models::two_link as m;
     let (a1, a2, a3, a4, a5) = (3.31, 0.116, 0.16, 2.274, 45.366);
-    let mut rng = Rng(42);
+    let mut rng = Rng::new(42);
     for _ in 0..POINTS {
-        let q: [f64; 2] = rng.vec(-3.0, 3.0);
-        let dq: [f64; 2] = rng.vec(-2.0, 2.0);
+        let q: [f64; 2] = rng.array(-3.0, 3.0);
+        let dq: [f64; 2] = rng.array(-2.0, 2.0);
         let (c1, c2, s2, c12) = (q[0].cos(), q[1].cos(), q[1].sin(), (q[0] + q[1]).cos());
         let d = [[a1 + 2.0 * a3 * c2, a2 + a3 * c2], [a2 + a3 * c2, a2]];
         let c = [

@@ -10,8 +10,12 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use fjgen::dynamics::numeric;
 use fjgen::generate::{Options, Pipeline};
+
+/// The independent numerical CRBA/RNEA that fjgen's tests check the
+/// symbolic D and g against.
+#[path = "../fjgen/tests/support/numeric.rs"]
+mod numeric;
 
 fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

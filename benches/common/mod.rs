@@ -21,6 +21,11 @@ use num_dual::{Dual, Dual64, DualNum};
 mod rnea;
 pub use rnea::HandChain;
 
+/// The tests' seeded generator (SplitMix64), shared with fjgen's tests.
+#[path = "../../fjgen/tests/support/rng.rs"]
+mod rng;
+use rng::Rng;
+
 /// Number of input points; a power of two so a counter wraps with a mask.
 pub const POINTS: usize = 1024;
 
@@ -98,29 +103,10 @@ pub fn hand_chain(name: &str) -> HandChain {
 
 // ---------------------------------------------------------------- inputs
 
-/// A small seeded generator (SplitMix64 step, top 53 bits as a fraction).
-pub struct SplitMix(pub u64);
-
-impl SplitMix {
-    pub fn next_f64(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        let unit = (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-        lo + (hi - lo) * unit
-    }
-
-    pub fn array<const N: usize>(&mut self, lo: f64, hi: f64) -> [f64; N] {
-        std::array::from_fn(|_| self.next_f64(lo, hi))
-    }
-}
-
 /// [`POINTS`] seeded inputs: q1 in ±π, x1 within ±0.5 of q1, p1 and p2 in
 /// ±2, the reference and its four derivatives in ±1.
 pub fn points<const N: usize>(seed: u64) -> Vec<LawInputs<f64, N>> {
-    let mut r = SplitMix(seed);
+    let mut r = Rng::new(seed);
     let pi = std::f64::consts::PI;
     (0..POINTS)
         .map(|_| {

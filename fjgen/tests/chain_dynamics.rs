@@ -3,12 +3,16 @@
 //! body for D, recursive Newton–Euler for g and C q̇) at seeded random
 //! configurations, and a URDF against the same arm's DH table.
 
+mod support;
+
 use std::path::Path;
 
-use fjgen::dynamics::{Arm, lower_model, numeric};
+use fjgen::dynamics::{Arm, lower_model};
 use fjgen::model::{self, Model};
 use fjgen::sym::{Graph, Id, Tape};
 use nalgebra::DMatrix;
+use support::numeric;
+use support::rng::Rng;
 
 const POINTS: usize = 64;
 const TOL: f64 = 1e-10;
@@ -58,28 +62,17 @@ fn symbolic(l: &Lowered, q: &[f64], dq: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>
     )
 }
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 fn points(l: &Lowered, seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
     let n = l.arm.n;
     let bounds = l.arm.limits.clone().unwrap_or_else(|| vec![(-3.2, 3.2); n]);
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     (0..POINTS)
         .map(|_| {
             let q = bounds
                 .iter()
-                .map(|(lo, hi)| lo + (hi - lo) * rng.next())
+                .map(|(lo, hi)| rng.uniform(*lo, *hi))
                 .collect();
-            let dq = (0..n).map(|_| 4.0 * rng.next() - 2.0).collect();
+            let dq = (0..n).map(|_| 4.0 * rng.unit() - 2.0).collect();
             (q, dq)
         })
         .collect()

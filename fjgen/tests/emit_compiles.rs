@@ -7,6 +7,8 @@
 //! prints every output; the printed values are compared with
 //! [`Tape::eval`]. The scratch project builds into `target/emit-test`.
 
+mod support;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -14,23 +16,9 @@ use std::process::Command;
 use fjgen::emit::{FnSpec, Shape, emit_fn, pretty};
 use fjgen::sym::{Func, Graph, Id, Tape};
 use quote::quote;
+use support::rng::Rng;
 
 const NSYM: usize = 4;
-
-/// xorshift64*: deterministic, no dependencies.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
 
 /// Picks an operand, biased towards recent nodes so expressions get deep.
 fn pick(rng: &mut Rng, pool: &[Id]) -> Id {
@@ -230,7 +218,7 @@ fn run(cmd: &mut Command) -> String {
 
 #[test]
 fn emitted_code_compiles_and_matches_the_tape() {
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut rng = Rng::new(0x9E37_79B9_7F4A_7C15);
     let points: [[f64; NSYM]; 2] = [[0.3, -0.7, 1.1, 0.45], [-1.2, 0.9, 0.2, -0.35]];
 
     let mut items = quote!();

@@ -1,6 +1,9 @@
 //! Physical checks of an arm: D symmetric and positive definite, a given C
 //! of Christoffel form (Property P3, which the stability proof relies on).
 
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::SplitMix64;
+
 use super::{Arm, CoriolisSource, christoffel};
 use crate::model::{InertiaForm, Model, ModelError, ModelErrors};
 use crate::sym::{Graph, Id, Tape};
@@ -11,19 +14,11 @@ pub const SAMPLES: usize = 256;
 /// Relative tolerance of numerical comparisons.
 const REL_TOL: f64 = 1e-9;
 
-/// A small deterministic generator (SplitMix64), so that checks and their
-/// messages are the same on every run.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
+/// The sampling generator: seeded SplitMix64, so that the checks and their
+/// messages (which quote the failing configuration) are the same on every
+/// run and platform.
+fn sampler(seed: u64) -> SplitMix64 {
+    SplitMix64::seed_from_u64(seed)
 }
 
 /// Joint configurations within the limits (±π where none are given): the
@@ -37,12 +32,12 @@ pub fn sample_configurations(arm: &Arm, count: usize) -> Vec<Vec<f64>> {
     out.push(bounds.iter().map(|(l, u)| 0.5 * (l + u)).collect());
     out.push(bounds.iter().map(|(l, _)| *l).collect());
     out.push(bounds.iter().map(|(_, u)| *u).collect());
-    let mut rng = SplitMix(0x5EED_F1E7);
+    let mut rng = sampler(0x5EED_F1E7);
     while out.len() < count {
         out.push(
             bounds
                 .iter()
-                .map(|(l, u)| l + (u - l) * rng.next_f64())
+                .map(|(l, u)| l + (u - l) * rng.random::<f64>())
                 .collect(),
         );
     }
@@ -135,10 +130,10 @@ pub fn check_arm(g: &mut Graph, model: &Model, arm: &Arm) -> Result<(), ModelErr
     let n = arm.n;
     let mut errors: Vec<ModelError> = Vec::new();
     let configs = sample_configurations(arm, SAMPLES);
-    let mut rng = SplitMix(0xC0FF_EE00);
+    let mut rng = sampler(0xC0FF_EE00);
     let velocities: Vec<Vec<f64>> = configs
         .iter()
-        .map(|_| (0..n).map(|_| 4.0 * rng.next_f64() - 2.0).collect())
+        .map(|_| (0..n).map(|_| 4.0 * rng.random::<f64>() - 2.0).collect())
         .collect();
 
     // D, g and C finite at the samples: a parameter value can make an

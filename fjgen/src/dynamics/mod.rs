@@ -4,7 +4,6 @@
 mod check;
 pub mod kinematic;
 mod lower;
-pub mod numeric;
 pub mod recursive;
 
 pub use check::{SAMPLES, check_arm, sample_configurations};

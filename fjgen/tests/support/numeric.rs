@@ -3,13 +3,15 @@
 //! the composite-rigid-body algorithm for D(q) and the recursive
 //! Newton–Euler algorithm for `D(q) q̈ + C(q, q̇) q̇ + g(q)`.
 //!
-//! This shares nothing with the symbolic derivation of
-//! [`super::kinematic`] but the chain data, so it checks it: the two must
-//! agree to rounding at any configuration.
+//! A test oracle: it shares nothing with fjgen's symbolic derivation of
+//! D and g (`fjgen::dynamics`) but the chain data, so it checks it: the two
+//! must agree to rounding at any configuration. Not every test that
+//! includes it uses every function.
 
+#![allow(dead_code)]
+
+use fjgen::model::chain::{Chain, ChainJoint};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Rotation3, Unit, Vector3, Vector6};
-
-use crate::model::chain::{Chain, ChainJoint};
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0)
