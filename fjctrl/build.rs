@@ -16,8 +16,8 @@ fn main() {
     // package folder (`…/fjctrl/../models`) relative to the package, which
     // copies of the workspace sharing one target folder rely on
     // (tests/add_model.rs); a canonical `…/models` would be stored absolute.
-    if let Err(rendered) = fjgen::build::compile_models(&dir) {
-        report(&dir.display().to_string(), &rendered);
+    if let Err(e) = fjgen::build::compile_models(&dir) {
+        report(&dir.display().to_string(), &e.to_string());
         std::process::exit(1);
     }
 }
