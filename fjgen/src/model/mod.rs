@@ -19,7 +19,8 @@ use std::path::Path;
 use std::sync::Arc;
 
 pub use diag::{FileSpan, ModelError, ModelErrors, SecondaryLabel};
-use expr::{BinOp, Expr, ExprKind};
+use expr::{Expr, ExprKind};
+pub use expr::{EvalError, eval_f64};
 pub use kinematic::{toml_key, toml_string};
 pub use validate::{RECURSIVE_FROM_JOINTS, name_problem};
 
@@ -385,69 +386,6 @@ pub fn parse_str(file_name: &str, text: &str) -> Result<Model, ModelErrors> {
     let source: Arc<str> = Arc::from(text);
     let raw = file::read(file_name, &source).map_err(ModelErrors::new)?;
     validate::validate(file_name, &source, raw).map_err(ModelErrors::new)
-}
-
-/// Why [`eval_f64`] could not evaluate an expression (spans are within the
-/// expression text).
-#[derive(Debug, Clone, PartialEq)]
-pub enum EvalError {
-    /// `lookup` knows no value for this name.
-    UnknownSymbol { name: String, span: expr::Span },
-    /// Deeper than the evaluator recurses.
-    TooDeep { span: expr::Span },
-}
-
-impl core::fmt::Display for EvalError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            EvalError::UnknownSymbol { name, .. } => write!(f, "unknown symbol `{name}`"),
-            EvalError::TooDeep { .. } => f.write_str("expression nested too deeply to evaluate"),
-        }
-    }
-}
-
-impl std::error::Error for EvalError {}
-
-/// Deepest expression [`eval_f64`] evaluates.
-const MAX_EVAL_DEPTH: usize = 4096;
-
-/// Evaluates an expression over f64; `pi` is built in and every other name
-/// is looked up. The result may be non-finite (e.g. `ln(-1)`).
-pub fn eval_f64(expr: &Expr, lookup: &impl Fn(&str) -> Option<f64>) -> Result<f64, EvalError> {
-    eval_at(expr, lookup, 0)
-}
-
-fn eval_at(
-    expr: &Expr,
-    lookup: &impl Fn(&str) -> Option<f64>,
-    depth: usize,
-) -> Result<f64, EvalError> {
-    if depth > MAX_EVAL_DEPTH {
-        return Err(EvalError::TooDeep {
-            span: expr.span.clone(),
-        });
-    }
-    let ev = |e: &Expr| eval_at(e, lookup, depth + 1);
-    Ok(match &expr.kind {
-        ExprKind::Num(x) => *x,
-        ExprKind::Ident(name) if name == "pi" => core::f64::consts::PI,
-        ExprKind::Ident(name) => lookup(name).ok_or_else(|| EvalError::UnknownSymbol {
-            name: name.clone(),
-            span: expr.span.clone(),
-        })?,
-        ExprKind::Neg(a) => -ev(a)?,
-        ExprKind::Binary(op, a, b) => {
-            let (a, b) = (ev(a)?, ev(b)?);
-            match op {
-                BinOp::Add => a + b,
-                BinOp::Sub => a - b,
-                BinOp::Mul => a * b,
-                BinOp::Div => a / b,
-                BinOp::Pow => a.powf(b),
-            }
-        }
-        ExprKind::Call { func, arg, .. } => func.apply_f64(ev(arg)?),
-    })
 }
 
 #[cfg(test)]
@@ -869,15 +807,6 @@ mod tests {
         assert!(e.message.contains("not finite"), "{e}");
         assert_eq!(e.message, "reference field `omega` is not finite");
         assert_eq!(e.location(), pos_of(&text, "\"ln(a1"));
-    }
-
-    #[test]
-    fn eval_f64_evaluates() {
-        let e = expr::parse("2*a + sqrt(4) - pi/pi").unwrap();
-        let v = eval_f64(&e, &|n: &str| (n == "a").then_some(1.5)).unwrap();
-        assert_eq!(v, 4.0);
-        let e = expr::parse("b").unwrap();
-        assert!(eval_f64(&e, &|_: &str| None).is_err());
     }
 
     mod never_panics {
