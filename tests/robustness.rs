@@ -377,5 +377,5 @@ fn two_link_model_payload_error() -> String {
     use fjgen::generate::Pipeline;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/two_link.toml");
     let p = Pipeline::from_file(&path).unwrap();
-    p.model.with_payload(1.0, [0.0; 3]).unwrap_err()
+    p.model.with_payload(1.0, [0.0; 3]).unwrap_err().to_string()
 }
