@@ -35,7 +35,11 @@ impl Validator<'_> {
     }
 
     /// The gravity vector of a chain: 3 finite entries.
-    pub(super) fn chain_gravity(&mut self, raw: &RawVector, params: &Params) -> Option<Vector3<f64>> {
+    pub(super) fn chain_gravity(
+        &mut self,
+        raw: &RawVector,
+        params: &Params,
+    ) -> Option<Vector3<f64>> {
         let len = raw.get_ref().len();
         if len != 3 {
             self.err(
@@ -49,7 +53,6 @@ impl Validator<'_> {
         }
         self.vec3(raw, "gravity", params)
     }
-
 
     /// `[dynamics.chain]`: a DH table with inertial data per link.
     pub(in crate::model) fn chain(

@@ -201,7 +201,6 @@ impl<'a> Lexer<'a> {
     }
 }
 
-
 /// Hints for characters that people commonly type instead of ASCII syntax.
 fn char_help(ch: char) -> Option<&'static str> {
     Some(match ch {

@@ -160,7 +160,6 @@ impl fmt::Display for ParseError {
 
 impl std::error::Error for ParseError {}
 
-
 /// Nesting limit: parentheses, unary minus/plus, powers and calls each add
 /// one level.
 pub const MAX_DEPTH: usize = 200;

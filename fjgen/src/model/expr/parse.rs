@@ -6,7 +6,8 @@ use super::lex::{Lexer, TokKind, Token};
 use super::{BinOp, Expr, ExprKind, Func, MAX_DEPTH, MAX_HEIGHT, ParseError, Span, shorten};
 
 pub(super) const EXPECTED_OPERAND: &str = "a number, a name, `(` or `-`";
-pub(super) const EXPECTED_OP_OR_END: &str = "an operator (`+ - * / ^`) or the end of the expression";
+pub(super) const EXPECTED_OP_OR_END: &str =
+    "an operator (`+ - * / ^`) or the end of the expression";
 pub(super) const EXPECTED_OP_OR_CLOSE: &str = "an operator (`+ - * / ^`) or `)`";
 pub(super) const FUNC_LIST: &str = "`sin`, `cos`, `tan`, `exp`, `ln` and `sqrt`";
 

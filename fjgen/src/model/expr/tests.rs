@@ -33,9 +33,7 @@ fn strip(e: &Expr) -> Expr {
         ExprKind::Num(v) => ExprKind::Num(*v),
         ExprKind::Ident(n) => ExprKind::Ident(n.clone()),
         ExprKind::Neg(x) => ExprKind::Neg(Box::new(strip(x))),
-        ExprKind::Binary(op, l, r) => {
-            ExprKind::Binary(*op, Box::new(strip(l)), Box::new(strip(r)))
-        }
+        ExprKind::Binary(op, l, r) => ExprKind::Binary(*op, Box::new(strip(l)), Box::new(strip(r))),
         ExprKind::Call { func, arg, .. } => ExprKind::Call {
             func: *func,
             func_span: 0..0,

@@ -210,7 +210,6 @@ pub(super) fn inspect(
     }
 }
 
-
 /// A path written in a model file, relative to that file's folder.
 pub(super) fn resolve(model_file: &str, written: &str) -> PathBuf {
     let p = Path::new(written);

@@ -4,10 +4,10 @@
 
 use toml::Spanned;
 
+use super::super::SrcExpr;
 use super::super::diag::{self, FileSpan};
 use super::super::expr::{self, EvalError, Expr, ExprKind, eval_f64};
 use super::super::file::{RawEntry, RawMatrix, RawVector};
-use super::super::SrcExpr;
 use super::{HelpMut, MAX_JOINTS, Params, Scope, Validator};
 
 impl Validator<'_> {

@@ -24,8 +24,8 @@ use super::{
     Formulation, Gains, InertiaForm, LimitSource, MAX_JOINTS, Model, ModelOptions, ModelSpans,
 };
 
-use names::{RUST_KEYWORDS, is_identifier, to_identifier};
 pub use names::name_problem;
+use names::{RUST_KEYWORDS, is_identifier, to_identifier};
 
 pub(super) fn validate(
     file: &str,

@@ -165,4 +165,3 @@ fn too_long() {
             .contains("name is too long")
     );
 }
-
