@@ -81,7 +81,7 @@ pub fn lower_model(g: &mut Graph, model: &Model) -> Result<Arm, ModelErrors> {
         }
     };
     let (inertia, gravity) = match &model.chain {
-        Some(chain) => super::kinematic::chain_dynamics(lw.g, chain, &q),
+        Some(chain) => super::lagrangian::chain_dynamics(lw.g, chain, &q),
         None => (
             model
                 .inertia

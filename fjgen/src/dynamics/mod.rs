@@ -2,7 +2,8 @@
 //! joints' K, J, B; Christoffel symbols; physical checks.
 
 mod check;
-pub mod kinematic;
+pub mod frames;
+pub mod lagrangian;
 mod lower;
 pub mod recursive;
 
