@@ -7,36 +7,27 @@
 //! with it).
 
 use fjgen::model::chain::Chain;
+use nalgebra::{Matrix3, Vector3};
 use num_dual::DualNum;
-
-type M3 = [[f64; 3]; 3];
 
 /// One joint's constants, from the model's chain.
 #[derive(Clone, Debug)]
 pub struct Joint {
-    pre_r: M3,
-    pre_t: [f64; 3],
-    axis: [f64; 3],
-    post_r: M3,
-    post_t: [f64; 3],
+    pre_r: Matrix3<f64>,
+    pre_t: Vector3<f64>,
+    axis: Vector3<f64>,
+    post_r: Matrix3<f64>,
+    post_t: Vector3<f64>,
     mass: f64,
-    com: [f64; 3],
-    inertia: M3,
+    com: Vector3<f64>,
+    inertia: Matrix3<f64>,
 }
 
 /// A chain arm for the by-hand path.
 #[derive(Clone, Debug)]
 pub struct HandChain {
     joints: Vec<Joint>,
-    gravity: [f64; 3],
-}
-
-fn m3(m: &nalgebra::Matrix3<f64>) -> M3 {
-    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
-}
-
-fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
-    [v[0], v[1], v[2]]
+    gravity: Vector3<f64>,
 }
 
 impl HandChain {
@@ -46,82 +37,62 @@ impl HandChain {
                 .joints
                 .iter()
                 .map(|j| Joint {
-                    pre_r: m3(&j.pre.rotation),
-                    pre_t: v3(&j.pre.translation),
-                    axis: v3(&j.axis),
-                    post_r: m3(&j.post.rotation),
-                    post_t: v3(&j.post.translation),
+                    pre_r: j.pre.rotation,
+                    pre_t: j.pre.translation,
+                    axis: j.axis,
+                    post_r: j.post.rotation,
+                    post_t: j.post.translation,
                     mass: j.body.mass,
-                    com: v3(&j.body.com),
-                    inertia: m3(&j.body.inertia),
+                    com: j.body.com,
+                    inertia: j.body.inertia,
                 })
                 .collect(),
-            gravity: v3(&chain.gravity),
+            gravity: chain.gravity,
         }
     }
 }
 
+/// Products of a constant (f64) and a dual operand, which nalgebra does
+/// not mix: each term is a dual times an f64.
 #[inline]
-fn cross<T: DualNum<Primitive = f64> + Copy>(a: &[T; 3], b: &[T; 3]) -> [T; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+fn cmv<T: DualNum<Primitive = f64> + Copy>(m: &Matrix3<f64>, v: &Vector3<T>) -> Vector3<T> {
+    Vector3::from_fn(|r, _| v[0] * m[(r, 0)] + v[1] * m[(r, 1)] + v[2] * m[(r, 2)])
 }
 
+/// `a b` for a constant `a`.
 #[inline]
-fn add<T: DualNum<Primitive = f64> + Copy>(a: &[T; 3], b: &[T; 3]) -> [T; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+fn cm<T: DualNum<Primitive = f64> + Copy>(a: &Matrix3<f64>, b: &Matrix3<T>) -> Matrix3<T> {
+    Matrix3::from_fn(|r, c| b[(0, c)] * a[(r, 0)] + b[(1, c)] * a[(r, 1)] + b[(2, c)] * a[(r, 2)])
 }
 
+/// `a b` for a constant `b`.
 #[inline]
-fn sub<T: DualNum<Primitive = f64> + Copy>(a: &[T; 3], b: &[T; 3]) -> [T; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+fn mc<T: DualNum<Primitive = f64> + Copy>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
+    Matrix3::from_fn(|r, c| a[(r, 0)] * b[(0, c)] + a[(r, 1)] * b[(1, c)] + a[(r, 2)] * b[(2, c)])
 }
 
-#[inline]
-fn scale<T: DualNum<Primitive = f64> + Copy>(a: &[T; 3], s: T) -> [T; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-
-/// `M v` (`t`: `Mᵀ v`) for a matrix of scalars.
-#[inline]
-fn mv<T: DualNum<Primitive = f64> + Copy>(m: &[[T; 3]; 3], v: &[T; 3], t: bool) -> [T; 3] {
-    std::array::from_fn(|r| {
-        let e = |k: usize| if t { m[k][r] } else { m[r][k] };
-        e(0) * v[0] + e(1) * v[1] + e(2) * v[2]
-    })
-}
-
-/// `M v` for a constant matrix.
-#[inline]
-fn cmv<T: DualNum<Primitive = f64> + Copy>(m: &M3, v: &[T; 3]) -> [T; 3] {
-    std::array::from_fn(|r| v[0] * m[r][0] + v[1] * m[r][1] + v[2] * m[r][2])
-}
-
-fn konst<T: DualNum<Primitive = f64> + Copy>(v: &[f64; 3]) -> [T; 3] {
+fn konst<T: DualNum<Primitive = f64> + Copy>(v: &Vector3<f64>) -> Vector3<T> {
     v.map(T::from)
 }
 
 /// A spatial vector (angular, linear).
 #[derive(Clone, Copy)]
 struct Sv<T> {
-    w: [T; 3],
-    v: [T; 3],
+    w: Vector3<T>,
+    v: Vector3<T>,
 }
 
 impl<T: DualNum<Primitive = f64> + Copy> Sv<T> {
     fn add(&self, o: &Sv<T>) -> Sv<T> {
         Sv {
-            w: add(&self.w, &o.w),
-            v: add(&self.v, &o.v),
+            w: self.w + o.w,
+            v: self.v + o.v,
         }
     }
     fn scale(&self, s: T) -> Sv<T> {
         Sv {
-            w: scale(&self.w, s),
-            v: scale(&self.v, s),
+            w: self.w * s,
+            v: self.v * s,
         }
     }
 }
@@ -129,8 +100,8 @@ impl<T: DualNum<Primitive = f64> + Copy> Sv<T> {
 /// Per joint: body orientation in the parent `r`, origin `p`, and the
 /// joint's motion subspace in the body frame.
 struct Link<T> {
-    r: [[T; 3]; 3],
-    p: [T; 3],
+    r: Matrix3<T>,
+    p: Vector3<T>,
     s: Sv<T>,
 }
 
@@ -140,83 +111,54 @@ fn links<T: DualNum<Primitive = f64> + Copy, const N: usize>(
 ) -> [Link<T>; N] {
     std::array::from_fn(|i| {
         let (j, qi) = (&arm.joints[i], q[i]);
-        {
-            let (c, s) = (qi.cos(), qi.sin());
-            let u = j.axis;
-            // Rot(u, q) = c (I − uuᵀ) + s [u]× + uuᵀ
-            let ux = [[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]];
-            let rot: [[T; 3]; 3] = std::array::from_fn(|a| {
-                std::array::from_fn(|b| {
-                    let uu = u[a] * u[b];
-                    let id = if a == b { 1.0 } else { 0.0 };
-                    c * (id - uu) + s * ux[a][b] + uu
-                })
-            });
-            // joint_rot = pre_r · rot, body r = joint_rot · post_r
-            let jr: [[T; 3]; 3] = std::array::from_fn(|a| {
-                std::array::from_fn(|b| {
-                    rot[0][b] * j.pre_r[a][0]
-                        + rot[1][b] * j.pre_r[a][1]
-                        + rot[2][b] * j.pre_r[a][2]
-                })
-            });
-            let r: [[T; 3]; 3] = std::array::from_fn(|a| {
-                std::array::from_fn(|b| {
-                    jr[a][0] * j.post_r[0][b]
-                        + jr[a][1] * j.post_r[1][b]
-                        + jr[a][2] * j.post_r[2][b]
-                })
-            });
-            let p = add(&konst(&j.pre_t), &mv(&jr, &konst(&j.post_t), false));
-            // axis and a point on it in the body frame
-            let pr_t = |x: &[f64; 3]| -> [f64; 3] {
-                std::array::from_fn(|a| {
-                    j.post_r[0][a] * x[0] + j.post_r[1][a] * x[1] + j.post_r[2][a] * x[2]
-                })
-            };
-            let w = pr_t(&u);
-            let at = pr_t(&j.post_t).map(|x| -x);
-            let lin = [
-                at[1] * w[2] - at[2] * w[1],
-                at[2] * w[0] - at[0] * w[2],
-                at[0] * w[1] - at[1] * w[0],
-            ];
-            Link {
-                r,
-                p,
-                s: Sv {
-                    w: konst(&w),
-                    v: konst(&lin),
-                },
-            }
+        let (c, s) = (qi.cos(), qi.sin());
+        let u = j.axis;
+        // Rot(u, q) = c (I − uuᵀ) + s [u]× + uuᵀ
+        let uu = u * u.transpose();
+        let ux = u.cross_matrix();
+        let rot: Matrix3<T> = Matrix3::from_fn(|a, b| {
+            let id = if a == b { 1.0 } else { 0.0 };
+            c * (id - uu[(a, b)]) + s * ux[(a, b)] + uu[(a, b)]
+        });
+        // joint_rot = pre_r · rot, body r = joint_rot · post_r
+        let jr = cm(&j.pre_r, &rot);
+        let r = mc(&jr, &j.post_r);
+        let p = konst(&j.pre_t) + jr * konst::<T>(&j.post_t);
+        // axis and a point on it in the body frame
+        let w = j.post_r.tr_mul(&u);
+        let at = -j.post_r.tr_mul(&j.post_t);
+        Link {
+            r,
+            p,
+            s: Sv {
+                w: konst(&w),
+                v: konst(&at.cross(&w)),
+            },
         }
     })
 }
 
 fn motion<T: DualNum<Primitive = f64> + Copy>(l: &Link<T>, m: &Sv<T>) -> Sv<T> {
     Sv {
-        w: mv(&l.r, &m.w, true),
-        v: mv(&l.r, &sub(&m.v, &cross(&l.p, &m.w)), true),
+        w: l.r.tr_mul(&m.w),
+        v: l.r.tr_mul(&(m.v - l.p.cross(&m.w))),
     }
 }
 
 fn force_back<T: DualNum<Primitive = f64> + Copy>(l: &Link<T>, f: &Sv<T>) -> Sv<T> {
-    let lin = mv(&l.r, &f.v, false);
+    let lin = l.r * f.v;
     Sv {
-        w: add(&mv(&l.r, &f.w, false), &cross(&l.p, &lin)),
+        w: l.r * f.w + l.p.cross(&lin),
         v: lin,
     }
 }
 
 fn inertia_times<T: DualNum<Primitive = f64> + Copy>(j: &Joint, m: &Sv<T>) -> Sv<T> {
     let com = konst(&j.com);
-    let vc = add(&m.v, &cross(&m.w, &com));
+    let vc = m.v + m.w.cross(&com);
     Sv {
-        w: add(
-            &cmv(&j.inertia, &m.w),
-            &scale(&cross(&com, &vc), T::from(j.mass)),
-        ),
-        v: scale(&vc, T::from(j.mass)),
+        w: cmv(&j.inertia, &m.w) + com.cross(&vc) * T::from(j.mass),
+        v: vc * T::from(j.mass),
     }
 }
 
@@ -230,23 +172,19 @@ fn pass<T: DualNum<Primitive = f64> + Copy, const N: usize>(
     out: &mut [T; N],
 ) {
     let n = N;
-    let z = [T::zero(); 3];
+    let z = Vector3::from_element(T::zero());
     let mut v = Sv { w: z, v: z };
     let mut a = Sv {
         w: z,
-        v: if gravity {
-            konst(&arm.gravity.map(|g| -g))
-        } else {
-            z
-        },
+        v: if gravity { konst(&-arm.gravity) } else { z },
     };
     let mut f: [Sv<T>; N] = [Sv { w: z, v: z }; N];
     for i in 0..n {
         let vj = ls[i].s.scale(qd[i]);
         v = motion(&ls[i], &v).add(&vj);
         let cor = Sv {
-            w: cross(&v.w, &vj.w),
-            v: add(&cross(&v.w, &vj.v), &cross(&v.v, &vj.w)),
+            w: v.w.cross(&vj.w),
+            v: v.w.cross(&vj.v) + v.v.cross(&vj.w),
         };
         a = motion(&ls[i], &a).add(&cor);
         if let Some(qdd) = qdd {
@@ -254,8 +192,8 @@ fn pass<T: DualNum<Primitive = f64> + Copy, const N: usize>(
         }
         let iv = inertia_times(&arm.joints[i], &v);
         let vf = Sv {
-            w: add(&cross(&v.w, &iv.w), &cross(&v.v, &iv.v)),
-            v: cross(&v.w, &iv.v),
+            w: v.w.cross(&iv.w) + v.v.cross(&iv.v),
+            v: v.w.cross(&iv.v),
         };
         f[i] = inertia_times(&arm.joints[i], &a).add(&vf);
     }
