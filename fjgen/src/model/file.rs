@@ -2,8 +2,8 @@
 //! byte span on every value that a later check might point at, and the
 //! conversion of TOML and serde errors into [`ModelError`]s.
 //!
-//! Shapes, expressions and values are checked in [`super::validate`]; this
-//! file only knows the schema.
+//! Shapes, expressions and values are checked by the validation
+//! (`model::validate`); this file only knows the schema.
 
 use core::fmt;
 use std::sync::Arc;

@@ -201,7 +201,8 @@ impl Model {
         }
     }
 
-    /// The file name as given to [`load`] or [`parse_str`].
+    /// The file name as given to [`load`](super::load) or
+    /// [`parse_str`](super::parse_str).
     pub fn file(&self) -> &str {
         &self.file
     }
