@@ -41,7 +41,7 @@ pub enum Error {
     },
     /// The payload could not be attached to the plant.
     #[error("--payload: {0}")]
-    Payload(String),
+    Payload(fjgen::model::PayloadError),
     /// `fj check`'s gain analysis failed.
     #[error(transparent)]
     Check(#[from] CheckError),

@@ -129,7 +129,9 @@ mod tests {
             com: [0.0; 3],
         };
         match with_payload(m, &file, payload) {
-            Err(PayloadError::Placement(e)) => assert!(e.contains("kinematic chain"), "{e}"),
+            Err(PayloadError::Placement(e @ fjgen::model::PayloadError::NotAChain { .. })) => {
+                assert!(e.to_string().contains("kinematic chain"), "{e}")
+            }
             Err(e) => panic!("{e}"),
             Ok(_) => panic!("two_link has no chain"),
         }

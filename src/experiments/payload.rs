@@ -36,10 +36,9 @@ pub enum PayloadError {
     #[error(transparent)]
     Model(#[from] fjgen::generate::Error),
     /// The arm has no tip body to carry it (D and g written as
-    /// expressions), or the mass or position is not usable
-    /// ([`fjgen::model::Model::with_payload`]'s message).
-    #[error("{0}")]
-    Placement(String),
+    /// expressions), or the mass or position is not usable.
+    #[error(transparent)]
+    Placement(#[from] fjgen::model::PayloadError),
 }
 
 /// `model` with its plant replaced by the arm of the model file at `file`
@@ -51,10 +50,7 @@ pub fn with_payload(
     payload: Payload,
 ) -> Result<SimModel, PayloadError> {
     let p = Pipeline::from_file(file)?;
-    let heavy = p
-        .model
-        .with_payload(payload.mass, payload.com)
-        .map_err(PayloadError::Placement)?;
+    let heavy = p.model.with_payload(payload.mass, payload.com)?;
     let heavy = Pipeline::from_model(heavy)?;
     model.plant = interpreted::plant_from_pipeline(&heavy);
     Ok(model)

@@ -2,9 +2,9 @@
 //! joints' K, J, B; Christoffel symbols; physical checks.
 
 mod check;
-pub mod kinematic;
+pub mod frames;
+pub mod lagrangian;
 mod lower;
-pub mod numeric;
 pub mod recursive;
 
 pub use check::{SAMPLES, check_arm, sample_configurations};
