@@ -117,7 +117,7 @@ impl JacobianTape {
         let mut g: Graph = p.graph.clone();
         let x = &p.law.inputs;
         let w: Vec<Id> = (0..n)
-            .map(|i| g.symbol(&format!("__certify_direction_{i}")))
+            .map(|i| g.symbol(&format!("__check_direction_{i}")))
             .collect();
         let seeds: Vec<(Id, Id)> = x.q1.iter().copied().zip(w.iter().copied()).collect();
         let j1 = g.jvp(&p.law.alpha1, &seeds);
