@@ -514,3 +514,8 @@ fn a_planar_chain_needs_only_zz() {
         .fold(0.0_f64, f64::max);
     assert!(differs > 1e-3, "{differs:e}");
 }
+
+#[test]
+fn six_r_matches_crba_and_rnea() {
+    check_against_numeric("fjgen/tests/models/six_r.toml");
+}

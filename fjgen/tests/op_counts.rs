@@ -20,16 +20,23 @@ use fjgen::generate::{Options, Pipeline};
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
     ("one_link", 97, 72),
-    ("panda", 19157, 12242),
+    ("panda", 14567, 9917),
     ("planar3", 1662, 1191),
     ("two_link", 443, 298),
 ];
 
+/// The same for test models that are not shipped (path under `fjgen/`):
+/// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2.
+const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[("tests/models/six_r.toml", 11680, 7326)];
+
 fn pipeline(model: &str) -> Pipeline {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../models")
-        .join(format!("{model}.toml"));
-    Pipeline::from_file(&path).unwrap_or_else(|e| panic!("{model}: {e}"))
+    pipeline_at(&format!("../models/{model}.toml"))
+}
+
+/// The pipeline of the model file at `path`, relative to `fjgen/`.
+fn pipeline_at(path: &str) -> Pipeline {
+    let full = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path);
+    Pipeline::from_file(&full).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
 /// The folder of models that `fjctrl`'s build script compiles in:
@@ -61,8 +68,7 @@ fn compiled_model_names() -> Vec<String> {
 }
 
 /// (law, emitted) operation counts of the control path.
-fn control_path_ops(model: &str) -> (usize, usize) {
-    let p = pipeline(model);
+fn control_path_ops(p: &Pipeline) -> (usize, usize) {
     let law = p.graph.op_counts(&p.control_outputs()).total();
     let (dag, emitted) = p.emitted_control_path();
     (law, dag.op_counts(&emitted).total())
@@ -71,8 +77,14 @@ fn control_path_ops(model: &str) -> (usize, usize) {
 #[test]
 fn control_path_op_counts_are_pinned() {
     let mut wrong = Vec::new();
-    for &(model, pinned_law, pinned_emitted) in CONTROL_PATH_OPS {
-        let (law, emitted) = control_path_ops(model);
+    let shipped = CONTROL_PATH_OPS
+        .iter()
+        .map(|&(model, law, emitted)| (model, pipeline(model), law, emitted, "CONTROL_PATH_OPS"));
+    let test_models = TEST_MODEL_OPS
+        .iter()
+        .map(|&(path, law, emitted)| (path, pipeline_at(path), law, emitted, "TEST_MODEL_OPS"));
+    for (model, p, pinned_law, pinned_emitted, table) in shipped.chain(test_models) {
+        let (law, emitted) = control_path_ops(&p);
         eprintln!(
             "{model}: control path {law} ops as built (pinned {pinned_law}), \
              {emitted} as emitted (pinned {pinned_emitted})"
@@ -90,7 +102,7 @@ fn control_path_op_counts_are_pinned() {
                 wrong.push(format!(
                     "{model}: the control path {what} now takes {now} ops, pinned {pinned} \
                      ({change} ops by {}). If this is intended, update the pin in \
-                     fjgen/tests/op_counts.rs (CONTROL_PATH_OPS, {column} column) to {now}",
+                     fjgen/tests/op_counts.rs ({table}, {column} column) to {now}",
                     now.abs_diff(pinned)
                 ));
             }
@@ -144,4 +156,46 @@ fn two_link_emitted_function_op_counts() {
         writeln!(table, "{name:<width$}  {:>5}", ops.total()).unwrap();
     }
     insta::assert_snapshot!("two_link_function_ops", table);
+}
+
+/// Rotation entries that are mathematically 0 stay exactly 0 in the
+/// generated code: no literal of the order of cos(π/2) in f64 (6.1e-17)
+/// or its products with the model's lengths and inertias, for a modified
+/// DH table (the Panda) and a standard one (six_r). The same arm as URDF
+/// has exact rotations too (its file's translations carry values of
+/// 1.9e-17 m, written from `d·cos α` in f64: data of the file, kept).
+#[test]
+fn right_angles_leave_no_rounding_residue_in_the_module() {
+    for path in ["../models/panda.toml", "tests/models/six_r.toml"] {
+        let code = pipeline_at(path)
+            .emit(&Options::default())
+            .expect("emits")
+            .code;
+        let tiny: Vec<&str> = code
+            .split(|c: char| !(c.is_ascii_alphanumeric() || c == '.' || c == '-' || c == '_'))
+            .filter(|w| w.starts_with(|c: char| c.is_ascii_digit() || c == '-'))
+            .filter(|w| {
+                w.trim_end_matches("_f64")
+                    .parse::<f64>()
+                    .is_ok_and(|x| x != 0.0 && x.abs() < 1e-12)
+            })
+            .collect();
+        assert!(
+            tiny.is_empty(),
+            "{path}: {} literals below 1e-12, e.g. {:?}",
+            tiny.len(),
+            &tiny[..tiny.len().min(5)]
+        );
+    }
+    let urdf = pipeline_at("../tests/urdf/panda_urdf.toml");
+    let chain = urdf.model.chain.as_ref().expect("a chain");
+    for j in &chain.joints {
+        for m in [&j.pre.rotation, &j.post.rotation] {
+            assert!(
+                m.iter().all(|x| [0.0, 1.0, -1.0].contains(x)),
+                "{}: {m}",
+                j.name
+            );
+        }
+    }
 }

@@ -11,9 +11,62 @@
 //! Each body's mass, centre of mass and inertia tensor (about the centre of
 //! mass) are expressed in its own frame `T_i`.
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 use super::diag::FileSpan;
+
+/// How close (in quarter turns) a constant angle must be to a multiple of
+/// π/2 for [`sin_cos_exact`] to treat it as one: 1e-12 quarter turns, about
+/// 1.6e-12 rad.
+///
+/// A model angle that close to a right angle is meant as a right angle:
+/// `"pi/2"` in a model file evaluates to the f64 nearest π/2, 6e-17 rad
+/// off, and a URDF's `1.5707963267948966` (or any value written to 13
+/// significant digits or more) lands within the tolerance too. Taking sin
+/// and cos of such an f64 gives `cos = 6.1e-17` instead of 0: a rounding
+/// error of the angle's representation, not a property of the arm, that
+/// would keep every product with it alive in the generated code. Turning
+/// the rotation by at most 1.6e-12 rad moves a point 1 m away by 1.6 pm,
+/// far below any arm's manufacturing tolerance or repeatability and below
+/// what the model's own f64 data (lengths and inertias to ~16 digits of
+/// values of order 1) resolve. An angle further from a right angle is left
+/// as written.
+pub const RIGHT_ANGLE_TOLERANCE: f64 = 1e-12;
+
+/// Multiples of π/2 up to this many quarter turns (64 full turns) are
+/// recognised; beyond it the f64 spacing of the angle itself approaches
+/// the tolerance, and the angle is taken as written.
+const MAX_QUARTER_TURNS: f64 = 256.0;
+
+/// `(sin, cos)` of a constant angle of the model (a DH `alpha` or `theta`
+/// offset, a URDF `rpy`, a locked joint's position), exactly 0 or ±1 when
+/// the angle is a multiple of π/2 to within [`RIGHT_ANGLE_TOLERANCE`];
+/// `f64::sin_cos` otherwise. Products of such exact entries are exact in
+/// floating point, so composed rotations keep their exact zeros and ones
+/// (the graph then drops every product with a zero).
+pub fn sin_cos_exact(angle: f64) -> (f64, f64) {
+    match quarter_turns(angle) {
+        Some(k) => match k.rem_euclid(4) {
+            0 => (0.0, 1.0),
+            1 => (1.0, 0.0),
+            2 => (0.0, -1.0),
+            _ => (-1.0, 0.0),
+        },
+        None => angle.sin_cos(),
+    }
+}
+
+/// `Some(k)` when `angle` is k·π/2 to within [`RIGHT_ANGLE_TOLERANCE`]
+/// (and |k| ≤ 256), the angles [`sin_cos_exact`] makes exact.
+pub fn quarter_turns(angle: f64) -> Option<i64> {
+    let quarters = angle / core::f64::consts::FRAC_PI_2;
+    let k = quarters.round();
+    // k is a small integer when this holds, so the cast is exact.
+    (quarters.is_finite()
+        && k.abs() <= MAX_QUARTER_TURNS
+        && (quarters - k).abs() < RIGHT_ANGLE_TOLERANCE)
+        .then_some(k as i64)
+}
 
 /// A rigid transform: rotation then translation (`x ↦ R x + p`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,33 +86,41 @@ impl Frame {
 
     /// A pure rotation about x.
     pub fn rot_x(angle: f64) -> Self {
-        Frame {
-            rotation: *Rotation3::from_axis_angle(&Vector3::x_axis(), angle).matrix(),
-            translation: Vector3::zeros(),
-        }
+        Frame::rot_axis(&Vector3::x(), angle)
     }
 
     /// A pure rotation about z.
     pub fn rot_z(angle: f64) -> Self {
-        Frame {
-            rotation: *Rotation3::from_axis_angle(&Vector3::z_axis(), angle).matrix(),
-            translation: Vector3::zeros(),
-        }
+        Frame::rot_axis(&Vector3::z(), angle)
     }
 
-    /// A pure rotation by `angle` about the unit vector `axis`.
-    /// The identity for a zero angle or a zero (or non-finite) axis.
+    /// A pure rotation by `angle` about the unit vector `axis`:
+    /// `cos I + sin [u]× + (1 − cos) u uᵀ` (Rodrigues, the formula
+    /// nalgebra's `Rotation3::from_axis_angle` evaluates), with sin and cos
+    /// from [`sin_cos_exact`]. The identity for a zero angle or a zero (or
+    /// non-finite) axis.
     pub fn rot_axis(axis: &Vector3<f64>, angle: f64) -> Self {
         let norm = axis.norm();
         if angle == 0.0 || !(norm.is_finite() && norm > 0.0) {
             return Frame::identity();
         }
+        let u = axis / norm;
+        let (s, c) = sin_cos_exact(angle);
+        let (ux, uy, uz) = (u[0], u[1], u[2]);
+        let (sqx, sqy, sqz) = (ux * ux, uy * uy, uz * uz);
+        let one_m_cos = 1.0 - c;
         Frame {
-            rotation: *Rotation3::from_axis_angle(
-                &nalgebra::Unit::new_unchecked(axis / norm),
-                angle,
-            )
-            .matrix(),
+            rotation: Matrix3::new(
+                sqx + (1.0 - sqx) * c,
+                ux * uy * one_m_cos - uz * s,
+                ux * uz * one_m_cos + uy * s,
+                ux * uy * one_m_cos + uz * s,
+                sqy + (1.0 - sqy) * c,
+                uy * uz * one_m_cos - ux * s,
+                ux * uz * one_m_cos - uy * s,
+                uy * uz * one_m_cos + ux * s,
+                sqz + (1.0 - sqz) * c,
+            ),
             translation: Vector3::zeros(),
         }
     }
@@ -72,10 +133,26 @@ impl Frame {
         }
     }
 
-    /// URDF's `<origin xyz rpy>`: `Rz(yaw) Ry(pitch) Rx(roll)`, then the offset.
+    /// URDF's `<origin xyz rpy>`: `Rz(yaw) Ry(pitch) Rx(roll)`, then the
+    /// offset (the product written out as nalgebra's
+    /// `Rotation3::from_euler_angles` does), with sin and cos from
+    /// [`sin_cos_exact`].
     pub fn from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Self {
+        let (sr, cr) = sin_cos_exact(rpy[0]);
+        let (sp, cp) = sin_cos_exact(rpy[1]);
+        let (sy, cy) = sin_cos_exact(rpy[2]);
         Frame {
-            rotation: *Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).matrix(),
+            rotation: Matrix3::new(
+                cy * cp,
+                cy * sp * sr - sy * cr,
+                cy * sp * cr + sy * sr,
+                sy * cp,
+                sy * sp * sr + cy * cr,
+                sy * sp * cr - cy * sr,
+                -sp,
+                cp * sr,
+                cp * cr,
+            ),
             translation: Vector3::from(xyz),
         }
     }
@@ -399,6 +476,47 @@ mod tests {
         let (p, q) = m.frames(Convention::Modified);
         assert!(q.is_identity());
         assert!((p.translation - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn right_angles_have_exact_sines_and_cosines() {
+        use core::f64::consts::{FRAC_PI_2, PI};
+        for (k, angle) in [0.0, FRAC_PI_2, PI, 3.0 * FRAC_PI_2, 2.0 * PI]
+            .into_iter()
+            .enumerate()
+        {
+            let want = [(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)][k % 4];
+            assert_eq!(sin_cos_exact(angle), want, "{k}·π/2");
+            assert_eq!(sin_cos_exact(-angle), (-want.0, want.1), "−{k}·π/2");
+        }
+        // As a URDF writes it, and to 13 significant digits.
+        assert_eq!(sin_cos_exact(1.5707963267948966), (1.0, 0.0));
+        assert_eq!(sin_cos_exact(-1.570796326795), (-1.0, 0.0));
+        assert_eq!(quarter_turns(100.0 * PI), Some(200));
+        // Further off than the tolerance: taken as written.
+        for angle in [FRAC_PI_2 + 1e-10, 1.5707963, 0.3, 1e-9, f64::NAN, 1e300] {
+            let (s, c) = sin_cos_exact(angle);
+            assert_eq!(s.to_bits(), angle.sin().to_bits(), "{angle}");
+            assert_eq!(c.to_bits(), angle.cos().to_bits(), "{angle}");
+        }
+        // Rotations built from them are exact, and so are their products.
+        let r = Frame::rot_x(FRAC_PI_2)
+            .then(&Frame::rot_z(-FRAC_PI_2))
+            .then(&Frame::from_xyz_rpy([0.0; 3], [FRAC_PI_2, PI, -FRAC_PI_2]));
+        assert!(
+            r.rotation.iter().all(|x| [0.0, 1.0, -1.0].contains(x)),
+            "{r:?}"
+        );
+        // A general angle gives what nalgebra gives.
+        let axis = Vector3::new(1.0, 2.0, -0.5);
+        let ours = Frame::rot_axis(&axis, 0.7).rotation;
+        let theirs =
+            *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), 0.7)
+                .matrix();
+        assert!((ours - theirs).abs().max() <= 1e-16, "{ours} {theirs}");
+        let ours = Frame::from_xyz_rpy([0.0; 3], [0.1, -0.2, 0.3]).rotation;
+        let theirs = *nalgebra::Rotation3::from_euler_angles(0.1, -0.2, 0.3).matrix();
+        assert_eq!(ours, theirs);
     }
 
     #[test]

@@ -297,9 +297,9 @@ impl Validator<'_> {
     }
 }
 
-/// True when `alpha` is exactly k·π (as f64) for an integer k: the DH
-/// joint axes before and after it are parallel.
+/// True when `alpha` is k·π for an integer k, to within the tolerance the
+/// chain's frames use ([`super::chain::quarter_turns`]): the DH joint axes
+/// before and after it are then exactly parallel.
 fn is_multiple_of_pi(alpha: f64) -> bool {
-    let k = (alpha / core::f64::consts::PI).round();
-    alpha.is_finite() && alpha == k * core::f64::consts::PI
+    super::chain::quarter_turns(alpha).is_some_and(|k| k % 2 == 0)
 }
