@@ -20,14 +20,14 @@ use fjgen::generate::{Options, Pipeline};
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
     ("one_link", 97, 72),
-    ("panda", 14567, 9917),
+    ("panda", 11966, 8128),
     ("planar3", 1662, 1191),
     ("two_link", 443, 298),
 ];
 
 /// The same for test models that are not shipped (path under `fjgen/`):
 /// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2.
-const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[("tests/models/six_r.toml", 11680, 7326)];
+const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[("tests/models/six_r.toml", 10583, 6408)];
 
 fn pipeline(model: &str) -> Pipeline {
     pipeline_at(&format!("../models/{model}.toml"))

@@ -6,13 +6,19 @@
 //! Lagrangian (D and the Christoffel C as matrices), it costs O(n³) terms
 //! before differentiation; the recursion costs O(n).
 //!
-//! RNEA gives `D q̈ + h(q, q̇) + g` with `h(q, q̇) = C(q, q̇) q̇`. The Christoffel
-//! C is symmetric in its two vector arguments (`C(q, v) w = C(q, w) v`,
-//! Property P3's Γ_kij = Γ_kji), so by polarisation
-//! `C(q, v) w = ¼ [h(v + w) − h(v − w)]`, and
-//!
-//! `D a + C(q, v) w + g = RNEA(q, ½(v + w), a, g₀) − RNEA(q, ½(v − w), 0, 0)`:
-//! two passes, the second without gravity or acceleration.
+//! RNEA gives `D q̈ + h(q, q̇) + g` with `h(q, q̇) = C(q, q̇) q̇`, a quadratic
+//! form in q̇. The Christoffel C is the symmetric bilinear form of h
+//! (`C(q, v) w = Σ_ij Γ_kij v_i w_j` with Γ_kij = Γ_kji, Property P3), so
+//! `C(q, v) w = ½[h(v + w) − h(v) − h(w)]`. In RNEA q̇ enters the body
+//! velocities linearly and the rest only through two products of
+//! velocities per body, the velocity-product acceleration `v_i ×m S_i q̇_i`
+//! and the force `v_i ×* I_i v_i`; everything after them is linear. So
+//! [`inverse_dynamics`] carries both velocity sets through the bodies and
+//! replaces each product by its symmetric bilinear form,
+//! `x × y → ½(x_v × y_w + x_w × y_v)`: one pass gives `D a + C(q, v) w + g`
+//! exactly. [`inverse_dynamics_polarised`] gives the same by polarisation,
+//! `C(q, v) w = ¼[h(v + w) − h(v − w)]`, in two passes (kept as an
+//! independent construction to check the one-pass form against).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -147,65 +153,13 @@ fn pass(
         let vf = crf(g, &v, &iv);
         f.push(sv_add(g, &ia, &vf));
     }
-    let mut tau = vec![zero; n];
-    for i in (0..n).rev() {
-        let s = axes[i];
-        let t: Vec<Id> = (0..3)
-            .flat_map(|k| [(s.ang[k], f[i].ang[k]), (s.lin[k], f[i].lin[k])])
-            .map(|(x, y)| g.mul(x, y))
-            .collect();
-        tau[i] = g.sum(t);
-        if i > 0 {
-            let back = xs[i].force_back(g, &f[i]);
-            f[i - 1] = sv_add(g, &f[i - 1], &back);
-        }
-    }
-    tau
+    backward(g, xs, axes, f)
 }
 
-/// `D(q) a + C(q, v) w + g(q)` of `chain` (C the Christoffel form), by two
-/// RNEA passes and polarisation (see the module docs).
-pub fn inverse_dynamics(
-    g: &mut Graph,
-    chain: &Chain,
-    q: &[Id],
-    a: &[Id],
-    v: &[Id],
-    w: &[Id],
-) -> Vec<Id> {
-    let half_sum: Vec<Id> = v
-        .iter()
-        .zip(w)
-        .map(|(&x, &y)| {
-            let s = g.add(x, y);
-            g.scale(0.5, s)
-        })
-        .collect();
-    let half_diff: Vec<Id> = v
-        .iter()
-        .zip(w)
-        .map(|(&x, &y)| {
-            let s = g.sub(x, y);
-            g.scale(0.5, s)
-        })
-        .collect();
-    inverse_dynamics_polarised(g, chain, q, a, &half_sum, &half_diff)
-}
-
-/// [`inverse_dynamics`] given `½(v + w)` and `½(v − w)` directly (the
-/// caller often knows them in a simpler form than the graph would find:
-/// sums are flattened, so `(r + s) − s` does not simplify to `r`).
-pub fn inverse_dynamics_polarised(
-    g: &mut Graph,
-    chain: &Chain,
-    q: &[Id],
-    a: &[Id],
-    half_sum: &[Id],
-    half_diff: &[Id],
-) -> Vec<Id> {
+/// Per joint: the motion transform from the previous body and the joint's
+/// motion subspace in its body's frame (constants).
+fn joint_terms(g: &mut Graph, chain: &Chain, q: &[Id]) -> (Vec<Xform>, Vec<Sv>) {
     let n = chain.joints.len();
-    // Per joint: the transform from the previous body and the motion
-    // subspace in the body frame (constants).
     let mut xs = Vec::with_capacity(n);
     let mut axes = Vec::with_capacity(n);
     for (j, &qi) in chain.joints.iter().zip(q) {
@@ -228,6 +182,112 @@ pub fn inverse_dynamics_polarised(
             lin: konst(g, &vb),
         });
     }
+    (xs, axes)
+}
+
+/// `s q` for a joint's motion subspace `s` and a joint rate `q`.
+fn along(g: &mut Graph, s: &Sv, q: Id) -> Sv {
+    Sv {
+        ang: mul_s(g, q, &s.ang),
+        lin: mul_s(g, q, &s.lin),
+    }
+}
+
+/// `D(q) a + C(q, v) w + g(q)` of `chain` (C the Christoffel form) in one
+/// RNEA pass that carries the body velocities of both `v` and `w` (see the
+/// module docs).
+///
+/// With `v_i`, `w_i` the body velocities of the two sets and `S_i` the
+/// joint's motion subspace, the pass uses
+/// `a_i = X_i a_{i−1} + S_i a + ½(v_i ×m S_i w + w_i ×m S_i v)` and
+/// `f_i = I_i a_i + ½(v_i ×* I_i w_i + w_i ×* I_i v_i)`, the symmetric
+/// bilinear forms of RNEA's `v_i ×m S_i q̇` and `v_i ×* I_i v_i`; with
+/// `v = w` it is RNEA. The ½ is taken once, on `w`: the pass propagates
+/// `w' = ½w` and adds both products unhalved. In the velocity-product
+/// acceleration `v_i` is replaced by `X_i v_{i−1}`, as `S_i ×m S_i = 0`.
+pub fn inverse_dynamics(
+    g: &mut Graph,
+    chain: &Chain,
+    q: &[Id],
+    a: &[Id],
+    v: &[Id],
+    w: &[Id],
+) -> Vec<Id> {
+    let n = chain.joints.len();
+    let (xs, axes) = joint_terms(g, chain, q);
+    let w_half: Vec<Id> = w.iter().map(|&x| g.scale(0.5, x)).collect();
+    let zero = g.num(0.0);
+    let z3 = Vector3::from_element(zero);
+    let mut vv = Sv { ang: z3, lin: z3 };
+    let mut vw = Sv { ang: z3, lin: z3 };
+    let mut acc = Sv {
+        ang: z3,
+        lin: konst(g, &-chain.gravity),
+    };
+    let mut f: Vec<Sv> = Vec::with_capacity(n);
+    for i in 0..n {
+        let s = axes[i];
+        let sv = along(g, &s, v[i]);
+        let sw = along(g, &s, w_half[i]);
+        let xv = xs[i].motion(g, &vv);
+        let xw = xs[i].motion(g, &vw);
+        vv = sv_add(g, &xv, &sv);
+        vw = sv_add(g, &xw, &sw);
+        // X a + S a_i + (X v ×m S w' + X w' ×m S v)
+        let xa = xs[i].motion(g, &acc);
+        let sa = along(g, &s, a[i]);
+        let c1 = crm(g, &xv, &sw);
+        let c2 = crm(g, &xw, &sv);
+        let cor = sv_add(g, &c1, &c2);
+        let lin = sv_add(g, &xa, &sa);
+        acc = sv_add(g, &lin, &cor);
+        // I a + v ×* I w' + w' ×* I v
+        let body = &chain.joints[i].body;
+        let com = konst(g, &body.com);
+        let ia = inertia_times(g, body.mass, &com, &body.inertia, &acc);
+        let ivv = inertia_times(g, body.mass, &com, &body.inertia, &vv);
+        let ivw = inertia_times(g, body.mass, &com, &body.inertia, &vw);
+        let f1 = crf(g, &vv, &ivw);
+        let f2 = crf(g, &vw, &ivv);
+        let fv = sv_add(g, &f1, &f2);
+        f.push(sv_add(g, &ia, &fv));
+    }
+    backward(g, &xs, &axes, f)
+}
+
+/// The backward pass: joint torques `Sᵀ f_i` from the body forces, each
+/// body's force added to its parent's.
+fn backward(g: &mut Graph, xs: &[Xform], axes: &[Sv], mut f: Vec<Sv>) -> Vec<Id> {
+    let n = f.len();
+    let zero = g.num(0.0);
+    let mut tau = vec![zero; n];
+    for i in (0..n).rev() {
+        let s = axes[i];
+        let t: Vec<Id> = (0..3)
+            .flat_map(|k| [(s.ang[k], f[i].ang[k]), (s.lin[k], f[i].lin[k])])
+            .map(|(x, y)| g.mul(x, y))
+            .collect();
+        tau[i] = g.sum(t);
+        if i > 0 {
+            let back = xs[i].force_back(g, &f[i]);
+            f[i - 1] = sv_add(g, &f[i - 1], &back);
+        }
+    }
+    tau
+}
+
+/// [`inverse_dynamics`] by polarisation: two RNEA passes,
+/// `RNEA(q, ½(v + w), a, g₀) − RNEA(q, ½(v − w), 0, 0)`, given `½(v + w)`
+/// and `½(v − w)`.
+pub fn inverse_dynamics_polarised(
+    g: &mut Graph,
+    chain: &Chain,
+    q: &[Id],
+    a: &[Id],
+    half_sum: &[Id],
+    half_diff: &[Id],
+) -> Vec<Id> {
+    let (xs, axes) = joint_terms(g, chain, q);
     let first = pass(g, chain, &xs, &axes, half_sum, Some(a), true);
     let second = pass(g, chain, &xs, &axes, half_diff, None, false);
     first

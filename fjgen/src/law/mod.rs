@@ -151,13 +151,9 @@ impl Law {
         // D(q1) a + C(q1, q̂̇1) v1 + g(q1)
         let dynamics: Vec<Id> = match (&arm.chain, arm.formulation) {
             (Some(chain), Formulation::Recursive) => {
-                // C(q, v) w by polarisation with v = q̂̇1 = r̂1 + v1, w = v1:
-                // ½(v + w) = ½r̂1 + v1, ½(v − w) = ½r̂1.
-                let half_r1 = g.vscale(&vec![0.5; n], &r1_hat);
-                let half_sum = g.vadd(&half_r1, &v1);
-                crate::dynamics::recursive::inverse_dynamics_polarised(
-                    g, chain, &x.q1, &a, &half_sum, &half_r1,
-                )
+                // One Newton–Euler pass carrying both velocity sets;
+                // C(q, q̂̇1) v1 = C(q, v1) q̂̇1 (C symmetric in its vectors).
+                crate::dynamics::recursive::inverse_dynamics(g, chain, &x.q1, &a, &v1, &q1_dot_hat)
             }
             _ => {
                 // C(q1, q̂̇1): the velocity symbols substituted by the estimate.
