@@ -8,7 +8,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use fjgen::dynamics::CoriolisSource;
-use fjgen::generate::{Options, Pipeline};
+use fjgen::generate::{FormulationChoice, Options, Pipeline};
 use fjgen::model::Formulation;
 use fjgen::model::chain::{ChainSource, Convention};
 use fjgen::sym::OpCounts;
@@ -40,6 +40,8 @@ pub struct Stats {
     pub urdf: Vec<String>,
     /// How α1's `D a + C v1 + g` is built.
     pub formulation: Formulation,
+    /// Why that formulation.
+    pub formulation_choice: FormulationChoice,
     /// Graph nodes once the law is built.
     pub law_nodes: usize,
     /// Graph nodes once everything for the module is built, the explicit
@@ -93,7 +95,8 @@ pub fn stats(path: &Path) -> Result<Stats, fjgen::generate::Error> {
             .as_ref()
             .map(|c| (c.source.clone(), c.joints.len())),
         urdf: p.model.urdf_report(),
-        formulation: p.model.options.formulation,
+        formulation: p.arm.formulation,
+        formulation_choice: p.formulation,
         law_nodes,
         graph_nodes: g.graph_nodes,
         partials,
@@ -129,12 +132,13 @@ impl fmt::Display for Stats {
         }
         writeln!(
             f,
-            "law: alpha1's D a + C v1 + g {}",
+            "law: alpha1's D a + C v1 + g {} ({}: {})",
             match self.formulation {
-                Formulation::Lagrangian => "from the D, C, g matrices (lagrangian)",
-                Formulation::Recursive =>
-                    "by recursive Newton-Euler, Coriolis term polarised (recursive)",
-            }
+                Formulation::Lagrangian => "from the D, C, g matrices",
+                Formulation::Recursive => "by recursive Newton-Euler, both velocities in one pass",
+            },
+            self.formulation.as_str(),
+            self.formulation_choice
         )?;
         match self.partials {
             Partials::Emitted => writeln!(

@@ -237,7 +237,7 @@ fn gains(out: &mut String) {
 }
 
 fn options(out: &mut String, n: usize) {
-    if n >= fjgen::model::RECURSIVE_FROM_JOINTS {
+    if n >= fjgen::model::PARTIALS_OFF_FROM_JOINTS {
         out.push_str(
             "
 [options]

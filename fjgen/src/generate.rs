@@ -6,7 +6,7 @@ use crate::dynamics::{Arm, check_arm, lower_model};
 use crate::emit::EmitDag;
 use crate::emit::module::EmitOptions;
 use crate::law::{Law, Partial};
-use crate::model::{self, Model, ModelErrors};
+use crate::model::{self, Formulation, Model, ModelErrors};
 use crate::sym::{Graph, Id};
 
 /// With `[options] explicit_partials` left out, the twelve explicit n×n
@@ -43,6 +43,71 @@ impl Default for Options {
 
 pub use crate::emit::module::Generated;
 
+/// When a chain model's file leaves `[options] formulation` out, the law
+/// is built both ways and the emission passes are run on both control
+/// paths to keep the smaller, unless one control path *as built* is more
+/// than this many times the other: then the smaller as built is kept
+/// without emitting either. The passes shrink a control path to between
+/// 0.52 and 0.72 of its built size on every chain measured (planar3,
+/// the Panda, a six-joint arm, both formulations), so a factor of 2 as
+/// built has never been reversed by them; and running them is what costs:
+/// 3.7 s for the Panda's Lagrangian module against 0.17 s for building
+/// its law.
+pub const FORMULATION_BUILT_RATIO: usize = 2;
+
+/// How the pipeline's formulation was decided.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FormulationChoice {
+    /// By `[options] formulation` in the model file.
+    Given,
+    /// D and g are expressions of the model file: Lagrangian is the only
+    /// formulation.
+    Expressions,
+    /// Both built and both control paths emitted; the smaller kept
+    /// (operations as emitted; a tie goes to the Lagrangian).
+    ByEmittedOps {
+        /// The Lagrangian control path's operations as emitted.
+        lagrangian: usize,
+        /// The recursive one's.
+        recursive: usize,
+    },
+    /// Both built; one control path as built over
+    /// [`FORMULATION_BUILT_RATIO`] times the other, so the smaller as built
+    /// kept without emitting.
+    ByBuiltOps {
+        /// The Lagrangian control path's operations as built.
+        lagrangian: usize,
+        /// The recursive one's.
+        recursive: usize,
+    },
+}
+
+impl std::fmt::Display for FormulationChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FormulationChoice::Given => write!(f, "as the model file says"),
+            FormulationChoice::Expressions => {
+                write!(f, "the only one for D and g written as expressions")
+            }
+            FormulationChoice::ByEmittedOps {
+                lagrangian,
+                recursive,
+            } => write!(
+                f,
+                "the smaller control path: lagrangian {lagrangian}, recursive {recursive} ops as emitted"
+            ),
+            FormulationChoice::ByBuiltOps {
+                lagrangian,
+                recursive,
+            } => write!(
+                f,
+                "the smaller control path: lagrangian {lagrangian}, recursive {recursive} ops as built \
+                 (over {FORMULATION_BUILT_RATIO}x apart, so not emitted to compare)"
+            ),
+        }
+    }
+}
+
 /// Everything built from one model file.
 pub struct Pipeline {
     /// The validated file.
@@ -53,6 +118,8 @@ pub struct Pipeline {
     pub arm: Arm,
     /// The law.
     pub law: Law,
+    /// How the law's formulation (`arm.formulation`) was decided.
+    pub formulation: FormulationChoice,
 }
 
 /// Any error of the pipeline: the model file's (with file:line:col), or an
@@ -129,39 +196,91 @@ impl Pipeline {
         Self::from_model(model::parse_str(file_name, text)?)
     }
 
-    /// Checks and builds the law of a loaded model.
+    /// Checks and builds the law of a loaded model. A chain model whose
+    /// file leaves `[options] formulation` out gets the formulation with
+    /// the smaller control path ([`FormulationChoice`]): the law is built
+    /// both ways, each on its own copy of the checked arm's graph, and the
+    /// other copy is dropped.
     pub fn from_model(model: Model) -> Result<Pipeline, Error> {
         let mut graph = Graph::new();
-        let arm = lower_model(&mut graph, &model)?;
+        let mut arm = lower_model(&mut graph, &model)?;
         check_arm(&mut graph, &model, &arm)?;
-        let law = Law::build(&mut graph, &arm);
+        if arm.chain.is_none() || model.options.formulation.is_some() {
+            let law = Law::build(&mut graph, &arm);
+            let formulation = if arm.chain.is_none() {
+                FormulationChoice::Expressions
+            } else {
+                FormulationChoice::Given
+            };
+            return Ok(Pipeline {
+                model,
+                graph,
+                arm,
+                law,
+                formulation,
+            });
+        }
+        let build = |formulation| {
+            let mut g = graph.clone();
+            let mut a = arm.clone();
+            a.formulation = formulation;
+            let law = Law::build(&mut g, &a);
+            let built = g.op_counts(&control_outputs(&law)).total();
+            (g, law, built)
+        };
+        let lagrangian = build(Formulation::Lagrangian);
+        let recursive = build(Formulation::Recursive);
+        let (bl, br) = (lagrangian.2, recursive.2);
+        let (choice, keep_lagrangian) =
+            if bl.max(br) > FORMULATION_BUILT_RATIO.saturating_mul(bl.min(br)) {
+                (
+                    FormulationChoice::ByBuiltOps {
+                        lagrangian: bl,
+                        recursive: br,
+                    },
+                    bl <= br,
+                )
+            } else {
+                let emitted = |(g, law, _): &(Graph, Law, usize)| {
+                    let (dag, outs) = emitted_control_path(g, law);
+                    dag.op_counts(&outs).total()
+                };
+                let (el, er) = (emitted(&lagrangian), emitted(&recursive));
+                (
+                    FormulationChoice::ByEmittedOps {
+                        lagrangian: el,
+                        recursive: er,
+                    },
+                    el <= er,
+                )
+            };
+        let (graph, law, _) = if keep_lagrangian {
+            arm.formulation = Formulation::Lagrangian;
+            lagrangian
+        } else {
+            arm.formulation = Formulation::Recursive;
+            recursive
+        };
         Ok(Pipeline {
             model,
             graph,
             arm,
             law,
+            formulation: choice,
         })
     }
 
     /// The outputs of the fast control path: u, ṗ1, ṗ2 and v (v is on the
     /// way to u; `fjctrl::Controller::step` needs it under a torque limit).
     pub fn control_outputs(&self) -> Vec<Id> {
-        let l = &self.law;
-        l.u.iter()
-            .chain(&l.p1_dot)
-            .chain(&l.p2_dot)
-            .chain(&l.v)
-            .copied()
-            .collect()
+        control_outputs(&self.law)
     }
 
     /// The control path as emitted: [`Pipeline::control_outputs`] rewritten
     /// by the emission passes in an [`EmitDag`] copy of the graph; the DAG
     /// and its outputs.
     pub fn emitted_control_path(&self) -> (EmitDag, Vec<Id>) {
-        let mut dag = EmitDag::from_graph(&self.graph);
-        let passed = crate::emit::passes::run(&mut dag, &self.control_outputs());
-        (dag, passed.outputs)
+        emitted_control_path(&self.graph, &self.law)
     }
 
     /// Emits the Rust module.
@@ -204,6 +323,23 @@ impl Pipeline {
             }
         }
     }
+}
+
+/// [`Pipeline::control_outputs`] of a law.
+fn control_outputs(l: &Law) -> Vec<Id> {
+    l.u.iter()
+        .chain(&l.p1_dot)
+        .chain(&l.p2_dot)
+        .chain(&l.v)
+        .copied()
+        .collect()
+}
+
+/// [`Pipeline::emitted_control_path`] of a law on its graph.
+fn emitted_control_path(graph: &Graph, law: &Law) -> (EmitDag, Vec<Id>) {
+    let mut dag = EmitDag::from_graph(graph);
+    let passed = crate::emit::passes::run(&mut dag, &control_outputs(law));
+    (dag, passed.outputs)
 }
 
 /// Generates the module of one model file (for `fj generate` and build scripts).

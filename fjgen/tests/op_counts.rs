@@ -14,7 +14,8 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
 
-use fjgen::generate::{Options, Pipeline};
+use fjgen::generate::{FormulationChoice, Options, Pipeline};
+use fjgen::model::Formulation;
 
 /// (model, operations of the control path as the law builds it, as
 /// emitted), measured when pinned.
@@ -26,8 +27,12 @@ const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
 ];
 
 /// The same for test models that are not shipped (path under `fjgen/`):
-/// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2.
-const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[("tests/models/six_r.toml", 10583, 6408)];
+/// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2,
+/// `four_r` its first four joints.
+const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[
+    ("tests/models/four_r.toml", 4485, 3178),
+    ("tests/models/six_r.toml", 10583, 6408),
+];
 
 fn pipeline(model: &str) -> Pipeline {
     pipeline_at(&format!("../models/{model}.toml"))
@@ -198,4 +203,68 @@ fn right_angles_leave_no_rounding_residue_in_the_module() {
             );
         }
     }
+}
+
+/// A chain model whose file does not name a formulation gets the one with
+/// the smaller control path, and the counts it compared are those of the
+/// two formulations forced: four_r (four joints) and planar3 are smaller
+/// Lagrangian, by the emitted counts; the Panda and six_r recursive, by
+/// counts as built over 2× apart. A file that names one gets it.
+#[test]
+fn the_formulation_is_the_smaller_control_path() {
+    use Formulation::{Lagrangian, Recursive};
+    let forced = |path: &str, f: Formulation| -> usize {
+        let full = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path);
+        let text = std::fs::read_to_string(&full).expect("model file");
+        assert!(!text.contains("[options]"), "{path}");
+        let text = format!("{text}\n[options]\nformulation = \"{}\"\n", f.as_str());
+        let p = Pipeline::from_str(path, &text).unwrap_or_else(|e| panic!("{path}: {e}"));
+        assert_eq!(
+            (p.arm.formulation, p.formulation),
+            (f, FormulationChoice::Given)
+        );
+        control_path_ops(&p).1
+    };
+    for (path, chosen) in [
+        ("../models/planar3.toml", Lagrangian),
+        ("tests/models/four_r.toml", Lagrangian),
+    ] {
+        let p = pipeline_at(path);
+        let emitted = control_path_ops(&p).1;
+        let (lagrangian, recursive) = (forced(path, Lagrangian), forced(path, Recursive));
+        eprintln!(
+            "{path}: control path as emitted, lagrangian {lagrangian}, recursive {recursive}"
+        );
+        assert_eq!(
+            p.formulation,
+            FormulationChoice::ByEmittedOps {
+                lagrangian,
+                recursive
+            },
+            "{path}"
+        );
+        assert_eq!(p.arm.formulation, chosen, "{path}");
+        assert_eq!(emitted, lagrangian.min(recursive), "{path}");
+    }
+    for path in ["../models/panda.toml", "tests/models/six_r.toml"] {
+        let p = pipeline_at(path);
+        assert_eq!(p.arm.formulation, Recursive, "{path}");
+        let FormulationChoice::ByBuiltOps {
+            lagrangian,
+            recursive,
+        } = p.formulation
+        else {
+            panic!("{path}: {:?}", p.formulation);
+        };
+        assert_eq!(recursive, control_path_ops(&p).0, "{path}");
+        assert!(
+            lagrangian > 2 * recursive,
+            "{path}: {lagrangian} vs {recursive}"
+        );
+    }
+    let p = pipeline("two_link");
+    assert_eq!(
+        (p.arm.formulation, p.formulation),
+        (Lagrangian, FormulationChoice::Expressions)
+    );
 }

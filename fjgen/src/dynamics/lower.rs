@@ -122,7 +122,12 @@ pub fn lower_model(g: &mut Graph, model: &Model) -> Result<Arm, ModelErrors> {
         actuator_damping: values(&model.actuator_damping),
         params,
         chain: model.chain.clone(),
-        formulation: model.options.formulation,
+        // A chain whose file does not say is built both ways by the
+        // pipeline, which keeps the smaller; Lagrangian until then.
+        formulation: model
+            .options
+            .formulation
+            .unwrap_or(crate::model::Formulation::Lagrangian),
         limits: model.limits.as_ref().map(|l| {
             l.lower
                 .iter()

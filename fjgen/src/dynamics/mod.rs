@@ -55,7 +55,9 @@ pub struct Arm {
     pub limits: Option<Vec<(f64, f64)>>,
     /// The kinematic chain D and g were derived from, if any.
     pub chain: Option<crate::model::chain::Chain>,
-    /// How the law builds `D a + C(q, v) w + g` (recursive needs `chain`).
+    /// How the law builds `D a + C(q, v) w + g` (recursive needs `chain`):
+    /// as the model file says, else as [`crate::generate::Pipeline`]
+    /// chose.
     pub formulation: crate::model::Formulation,
 }
 

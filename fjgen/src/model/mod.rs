@@ -31,7 +31,7 @@ pub use types::{
     ModelOptions, ModelSpans, PayloadError, Reference, Scenario, SrcExpr,
 };
 pub use urdf::{toml_key, toml_string};
-pub use validate::{RECURSIVE_FROM_JOINTS, name_problem};
+pub use validate::{PARTIALS_OFF_FROM_JOINTS, name_problem};
 
 /// Most joints a model may have.
 pub const MAX_JOINTS: usize = 7;

@@ -102,9 +102,19 @@ pub enum Formulation {
     /// From the D, C, g matrices (the expanded Lagrangian; the only choice
     /// for models that give D and g as expressions).
     Lagrangian,
-    /// By the recursive Newton–Euler algorithm with polarisation of the
-    /// Coriolis term ([`crate::dynamics::recursive`]).
+    /// By the recursive Newton–Euler algorithm, one pass carrying both
+    /// velocity sets ([`crate::dynamics::recursive`]).
     Recursive,
+}
+
+impl Formulation {
+    /// The word of `[options] formulation`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Formulation::Lagrangian => "lagrangian",
+            Formulation::Recursive => "recursive",
+        }
+    }
 }
 
 /// `[options]` of a model file.
@@ -114,7 +124,11 @@ pub struct ModelOptions {
     /// `None` (the default) for "when they are small": see
     /// [`crate::generate::AUTO_PARTIALS_MAX_OPS`].
     pub explicit_partials: Option<bool>,
-    pub formulation: Formulation,
+    /// `[options] formulation` if the file gives it; `None` for a chain
+    /// model means "whichever gives the smaller control path"
+    /// ([`crate::generate::Pipeline::from_model`] builds both), and a model
+    /// with D and g as expressions is always Lagrangian.
+    pub formulation: Option<Formulation>,
 }
 
 /// Where the main items of the model were written, for later reports.

@@ -52,11 +52,12 @@ pub(super) fn validate(
     }
 }
 
-/// Chain models with at least this many joints build α1's dynamics by the
-/// recursive Newton–Euler algorithm unless `[options] formulation` says
-/// otherwise; smaller ones from the Lagrangian D, C, g (fewer operations
-/// there).
-pub const RECURSIVE_FROM_JOINTS: usize = 4;
+/// `fj new` writes `[options] explicit_partials = false` for arms of at
+/// least this many joints: the explicit partials grow much faster than the
+/// control path (planar3's take 5 000 operations, a six-joint arm's
+/// 113 000), and building them only to find them over
+/// [`crate::generate::AUTO_PARTIALS_MAX_OPS`] costs time.
+pub const PARTIALS_OFF_FROM_JOINTS: usize = 4;
 
 /// Which symbols an expression may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -237,7 +238,7 @@ impl Validator<'_> {
             &params,
         );
 
-        let options = self.options(raw.options.as_ref(), is_chain, n.unwrap_or(0));
+        let options = self.options(raw.options.as_ref(), is_chain);
         let description = raw.description.map(Spanned::into_inner);
         let spans = ModelSpans {
             name: raw.name.span(),
@@ -364,17 +365,10 @@ impl Validator<'_> {
         &mut self,
         raw: Option<&Spanned<file::RawOptions>>,
         is_chain: bool,
-        n: usize,
     ) -> Option<ModelOptions> {
-        // Measured (`fj stats`, control-path ops as emitted): planar3 1 191
-        // Lagrangian vs 1 509 recursive; panda (7 joints) 45 496 vs 12 242.
         let default = ModelOptions {
             explicit_partials: None,
-            formulation: if is_chain && n >= RECURSIVE_FROM_JOINTS {
-                Formulation::Recursive
-            } else {
-                Formulation::Lagrangian
-            },
+            formulation: None,
         };
         let Some(raw) = raw else {
             return Some(default);
@@ -385,7 +379,7 @@ impl Validator<'_> {
             out.explicit_partials = Some(*e.get_ref());
         }
         if let Some(f) = &o.formulation {
-            out.formulation = match f.get_ref().as_str() {
+            out.formulation = Some(match f.get_ref().as_str() {
                 "recursive" if is_chain => Formulation::Recursive,
                 "recursive" => {
                     self.err(
@@ -404,7 +398,7 @@ impl Validator<'_> {
                     );
                     return None;
                 }
-            };
+            });
         }
         Some(out)
     }
