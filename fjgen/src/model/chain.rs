@@ -479,6 +479,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::approx_constant)] // π/2 as files write it is the point here
     fn right_angles_have_exact_sines_and_cosines() {
         use core::f64::consts::{FRAC_PI_2, PI};
         for (k, angle) in [0.0, FRAC_PI_2, PI, 3.0 * FRAC_PI_2, 2.0 * PI]
