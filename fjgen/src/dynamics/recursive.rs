@@ -197,14 +197,14 @@ fn along(g: &mut Graph, s: &Sv, q: Id) -> Sv {
 /// RNEA pass that carries the body velocities of both `v` and `w` (see the
 /// module docs).
 ///
-/// With `v_i`, `w_i` the body velocities of the two sets and `S_i` the
-/// joint's motion subspace, the pass uses
-/// `a_i = X_i a_{i−1} + S_i a + ½(v_i ×m S_i w + w_i ×m S_i v)` and
-/// `f_i = I_i a_i + ½(v_i ×* I_i w_i + w_i ×* I_i v_i)`, the symmetric
-/// bilinear forms of RNEA's `v_i ×m S_i q̇` and `v_i ×* I_i v_i`; with
+/// With `V_i`, `W_i` the body velocities of the two sets
+/// (`V_i = X_i V_{i−1} + S_i v_i`, `S_i` the joint's motion subspace), the
+/// pass uses `A_i = X_i A_{i−1} + S_i a_i + ½(V_i ×m S_i w_i + W_i ×m S_i v_i)`
+/// and `f_i = I_i A_i + ½(V_i ×* I_i W_i + W_i ×* I_i V_i)`, the symmetric
+/// bilinear forms of RNEA's `V_i ×m S_i q̇_i` and `V_i ×* I_i V_i`; with
 /// `v = w` it is RNEA. The ½ is taken once, on `w`: the pass propagates
 /// `w' = ½w` and adds both products unhalved. In the velocity-product
-/// acceleration `v_i` is replaced by `X_i v_{i−1}`, as `S_i ×m S_i = 0`.
+/// acceleration `V_i` is replaced by `X_i V_{i−1}`, as `S_i ×m S_i = 0`.
 pub fn inverse_dynamics(
     g: &mut Graph,
     chain: &Chain,
