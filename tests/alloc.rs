@@ -88,7 +88,7 @@ fn counter_sees_allocations() {
 /// and 1000 `control` calls. Returns the allocation counts.
 fn measure<M: ArmModel<N>, const N: usize>(
     scenario: &fjctrl::Scenario<N>,
-    control: fn(&LawInputs<f64, N>, &fjctrl::Gains<f64>) -> fjctrl::ControlOutput<f64, N>,
+    control: fn(&LawInputs<f64, N>, &fjctrl::Gains<f64, N>) -> fjctrl::ControlOutput<f64, N>,
 ) -> (u64, u64) {
     let reference = scenario.reference;
     let measure_at = |k: usize| {

@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use fj::check::{self, CheckOptions, Report, Verdict};
+use fj::sim::Gains;
 use fj::sim::interpreted;
-use fjctrl::{Gains, Sample};
+use fjctrl::Sample;
 use fjgen::generate::Pipeline;
 use fjgen::sym::Tape;
 use nalgebra::DMatrix;
@@ -85,7 +86,10 @@ fn one_link_bounds_and_start_by_hand() {
     assert!(b.mu1.value <= mu1 * (1.0 + 1e-9), "{} > {mu1}", b.mu1.value);
     assert!(close(b.mu1.value, mu1, 1e-6), "{} vs {mu1}", b.mu1.value);
     // (16), (30): e1(0) = 0.5, r1(0) = 0 − 1 + 10·0.5 = 4, V_M = 1 + 4 + 10·0.5.
-    let c = &r.certificate;
+    let c = r
+        .certificate
+        .as_ref()
+        .expect("scalar gains are certified or not");
     assert!((c.e1_0 - 0.5).abs() < 1e-15);
     assert!((c.r1_0 - 4.0).abs() < 1e-14);
     assert!((c.v_m - 10.0).abs() < 1e-7, "{}", c.v_m);
@@ -154,7 +158,7 @@ fn two_link_bounds_against_a_dense_grid_and_hand_points() {
     // β1 ≥ ‖∂α1/∂q1‖ at hand points of the domain (q1 in the box, t in
     // the scenario, ‖r̂1‖ ≤ V_M); the Jacobian by num-dual Dual64 on α1's
     // own tape (independent of check's graph jvp, which must agree).
-    let v_m = r.certificate.v_m;
+    let v_m = r.certificate.as_ref().unwrap().v_m;
     let tape = Tape::new(&p.graph, &p.law.alpha1);
     let model = interpreted::from_pipeline(&p);
     let x = &p.law.inputs;
@@ -179,23 +183,18 @@ fn two_link_bounds_against_a_dense_grid_and_hand_points() {
                 let e1 = q[i] - refs[i].q;
                 v[slot(x.q1[i])] = Dual64::new(q[i], if i == j { 1.0 } else { 0.0 });
                 v[slot(x.x1[i])] = Dual64::from(q[i]);
-                v[slot(x.p1[i])] = Dual64::from(rh[i] - gains.l1 * e1);
+                v[slot(x.p1[i])] = Dual64::from(rh[i] - gains.l1[i] * e1);
                 v[slot(x.q1d[i])] = Dual64::from(refs[i].q);
                 v[slot(x.q1d_dot[i])] = Dual64::from(refs[i].dq);
                 v[slot(x.q1d_ddot[i])] = Dual64::from(refs[i].ddq);
                 v[slot(x.q1d_d3[i])] = Dual64::from(refs[i].d3q);
                 v[slot(x.q1d_d4[i])] = Dual64::from(refs[i].d4q);
             }
-            let gv = [
-                gains.lambda1,
-                gains.kd,
-                gains.l1,
-                gains.k1,
-                gains.k2,
-                gains.l2,
-            ];
-            for (s, g) in p.law.gains.to_array().iter().zip(gv) {
-                v[slot(*s)] = Dual64::from(g);
+            let gv = gains.clone().to_array();
+            for (syms, values) in p.law.gains.clone().to_array().iter().zip(gv) {
+                for (s, g) in syms.iter().zip(values) {
+                    v[slot(*s)] = Dual64::from(g);
+                }
             }
             let out = tape.eval(&v);
             for i in 0..2 {
@@ -222,7 +221,10 @@ fn certificates_as_measured() {
     // so σ = 1 − ½ C_M V_M ≈ −0.86: no λ1 can satisfy its condition, and
     // kd, l1 (needs ~1e6), k2 (μ1 ≈ 2e5) fail too; k1 and l2 hold.
     let r = report("two_link", None);
-    let c = &r.certificate;
+    let c = r
+        .certificate
+        .as_ref()
+        .expect("scalar gains are certified or not");
     eprintln!("{r}");
     assert!((c.v_m - 10.0 * 2f64.sqrt()).abs() < 1e-6, "{}", c.v_m);
     assert!(c.sigma < -0.8 && c.sigma > -0.9, "{}", c.sigma);
@@ -240,7 +242,10 @@ fn certificates_as_measured() {
 
     // planar3 (kd = 5): D_m ≈ 77, so l1 = 120 < kd·D_m ≈ 383; not certified.
     let r = report("planar3", None);
-    let c = &r.certificate;
+    let c = r
+        .certificate
+        .as_ref()
+        .expect("scalar gains are certified or not");
     assert!(
         r.bounds.d_min_inv.value > 70.0,
         "{}",
@@ -290,7 +295,10 @@ fn a_synthetic_case_is_certified() {
     let g = check::model_gains(&p);
     let r = check::check(&p, &g, &options()).expect("check runs");
     eprintln!("{r}");
-    let c = &r.certificate;
+    let c = r
+        .certificate
+        .as_ref()
+        .expect("scalar gains are certified or not");
     let eta = c.eta.expect("certified");
     assert!((eta - 0.1).abs() < 1e-12, "{eta}");
     assert!(c.failing().is_empty());
@@ -315,11 +323,12 @@ fn a_synthetic_case_is_certified() {
     assert_eq!(r.linearisation.verdict(), Verdict::Stable);
     assert!(r.linearisation.worst().max_re < -eta);
     // The same model with kd = 1 fails kd's condition (1 < 1.006).
-    let mut g2 = g;
-    g2.kd = 1.0;
+    let mut g2 = g.clone();
+    g2.kd.fill(1.0);
     let r2 = check::check(&p, &g2, &options()).unwrap();
-    assert_eq!(r2.certificate.eta, None);
-    let failing: Vec<&str> = r2.certificate.failing().iter().map(|k| k.gain).collect();
+    let c2 = r2.certificate.as_ref().unwrap();
+    assert_eq!(c2.eta, None);
+    let failing: Vec<&str> = c2.failing().iter().map(|k| k.gain).collect();
     assert!(failing.contains(&"kd"), "{failing:?}");
     assert!(format!("{r2}").contains("do not certify these gains"));
 }
@@ -336,14 +345,14 @@ fn linearisation_verdicts() {
         let p = pipeline(name);
         let mut g = check::model_gains(&p);
         if let Some(kd) = kd {
-            g.kd = kd;
+            g.kd.fill(kd);
         }
         let model = interpreted::from_pipeline(&p);
         let l = check::linearise(&model, &g, 11).expect("linearises");
         let w = l.worst();
         eprintln!(
             "{name} kd {}: max Re {} at t {} (residual {:e}, step change {:e})",
-            g.kd,
+            g.kd[0],
             w.max_re,
             w.t,
             l.max_residual(),
@@ -351,7 +360,7 @@ fn linearisation_verdicts() {
         );
         assert_eq!(l.states, 6 * p.model.n);
         assert_eq!(l.times.len(), 11);
-        assert_eq!(l.verdict(), want, "{name} kd {}", g.kd);
+        assert_eq!(l.verdict(), want, "{name} kd {}", g.kd[0]);
         // The operating point solves the closed loop (finite differences in t only).
         assert!(l.max_residual() < 1e-6, "{}", l.max_residual());
         assert!(l.max_step_change() < 1e-5, "{}", l.max_step_change());
@@ -391,9 +400,15 @@ fn bad_requests_are_errors_not_panics() {
             .to_string()
             .contains("at least 4")
     );
-    let mut bad = g;
-    bad.kd = f64::NAN;
+    let mut bad = g.clone();
+    bad.kd[0] = f64::NAN;
     assert!(check::check(&p, &bad, &options()).is_err());
+    let mut short = g.clone();
+    short.k2.pop();
+    let e = check::check(&p, &short, &options())
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, "gain k2 has 0 values; the arm has 1 joints");
     assert!(check::alpha_jacobians(&p, &g, &[0.0, 0.0], 0.0, &[0.0]).is_err());
     let model = interpreted::from_pipeline(&p);
     assert!(check::linearise(&model, &g, 0).is_err());
@@ -469,7 +484,7 @@ fn cli_check_prints_the_verdicts() {
 #[test]
 fn sampled_data_verdicts_match_the_simulated_rates() {
     let two = interpreted::from_pipeline(&pipeline("two_link"));
-    let g = two.gains;
+    let g = two.gains.clone();
     let at = |m: &fj::sim::SimModel, g: &Gains, r: f64| {
         check::linearise_sampled(m, g, r, 3).expect("linearises")
     };
@@ -490,7 +505,7 @@ fn sampled_data_verdicts_match_the_simulated_rates() {
     assert!(slow.worst().radius > 1.05, "{}", slow.worst().radius);
 
     let panda = interpreted::from_pipeline(&pipeline("panda"));
-    let g = panda.gains;
+    let g = panda.gains.clone();
     let one = check::linearise_sampled(&panda, &g, 1000.0, 1).unwrap();
     assert_eq!(one.verdict(), Verdict::Unstable, "{:?}", one.times);
     let ok = check::linearise_sampled(&panda, &g, 1250.0, 1).unwrap();

@@ -66,7 +66,7 @@ fn deriv<M: ArmModel<N>, const N: usize>(
 /// second, max |e1| overall).
 fn run<M: ArmModel<N>, const N: usize>(
     plant: &Plant<N>,
-    gains: Gains,
+    gains: Gains<f64, N>,
     sc: &fjctrl::Scenario<N>,
     dt: f64,
 ) -> (f64, f64) {
@@ -142,11 +142,11 @@ fn reset_starts_observers_as_the_contract_pins() {
     for i in 0..2 {
         let e1 = q1[i] - r.q1d[i];
         // r̂1(0) = λ1 e1(0) − q̇1d(0), so that q̂̇1(0) = r̂1 + q̇1d − λ1 e1 = 0 (at rest)
-        let r1_hat = c.p1[i] + g.l1 * e1;
-        assert!((r1_hat - (g.lambda1 * e1 - r.q1d_dot[i])).abs() < 1e-15);
-        assert!((r1_hat + r.q1d_dot[i] - g.lambda1 * e1).abs() < 1e-15);
+        let r1_hat = c.p1[i] + g.l1[i] * e1;
+        assert!((r1_hat - (g.lambda1[i] * e1 - r.q1d_dot[i])).abs() < 1e-15);
+        assert!((r1_hat + r.q1d_dot[i] - g.lambda1[i] * e1).abs() < 1e-15);
         // x̂2(0) = p2 + l2 x1 = 0
-        assert!((c.p2[i] + g.l2 * x1[i]).abs() < 1e-15);
+        assert!((c.p2[i] + g.l2[i] * x1[i]).abs() < 1e-15);
     }
 }
 
@@ -202,7 +202,7 @@ fn step_rejects_bad_input_and_keeps_state() {
         Err(StepError::BadTorqueLimit)
     );
     let mut nan_gains = c;
-    nan_gains.gains.l1 = f64::NAN;
+    nan_gains.gains.l1[1] = f64::NAN;
     assert!(nan_gains.step(1e-3, &[0.5, 0.5], &[0.5, 0.5], &r).is_err());
     assert_eq!((nan_gains.p1, nan_gains.p2), (before.p1, before.p2));
     let mut bad = r;
@@ -230,7 +230,7 @@ fn max_dt_is_the_observers_euler_bound() {
     let c = Controller::<m::Model, 2>::with_default_gains();
     let g = m::DEFAULT_GAINS;
     // two_link: l1 = l2 = 120, B/J = 4/0.5 = 8 and 0.5/0.2 = 2.5.
-    let fastest = g.l1.max(g.l2 + 8.0);
+    let fastest = g.l1[0].max(g.l2[0] + 8.0).max(g.l1[1]).max(g.l2[1] + 2.5);
     assert_eq!(c.max_dt(), 1.0 / fastest);
     assert!((c.max_dt() - 1.0 / 128.0).abs() < 1e-15);
 }
@@ -268,7 +268,7 @@ fn saturated_step_feeds_the_actuator_observer_the_applied_torque() {
         m::ACTUATOR_INERTIA[0],
         m::STIFFNESS[0],
         m::ACTUATOR_DAMPING[0],
-        m::DEFAULT_GAINS.l2,
+        m::DEFAULT_GAINS.l2[0],
     );
     let x2_hat = free.p2[0] + l2 * x1[0];
     let plain = k / j * (q1[0] - x1[0]) - (b / j + l2) * x2_hat + u[0] / j;

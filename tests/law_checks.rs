@@ -11,7 +11,12 @@
 //!    emit them, num-dual's derivatives of the emitted α1, α2;
 //! 3. α1 equals eq (9) evaluated from the emitted D, C, g (for a chain
 //!    model with the recursive formulation this compares the Newton–Euler
-//!    α1 with the Lagrangian D, C, g).
+//!    α1 with the Lagrangian D, C, g);
+//! 4. the error equations of the paper's proof ((12), (22), (25), ż2)
+//!    hold along the true closed-loop motion at random states.
+//!
+//! Half of the points use the model's gains, half each gain of each joint
+//! scaled at random: the gains are per-joint (diagonal) run-time inputs.
 
 #![allow(clippy::needless_range_loop)] // matrix indices read best as indices
 
@@ -30,16 +35,16 @@ fn close(a: f64, b: f64, scale: f64) -> bool {
     (a - b).abs() <= REL * a.abs().max(b.abs()).max(scale)
 }
 
-type Vf<T, const N: usize> = fn(&LawInputs<T, N>, &Gains<T>) -> [T; N];
+type Vf<T, const N: usize> = fn(&LawInputs<T, N>, &Gains<T, N>) -> [T; N];
 
 /// ∂f/∂arg by num-dual: one forward pass per column.
 fn dual_jacobian<const N: usize>(
     f: Vf<Dual64, N>,
     x: &LawInputs<f64, N>,
-    gains: &Gains<f64>,
+    gains: &Gains<f64, N>,
     arg: &str,
 ) -> [[f64; N]; N] {
-    let gd = gains.map(Dual64::from);
+    let gd = gains.map(|v| v.map(Dual64::from));
     let mut out = [[0.0; N]; N];
     for j in 0..N {
         let mut xd = to_dual(x);
@@ -55,7 +60,7 @@ fn dual_jacobian<const N: usize>(
 /// (argument, ∂α1/∂argument): emitted if the model has them, else num-dual.
 fn partials1<M: ArmModel<N>, const N: usize>(
     x: &LawInputs<f64, N>,
-    g: &Gains<f64>,
+    g: &Gains<f64, N>,
 ) -> Vec<(&'static str, [[f64; N]; N])> {
     match M::alpha1_partials(x, g) {
         Some(p) => ALPHA1_PARTIAL_ARGS.into_iter().zip(p).collect(),
@@ -69,7 +74,7 @@ fn partials1<M: ArmModel<N>, const N: usize>(
 /// (argument, ∂α2/∂argument): emitted if the model has them, else num-dual.
 fn partials2<M: ArmModel<N>, const N: usize>(
     x: &LawInputs<f64, N>,
-    g: &Gains<f64>,
+    g: &Gains<f64, N>,
 ) -> Vec<(&'static str, [[f64; N]; N])> {
     match M::alpha2_partials(x, g) {
         Some(p) => ALPHA2_PARTIAL_ARGS.into_iter().zip(p).collect(),
@@ -114,7 +119,7 @@ fn mat_vec<const N: usize>(m: &[[f64; N]; N], v: &[f64; N]) -> [f64; N] {
     std::array::from_fn(|i| (0..N).map(|j| m[i][j] * v[j]).sum())
 }
 
-fn points<M: ArmModel<N>, const N: usize>(seed: u64) -> Vec<(LawInputs<f64, N>, Gains<f64>)> {
+fn points<M: ArmModel<N>, const N: usize>(seed: u64) -> Vec<(LawInputs<f64, N>, Gains<f64, N>)> {
     let mut rng = Rng::new(seed);
     let (lo, hi): (Vec<f64>, Vec<f64>) = match M::LIMITS {
         Some(l) => l.iter().copied().unzip(),
@@ -134,20 +139,13 @@ fn points<M: ArmModel<N>, const N: usize>(seed: u64) -> Vec<(LawInputs<f64, N>, 
                 q1d_d3: rng.array(-1.0, 1.0),
                 q1d_d4: rng.array(-1.0, 1.0),
             };
-            // Every other point with gains scaled at random: gains are run-time inputs.
+            // Every other point with each gain of each joint scaled at
+            // random: gains are run-time inputs, one per joint.
             let g = M::DEFAULT_GAINS;
             let gains = if k % 2 == 0 {
                 g
             } else {
-                let mut s = || rng.uniform(0.5, 2.0);
-                Gains {
-                    lambda1: g.lambda1 * s(),
-                    kd: g.kd * s(),
-                    l1: g.l1 * s(),
-                    k1: g.k1 * s(),
-                    k2: g.k2 * s(),
-                    l2: g.l2 * s(),
-                }
+                g.map(|v| v.map(|x| x * rng.uniform(0.5, 2.0)))
             };
             (x, gains)
         })
@@ -205,10 +203,10 @@ fn check_fast_path<M: ArmModel<N>, const N: usize>() {
         let a1 = M::alpha1(&x, &g);
         let a2 = M::alpha2(&x, &g);
         let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
-        let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
-        let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
+        let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1[i] * e1[i]);
+        let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1[i] * e1[i]);
         let p1_dot: [f64; N] =
-            std::array::from_fn(|i| -g.l1 * r1_hat[i] + g.l1 * g.lambda1 * e1[i]);
+            std::array::from_fn(|i| -g.l1[i] * r1_hat[i] + g.l1[i] * g.lambda1[i] * e1[i]);
         let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i]);
         // ρ1 (after eq 19)
         let terms1 = [
@@ -222,12 +220,12 @@ fn check_fast_path<M: ArmModel<N>, const N: usize>() {
         let da1_r1 = mat_vec(&p("q1", &list1), &r1_hat);
         // α2 (eq 21)
         let alpha2: [f64; N] =
-            std::array::from_fn(|i| -r1_hat[i] - g.k1 * z1[i] + da1_r1[i] + rho1[i]);
-        let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2 * x.x1[i]);
+            std::array::from_fn(|i| -r1_hat[i] - g.k1[i] * z1[i] + da1_r1[i] + rho1[i]);
+        let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2[i] * x.x1[i]);
         let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i]);
         let da2_dx1 = p("x1", &list2);
         let da2_z2 = mat_vec(&da2_dx1, &z2);
-        let v: [f64; N] = std::array::from_fn(|i| z1[i] - da2_z2[i] + g.l2 * z2[i]);
+        let v: [f64; N] = std::array::from_fn(|i| z1[i] - da2_z2[i] + g.l2[i] * z2[i]);
         let terms2 = [
             mat_vec(&p("q1", &list2), &v1),
             mat_vec(&p("q1d", &list2), &x.q1d_dot),
@@ -246,11 +244,11 @@ fn check_fast_path<M: ArmModel<N>, const N: usize>() {
         let da2_x2 = mat_vec(&da2_dx1, &x2_hat);
         // u (eq 28), ṗ2 (eq 24)
         let u: [f64; N] = std::array::from_fn(|i| {
-            M::ACTUATOR_INERTIA[i] * (-z1[i] - g.k2 * z2[i] + da2_r1[i] + da2_x2[i] + rho2[i])
+            M::ACTUATOR_INERTIA[i] * (-z1[i] - g.k2[i] * z2[i] + da2_r1[i] + da2_x2[i] + rho2[i])
         });
         let p2_dot: [f64; N] = std::array::from_fn(|i| {
             M::STIFFNESS[i] / M::ACTUATOR_INERTIA[i] * (x.q1[i] - x.x1[i])
-                - (M::ACTUATOR_DAMPING[i] / M::ACTUATOR_INERTIA[i] + g.l2) * x2_hat[i]
+                - (M::ACTUATOR_DAMPING[i] / M::ACTUATOR_INERTIA[i] + g.l2[i]) * x2_hat[i]
                 + u[i] / M::ACTUATOR_INERTIA[i]
                 + v[i]
         });
@@ -264,7 +262,7 @@ fn check_fast_path<M: ArmModel<N>, const N: usize>() {
             da2_r1,
             da2_x2,
             rho2,
-            z2.map(|z| g.k2 * z),
+            std::array::from_fn(|i| g.k2[i] * z2[i]),
             terms2[0],
             terms2[5],
         ]);
@@ -274,7 +272,7 @@ fn check_fast_path<M: ArmModel<N>, const N: usize>() {
                 "alpha2",
                 a2,
                 alpha2,
-                size(&[rho1, da1_r1, z1.map(|z| g.k1 * z)]),
+                size(&[rho1, da1_r1, std::array::from_fn(|i| g.k1[i] * z1[i])]),
             ),
             ("v", M::v(&x, &g), v, size(&[z1, da2_z2])),
             ("v of control", fast.v, v, size(&[z1, da2_z2])),
@@ -311,19 +309,19 @@ fn check_fast_path<M: ArmModel<N>, const N: usize>() {
 fn check_alpha1<M: ArmModel<N>, const N: usize>() {
     for (x, g) in points::<M, N>(0xA1) {
         let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
-        let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
-        let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
+        let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1[i] * e1[i]);
+        let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1[i] * e1[i]);
         let q1_dot_hat: [f64; N] = std::array::from_fn(|i| r1_hat[i] + v1[i]);
         let a: [f64; N] = std::array::from_fn(|i| {
-            x.q1d_ddot[i] - g.lambda1 * r1_hat[i] + g.lambda1 * g.lambda1 * e1[i]
+            x.q1d_ddot[i] - g.lambda1[i] * r1_hat[i] + g.lambda1[i] * g.lambda1[i] * e1[i]
         });
         let da = mat_vec(&M::inertia(&x.q1), &a);
         let cv = mat_vec(&M::coriolis(&x.q1, &q1_dot_hat), &v1);
         let gr = M::gravity(&x.q1);
         let emitted = M::alpha1(&x, &g);
         for i in 0..N {
-            let want = x.q1[i] + (da[i] + cv[i] + gr[i] - g.kd * r1_hat[i]) / M::STIFFNESS[i];
-            let scale = (da[i].abs() + cv[i].abs() + gr[i].abs() + (g.kd * r1_hat[i]).abs())
+            let want = x.q1[i] + (da[i] + cv[i] + gr[i] - g.kd[i] * r1_hat[i]) / M::STIFFNESS[i];
+            let scale = (da[i].abs() + cv[i].abs() + gr[i].abs() + (g.kd[i] * r1_hat[i]).abs())
                 / M::STIFFNESS[i]
                 + x.q1[i].abs();
             assert!(
@@ -334,6 +332,201 @@ fn check_alpha1<M: ArmModel<N>, const N: usize>() {
             );
         }
     }
+}
+
+/// The derivative of α1 or α2 along `motion` (the eps parts of the inputs):
+/// one num-dual pass through the emitted generic function.
+fn along<const N: usize>(
+    f: Vf<Dual64, N>,
+    x: &LawInputs<f64, N>,
+    motion: &LawInputs<f64, N>,
+    g: &Gains<f64, N>,
+) -> [f64; N] {
+    let d = |re: &[f64; N], eps: &[f64; N]| -> [Dual64; N] {
+        std::array::from_fn(|i| Dual64::new(re[i], eps[i]))
+    };
+    let xd = LawInputs {
+        q1: d(&x.q1, &motion.q1),
+        x1: d(&x.x1, &motion.x1),
+        p1: d(&x.p1, &motion.p1),
+        p2: d(&x.p2, &motion.p2),
+        q1d: d(&x.q1d, &motion.q1d),
+        q1d_dot: d(&x.q1d_dot, &motion.q1d_dot),
+        q1d_ddot: d(&x.q1d_ddot, &motion.q1d_ddot),
+        q1d_d3: d(&x.q1d_d3, &motion.q1d_d3),
+        q1d_d4: d(&x.q1d_d4, &motion.q1d_d4),
+    };
+    f(&xd, &g.map(|v| v.map(Dual64::from))).map(|y| y.eps)
+}
+
+/// One error equation at one point: its name, its two sides, and the sizes
+/// of the terms summed (the comparison's scale).
+type Equation<const N: usize> = (&'static str, [f64; N], [f64; N], [f64; N]);
+
+/// The error equations of the paper's proof hold at random closed-loop
+/// states with per-joint (diagonal) gains: the law's derivation goes
+/// through with Λ1, Kd, L1, K1, K2, L2 diagonal. At each point the true link
+/// and actuator velocities q̇1, x2 are drawn too, and every time derivative
+/// is taken along the true closed-loop motion (the plant (1)–(2) under the
+/// emitted u, the observers by the emitted ṗ1, ṗ2) by num-dual through the
+/// emitted α1, α2:
+///
+/// - (12): `D ṙ1 + C(q1, q̇1) r1 + Kd r1 = D Λ1 r̃1 + Kd r̃1 − C(q1, q̇1) v1
+///   + C(q1, q̂̇1) v1 + K z1`;
+/// - (10)–(11): `r̂̇1 = L1 r̃1`;
+/// - (22): `ż1 = −r̂1 − K1 z1 + z2 + x̃2 − ∂α1/∂q1 r̃1`;
+/// - (25), correction 3: `x̃̇2 = −(L2 + J⁻¹B) x̃2 − v`;
+/// - ż2 after (27) with u of (28): `ż2 = −z1 − K2 z2 + (K1 + L2) x̃2
+///   − ∂α2/∂q1 r̃1` (∂α2/∂x1 = −K1).
+fn check_error_equations<M: ArmModel<N>, const N: usize>() {
+    let mut rng = Rng::new(0xE44);
+    let mut worst = 0.0f64;
+    let (k, j, b) = (M::STIFFNESS, M::ACTUATOR_INERTIA, M::ACTUATOR_DAMPING);
+    for (x, g) in points::<M, N>(0xE22) {
+        let dq1: [f64; N] = rng.array(-1.0, 1.0);
+        let x2: [f64; N] = rng.array(-1.0, 1.0);
+        let out = M::control(&x, &g);
+        let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
+        let de1: [f64; N] = std::array::from_fn(|i| dq1[i] - x.q1d_dot[i]);
+        let r1: [f64; N] = std::array::from_fn(|i| de1[i] + g.lambda1[i] * e1[i]);
+        let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1[i] * e1[i]);
+        let r1_tilde: [f64; N] = std::array::from_fn(|i| r1[i] - r1_hat[i]);
+        let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1[i] * e1[i]);
+        let q1_dot_hat: [f64; N] = std::array::from_fn(|i| r1_hat[i] + v1[i]);
+        let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2[i] * x.x1[i]);
+        let x2_tilde: [f64; N] = std::array::from_fn(|i| x2[i] - x2_hat[i]);
+        let (a1, a2) = (M::alpha1(&x, &g), M::alpha2(&x, &g));
+        let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i]);
+        let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i]);
+        // The true motion: the plant's ẋ1 = x2, ẋ2 from (2), the
+        // observers' ṗ1, ṗ2, the reference one derivative up.
+        let dx2: [f64; N] =
+            std::array::from_fn(|i| (out.u[i] - b[i] * x2[i] - k[i] * (x.x1[i] - x.q1[i])) / j[i]);
+        let zero = [0.0; N];
+        let motion = LawInputs {
+            q1: dq1,
+            x1: x2,
+            p1: out.p1_dot,
+            p2: out.p2_dot,
+            q1d: x.q1d_dot,
+            q1d_dot: x.q1d_ddot,
+            q1d_ddot: x.q1d_d3,
+            q1d_d3: x.q1d_d4,
+            q1d_d4: zero,
+        };
+        let da1 = along(M::alpha1::<Dual64>, &x, &motion, &g);
+        let da2 = along(M::alpha2::<Dual64>, &x, &motion, &g);
+        let only_q1 = LawInputs {
+            q1: r1_tilde,
+            x1: zero,
+            p1: zero,
+            p2: zero,
+            q1d: zero,
+            q1d_dot: zero,
+            q1d_ddot: zero,
+            q1d_d3: zero,
+            q1d_d4: zero,
+        };
+        let da1_r1t = along(M::alpha1::<Dual64>, &x, &only_q1, &g);
+        let da2_r1t = along(M::alpha2::<Dual64>, &x, &only_q1, &g);
+        // D ṙ1 with D q̈1 = K (x1 − q1) − C(q1, q̇1) q̇1 − g (1).
+        let d = M::inertia(&x.q1);
+        let c = M::coriolis(&x.q1, &dq1);
+        let c_hat = M::coriolis(&x.q1, &q1_dot_hat);
+        let gr = M::gravity(&x.q1);
+        let d_q1dd = mat_vec(&d, &x.q1d_ddot);
+        let c_dq1 = mat_vec(&c, &dq1);
+        let lambda_de1: [f64; N] = std::array::from_fn(|i| g.lambda1[i] * de1[i]);
+        let d_lambda_de1 = mat_vec(&d, &lambda_de1);
+        let d_r1_dot: [f64; N] = std::array::from_fn(|i| {
+            k[i] * (x.x1[i] - x.q1[i]) - c_dq1[i] - gr[i] - d_q1dd[i] + d_lambda_de1[i]
+        });
+        let c_r1 = mat_vec(&c, &r1);
+        let lambda_r1t: [f64; N] = std::array::from_fn(|i| g.lambda1[i] * r1_tilde[i]);
+        let d_lambda_r1t = mat_vec(&d, &lambda_r1t);
+        let c_v1 = mat_vec(&c, &v1);
+        let c_hat_v1 = mat_vec(&c_hat, &v1);
+        let r1_hat_dot: [f64; N] = std::array::from_fn(|i| out.p1_dot[i] + g.l1[i] * de1[i]);
+        let mut equations: Vec<Equation<N>> = Vec::new();
+        let mut eq = |name, terms_l: &[[f64; N]], terms_r: &[[f64; N]]| {
+            let sum = |t: &[[f64; N]]| -> [f64; N] {
+                std::array::from_fn(|i| t.iter().map(|v| v[i]).sum())
+            };
+            let size = std::array::from_fn(|i| {
+                terms_l
+                    .iter()
+                    .chain(terms_r)
+                    .map(|v| v[i].abs())
+                    .sum::<f64>()
+                    .max(1.0)
+            });
+            equations.push((name, sum(terms_l), sum(terms_r), size));
+        };
+        let per = |f: &dyn Fn(usize) -> f64| -> [f64; N] { std::array::from_fn(f) };
+        eq(
+            "(12)",
+            &[d_r1_dot, c_r1, per(&|i| g.kd[i] * r1[i])],
+            &[
+                d_lambda_r1t,
+                per(&|i| g.kd[i] * r1_tilde[i]),
+                per(&|i| -c_v1[i]),
+                c_hat_v1,
+                per(&|i| k[i] * z1[i]),
+            ],
+        );
+        eq(
+            "(10)-(11)",
+            &[r1_hat_dot],
+            &[per(&|i| g.l1[i] * r1_tilde[i])],
+        );
+        eq(
+            "(22)",
+            &[per(&|i| x2[i] - da1[i])],
+            &[
+                per(&|i| -r1_hat[i]),
+                per(&|i| -g.k1[i] * z1[i]),
+                z2,
+                x2_tilde,
+                per(&|i| -da1_r1t[i]),
+            ],
+        );
+        eq(
+            "(25)",
+            &[per(&|i| dx2[i] - out.p2_dot[i] - g.l2[i] * x2[i])],
+            &[
+                per(&|i| -(g.l2[i] + b[i] / j[i]) * x2_tilde[i]),
+                per(&|i| -out.v[i]),
+            ],
+        );
+        eq(
+            "z2 dot (27)-(28)",
+            &[per(&|i| out.p2_dot[i] + g.l2[i] * x2[i] - da2[i])],
+            &[
+                per(&|i| -z1[i]),
+                per(&|i| -g.k2[i] * z2[i]),
+                per(&|i| (g.k1[i] + g.l2[i]) * x2_tilde[i]),
+                per(&|i| -da2_r1t[i]),
+            ],
+        );
+        for (name, left, right, size) in equations {
+            for i in 0..N {
+                let rel = (left[i] - right[i]).abs() / size[i];
+                worst = worst.max(rel);
+                assert!(
+                    rel <= REL,
+                    "{}: {name}[{i}]: {:e} vs {:e} (terms {:e}) at {x:?}, {g:?}",
+                    M::NAME,
+                    left[i],
+                    right[i],
+                    size[i]
+                );
+            }
+        }
+    }
+    eprintln!(
+        "{}: worst relative residual of the error equations: {worst:e}",
+        M::NAME
+    );
 }
 
 macro_rules! model_checks {
@@ -362,6 +555,11 @@ macro_rules! model_checks {
             }
 
             #[test]
+            fn error_equations_hold_with_per_joint_gains() {
+                check_error_equations::<M, N>();
+            }
+
+            #[test]
             fn alpha1_is_eq_9() {
                 check_alpha1::<M, N>();
             }
@@ -373,7 +571,8 @@ macro_rules! model_checks {
                     for i in 0..N {
                         for j in 0..N {
                             assert!(
-                                (d[i][j] - if i == j { -g.k1 } else { 0.0 }).abs() <= 1e-12 * g.k1,
+                                (d[i][j] - if i == j { -g.k1[i] } else { 0.0 }).abs()
+                                    <= 1e-12 * g.k1[i],
                                 "{}: dalpha2_dx1[{i}][{j}] = {}",
                                 m::NAME,
                                 d[i][j]

@@ -134,7 +134,7 @@ fn saturated_sampled_mode_is_the_runtime_controller() {
     .unwrap();
     assert_eq!(tr.stats.saturated, tr.stats.samples);
     let reference = arm::SCENARIO.reference;
-    let mut ctrl = Controller::<arm::Model, 2>::new(m.gains);
+    let mut ctrl = Controller::<arm::Model, 2>::with_default_gains();
     ctrl.torque_limits = Some(lim);
     let arr = |v: &Vec<f64>| -> [f64; 2] { v.clone().try_into().unwrap() };
     ctrl.reset(&arr(&tr.q1[0]), &arr(&tr.x1[0]), &reference.sample(0.0))

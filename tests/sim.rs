@@ -9,12 +9,12 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Instant;
 
+use fj::sim::Gains;
 use fj::sim::compiled::model;
 use fj::sim::{
     Inputs, Integrator, Law, Mode, ObserverKind, Output, Plant, Scenario, SimConfig, SimError,
     SimModel, Summary, Trajectory, lowest_stable_rate, simulate, stable_at,
 };
-use fjctrl::Gains;
 use fjctrl::reference::JointReference;
 
 fn paper(name: &str) -> SimModel {
@@ -128,7 +128,7 @@ fn chain_models_converge_with_their_gains() {
 fn planar3_needs_a_small_kd() {
     let m = paper("planar3");
     let tr = run(&m, |c| {
-        c.gains.kd = 15.0;
+        c.gains.kd.fill(15.0);
         c.duration = 10.0;
     });
     let s = Summary::of(&tr);
@@ -139,12 +139,12 @@ fn planar3_needs_a_small_kd() {
 fn observers_start_as_the_contract_pins() {
     let m = paper("two_link");
     let tr = run(&m, |c| c.duration = 0.05);
-    let g = m.gains;
+    let g = &m.gains;
     for i in 0..2 {
         // q1(0) = x1(0) = 0.5, q1d(0) = 0, q̇1d(0) = 1.
         let e1 = 0.5;
-        assert_eq!(tr.p1[0][i], (g.lambda1 * e1 - 1.0) - g.l1 * e1);
-        assert_eq!(tr.p2[0][i], -g.l2 * 0.5);
+        assert_eq!(tr.p1[0][i], (g.lambda1[i] * e1 - 1.0) - g.l1[i] * e1);
+        assert_eq!(tr.p2[0][i], -g.l2[i] * 0.5);
         // The observers assume rest; the arm moves at 1 rad/s: r̃1(0) = x̃2(0) = 1.
         assert!((tr.r1_tilde[0][i] - 1.0).abs() < 1e-12);
         assert!((tr.x2_tilde[0][i] - 1.0).abs() < 1e-12);
@@ -246,7 +246,7 @@ fn sampled_mode_is_the_runtime_controller() {
         c.mode = Mode::Sampled { rate_hz: 1000.0 };
     });
     let reference = arm::SCENARIO.reference;
-    let mut ctrl = Controller::<arm::Model, 2>::new(m.gains);
+    let mut ctrl = Controller::<arm::Model, 2>::with_default_gains();
     let q1: [f64; 2] = tr.q1[0].clone().try_into().unwrap();
     let x1: [f64; 2] = tr.x1[0].clone().try_into().unwrap();
     ctrl.reset(&q1, &x1, &reference.sample(0.0)).unwrap();
@@ -275,7 +275,7 @@ fn nonlinear_observer_comparison_runs() {
     let mut trs = vec![];
     for obs in [ObserverKind::Linear, ObserverKind::Nonlinear] {
         let tr = run(&m, |c| {
-            c.gains.kd = 10.0;
+            c.gains.kd.fill(10.0);
             c.observer = obs;
         });
         let s = Summary::of(&tr);
@@ -421,14 +421,7 @@ fn toy(stiffness: f64, law: f64, dq1: f64) -> SimModel {
         name: "toy".into(),
         plant: Box::new(Shrinking([stiffness])),
         law: Box::new(Push(law)),
-        gains: Gains {
-            lambda1: 1.0,
-            kd: 1.0,
-            l1: 1.0,
-            k1: 1.0,
-            k2: 1.0,
-            l2: 1.0,
-        },
+        gains: Gains::from_array([1.0; 6].map(|g| vec![g])),
         scenario: Scenario {
             duration: 10.0,
             q1: vec![-10.0],
@@ -515,7 +508,7 @@ fn bad_configurations_are_refused() {
         rtol: 0.0,
         atol: 0.0
     }));
-    assert!(bad(&|c| c.gains.kd = -1.0));
+    assert!(bad(&|c| c.gains.kd[0] = -1.0));
     // Zero duration: the single sample at t = 0.
     let mut cfg = SimConfig::new(&m);
     cfg.duration = 0.0;

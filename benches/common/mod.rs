@@ -146,21 +146,22 @@ fn mat_vec<const N: usize>(m: &[[f64; N]; N], v: &[f64; N]) -> [f64; N] {
 #[inline]
 pub fn explicit<M: ArmModel<N>, const N: usize>(
     x: &LawInputs<f64, N>,
-    g: &Gains<f64>,
+    g: &Gains<f64, N>,
 ) -> Option<ControlOutput<f64, N>> {
     let (k, j, b) = (M::STIFFNESS, M::ACTUATOR_INERTIA, M::ACTUATOR_DAMPING);
     let [d_q1, d_x1, d_q1d, d_q1d_dot, d_q1d_ddot, d_q1d_d3, d_p1] = M::alpha2_partials(x, g)?;
     let a1 = M::alpha1(x, g);
     let a2 = M::alpha2(x, g);
     let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
-    let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
-    let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
-    let p1_dot: [f64; N] = std::array::from_fn(|i| -g.l1 * r1_hat[i] + g.l1 * g.lambda1 * e1[i]);
+    let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1[i] * e1[i]);
+    let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1[i] * e1[i]);
+    let p1_dot: [f64; N] =
+        std::array::from_fn(|i| -g.l1[i] * r1_hat[i] + g.l1[i] * g.lambda1[i] * e1[i]);
     let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i]);
-    let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2 * x.x1[i]);
+    let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2[i] * x.x1[i]);
     let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i]);
     let d_x1_z2 = mat_vec(&d_x1, &z2);
-    let v: [f64; N] = std::array::from_fn(|i| z1[i] - d_x1_z2[i] + g.l2 * z2[i]);
+    let v: [f64; N] = std::array::from_fn(|i| z1[i] - d_x1_z2[i] + g.l2[i] * z2[i]);
     let terms = [
         mat_vec(&d_q1, &v1),
         mat_vec(&d_q1d, &x.q1d_dot),
@@ -178,10 +179,11 @@ pub fn explicit<M: ArmModel<N>, const N: usize>(
     });
     let d_q1_r1 = mat_vec(&d_q1, &r1_hat);
     let d_x1_x2 = mat_vec(&d_x1, &x2_hat);
-    let u: [f64; N] =
-        std::array::from_fn(|i| j[i] * (-z1[i] - g.k2 * z2[i] + d_q1_r1[i] + d_x1_x2[i] + rho2[i]));
+    let u: [f64; N] = std::array::from_fn(|i| {
+        j[i] * (-z1[i] - g.k2[i] * z2[i] + d_q1_r1[i] + d_x1_x2[i] + rho2[i])
+    });
     let p2_dot: [f64; N] = std::array::from_fn(|i| {
-        k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2) * x2_hat[i] + u[i] / j[i] + v[i]
+        k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2[i]) * x2_hat[i] + u[i] / j[i] + v[i]
     });
     Some(ControlOutput {
         u,
@@ -213,21 +215,21 @@ fn constant<T: DualNum<Primitive = f64> + Copy, const N: usize>(v: &[T; N]) -> [
 pub fn alpha1_by_hand<M, H: HandDynamics<N>, T, const N: usize>(
     hand: &H,
     x: &LawInputs<T, N>,
-    g: &Gains<f64>,
+    g: &Gains<f64, N>,
 ) -> [T; N]
 where
     M: ArmModel<N>,
     T: DualNum<Primitive = f64> + Copy + fjctrl::Real,
 {
     let e1: [T; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
-    let r1_hat: [T; N] = std::array::from_fn(|i| x.p1[i] + e1[i] * g.l1);
-    let v1: [T; N] = std::array::from_fn(|i| x.q1d_dot[i] - e1[i] * g.lambda1);
+    let r1_hat: [T; N] = std::array::from_fn(|i| x.p1[i] + e1[i] * g.l1[i]);
+    let v1: [T; N] = std::array::from_fn(|i| x.q1d_dot[i] - e1[i] * g.lambda1[i]);
     let q1_dot_hat: [T; N] = std::array::from_fn(|i| r1_hat[i] + v1[i]);
     let a: [T; N] = std::array::from_fn(|i| {
-        x.q1d_ddot[i] - r1_hat[i] * g.lambda1 + e1[i] * (g.lambda1 * g.lambda1)
+        x.q1d_ddot[i] - r1_hat[i] * g.lambda1[i] + e1[i] * (g.lambda1[i] * g.lambda1[i])
     });
     let dynamics = hand.dynamics(&x.q1, &a, &q1_dot_hat, &v1);
-    std::array::from_fn(|i| x.q1[i] + (dynamics[i] - r1_hat[i] * g.kd) / M::STIFFNESS[i])
+    std::array::from_fn(|i| x.q1[i] + (dynamics[i] - r1_hat[i] * g.kd[i]) / M::STIFFNESS[i])
 }
 
 /// (α1, α2) with α2 by eq (21): α2 = −r̂1 − k1 z1 + (∂α1/∂q1 r̂1 + ρ1), where
@@ -237,17 +239,18 @@ where
 pub fn alpha2_by_hand<M, H: HandDynamics<N>, T, const N: usize>(
     hand: &H,
     x: &LawInputs<T, N>,
-    g: &Gains<f64>,
+    g: &Gains<f64, N>,
 ) -> ([T; N], [T; N])
 where
     M: ArmModel<N>,
     T: DualNum<Primitive = f64> + Copy + fjctrl::Real,
 {
     let e1: [T; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
-    let r1_hat: [T; N] = std::array::from_fn(|i| x.p1[i] + e1[i] * g.l1);
-    let v1: [T; N] = std::array::from_fn(|i| x.q1d_dot[i] - e1[i] * g.lambda1);
+    let r1_hat: [T; N] = std::array::from_fn(|i| x.p1[i] + e1[i] * g.l1[i]);
+    let v1: [T; N] = std::array::from_fn(|i| x.q1d_dot[i] - e1[i] * g.lambda1[i]);
     let q1_dot_hat: [T; N] = std::array::from_fn(|i| r1_hat[i] + v1[i]);
-    let p1_dot: [T; N] = std::array::from_fn(|i| e1[i] * (g.l1 * g.lambda1) - r1_hat[i] * g.l1);
+    let p1_dot: [T; N] =
+        std::array::from_fn(|i| e1[i] * (g.l1[i] * g.lambda1[i]) - r1_hat[i] * g.l1[i]);
     let along = LawInputs {
         q1: seed(&x.q1, &q1_dot_hat),
         x1: constant(&x.x1),
@@ -261,7 +264,7 @@ where
     };
     let a1 = alpha1_by_hand::<M, H, Dual<T>, N>(hand, &along, g);
     let alpha1: [T; N] = std::array::from_fn(|i| a1[i].re);
-    let alpha2 = std::array::from_fn(|i| -r1_hat[i] - (x.x1[i] - alpha1[i]) * g.k1 + a1[i].eps);
+    let alpha2 = std::array::from_fn(|i| -r1_hat[i] - (x.x1[i] - alpha1[i]) * g.k1[i] + a1[i].eps);
     (alpha1, alpha2)
 }
 
@@ -275,15 +278,16 @@ where
 pub fn control_by_hand<M: ArmModel<N>, H: HandDynamics<N>, const N: usize>(
     hand: &H,
     x: &LawInputs<f64, N>,
-    g: &Gains<f64>,
+    g: &Gains<f64, N>,
 ) -> ControlOutput<f64, N> {
     let (k, j, b) = (M::STIFFNESS, M::ACTUATOR_INERTIA, M::ACTUATOR_DAMPING);
     let e1: [f64; N] = std::array::from_fn(|i| x.q1[i] - x.q1d[i]);
-    let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1 * e1[i]);
-    let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1 * e1[i]);
+    let r1_hat: [f64; N] = std::array::from_fn(|i| x.p1[i] + g.l1[i] * e1[i]);
+    let v1: [f64; N] = std::array::from_fn(|i| x.q1d_dot[i] - g.lambda1[i] * e1[i]);
     let q1_dot_hat: [f64; N] = std::array::from_fn(|i| r1_hat[i] + v1[i]);
-    let p1_dot: [f64; N] = std::array::from_fn(|i| -g.l1 * r1_hat[i] + g.l1 * g.lambda1 * e1[i]);
-    let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2 * x.x1[i]);
+    let p1_dot: [f64; N] =
+        std::array::from_fn(|i| -g.l1[i] * r1_hat[i] + g.l1[i] * g.lambda1[i] * e1[i]);
+    let x2_hat: [f64; N] = std::array::from_fn(|i| x.p2[i] + g.l2[i] * x.x1[i]);
     let along: LawInputs<Dual64, N> = LawInputs {
         q1: seed(&x.q1, &q1_dot_hat),
         x1: seed(&x.x1, &x2_hat),
@@ -298,14 +302,14 @@ pub fn control_by_hand<M: ArmModel<N>, H: HandDynamics<N>, const N: usize>(
     let (a1, a2) = alpha2_by_hand::<M, H, Dual64, N>(hand, &along, g);
     let z1: [f64; N] = std::array::from_fn(|i| x.x1[i] - a1[i].re);
     let z2: [f64; N] = std::array::from_fn(|i| x2_hat[i] - a2[i].re);
-    let v: [f64; N] = std::array::from_fn(|i| z1[i] + (g.k1 + g.l2) * z2[i]);
+    let v: [f64; N] = std::array::from_fn(|i| z1[i] + (g.k1[i] + g.l2[i]) * z2[i]);
     let u: [f64; N] = std::array::from_fn(|i| {
-        j[i] * (-z1[i] - g.k2 * z2[i] - v[i] + a2[i].eps)
+        j[i] * (-z1[i] - g.k2[i] * z2[i] - v[i] + a2[i].eps)
             + k[i] * (x.x1[i] - x.q1[i])
             + b[i] * x2_hat[i]
     });
     let p2_dot: [f64; N] = std::array::from_fn(|i| {
-        k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2) * x2_hat[i] + u[i] / j[i] + v[i]
+        k[i] / j[i] * (x.q1[i] - x.x1[i]) - (b[i] / j[i] + g.l2[i]) * x2_hat[i] + u[i] / j[i] + v[i]
     });
     ControlOutput {
         u,
@@ -342,7 +346,7 @@ pub fn rel_diff<const N: usize>(a: &ControlOutput<f64, N>, b: &ControlOutput<f64
 pub fn check_agreement<M: ArmModel<N>, H: HandDynamics<N>, const N: usize>(
     hand: &H,
     pts: &[LawInputs<f64, N>],
-    g: &Gains<f64>,
+    g: &Gains<f64, N>,
 ) -> (Option<f64>, f64) {
     let (mut worst_e, mut worst_h) = (None::<f64>, 0.0f64);
     for x in pts {

@@ -12,7 +12,7 @@ pub trait ArmModel<const N: usize> {
     /// The model's name.
     const NAME: &'static str;
     /// The model file's default gains.
-    const DEFAULT_GAINS: Gains<f64>;
+    const DEFAULT_GAINS: Gains<f64, N>;
     /// K, the joint stiffness diagonal.
     const STIFFNESS: [f64; N];
     /// J, the actuator inertia diagonal.
@@ -31,7 +31,7 @@ pub trait ArmModel<const N: usize> {
     /// explicit_partials`; by default on when they are small).
     const EXPLICIT_PARTIALS: bool;
     /// u, ṗ1, ṗ2 by the fast path (directional derivatives).
-    fn control(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> ControlOutput<f64, N>;
+    fn control(x: &LawInputs<f64, N>, gains: &Gains<f64, N>) -> ControlOutput<f64, N>;
     /// D(q1), the link inertia matrix (eq 1).
     fn inertia<T: Real>(q1: &[T; N]) -> [[T; N]; N];
     /// C(q1, q̇1), Christoffel form (eq 1, Property P3).
@@ -39,21 +39,21 @@ pub trait ArmModel<const N: usize> {
     /// g(q1), the gravity torques (eq 1).
     fn gravity<T: Real>(q1: &[T; N]) -> [T; N];
     /// α1 (eq 9).
-    fn alpha1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    fn alpha1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T, N>) -> [T; N];
     /// ρ1 (after eq 19).
-    fn rho1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    fn rho1<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T, N>) -> [T; N];
     /// α2 (eq 21).
-    fn alpha2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    fn alpha2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T, N>) -> [T; N];
     /// v (after eq 29).
-    fn v<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    fn v<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T, N>) -> [T; N];
     /// ρ2 (after eq 27).
-    fn rho2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T>) -> [T; N];
+    fn rho2<T: Real>(x: &LawInputs<T, N>, gains: &Gains<T, N>) -> [T; N];
     /// The explicit Jacobians of α1 with respect to the arguments in
     /// [`ALPHA1_PARTIAL_ARGS`] order, if the model emits them.
-    fn alpha1_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 5]>;
+    fn alpha1_partials(x: &LawInputs<f64, N>, gains: &Gains<f64, N>) -> Option<[[[f64; N]; N]; 5]>;
     /// The explicit Jacobians of α2 with respect to the arguments in
     /// [`ALPHA2_PARTIAL_ARGS`] order, if the model emits them.
-    fn alpha2_partials(x: &LawInputs<f64, N>, gains: &Gains<f64>) -> Option<[[[f64; N]; N]; 7]>;
+    fn alpha2_partials(x: &LawInputs<f64, N>, gains: &Gains<f64, N>) -> Option<[[[f64; N]; N]; 7]>;
 }
 
 pub use fjcore::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS};
@@ -81,7 +81,7 @@ macro_rules! impl_arm_model {
 
         impl $crate::ArmModel<N> for Model {
             const NAME: &'static str = NAME;
-            const DEFAULT_GAINS: $crate::Gains<f64> = DEFAULT_GAINS;
+            const DEFAULT_GAINS: $crate::Gains<f64, N> = DEFAULT_GAINS;
             const STIFFNESS: [f64; N] = STIFFNESS;
             const ACTUATOR_INERTIA: [f64; N] = ACTUATOR_INERTIA;
             const ACTUATOR_DAMPING: [f64; N] = ACTUATOR_DAMPING;
@@ -92,7 +92,7 @@ macro_rules! impl_arm_model {
             #[inline]
             fn control(
                 x: &$crate::LawInputs<f64, N>,
-                gains: &$crate::Gains<f64>,
+                gains: &$crate::Gains<f64, N>,
             ) -> $crate::ControlOutput<f64, N> {
                 control(x, gains)
             }
@@ -109,36 +109,36 @@ macro_rules! impl_arm_model {
                 gravity(q1)
             }
             #[inline]
-            fn alpha1<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+            fn alpha1<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T, N>) -> [T; N] {
                 alpha1(x, gains)
             }
             #[inline]
-            fn rho1<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+            fn rho1<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T, N>) -> [T; N] {
                 rho1(x, gains)
             }
             #[inline]
-            fn alpha2<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+            fn alpha2<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T, N>) -> [T; N] {
                 alpha2(x, gains)
             }
             #[inline]
-            fn v<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+            fn v<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T, N>) -> [T; N] {
                 v(x, gains)
             }
             #[inline]
-            fn rho2<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T>) -> [T; N] {
+            fn rho2<T: $crate::Real>(x: &$crate::LawInputs<T, N>, gains: &$crate::Gains<T, N>) -> [T; N] {
                 rho2(x, gains)
             }
             #[inline]
             fn alpha1_partials(
                 x: &$crate::LawInputs<f64, N>,
-                gains: &$crate::Gains<f64>,
+                gains: &$crate::Gains<f64, N>,
             ) -> Option<[[[f64; N]; N]; 5]> {
                 $crate::impl_arm_model!(@partials x, gains, [$($a1),*])
             }
             #[inline]
             fn alpha2_partials(
                 x: &$crate::LawInputs<f64, N>,
-                gains: &$crate::Gains<f64>,
+                gains: &$crate::Gains<f64, N>,
             ) -> Option<[[[f64; N]; N]; 7]> {
                 $crate::impl_arm_model!(@partials x, gains, [$($a2),*])
             }

@@ -10,7 +10,11 @@ use crate::reference::ReferenceSample;
 use crate::step::{self, StepOptions, StepSettings, Stepped};
 
 pub use crate::step::StepError;
-pub use fjcore::Gains;
+
+/// The paper's gains, one value per joint: `gains.kd[i]` is kd of joint i
+/// ([`fjcore::Gains`]). [`fjcore::Gains::per_joint`] makes the same value
+/// for every joint from scalar gains.
+pub type Gains<T, const N: usize> = fjcore::Gains<[T; N]>;
 
 /// Everything the law reads at one instant, `[T; N]` per input
 /// ([`fjcore::LawInputs`]).
@@ -36,7 +40,7 @@ pub fn saturate<const N: usize>(u: &[f64; N], limits: Option<&[f64; N]>) -> [f64
 #[derive(Debug)]
 pub struct Controller<M: ArmModel<N>, const N: usize> {
     /// Gains in use; may be changed between steps.
-    pub gains: Gains<f64>,
+    pub gains: Gains<f64, N>,
     /// Link velocity observer state.
     pub p1: [f64; N],
     /// Actuator velocity observer state.
@@ -68,7 +72,7 @@ impl<M: ArmModel<N>, const N: usize> PartialEq for Controller<M, N> {
 impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     /// A controller with the given gains and zero observer states; call
     /// [`Controller::reset`] with the first measurement before stepping.
-    pub fn new(gains: Gains<f64>) -> Self {
+    pub fn new(gains: Gains<f64, N>) -> Self {
         Controller {
             gains,
             p1: [0.0; N],
@@ -119,7 +123,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
     }
 
     /// The longest time step [`Controller::step`] accepts, s:
-    /// `1 / max(l1, l2 + max_i B_i/J_i)` ([`step::max_dt`]): beyond it the
+    /// `1 / max_i max(l1_i, l2_i + B_i/J_i)` ([`step::max_dt`]): beyond it the
     /// forward-Euler factor of the observers' own decay turns negative. A
     /// dt below this is not thereby stable: the closed loop needs a much
     /// faster rate (two_link: ≥ 331 Hz against this bound's 128 Hz;

@@ -99,17 +99,25 @@ pub struct Stepped<V> {
 
 /// The link-velocity observer's state that gives the estimate `r̂1`, eq 10
 /// solved for p1: `p1 = r̂1 − l1 (q1 − q1d)`.
-pub fn p1_for(gains: &Gains<f64>, q1: &[f64], q1d: &[f64], r1_hat: &[f64], p1: &mut [f64]) {
-    for (((p, q), qd), r) in p1.iter_mut().zip(q1).zip(q1d).zip(r1_hat) {
-        *p = r - gains.l1 * (q - qd);
+pub fn p1_for<G: AsRef<[f64]>>(
+    gains: &Gains<G>,
+    q1: &[f64],
+    q1d: &[f64],
+    r1_hat: &[f64],
+    p1: &mut [f64],
+) {
+    let l1 = gains.l1.as_ref();
+    for ((((p, q), qd), r), l1) in p1.iter_mut().zip(q1).zip(q1d).zip(r1_hat).zip(l1) {
+        *p = r - l1 * (q - qd);
     }
 }
 
 /// The actuator-velocity observer's state that gives the estimate `x̂2`,
 /// eq 23 solved for p2: `p2 = x̂2 − l2 x1`.
-pub fn p2_for(gains: &Gains<f64>, x1: &[f64], x2_hat: &[f64], p2: &mut [f64]) {
-    for ((p, x), v) in p2.iter_mut().zip(x1).zip(x2_hat) {
-        *p = v - gains.l2 * x;
+pub fn p2_for<G: AsRef<[f64]>>(gains: &Gains<G>, x1: &[f64], x2_hat: &[f64], p2: &mut [f64]) {
+    let l2 = gains.l2.as_ref();
+    for (((p, x), v), l2) in p2.iter_mut().zip(x1).zip(x2_hat).zip(l2) {
+        *p = v - l2 * x;
     }
 }
 
@@ -117,8 +125,8 @@ pub fn p2_for(gains: &Gains<f64>, x1: &[f64], x2_hat: &[f64], p2: &mut [f64]) {
 /// rest (`docs/control-law.md`, "Observer start"): `q̂̇1(0) = 0` gives
 /// `r̂1(0) = λ1 e1(0) − q̇1d(0)`, so `p1(0) = r̂1(0) − l1 e1(0)`; `x̂2(0) = 0`
 /// gives `p2(0) = −l2 x1(0)`.
-pub fn observer_start(
-    gains: &Gains<f64>,
+pub fn observer_start<G: AsRef<[f64]>>(
+    gains: &Gains<G>,
     q1: &[f64],
     x1: &[f64],
     q1d: &[f64],
@@ -126,44 +134,65 @@ pub fn observer_start(
     p1: &mut [f64],
     p2: &mut [f64],
 ) {
-    for (((p, q), qd), qd_dot) in p1.iter_mut().zip(q1).zip(q1d).zip(q1d_dot) {
+    let g = gains.as_ref::<[f64]>();
+    let joints = p1.iter_mut().zip(q1).zip(q1d).zip(q1d_dot);
+    for ((((p, q), qd), qd_dot), (lambda1, l1)) in joints.zip(g.lambda1.iter().zip(g.l1)) {
         let e1 = q - qd;
-        let r1_hat = gains.lambda1 * e1 - qd_dot;
-        *p = r1_hat - gains.l1 * e1;
+        let r1_hat = lambda1 * e1 - qd_dot;
+        *p = r1_hat - l1 * e1;
     }
-    for (p, x) in p2.iter_mut().zip(x1) {
-        *p = -gains.l2 * x;
+    for ((p, x), l2) in p2.iter_mut().zip(x1).zip(g.l2) {
+        *p = -l2 * x;
     }
 }
 
 /// The link-velocity observer's estimate (eq 10): `r̂1 = p1 + l1 (q1 − q1d)`.
-pub fn r1_hat(gains: &Gains<f64>, q1: &[f64], q1d: &[f64], p1: &[f64], r1_hat: &mut [f64]) {
-    for (((r, p), q), qd) in r1_hat.iter_mut().zip(p1).zip(q1).zip(q1d) {
-        *r = p + gains.l1 * (q - qd);
+pub fn r1_hat<G: AsRef<[f64]>>(
+    gains: &Gains<G>,
+    q1: &[f64],
+    q1d: &[f64],
+    p1: &[f64],
+    r1_hat: &mut [f64],
+) {
+    let l1 = gains.l1.as_ref();
+    for ((((r, p), q), qd), l1) in r1_hat.iter_mut().zip(p1).zip(q1).zip(q1d).zip(l1) {
+        *r = p + l1 * (q - qd);
     }
 }
 
 /// The actuator-velocity observer's estimate (eq 23): `x̂2 = p2 + l2 x1`.
-pub fn x2_hat(gains: &Gains<f64>, x1: &[f64], p2: &[f64], x2_hat: &mut [f64]) {
-    for ((v, p), x) in x2_hat.iter_mut().zip(p2).zip(x1) {
-        *v = p + gains.l2 * x;
+pub fn x2_hat<G: AsRef<[f64]>>(gains: &Gains<G>, x1: &[f64], p2: &[f64], x2_hat: &mut [f64]) {
+    let l2 = gains.l2.as_ref();
+    for (((v, p), x), l2) in x2_hat.iter_mut().zip(p2).zip(x1).zip(l2) {
+        *v = p + l2 * x;
     }
 }
 
 /// The longest time step a controller accepts, s:
-/// `1 / max(l1, l2 + max_i B_i/J_i)`. p1's own dynamics are
+/// `1 / max_i max(l1_i, l2_i + B_i/J_i)`. p1's own dynamics are
 /// `ṗ1 = −l1 p1 + …` (eq 11 with r̂1 = p1 + l1 e1) and p2's
 /// `ṗ2 = −(l2 + J⁻¹B) p2 + …` (eq 24 with x̂2 = p2 + l2 x1), so a forward
 /// Euler step multiplies their own mode by `1 − dt·l`: beyond this dt the
 /// factor turns negative (the estimate overshoots every step) and at twice
 /// it the observer diverges whatever the arm does. 0 when no rate is
 /// positive; NaN gains give NaN.
-pub fn max_dt(gains: &Gains<f64>, actuator_inertia: &[f64], actuator_damping: &[f64]) -> f64 {
-    let mut fastest = gains.l1;
-    for (j, b) in actuator_inertia.iter().zip(actuator_damping) {
-        let own = gains.l2 + b / j;
-        if own > fastest {
-            fastest = own;
+pub fn max_dt<G: AsRef<[f64]>>(
+    gains: &Gains<G>,
+    actuator_inertia: &[f64],
+    actuator_damping: &[f64],
+) -> f64 {
+    let g = gains.as_ref::<[f64]>();
+    let mut fastest = 0.0f64;
+    let joints =
+        g.l1.iter()
+            .zip(g.l2)
+            .zip(actuator_inertia.iter().zip(actuator_damping));
+    for ((l1, l2), (j, b)) in joints {
+        for rate in [*l1, l2 + b / j] {
+            if rate.is_nan() {
+                return f64::NAN;
+            }
+            fastest = fastest.max(rate);
         }
     }
     if fastest > 0.0 { 1.0 / fastest } else { 0.0 }
@@ -346,13 +375,14 @@ pub fn euler(p: &mut [f64], dt: f64, p_dot: &[f64]) {
 mod tests {
     use super::*;
 
-    const G: Gains<f64> = Gains {
-        lambda1: 2.0,
-        kd: 3.0,
-        l1: 5.0,
-        k1: 7.0,
-        k2: 11.0,
-        l2: 13.0,
+    /// Per-joint gains, different on each joint.
+    const G: Gains<[f64; 2]> = Gains {
+        lambda1: [2.0, 3.0],
+        kd: [3.0, 1.0],
+        l1: [5.0, 6.0],
+        k1: [7.0, 2.0],
+        k2: [11.0, 4.0],
+        l2: [13.0, 12.0],
     };
 
     fn inputs() -> LawInputs<[f64; 2]> {
@@ -494,14 +524,20 @@ mod tests {
         for i in 0..2 {
             let e1 = x.q1[i] - x.q1d[i];
             // q̂̇1 = r̂1 + q̇1d − λ1 e1 = 0 and x̂2 = 0: at rest.
-            assert!((r1[i] + x.q1d_dot[i] - G.lambda1 * e1).abs() < 1e-15);
+            assert!((r1[i] + x.q1d_dot[i] - G.lambda1[i] * e1).abs() < 1e-15);
             assert_eq!(x2[i], 0.0);
         }
         let (mut q1, mut q2) = ([0.0; 2], [0.0; 2]);
         p1_for(&G, &x.q1, &x.q1d, &r1, &mut q1);
         p2_for(&G, &x.x1, &x2, &mut q2);
         assert_eq!((q1, q2), (p1, p2));
-        // The observers' Euler bound: 1 / max(l1, l2 + max B/J).
+        // The observers' Euler bound: 1 / max_i max(l1_i, l2_i + B_i/J_i):
+        // joint 0 max(5, 13 + 3), joint 1 max(6, 12 + 1).
         assert_eq!(max_dt(&G, &[2.0, 4.0], &[6.0, 4.0]), 1.0 / 16.0);
+        let nan = Gains {
+            l2: [13.0, f64::NAN],
+            ..G
+        };
+        assert!(max_dt(&nan, &[2.0, 4.0], &[6.0, 4.0]).is_nan());
     }
 }

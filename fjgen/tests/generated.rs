@@ -33,7 +33,8 @@ fn generating_twice_gives_identical_bytes() {
 }
 
 /// The contract: x1 enters α2 only through z1, so ∂α2/∂x1 = −k1 I exactly,
-/// and the generator finds it symbolically.
+/// (−diag(k1) with per-joint gains), and the generator finds it
+/// symbolically.
 #[test]
 fn dalpha2_dx1_is_visibly_minus_k1_identity() {
     let code = generate("two_link");
@@ -44,7 +45,7 @@ fn dalpha2_dx1_is_visibly_minus_k1_identity() {
     let body = &body[..body.find("\n}\n").expect("end of function")];
     let compact: String = body.chars().filter(|c| !c.is_whitespace()).collect();
     assert!(
-        compact.contains("[[-gains.k1,T::from(0.0)],[T::from(0.0),-gains.k1]]"),
+        compact.contains("[[-gains.k1[0],T::from(0.0)],[T::from(0.0),-gains.k1[1]]]"),
         "{body}"
     );
     let code = generate("one_link");
@@ -54,7 +55,7 @@ fn dalpha2_dx1_is_visibly_minus_k1_identity() {
         .expect("dalpha2_dx1 is emitted");
     let body = &body[..body.find("\n}\n").expect("end of function")];
     let compact: String = body.chars().filter(|c| !c.is_whitespace()).collect();
-    assert!(compact.contains("[[-gains.k1]]"), "{body}");
+    assert!(compact.contains("[[-gains.k1[0]]]"), "{body}");
 }
 
 /// The fast control path reads no Jacobian: it calls nothing else and has

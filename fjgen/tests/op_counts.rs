@@ -21,17 +21,17 @@ use fjgen::model::Formulation;
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
     ("one_link", 97, 72),
-    ("panda", 11966, 8128),
-    ("planar3", 1662, 1191),
-    ("two_link", 443, 298),
+    ("panda", 11972, 8140),
+    ("planar3", 1664, 1195),
+    ("two_link", 444, 301),
 ];
 
 /// The same for test models that are not shipped (path under `fjgen/`):
 /// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2,
 /// `four_r` its first four joints.
 const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[
-    ("tests/models/four_r.toml", 4485, 3178),
-    ("tests/models/six_r.toml", 10583, 6408),
+    ("tests/models/four_r.toml", 4488, 3184),
+    ("tests/models/six_r.toml", 10588, 6418),
 ];
 
 fn pipeline(model: &str) -> Pipeline {

@@ -3,7 +3,7 @@
 //! limits (lower estimates of the suprema the paper needs), and the
 //! Jacobians `∂α1/∂q1`, `∂α2/∂q1` they bound.
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 use fjgen::generate::Pipeline;
 use fjgen::sym::{Graph, Id, Tape};
 use nalgebra::{DMatrix, SymmetricEigen};
@@ -107,7 +107,7 @@ pub(crate) struct JacobianTape {
     x1: Vec<usize>,
     p1: Vec<usize>,
     reference: [Vec<usize>; 5],
-    gains: [usize; 6],
+    gains: [Vec<usize>; 6],
     w: Vec<usize>,
 }
 
@@ -145,8 +145,15 @@ impl JacobianTape {
                 slots(&x.q1d_d4)?,
             ],
             gains: {
-                let [a, b, c, d, e, f] = p.law.gains.to_array();
-                [slot(a)?, slot(b)?, slot(c)?, slot(d)?, slot(e)?, slot(f)?]
+                let [a, b, c, d, e, f] = p.law.gains.clone().to_array();
+                [
+                    slots(&a)?,
+                    slots(&b)?,
+                    slots(&c)?,
+                    slots(&d)?,
+                    slots(&e)?,
+                    slots(&f)?,
+                ]
             },
             w: slots(&w)?,
         })
@@ -171,8 +178,10 @@ impl JacobianTape {
                 v[self.reference[k][i]] = r[k][i];
             }
         }
-        for (s, g) in self.gains.iter().zip(gains.to_array()) {
-            v[*s] = g;
+        for (slots, values) in self.gains.iter().zip(gains.as_ref::<[f64]>().to_array()) {
+            for (&s, &g) in slots.iter().zip(values) {
+                v[s] = g;
+            }
         }
         let mut a1 = DMatrix::zeros(n, n);
         let mut a2 = DMatrix::zeros(n, n);

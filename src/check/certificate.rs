@@ -1,7 +1,7 @@
 //! The paper's sufficient conditions (end of section 3, with (16) and
 //! (30)) evaluated with the sampled bounds, γ = 1.
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 
 use super::{Bounds, GAMMA, norm, reference};
 use crate::sim::SimModel;
@@ -65,27 +65,34 @@ impl Certificate {
 
 /// `(‖e1(0)‖, ‖r1(0)‖, V_M)` at the scenario's start (16), (30):
 /// `V_M = d1 + ‖r1(0)‖ + λ1 ‖e1(0)‖` with `d1` the max of `‖q̇1d‖` on the grid
-/// — here recomputed on the same grid as [`Bounds::d`].
+/// — here recomputed on the same grid as [`Bounds::d`]. With per-joint
+/// gains `r1 = ė1 + Λ1 e1` per joint and λ1 is the largest λ1ᵢ (so V_M
+/// still bounds `‖q̇1d‖ + ‖r1‖ + ‖Λ1 e1‖`).
 pub(crate) fn start(model: &SimModel, gains: &Gains) -> (f64, f64, f64) {
     let s = &model.scenario;
     let r = reference(model, 0.0);
     let n = r[0].len();
+    let lambda1 = |i: usize| gains.lambda1.get(i).copied().unwrap_or(f64::NAN);
     let e1: Vec<f64> = (0..n).map(|i| s.q1[i] - r[0][i]).collect();
     let r1: Vec<f64> = (0..n)
-        .map(|i| s.dq1[i] - r[1][i] + gains.lambda1 * e1[i])
+        .map(|i| s.dq1[i] - r[1][i] + lambda1(i) * e1[i])
         .collect();
+    let lambda1_max = gains.lambda1.iter().copied().fold(0.0, f64::max);
     let duration = s.duration;
     let grid = ((duration * 2000.0).ceil() as usize).clamp(2001, 200_001);
     let d1 = (0..grid)
         .map(|k| norm(&reference(model, duration * k as f64 / (grid - 1) as f64)[1]))
         .fold(0.0, f64::max);
     let (e, rr) = (norm(&e1), norm(&r1));
-    (e, rr, d1 + rr + gains.lambda1 * e)
+    (e, rr, d1 + rr + lambda1_max * e)
 }
 
 /// The conditions at the end of section 3, exactly as printed, with γ = 1.
-pub(crate) fn certificate(model: &SimModel, b: &Bounds, g: &Gains) -> Certificate {
-    let (e1_0, r1_0, v_m) = start(model, g);
+/// The paper states them for scalar gains: `None` when some gain differs
+/// between joints.
+pub(crate) fn certificate(model: &SimModel, b: &Bounds, gains: &Gains) -> Option<Certificate> {
+    let g = gains.uniform()?;
+    let (e1_0, r1_0, v_m) = start(model, gains);
     let (dm, dmi, cm) = (b.d_max.value, b.d_min_inv.value, b.c_max.value);
     let [d0, d1, ..] = b.d;
     let sigma = GAMMA - 0.5 * cm * v_m;
@@ -151,7 +158,7 @@ pub(crate) fn certificate(model: &SimModel, b: &Bounds, g: &Gains) -> Certificat
         .map(Condition::eta_max)
         .fold(f64::INFINITY, f64::min);
     let eta = (sigma > 0.0 && eta_min > 0.0).then_some(eta_min);
-    Certificate {
+    Some(Certificate {
         gamma: GAMMA,
         e1_0,
         r1_0,
@@ -161,5 +168,5 @@ pub(crate) fn certificate(model: &SimModel, b: &Bounds, g: &Gains) -> Certificat
         conditions,
         eta,
         kd_dm: kd * dmi,
-    }
+    })
 }

@@ -3,7 +3,7 @@
 //! that tracks the reference exactly, at equally spaced times; the
 //! eigenvalues of each frozen-time Jacobian.
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 use nalgebra::DMatrix;
 
 use super::eigen::max_real_eigenvalue;
@@ -144,13 +144,13 @@ pub fn operating_point(model: &SimModel, gains: &Gains, t: f64) -> (Vec<f64>, Ve
     ds.extend(&dx);
     ds.extend(&ddx);
     ds.extend(std::iter::repeat_n(0.0, n));
-    ds.extend((0..n).map(|i| ddx[i] - gains.l2 * dx[i]));
+    ds.extend((0..n).map(|i| ddx[i] - gains.l2[i] * dx[i]));
     (s, ds)
 }
 
 fn field(model: &SimModel, gains: &Gains, t: f64, s: &[f64]) -> Result<Vec<f64>, CheckError> {
     let mut out = vec![0.0; s.len()];
-    closed_loop_derivative(model, *gains, t, s, &mut out)
+    closed_loop_derivative(model, gains.clone(), t, s, &mut out)
         .map_err(|error| CheckError::VectorField { t, error })?;
     if out.iter().any(|x| !x.is_finite()) {
         return Err(CheckError::VectorFieldNotFinite(t));

@@ -54,7 +54,7 @@ pub mod linearise;
 pub mod report;
 pub mod sampled;
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 use fjgen::generate::Pipeline;
 
 use crate::sim::{SimError, SimModel, interpreted};
@@ -116,6 +116,16 @@ pub enum CheckError {
         name: &'static str,
         /// Its value.
         value: f64,
+    },
+    /// A gain does not have one value per joint.
+    #[error("gain {name} has {len} values; the arm has {n} joints")]
+    GainLength {
+        /// The gain's name.
+        name: &'static str,
+        /// Values given.
+        len: usize,
+        /// Joints.
+        n: usize,
     },
     /// The sampled-data rate is not a finite positive number.
     #[error("--rate {0}: need a rate > 0 Hz")]
@@ -203,8 +213,9 @@ pub struct Report {
     pub options: CheckOptions,
     /// The bounds.
     pub bounds: Bounds,
-    /// The paper's conditions.
-    pub certificate: Certificate,
+    /// The paper's conditions; `None` for gains that differ between
+    /// joints (the paper states them for scalar gains).
+    pub certificate: Option<Certificate>,
     /// The practical answer.
     pub linearisation: Linearisation,
     /// The same for the sampled-data loop at `options.rate_hz`.
@@ -213,7 +224,7 @@ pub struct Report {
 
 /// The gains written in the model file.
 pub fn model_gains(p: &Pipeline) -> Gains {
-    p.model.gains
+    p.model.gains.clone()
 }
 
 /// Runs the whole analysis for `gains` on a built pipeline.
@@ -229,8 +240,18 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
     if options.times == 0 {
         return Err(CheckError::NoTimes);
     }
-    for (name, v) in fjgen::law::GAIN_NAMES.iter().zip(gains.to_array()) {
-        if !(v.is_finite() && v > 0.0) {
+    for (name, values) in fjgen::law::GAIN_NAMES
+        .iter()
+        .zip(gains.as_ref::<[f64]>().to_array())
+    {
+        if values.len() != p.model.n {
+            return Err(CheckError::GainLength {
+                name,
+                len: values.len(),
+                n: p.model.n,
+            });
+        }
+        if let Some(&v) = values.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
             return Err(CheckError::Gain { name, value: v });
         }
     }
@@ -246,7 +267,7 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
     Ok(Report {
         model: p.model.name.clone(),
         n: p.model.n,
-        gains: *gains,
+        gains: gains.clone(),
         options: *options,
         bounds,
         certificate,

@@ -4,7 +4,7 @@
 use std::fmt;
 
 use super::linearise::Verdict;
-use super::{Bound, Report};
+use super::{Bound, Certificate, Report};
 
 fn g4(x: f64) -> String {
     if x == 0.0 {
@@ -24,19 +24,8 @@ fn g4(x: f64) -> String {
 impl fmt::Display for Report {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let b = &self.bounds;
-        let c = &self.certificate;
         let o = &self.options;
-        let g = &self.gains;
-        writeln!(
-            f,
-            "\ngains: lambda1 = {}, kd = {}, l1 = {}, k1 = {}, k2 = {}, l2 = {}",
-            g4(g.lambda1),
-            g4(g.kd),
-            g4(g.l1),
-            g4(g.k1),
-            g4(g.k2),
-            g4(g.l2)
-        )?;
+        writeln!(f, "\ngains: {}", gains_line(&self.gains))?;
         writeln!(
             f,
             "\nbounds (paper P1, P2, A1, A2, after (26) and (29)) over {}:",
@@ -99,66 +88,12 @@ impl fmt::Display for Report {
             g4(b.lambda_jb)
         )?;
         writeln!(f, "\nthe paper's sufficient conditions (end of section 3):")?;
-        writeln!(
-            f,
-            "  start: ||e1(0)|| = {}, ||r1(0)|| = {}; V_M = d1 + ||r1(0)|| + lambda1 ||e1(0)|| = {} (smallest V_M with the start in D_R, (30): {})",
-            g4(c.e1_0),
-            g4(c.r1_0),
-            g4(c.v_m),
-            if c.start_in_region { "holds" } else { "fails" }
-        )?;
-        writeln!(
-            f,
-            "  gamma = {} (the printed kappa2 has -1/2 where V1's derivation has -gamma/2); sigma = gamma - C_M V_M / 2 = {} ({})",
-            g4(c.gamma),
-            g4(c.sigma),
-            if c.sigma > 0.0 { "> 0" } else { "<= 0: fails" }
-        )?;
-        writeln!(
-            f,
-            "  {:<8} {:>12} {:>12} {:>12}  {:>12}",
-            "gain", "actual", "need (eta=0)", "per unit eta", "largest eta"
-        )?;
-        for k in &c.conditions {
-            writeln!(
+        match &self.certificate {
+            Some(c) => write_certificate(f, c)?,
+            None => writeln!(
                 f,
-                "  {:<8} {:>12} {:>12} {:>12}  {:>12}{}",
-                k.gain,
-                g4(k.actual),
-                g4(k.required),
-                g4(k.slope),
-                g4(k.eta_max()),
-                if k.holds() { "" } else { "  FAILS" }
-            )?;
-        }
-        writeln!(
-            f,
-            "  simple comparison: l1 = {} {} kd*D_m = {}",
-            g4(g.l1),
-            if g.l1 >= c.kd_dm { ">=" } else { "<" },
-            g4(c.kd_dm)
-        )?;
-        match c.eta {
-            Some(eta) => writeln!(
-                f,
-                "  certified: eta = {} (exponential rate of (30)'s V3 bound, from sampled bounds; indicative: the paper's (14) drops a D^-1 K z1 term)",
-                g4(eta)
+                "  not evaluated: the paper states them for scalar gains, and these gains differ between joints (the linearised checks below hold for any gains)"
             )?,
-            None => {
-                let failing: Vec<&str> = c.failing().iter().map(|k| k.gain).collect();
-                let mut why = Vec::new();
-                if c.sigma <= 0.0 {
-                    why.push("sigma <= 0".to_string());
-                }
-                if !failing.is_empty() {
-                    why.push(format!("failing: {}", failing.join(", ")));
-                }
-                writeln!(
-                    f,
-                    "  the paper's sufficient conditions do not certify these gains ({})",
-                    why.join("; ")
-                )?
-            }
         }
         let l = &self.linearisation;
         let w = l.worst();
@@ -267,4 +202,93 @@ impl fmt::Display for Report {
         }
         Ok(())
     }
+}
+
+/// The paper's conditions, one row per gain.
+fn write_certificate(f: &mut fmt::Formatter<'_>, c: &Certificate) -> fmt::Result {
+    let l1 = c
+        .conditions
+        .iter()
+        .find(|k| k.gain == "l1")
+        .map_or(f64::NAN, |k| k.actual);
+    writeln!(
+        f,
+        "  start: ||e1(0)|| = {}, ||r1(0)|| = {}; V_M = d1 + ||r1(0)|| + lambda1 ||e1(0)|| = {} (smallest V_M with the start in D_R, (30): {})",
+        g4(c.e1_0),
+        g4(c.r1_0),
+        g4(c.v_m),
+        if c.start_in_region { "holds" } else { "fails" }
+    )?;
+    writeln!(
+        f,
+        "  gamma = {} (the printed kappa2 has -1/2 where V1's derivation has -gamma/2); sigma = gamma - C_M V_M / 2 = {} ({})",
+        g4(c.gamma),
+        g4(c.sigma),
+        if c.sigma > 0.0 { "> 0" } else { "<= 0: fails" }
+    )?;
+    writeln!(
+        f,
+        "  {:<8} {:>12} {:>12} {:>12}  {:>12}",
+        "gain", "actual", "need (eta=0)", "per unit eta", "largest eta"
+    )?;
+    for k in &c.conditions {
+        writeln!(
+            f,
+            "  {:<8} {:>12} {:>12} {:>12}  {:>12}{}",
+            k.gain,
+            g4(k.actual),
+            g4(k.required),
+            g4(k.slope),
+            g4(k.eta_max()),
+            if k.holds() { "" } else { "  FAILS" }
+        )?;
+    }
+    writeln!(
+        f,
+        "  simple comparison: l1 = {} {} kd*D_m = {}",
+        g4(l1),
+        if l1 >= c.kd_dm { ">=" } else { "<" },
+        g4(c.kd_dm)
+    )?;
+    match c.eta {
+        Some(eta) => writeln!(
+            f,
+            "  certified: eta = {} (exponential rate of (30)'s V3 bound, from sampled bounds; indicative: the paper's (14) drops a D^-1 K z1 term)",
+            g4(eta)
+        )?,
+        None => {
+            let failing: Vec<&str> = c.failing().iter().map(|k| k.gain).collect();
+            let mut why = Vec::new();
+            if c.sigma <= 0.0 {
+                why.push("sigma <= 0".to_string());
+            }
+            if !failing.is_empty() {
+                why.push(format!("failing: {}", failing.join(", ")));
+            }
+            writeln!(
+                f,
+                "  the paper's sufficient conditions do not certify these gains ({})",
+                why.join("; ")
+            )?
+        }
+    }
+    Ok(())
+}
+
+/// `lambda1 = 2, kd = …` for gains equal on every joint, else each gain's
+/// per-joint values (`kd = [2, 2, 1]`).
+pub(crate) fn gains_line(g: &crate::sim::Gains) -> String {
+    let g = g.as_ref::<[f64]>();
+    fjcore::GAIN_NAMES
+        .iter()
+        .zip(g.to_array())
+        .map(|(name, v)| match v.first() {
+            Some(first) if v.iter().all(|x| x == first) => format!("{name} = {}", g4(*first)),
+            _ => format!(
+                "{name} = [{}]",
+                v.iter().map(|x| g4(*x)).collect::<Vec<_>>().join(", ")
+            ),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -3,7 +3,7 @@
 //! forward Euler — [`crate::sim::sampled_map`], the model's
 //! `Controller::step`) differentiated at the operating point.
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 use nalgebra::DMatrix;
 
 use super::CheckError;
@@ -82,7 +82,7 @@ fn sampled_jacobian(
     let m = s.len();
     let map = |y: &[f64]| -> Result<Vec<f64>, CheckError> {
         let mut out = vec![0.0; m];
-        sampled_map(model, *gains, t, period, substeps, y, &mut out)
+        sampled_map(model, gains.clone(), t, period, substeps, y, &mut out)
             .map_err(|error| CheckError::SampledMap { t, error })?;
         if out.iter().any(|x: &f64| !x.is_finite()) {
             return Err(CheckError::SampledMapNotFinite(t));

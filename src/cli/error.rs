@@ -29,6 +29,14 @@ pub enum Error {
     /// `fj new` wrote nothing.
     #[error(transparent)]
     Scaffold(#[from] ScaffoldError),
+    /// A `--gain` does not fit the arm.
+    #[error(transparent)]
+    GainFit(#[from] super::values::GainFitError),
+    /// `--compare-observers` runs Fig. 4 at one kd.
+    #[error(
+        "--compare-observers: give one kd for every joint (Fig. 4 compares the observers at one kd)"
+    )]
+    CompareObserversKd,
     /// The simulator refused the run.
     #[error("simulating: {0}")]
     Sim(#[from] SimError),

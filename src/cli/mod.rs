@@ -53,7 +53,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
 fn check(args: CheckArgs) -> Result<(), Error> {
     let p = Pipeline::from_file(&model_path(&args.model))?;
     out!("{}", ChecksPassed::of(&p));
-    let gains = GainSetting::apply_all(&args.gains, fj::check::model_gains(&p));
+    let gains = GainSetting::apply_all(&args.gains, fj::check::model_gains(&p))?;
     let options = fj::check::CheckOptions {
         samples: args.samples,
         seed: args.seed,

@@ -47,7 +47,7 @@ fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
     if let Some(rate_hz) = args.rate {
         cfg.mode = Mode::Sampled { rate_hz };
     }
-    cfg.gains = GainSetting::apply_all(&args.gains, cfg.gains);
+    cfg.gains = GainSetting::apply_all(&args.gains, std::mem::take(&mut cfg.gains))?;
     if let Some(limits) = &args.torque_limit {
         cfg.torque_limits = limits.per_joint(model.plant.n())?;
     }
@@ -91,11 +91,11 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     }
     let cfg = config(&model, &args)?;
     if args.compare_observers {
-        let kd = args
-            .gains
-            .iter()
-            .find(|g| g.name() == "kd")
-            .map(|_| cfg.gains.kd);
+        // Fig. 4 is at one kd for every joint: the paper's, or the user's.
+        let kd = match args.gains.iter().any(|g| g.name() == "kd") {
+            false => None,
+            true => Some(cfg.gains.uniform().ok_or(Error::CompareObserversKd)?.kd),
+        };
         let comparison = compare_observers(&model, &cfg, kd, &progress);
         out!("{comparison}");
         if let Some(dir) = &args.out {

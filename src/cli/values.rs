@@ -5,15 +5,20 @@
 use std::fmt;
 
 use clap::ValueEnum;
+use fj::sim::Gains;
 use fj::sim::{Integrator, Mismatch, ObserverTorque, VelocitySource};
-use fjcore::{GAIN_NAMES, Gains};
+use fjcore::GAIN_NAMES;
 use fjgen::model::chain::Convention;
 
 /// Why a value was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ValueError {
-    #[error("expected NAME=VALUE, e.g. kd=10")]
+    #[error(
+        "expected NAME=VALUE, e.g. kd=10 (every joint), kd=2,2,1 (one per joint) or kd[2]=1 (one joint)"
+    )]
     GainShape,
+    #[error("expected a joint index from 0, e.g. kd[2]=1")]
+    GainJoint,
     #[error("expected NAME=FACTOR, e.g. inertia=1.2")]
     MismatchShape,
     #[error("unknown gain `{0}` (gains: {gains})", gains = GAIN_NAMES.join(", "))]
@@ -130,12 +135,35 @@ pub fn point(s: &str) -> Result<[f64; 3], ValueError> {
     v.try_into().map_err(|_| ValueError::PointLength)
 }
 
-/// `--gain NAME=VALUE`: one gain of [`GAIN_NAMES`], finite and > 0.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// `--gain NAME=VALUE`: one gain of [`GAIN_NAMES`], finite and > 0 —
+/// `kd=2` on every joint, `kd=2,2,1` one value per joint, `kd[2]=1` on
+/// one joint (from 0).
+#[derive(Clone, Debug, PartialEq)]
 pub struct GainSetting {
     /// Index into [`GAIN_NAMES`] (and [`Gains::to_array`]).
     index: usize,
-    value: f64,
+    values: GainValues,
+}
+
+/// Which joints a [`GainSetting`] sets.
+#[derive(Clone, Debug, PartialEq)]
+enum GainValues {
+    Every(f64),
+    PerJoint(Vec<f64>),
+    Joint(usize, f64),
+}
+
+/// Why a [`GainSetting`] does not fit the arm.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GainFitError {
+    #[error("--gain {setting}: {len} values for an arm with {n} joints")]
+    Length {
+        setting: String,
+        len: usize,
+        n: usize,
+    },
+    #[error("--gain {setting}: the arm has joints 0 to {last}", last = n.saturating_sub(1))]
+    Joint { setting: String, n: usize },
 }
 
 impl GainSetting {
@@ -144,38 +172,102 @@ impl GainSetting {
         GAIN_NAMES[self.index]
     }
 
-    /// `gains` with this one replaced.
-    pub fn apply(&self, gains: Gains) -> Gains {
-        let mut all = gains.to_array();
-        all[self.index] = self.value;
-        Gains::from_array(all)
+    /// `gains` (one value per joint) with this setting applied.
+    ///
+    /// # Errors
+    /// A per-joint list of the wrong length, or a joint the arm does not have.
+    pub fn apply(&self, gains: &mut Gains) -> Result<(), GainFitError> {
+        let mut all = std::mem::take(gains).to_array();
+        let target = &mut all[self.index];
+        let n = target.len();
+        let fit = match &self.values {
+            GainValues::Every(v) => {
+                target.fill(*v);
+                Ok(())
+            }
+            GainValues::PerJoint(v) if v.len() == n => {
+                target.copy_from_slice(v);
+                Ok(())
+            }
+            GainValues::PerJoint(v) => Err(GainFitError::Length {
+                setting: self.to_string(),
+                len: v.len(),
+                n,
+            }),
+            GainValues::Joint(i, v) => match target.get_mut(*i) {
+                Some(t) => {
+                    *t = *v;
+                    Ok(())
+                }
+                None => Err(GainFitError::Joint {
+                    setting: self.to_string(),
+                    n,
+                }),
+            },
+        };
+        *gains = Gains::from_array(all);
+        fit
     }
 
     /// `gains` with every setting applied, in order.
-    pub fn apply_all(settings: &[GainSetting], gains: Gains) -> Gains {
-        settings.iter().fold(gains, |g, s| s.apply(g))
+    ///
+    /// # Errors
+    /// The first setting that does not fit the arm.
+    pub fn apply_all(settings: &[GainSetting], mut gains: Gains) -> Result<Gains, GainFitError> {
+        for s in settings {
+            s.apply(&mut gains)?;
+        }
+        Ok(gains)
     }
 }
 
 /// `NAME=VALUE`, as `fj check` reads it back.
 impl fmt::Display for GainSetting {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}={}", self.name(), self.value)
+        match &self.values {
+            GainValues::Every(v) => write!(f, "{}={v}", self.name()),
+            GainValues::PerJoint(v) => {
+                let list: Vec<String> = v.iter().map(f64::to_string).collect();
+                write!(f, "{}={}", self.name(), list.join(","))
+            }
+            GainValues::Joint(i, v) => write!(f, "{}[{i}]={v}", self.name()),
+        }
     }
 }
 
 pub fn gain(s: &str) -> Result<GainSetting, ValueError> {
     let (name, value) = s.split_once('=').ok_or(ValueError::GainShape)?;
-    let value = number(value)?;
-    if !(value.is_finite() && value > 0.0) {
-        return Err(ValueError::Gain);
-    }
+    let positive = |v: &str| -> Result<f64, ValueError> {
+        let v = number(v)?;
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(ValueError::Gain)
+        }
+    };
     let name = name.trim();
+    let (name, joint) = match name.split_once('[') {
+        Some((base, rest)) => {
+            let i = rest
+                .strip_suffix(']')
+                .and_then(|i| i.trim().parse::<usize>().ok())
+                .ok_or(ValueError::GainJoint)?;
+            (base.trim(), Some(i))
+        }
+        None => (name, None),
+    };
     let index = GAIN_NAMES
         .iter()
         .position(|&g| g == name)
         .ok_or_else(|| ValueError::UnknownGain(name.to_owned()))?;
-    Ok(GainSetting { index, value })
+    let values = match joint {
+        Some(i) => GainValues::Joint(i, positive(value)?),
+        None if value.contains(',') => {
+            GainValues::PerJoint(value.split(',').map(positive).collect::<Result<_, _>>()?)
+        }
+        None => GainValues::Every(positive(value)?),
+    };
+    Ok(GainSetting { index, values })
 }
 
 /// `--mismatch NAME=FACTOR`: one factor of [`Mismatch`], finite and > 0.
@@ -358,9 +450,43 @@ mod tests {
         let g = gain(" kd = 15").unwrap();
         assert_eq!(g.name(), "kd");
         assert_eq!(g.to_string(), "kd=15");
-        let gains = g.apply(Gains::from_array([1.0; 6]));
-        assert_eq!(gains.kd, 15.0);
-        assert_eq!(gains.l1, 1.0);
+        let mut gains = fjcore::Gains::from_array([1.0; 6]).map(|v| vec![v; 3]);
+        g.apply(&mut gains).unwrap();
+        assert_eq!(gains.kd, [15.0; 3]);
+        assert_eq!(gains.l1, [1.0; 3]);
+        let per_joint = gain("kd=2, 1,0.5").unwrap();
+        assert_eq!(per_joint.to_string(), "kd=2,1,0.5");
+        per_joint.apply(&mut gains).unwrap();
+        assert_eq!(gains.kd, [2.0, 1.0, 0.5]);
+        let one = gain("k1[2]=7").unwrap();
+        assert_eq!(one.to_string(), "k1[2]=7");
+        one.apply(&mut gains).unwrap();
+        assert_eq!(gains.k1, [1.0, 1.0, 7.0]);
+        assert_eq!(
+            gain("kd=1,2")
+                .unwrap()
+                .apply(&mut gains)
+                .unwrap_err()
+                .to_string(),
+            "--gain kd=1,2: 2 values for an arm with 3 joints"
+        );
+        assert_eq!(
+            gain("kd[3]=1")
+                .unwrap()
+                .apply(&mut gains)
+                .unwrap_err()
+                .to_string(),
+            "--gain kd[3]=1: the arm has joints 0 to 2"
+        );
+        assert_eq!(
+            gains.kd,
+            [2.0, 1.0, 0.5],
+            "a refused setting changes nothing"
+        );
+        assert_eq!(gain("kd[x]=1"), Err(ValueError::GainJoint));
+        assert_eq!(gain("kd[1=1"), Err(ValueError::GainJoint));
+        assert_eq!(gain("kd=1,-1"), Err(ValueError::Gain));
+        assert_eq!(gain("kd=1,,2"), Err(ValueError::NotANumber(String::new())));
         assert_eq!(gain("kd"), Err(ValueError::GainShape));
         assert_eq!(gain("kd=x"), Err(ValueError::NotANumber("x".into())));
         assert_eq!(gain("kd=-1"), Err(ValueError::Gain));

@@ -32,7 +32,7 @@ pub fn config_like(cfg: &SimConfig) -> SimConfig {
         output_step: cfg.output_step,
         integrator: cfg.integrator,
         mode: cfg.mode,
-        gains: cfg.gains,
+        gains: cfg.gains.clone(),
         observer: cfg.observer,
         torque_limits: cfg.torque_limits.clone(),
         observer_torque: cfg.observer_torque,

@@ -68,7 +68,7 @@ pub fn compare_observers(
         .iter()
         .map(|&(kind, label, style)| {
             let mut cfg = config_like(base);
-            cfg.gains.kd = kd;
+            cfg.gains.kd.fill(kd);
             cfg.observer = kind;
             ObserverRun {
                 kind,

@@ -3,16 +3,21 @@
 //! [`fjctrl::Controller`].
 
 use fjctrl::reference::{JointSample, ReferenceSample};
-use fjctrl::{ArmModel, Controller, Gains, LawInputs, StepError, StepOptions};
+use fjctrl::{ArmModel, Controller, LawInputs, StepError, StepOptions};
 
 use super::controller::{ControllerSettings, SampledController};
-use super::{Inputs, Law, Output, Plant, Scenario, SimModel};
+use super::{Gains, Inputs, Law, Output, Plant, Scenario, SimModel};
 
 /// The plant functions of a compiled model with joint count `N`.
 struct CompiledPlant<M: ArmModel<N>, const N: usize>(std::marker::PhantomData<M>);
 
 fn arr<const N: usize>(v: &[f64]) -> [f64; N] {
     std::array::from_fn(|i| v.get(i).copied().unwrap_or(f64::NAN))
+}
+
+/// The gains as the controller's arrays (NaN for a missing joint).
+fn gains<const N: usize>(g: &Gains) -> fjctrl::Gains<f64, N> {
+    fjcore::Gains::from_array(g.as_ref::<[f64]>().to_array().map(arr::<N>))
 }
 
 impl<M: ArmModel<N>, const N: usize> Plant for CompiledPlant<M, N> {
@@ -52,7 +57,7 @@ impl<M: ArmModel<N> + 'static, const N: usize> Law for CompiledLaw<M, N> {
         N
     }
     fn control(&self, x: &Inputs, gains: &Gains) -> Output {
-        let o = M::control(&law_inputs(x), gains);
+        let o = M::control(&law_inputs(x), &self::gains(gains));
         Output {
             u: o.u.to_vec(),
             p1_dot: o.p1_dot.to_vec(),
@@ -64,7 +69,7 @@ impl<M: ArmModel<N> + 'static, const N: usize> Law for CompiledLaw<M, N> {
         &self.actuator_inertia
     }
     fn controller(&self, settings: &ControllerSettings) -> Option<Box<dyn SampledController>> {
-        let mut ctrl = Controller::<M, N>::new(settings.gains);
+        let mut ctrl = Controller::<M, N>::new(gains(&settings.gains));
         ctrl.torque_limits = settings.torque_limits.as_deref().map(arr::<N>);
         Some(Box::new(Compiled {
             ctrl,
@@ -170,7 +175,7 @@ macro_rules! compiled_model {
                     actuator_inertia: m::ACTUATOR_INERTIA.to_vec(),
                     model: std::marker::PhantomData,
                 }),
-                gains: m::DEFAULT_GAINS,
+                gains: m::DEFAULT_GAINS.map(|g| g.to_vec()),
                 scenario: Scenario {
                     duration: s.duration,
                     q1: s.q1.to_vec(),

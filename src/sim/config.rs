@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 
 pub use fjctrl::ObserverTorque;
 
@@ -129,7 +129,7 @@ impl SimConfig {
             output_step: 0.01,
             integrator: Integrator::default(),
             mode: Mode::Continuous,
-            gains: model.gains,
+            gains: model.gains.clone(),
             observer: ObserverKind::Linear,
             torque_limits: model.torque_limits.clone(),
             observer_torque: ObserverTorque::Applied,
@@ -187,7 +187,7 @@ pub(crate) fn validate(model: &SimModel, cfg: &SimConfig) -> Result<(), SimError
     {
         return bad("actuator inertia must be > 0".into());
     }
-    if !cfg.gains.is_valid() {
+    if !cfg.gains.is_valid(model.plant.n()) {
         return bad(format!("gains must be finite and > 0: {:?}", cfg.gains));
     }
     if !(cfg.duration.is_finite() && cfg.duration >= 0.0) {

@@ -4,7 +4,7 @@
 //! same t. Torque limits clamp u and correct ṗ2 by
 //! [`fjctrl::step::limit_torque`], as the sampled controller does.
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 use fjctrl::step;
 
 use super::config::{ObserverKind, ObserverTorque, SimConfig};
@@ -162,7 +162,7 @@ pub(crate) fn run(
 ) -> Result<(), Stop> {
     let n = model.plant.n();
     let out_time = |k: usize| k as f64 * cfg.output_step;
-    let mut cl = ClosedLoop::new(model, cfg.gains, cfg.observer);
+    let mut cl = ClosedLoop::new(model, cfg.gains.clone(), cfg.observer);
     cl.torque_limits = cfg.torque_limits.clone();
     cl.observer_torque = cfg.observer_torque;
     let sc = &model.scenario;

@@ -11,9 +11,10 @@
 //! The simulator adds no observer start, saturation, ṗ2 correction or
 //! Euler update of its own: what it runs is what `fjctrl` ships.
 
+use crate::sim::Gains;
 use fjctrl::reference::JointSample;
 use fjctrl::step::{self, StepSettings};
-use fjctrl::{Gains, ObserverTorque, StepError};
+use fjctrl::{ObserverTorque, StepError};
 
 use super::{Inputs, Law, Output, SimModel};
 
@@ -122,7 +123,7 @@ impl<'a> LawController<'a> {
         let n = law.n();
         LawController {
             law,
-            gains: settings.gains,
+            gains: settings.gains.clone(),
             torque_limits: settings.torque_limits.clone(),
             observer_torque: settings.observer_torque,
             p1: vec![0.0; n],
@@ -197,9 +198,9 @@ impl SampledController for LawController<'_> {
             actuator_inertia: self.law.actuator_inertia(),
             observer_torque: self.observer_torque,
         };
-        let (law, gains) = (self.law, self.gains);
+        let (law, gains) = (self.law, &self.gains);
         let s = step::step(&settings, &self.inputs, &mut self.p1, &mut self.p2, |x| {
-            law.control(x, &gains)
+            law.control(x, gains)
         })?;
         for (u, a) in u.iter_mut().zip(&s.output.u) {
             *u = *a;
@@ -250,7 +251,7 @@ mod tests {
             ObserverTorque::Commanded,
         ] {
             let settings = ControllerSettings {
-                gains: m.gains,
+                gains: m.gains.clone(),
                 torque_limits: Some(vec![100.0, 50.0]),
                 observer_torque,
             };

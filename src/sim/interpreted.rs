@@ -4,18 +4,18 @@
 
 use std::path::Path;
 
-use fjcore::{Gains, LawInputs};
+use fjcore::LawInputs;
 use fjgen::generate::{Error, Pipeline};
 use fjgen::sym::{Id, Tape};
 
-use super::{Inputs, Law, Output, Plant, SimModel};
+use super::{Gains, Inputs, Law, Output, Plant, SimModel};
 
 /// Where each law input lives in the graph's symbol table: the law's own
 /// input and gain symbols, and the link velocities C reads.
 #[derive(Clone, Debug)]
 struct Slots {
     inputs: LawInputs<Vec<usize>>,
-    gains: Gains<usize>,
+    gains: fjcore::Gains<Vec<usize>>,
     /// symbol index of dq1_i (for C), per joint
     dq: Vec<usize>,
     symbols: usize,
@@ -27,7 +27,7 @@ impl Slots {
         let slot = |id: &Id| g.symbol_of(*id).expect("a law input is a symbol") as usize;
         Slots {
             inputs: p.law.inputs.clone().map(|v| v.iter().map(slot).collect()),
-            gains: p.law.gains.map(|id| slot(&id)),
+            gains: p.law.gains.clone().map(|v| v.iter().map(slot).collect()),
             dq: p.law.dq1.iter().map(slot).collect(),
             symbols: g.symbol_count(),
         }
@@ -40,8 +40,17 @@ impl Slots {
                 v[s] = values.get(i).copied().unwrap_or(f64::NAN);
             }
         }
-        for (s, g) in self.gains.to_array().into_iter().zip(gains.to_array()) {
-            v[s] = g;
+        let given = gains.as_ref::<[f64]>().to_array();
+        for (slots, values) in self
+            .gains
+            .as_ref::<[usize]>()
+            .to_array()
+            .into_iter()
+            .zip(given)
+        {
+            for (i, &s) in slots.iter().enumerate() {
+                v[s] = values.get(i).copied().unwrap_or(f64::NAN);
+            }
         }
         v
     }
@@ -167,7 +176,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
         name: m.name.clone(),
         plant,
         law: Box::new(law),
-        gains: m.gains,
+        gains: m.gains.clone(),
         scenario: m.scenario.clone(),
         torque_limits: m.torque_limits.clone(),
         interpreted: true,

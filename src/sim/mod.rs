@@ -51,8 +51,10 @@ pub use stepper::{MAX_STEPS_PER_SECOND, MIN_STEPS_PER_INTERVAL};
 pub use summary::Summary;
 pub use trajectory::{CSV_COLUMNS, RunStats, Trajectory};
 
-use fjctrl::Gains;
 use fjctrl::reference::{JointSample, Sample};
+
+/// The law's gains, one value per joint ([`fjcore::Gains`]).
+pub type Gains = fjcore::Gains<Vec<f64>>;
 
 /// The rigid-link flexible-joint plant: D, C, g of the arm and its K, J, B.
 pub trait Plant {

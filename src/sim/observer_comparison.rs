@@ -5,7 +5,7 @@
 //! link velocity, which no controller has: only a simulation can run it,
 //! so it lives here and not in `fjctrl`.
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 use fjctrl::reference::JointSample;
 
 use super::config::ObserverKind;
@@ -40,14 +40,14 @@ pub(crate) fn extra_p1_dot(
     let rt: Vec<f64> = (0..n)
         .map(|i| {
             let e1 = q1[i] - q1d[i];
-            dq1[i] - r[i].dq + gains.lambda1 * e1 - r1_hat[i]
+            dq1[i] - r[i].dq + gains.lambda1[i] * e1 - r1_hat[i]
         })
         .collect();
     // w = kd r̃1 + C(q1, q̇1d) r̃1; the term is ∓D⁻¹ w.
     let qd_dot: Vec<f64> = r.iter().map(|s| s.dq).collect();
     let c = arm.coriolis(q1, &qd_dot);
     let w: Vec<f64> = (0..n)
-        .map(|i| gains.kd * rt[i] + (0..n).map(|j| c[i * n + j] * rt[j]).sum::<f64>())
+        .map(|i| gains.kd[i] * rt[i] + (0..n).map(|j| c[i * n + j] * rt[j]).sum::<f64>())
         .collect();
     let dinv_w = arm.solve_d(t, q1, w)?;
     Ok(Some(dinv_w.into_iter().map(|d| sign * d).collect()))

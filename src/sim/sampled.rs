@@ -10,8 +10,9 @@
 //! written into the observer states, so the same law reads them), and the
 //! Fig. 4 comparison observer's term (which needs the true q̇1).
 
+use crate::sim::Gains;
 use fjctrl::reference::JointSample;
-use fjctrl::{Gains, ObserverTorque, StepError, step};
+use fjctrl::{ObserverTorque, StepError, step};
 
 use super::SimModel;
 use super::config::{Integrator, SimConfig, VelocitySource};
@@ -89,7 +90,7 @@ impl FiniteDifference {
         let r1: Vec<f64> = (0..n)
             .map(|i| {
                 let e1 = q[i] - r[i].q;
-                dq[i] - r[i].dq + gains.lambda1 * e1
+                dq[i] - r[i].dq + gains.lambda1[i] * e1
             })
             .collect();
         let (mut p1, mut p2) = (vec![0.0; n], vec![0.0; n]);
@@ -111,12 +112,12 @@ pub(crate) fn run(
     progress: &mut Progress<'_>,
 ) -> Result<(), Stop> {
     let n = model.plant.n();
-    let g = cfg.gains;
+    let g = cfg.gains.clone();
     let period = 1.0 / rate_hz;
     let sample_time = |k: usize| k as f64 / rate_hz;
     let out_time = |k: usize| k as f64 * cfg.output_step;
     let settings = ControllerSettings {
-        gains: g,
+        gains: g.clone(),
         torque_limits: cfg.torque_limits.clone(),
         observer_torque: cfg.observer_torque,
     };

@@ -3,7 +3,7 @@
 
 use std::io::{self, Write};
 
-use fjctrl::Gains;
+use crate::sim::Gains;
 use fjctrl::reference::JointSample;
 
 use super::integrate::Stats;
@@ -115,7 +115,8 @@ impl Trajectory {
             .zip(&dq1d)
             .zip(&e1)
             .zip(r1_hat)
-            .map(|(((dq, dqd), e), h)| dq - dqd + gains.lambda1 * e - h)
+            .zip(&gains.lambda1)
+            .map(|((((dq, dqd), e), h), l)| dq - dqd + l * e - h)
             .collect();
         let x2_tilde = x2.iter().zip(x2_hat).map(|(x, h)| x - h).collect();
         self.t.push(t);

@@ -102,7 +102,7 @@ pub struct FnStats {
 
 /// Emits `spec` as a `pub fn` item. `symbol(k)` is the Rust expression
 /// that reads the graph's symbol `k` (as in [`Node::Sym`]), e.g.
-/// `quote!(x.q1[0])` or `quote!(gains.kd)`; it is called once per symbol
+/// `quote!(x.q1[0])` or `quote!(gains.kd[0])`; it is called once per symbol
 /// and the result is reused at every read (parenthesised if it is not a
 /// path, field, index, call or literal).
 ///

@@ -243,7 +243,7 @@ fn build(
         }
         Reads::Law => vec![
             ("x".to_string(), quote!(&LawInputs<T, N>)),
-            ("gains".to_string(), quote!(&Gains<T>)),
+            ("gains".to_string(), quote!(&Gains<T, N>)),
         ],
     };
     // u = J[…] (eq 28): the factor J of each u_i, by name.
@@ -413,9 +413,12 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
     let mut near = false;
     let gains = {
         let gl = &model.gains;
-        let vals: Vec<TokenStream> = [gl.lambda1, gl.kd, gl.l1, gl.k1, gl.k2, gl.l2]
+        let vals: Vec<TokenStream> = [&gl.lambda1, &gl.kd, &gl.l1, &gl.k1, &gl.k2, &gl.l2]
             .iter()
-            .map(|g| value(*g, &mut near))
+            .map(|g| {
+                let per_joint = g.iter().map(|v| value(*v, &mut near));
+                quote!([#(#per_joint),*])
+            })
             .collect();
         let names = GAIN_NAMES.map(|n| format_ident!("{}", n));
         quote!(Gains { #(#names: #vals),* })
@@ -515,7 +518,7 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
         #(#parameters)*
         /// The model file's gains.
         #gains_allow
-        pub const DEFAULT_GAINS: Gains<f64> = #gains;
+        pub const DEFAULT_GAINS: Gains<f64, N> = #gains;
         /// Joint position limits (lower, upper), rad, if the model gives them.
         #limits_allow
         pub const LIMITS: Option<[(f64, f64); N]> = #limits;
@@ -536,20 +539,26 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
 }
 
 /// The Rust expression that reads a graph symbol inside an emitted
-/// function: `x.q1[0]`, `gains.kd` for the law's functions, `q1[0]`,
-/// `dq1[0]` for the arm's.
+/// function: `x.q1[0]`, `gains.kd[0]` for the law's functions, `q1[0]`,
+/// `dq1[0]` for the arm's. Every symbol the law's graph has is
+/// `{vector}_{joint}`; any other name is written as it is, so that the
+/// emitted module fails to compile naming it rather than reading the wrong
+/// value.
 fn symbol_tokens(name: &str, reads: Reads) -> TokenStream {
-    if let Some((vec, idx)) = name.rsplit_once('_')
-        && let Ok(i) = idx.parse::<usize>()
-    {
-        let i = Literal::usize_unsuffixed(i);
-        let v = format_ident!("{}", vec);
-        return if reads == Reads::Law && vec != "dq1" {
-            quote!(x.#v[#i])
-        } else {
-            quote!(#v[#i])
-        };
+    let Some((vec, i)) = name
+        .rsplit_once('_')
+        .and_then(|(v, i)| Some((v, i.parse::<usize>().ok()?)))
+    else {
+        let raw = format_ident!("{}", name.replace('.', "_"));
+        return quote!(#raw);
+    };
+    let i = Literal::usize_unsuffixed(i);
+    let v = format_ident!("{}", vec);
+    if GAIN_NAMES.contains(&vec) {
+        quote!(gains.#v[#i])
+    } else if reads == Reads::Law && vec != "dq1" {
+        quote!(x.#v[#i])
+    } else {
+        quote!(#v[#i])
     }
-    let g = format_ident!("{}", name);
-    quote!(gains.#g)
 }

@@ -16,7 +16,7 @@ pub enum Reads {
         /// Whether it reads `dq1` (C does).
         velocity: bool,
     },
-    /// The law's inputs and gains: `x: &LawInputs<T, N>, gains: &Gains<T>`.
+    /// The law's inputs and gains: `x: &LawInputs<T, N>, gains: &Gains<T, N>`.
     Law,
 }
 

@@ -4,7 +4,10 @@
 //! Every quantity is a graph node, a function of the law's inputs: link and
 //! actuator positions `q1`, `x1`, observer states `p1`, `p2`, the reference
 //! `q1d … q1d⁽⁴⁾`, and the gains, which stay symbols so that they remain
-//! tunable at run time. Physical parameters are folded in as constants.
+//! tunable at run time. Each gain is a positive diagonal matrix, one
+//! symbol per joint (`kd_0`, `kd_1`, …; the paper's scalar gains are the
+//! case of equal entries), so every gain product below is element-wise.
+//! Physical parameters are folded in as constants.
 
 use fjcore::{Gains, LawInputs};
 
@@ -25,8 +28,9 @@ pub struct Law {
     pub n: usize,
     /// Input symbols.
     pub inputs: Inputs,
-    /// The gains' symbols (`lambda1`, `kd`, …): run-time parameters.
-    pub gains: Gains<Id>,
+    /// The gains' symbols, one per joint (`lambda1_0`, `kd_1`, …):
+    /// run-time parameters.
+    pub gains: Gains<Vec<Id>>,
     /// Link velocity symbols used by `coriolis` (not a controller input).
     pub dq1: Vec<Id>,
     /// D(q1), C(q1, dq1), g(q1) with constants folded.
@@ -118,7 +122,7 @@ impl Law {
             q1d_d3: vec_syms(g, "q1d_d3", n),
             q1d_d4: vec_syms(g, "q1d_d4", n),
         };
-        let gains = Gains::from_array(GAIN_NAMES.map(|name| g.symbol(name)));
+        let gains = Gains::from_array(GAIN_NAMES.map(|name| vec_syms(g, name, n)));
         let Gains {
             lambda1,
             kd,
@@ -126,7 +130,7 @@ impl Law {
             k1,
             k2,
             l2,
-        } = gains;
+        } = &gains;
         let x = &inputs;
         let k_inv: Vec<f64> = arm.stiffness.iter().map(|k| 1.0 / k).collect();
         let j_inv: Vec<f64> = arm.actuator_inertia.iter().map(|j| 1.0 / j).collect();
@@ -140,9 +144,9 @@ impl Law {
         let lambda1_e1 = g.vmul(lambda1, &e1);
         let v1 = g.vsub(&x.q1d_dot, &lambda1_e1); // v1 = q̇1d − λ1 e1
         let q1_dot_hat = g.vadd(&r1_hat, &v1); // q̂̇1 = r̂1 + v1
-        let lambda1_sq = g.powi(lambda1, 2);
+        let lambda1_sq: Vec<Id> = lambda1.iter().map(|&l| g.powi(l, 2)).collect();
         let lambda1_r1 = g.vmul(lambda1, &r1_hat);
-        let lambda1_sq_e1 = g.vmul(lambda1_sq, &e1);
+        let lambda1_sq_e1 = g.vmul(&lambda1_sq, &e1);
         let a = {
             // a = q̈1d − λ1 r̂1 + λ1² e1 (9, correction 1)
             let s = g.vsub(&x.q1d_ddot, &lambda1_r1);
@@ -178,8 +182,8 @@ impl Law {
         let bracket = g.vsub(&dynamics, &kd_r1);
         let k_inv_bracket = g.vscale(&k_inv, &bracket);
         let alpha1 = g.vadd(&x.q1, &k_inv_bracket); // α1 = q1 + K⁻¹[…] (9)
-        let l1_lambda1 = g.mul(l1, lambda1);
-        let l1_lambda1_e1 = g.vmul(l1_lambda1, &e1);
+        let l1_lambda1 = g.vmul(l1, lambda1);
+        let l1_lambda1_e1 = g.vmul(&l1_lambda1, &e1);
         let l1_r1 = g.vmul(l1, &r1_hat);
         let p1_dot = g.vsub(&l1_lambda1_e1, &l1_r1); // ṗ1 = −l1 r̂1 + l1 λ1 e1 (11)
         let z1 = g.vsub(&x.x1, &alpha1); // z1 = x1 − α1
@@ -193,10 +197,10 @@ impl Law {
         // * along the estimated motion (q1 ← q̂̇1 = r̂1 + v1, the rest as
         //   above): ė1 = r̂1 − λ1 e1, r̂1' = ṗ1 + l1 ė1 = 0 (eqs 10–11),
         //   v1' = q̂̇1' = q̈1d − λ1 ė1.
-        let lambda1_sq = g.mul(lambda1, lambda1);
+        let lambda1_sq = g.vmul(lambda1, lambda1);
         let de_rho = g.vneg(&lambda1_e1);
         let dr_rho = g.vneg(&l1_r1);
-        let lambda1_sq_e1 = g.vmul(lambda1_sq, &e1);
+        let lambda1_sq_e1 = g.vmul(&lambda1_sq, &e1);
         let dv_rho = g.vadd(&x.q1d_ddot, &lambda1_sq_e1);
         let dq_rho = g.vadd(&dr_rho, &dv_rho);
         let de_est = g.vsub(&r1_hat, &lambda1_e1);

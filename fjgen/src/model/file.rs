@@ -202,12 +202,49 @@ impl<'de> Deserialize<'de> for RawNamedEntries {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, expecting = "a [gains] table")]
 pub struct RawGains {
-    pub lambda1: Spanned<f64>,
-    pub kd: Spanned<f64>,
-    pub l1: Spanned<f64>,
-    pub k1: Spanned<f64>,
-    pub k2: Spanned<f64>,
-    pub l2: Spanned<f64>,
+    pub lambda1: Spanned<RawGain>,
+    pub kd: Spanned<RawGain>,
+    pub l1: Spanned<RawGain>,
+    pub k1: Spanned<RawGain>,
+    pub k2: Spanned<RawGain>,
+    pub l2: Spanned<RawGain>,
+}
+
+/// One gain as written: a number (the same on every joint) or an array
+/// with one number per joint.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RawGain {
+    One(f64),
+    PerJoint(Vec<Spanned<f64>>),
+}
+
+impl<'de> Deserialize<'de> for RawGain {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawGain;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number (every joint) or an array of numbers (one per joint)")
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawGain, E> {
+                Ok(RawGain::One(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawGain, E> {
+                Ok(RawGain::One(v as f64))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawGain, E> {
+                Ok(RawGain::One(v))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<RawGain, A::Error> {
+                let mut out = Vec::new();
+                while let Some(v) = seq.next_element::<Spanned<f64>>()? {
+                    out.push(v);
+                }
+                Ok(RawGain::PerJoint(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[limits]`: joint position limits (`lower` and `upper`, together) and

@@ -74,7 +74,42 @@ fn shipped_models_load() {
     assert_eq!(one.scenario.dq1, [0.0]);
     assert_eq!(
         (one.gains.l1, one.gains.kd, one.gains.lambda1),
-        (50.0, 20.0, 10.0)
+        (vec![50.0], vec![20.0], vec![10.0])
+    );
+}
+
+#[test]
+fn gains_are_one_number_or_one_per_joint() {
+    let file = TWO_LINK.replace("kd = ", "kd = [4.0, 0.5] # per joint\nold_kd = ");
+    let file = file.replace("old_kd = ", "#");
+    let two = parse_str("models/two_link.toml", &file).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(two.gains.kd, [4.0, 0.5]);
+    assert_eq!(
+        two.gains.l1, [two.gains.l1[0]; 2],
+        "a number means every joint"
+    );
+    assert_eq!(two.gains.uniform(), None);
+
+    let short = TWO_LINK.replace("kd = ", "kd = [4.0] #");
+    let e = parse_str("models/two_link.toml", &short)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("gain `kd` has 1 values, the arm has 2 joints"),
+        "{e}"
+    );
+    let negative = TWO_LINK.replace("kd = ", "kd = [4.0, -1] #");
+    let e = parse_str("models/two_link.toml", &negative)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gain `kd` must be positive"), "{e}");
+    let text = TWO_LINK.replace("kd = ", "kd = \"ten\" #");
+    let e = parse_str("models/two_link.toml", &text)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("a number (every joint) or an array of numbers"),
+        "{e}"
     );
 }
 

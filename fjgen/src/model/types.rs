@@ -174,8 +174,8 @@ pub struct Model {
     pub actuator_inertia: Vec<ConstExpr>,
     /// B diagonal, all > 0.
     pub actuator_damping: Vec<ConstExpr>,
-    /// All > 0.
-    pub gains: Gains,
+    /// One value per joint for each gain, all > 0.
+    pub gains: Gains<Vec<f64>>,
     pub limits: Option<Limits>,
     /// Actuator torque limits `[limits] torque` (N·m, > 0): the controller
     /// applies `u_i` clamped to `[−torque_i, torque_i]`.

@@ -23,9 +23,11 @@ impl Graph {
         a.iter().map(|&x| self.neg(x)).collect()
     }
 
-    /// `s · a` for one node `s` (a gain, say) and a vector `a`.
-    pub fn vmul(&mut self, s: Id, a: &[Id]) -> Vec<Id> {
-        a.iter().map(|&x| self.mul(s, x)).collect()
+    /// `diag(d) · a`: the element-wise product (a diagonal gain matrix
+    /// times a vector).
+    pub fn vmul(&mut self, d: &[Id], a: &[Id]) -> Vec<Id> {
+        debug_assert_eq!(d.len(), a.len());
+        d.iter().zip(a).map(|(&s, &x)| self.mul(s, x)).collect()
     }
 
     /// `diag(c) · a` for constants `c`.

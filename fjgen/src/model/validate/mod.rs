@@ -218,7 +218,7 @@ impl Validator<'_> {
             b_ok = self.vector_len(&dy.actuator_damping, act_damping, n, "actuator_damping");
         }
 
-        let (gains, gain_spans) = self.gains(raw.gains.get_ref());
+        let (gains, gain_spans) = self.gains(raw.gains.get_ref(), n);
         let (limits, torque_limits) = match raw.limits.as_ref() {
             Some(l) => self.limits(l, &params, n_sym, n),
             None => (None, None),
@@ -273,7 +273,7 @@ impl Validator<'_> {
             stiffness: k_ok?,
             actuator_inertia: j_ok?,
             actuator_damping: b_ok?,
-            gains,
+            gains: gains?,
             limits,
             torque_limits,
             limits_origin,
@@ -403,11 +403,22 @@ impl Validator<'_> {
         Some(out)
     }
 
-    fn gains(&mut self, g: &file::RawGains) -> (Gains, Gains<FileSpan>) {
-        let mut check = |v: &Spanned<f64>, name: &str| {
+    /// The gains, one value per joint (a number in the file means the same
+    /// on every joint); `None` if one is bad (reported) or the joint count
+    /// is. The spans point at each gain's value as written.
+    fn gains(
+        &mut self,
+        g: &file::RawGains,
+        n: Option<usize>,
+    ) -> (Option<Gains<Vec<f64>>>, Gains<FileSpan>) {
+        let ok = std::cell::Cell::new(true);
+        let one = |this: &mut Self, v: &Spanned<f64>, name: &str| {
             let x = *v.get_ref();
-            if self.finite(v, &format!("gain `{name}`")) && x <= 0.0 {
-                self.err(
+            if !this.finite(v, &format!("gain `{name}`")) {
+                ok.set(false);
+            } else if x <= 0.0 {
+                ok.set(false);
+                this.err(
                     v.span(),
                     format!("gain `{name}` must be positive"),
                     format!("found {x}"),
@@ -416,13 +427,42 @@ impl Validator<'_> {
             }
             x
         };
+        let gain = |this: &mut Self, raw: &Spanned<file::RawGain>, name: &str| -> Vec<f64> {
+            match raw.get_ref() {
+                file::RawGain::One(x) => {
+                    let x = one(this, &Spanned::new(raw.span(), *x), name);
+                    vec![x; n.unwrap_or(0)]
+                }
+                file::RawGain::PerJoint(values) => {
+                    let out: Vec<f64> = values.iter().map(|v| one(this, v, name)).collect();
+                    if let Some(n) = n
+                        && out.len() != n
+                    {
+                        ok.set(false);
+                        this.err(
+                            raw.span(),
+                            format!(
+                                "gain `{name}` has {} values, the arm has {n} joints",
+                                out.len()
+                            ),
+                            format!("expected {n} values"),
+                        )
+                        .with_help_mut(format!(
+                            "give one value per joint, or one number for every joint (`{name} = {}`)",
+                            out.first().copied().unwrap_or(1.0)
+                        ));
+                    }
+                    out
+                }
+            }
+        };
         let gains = Gains {
-            lambda1: check(&g.lambda1, "lambda1"),
-            kd: check(&g.kd, "kd"),
-            l1: check(&g.l1, "l1"),
-            k1: check(&g.k1, "k1"),
-            k2: check(&g.k2, "k2"),
-            l2: check(&g.l2, "l2"),
+            lambda1: gain(self, &g.lambda1, "lambda1"),
+            kd: gain(self, &g.kd, "kd"),
+            l1: gain(self, &g.l1, "l1"),
+            k1: gain(self, &g.k1, "k1"),
+            k2: gain(self, &g.k2, "k2"),
+            l2: gain(self, &g.l2, "l2"),
         };
         let spans = Gains {
             lambda1: g.lambda1.span(),
@@ -432,7 +472,7 @@ impl Validator<'_> {
             k2: g.k2.span(),
             l2: g.l2.span(),
         };
-        (gains, spans)
+        ((ok.get() && n.is_some()).then_some(gains), spans)
     }
 }
 
