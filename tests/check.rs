@@ -512,3 +512,52 @@ fn sampled_data_verdicts_match_the_simulated_rates() {
     assert_eq!(ok.verdict(), Verdict::Stable, "{:?}", ok.times);
     assert!(check::linearise_sampled(&panda, &g, f64::NAN, 1).is_err());
 }
+
+/// When gains fail, `fj check` says which way to move each: on planar3
+/// with kd = 15 at 1 kHz (radius 1.11) every suggested move, taken alone
+/// with a factor 2, lowers the sampled radius, raising k1 among them; a
+/// stable loop gets no advice.
+#[test]
+fn failing_gains_get_a_way_forward() {
+    let p = pipeline("planar3");
+    let options = CheckOptions {
+        rate_hz: Some(1000.0),
+        ..options()
+    };
+    let radius = |g: &Gains| {
+        check::check(&p, g, &options)
+            .unwrap()
+            .sampled
+            .unwrap()
+            .worst()
+            .radius
+    };
+    let mut g = check::model_gains(&p);
+    let shipped = check::check(&p, &g, &options).unwrap();
+    assert!(shipped.sensitivities.is_none());
+    g.kd.fill(15.0);
+    let r = check::check(&p, &g, &options).unwrap();
+    let base = r.sampled.as_ref().unwrap().worst().radius;
+    assert!(base > 1.05, "{base}");
+    let sens = r.sensitivities.as_ref().expect("advice for failing gains");
+    let ranked = sens.ranked(true);
+    assert!(
+        ranked.contains(&("k1", true, sens.gains[3].radius.unwrap())),
+        "{ranked:?}"
+    );
+    for (gain, raise, _) in &ranked {
+        let mut moved = g.clone();
+        for v in moved.get_mut(gain).unwrap() {
+            *v *= if *raise { 2.0 } else { 0.5 };
+        }
+        let after = radius(&moved);
+        eprintln!(
+            "planar3 kd=15 at 1 kHz: {} {gain}: radius {base:.6} -> {after:.6}",
+            if *raise { "raise" } else { "lower" }
+        );
+        assert!(after < base, "{gain}: {after} >= {base}");
+    }
+    let text = r.to_string();
+    assert!(text.contains("way forward (for the sampled loop"), "{text}");
+    assert!(text.contains("raise k1 (e.g. --gain k1=720)"), "{text}");
+}

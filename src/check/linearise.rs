@@ -219,25 +219,33 @@ pub fn linearise(
         } else {
             duration * k as f64 / (times - 1) as f64
         };
-        let (s, ds) = operating_point(model, gains, t);
-        let f = field(model, gains, t, &s)?;
-        let diff: Vec<f64> = f.iter().zip(&ds).map(|(a, b)| a - b).collect();
-        let residual = norm(&diff) / norm(&ds).max(1.0);
-        let (max_re, im_at_max) =
-            max_real_eigenvalue(jacobian(model, gains, t, &s, JACOBIAN_STEP)?)?;
-        let (fine, _) = max_real_eigenvalue(jacobian(model, gains, t, &s, JACOBIAN_STEP / 10.0)?)?;
-        let step_change_abs = (max_re - fine).abs();
-        out.push(FrozenTime {
-            t,
-            max_re,
-            im_at_max,
-            residual,
-            step_change: step_change_abs / max_re.abs().max(1e-9),
-            step_change_abs,
-        });
+        out.push(frozen_time(model, gains, t)?);
     }
     Ok(Linearisation {
         states: 6 * n,
         times: out,
+    })
+}
+
+/// The closed loop linearised at the reference's operating point at time
+/// `t` (one row of [`Linearisation`]).
+///
+/// # Errors
+/// A vector field or Jacobian that cannot be evaluated.
+pub fn frozen_time(model: &SimModel, gains: &Gains, t: f64) -> Result<FrozenTime, CheckError> {
+    let (s, ds) = operating_point(model, gains, t);
+    let f = field(model, gains, t, &s)?;
+    let diff: Vec<f64> = f.iter().zip(&ds).map(|(a, b)| a - b).collect();
+    let residual = norm(&diff) / norm(&ds).max(1.0);
+    let (max_re, im_at_max) = max_real_eigenvalue(jacobian(model, gains, t, &s, JACOBIAN_STEP)?)?;
+    let (fine, _) = max_real_eigenvalue(jacobian(model, gains, t, &s, JACOBIAN_STEP / 10.0)?)?;
+    let step_change_abs = (max_re - fine).abs();
+    Ok(FrozenTime {
+        t,
+        max_re,
+        im_at_max,
+        residual,
+        step_change: step_change_abs / max_re.abs().max(1e-9),
+        step_change_abs,
     })
 }

@@ -53,6 +53,7 @@ pub mod eigen;
 pub mod linearise;
 pub mod report;
 pub mod sampled;
+pub mod sensitivity;
 
 use crate::sim::Gains;
 use fjgen::generate::Pipeline;
@@ -65,6 +66,7 @@ pub use linearise::{
     FrozenTime, JACOBIAN_STEP, Linearisation, Verdict, linearise, operating_point,
 };
 pub use sampled::{SAMPLED_RK4_STEP, SampledLinearisation, SampledTime, linearise_sampled};
+pub use sensitivity::{GainSensitivity, Sensitivities, sensitivities};
 
 /// γ of (15): 1, where the printed κ2 (with `−½`) and the derivation of V̇1
 /// (with `−½γ`) agree.
@@ -220,6 +222,8 @@ pub struct Report {
     pub linearisation: Linearisation,
     /// The same for the sampled-data loop at `options.rate_hz`.
     pub sampled: Option<SampledLinearisation>,
+    /// Which way to move the gains, when a loop is not stable.
+    pub sensitivities: Option<Sensitivities>,
 }
 
 /// The gains written in the model file.
@@ -264,6 +268,19 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
         Some(r) => Some(linearise_sampled(&model, gains, r, options.times)?),
         None => None,
     };
+    let failing = linearisation.verdict() != Verdict::Stable
+        || sampled
+            .as_ref()
+            .is_some_and(|s| s.verdict() != Verdict::Stable);
+    let sensitivities = match failing {
+        true => Some(sensitivity::sensitivities(
+            &model,
+            gains,
+            &linearisation,
+            sampled.as_ref(),
+        )?),
+        false => None,
+    };
     Ok(Report {
         model: p.model.name.clone(),
         n: p.model.n,
@@ -273,6 +290,7 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
         certificate,
         linearisation,
         sampled,
+        sensitivities,
     })
 }
 

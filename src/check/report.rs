@@ -177,7 +177,7 @@ impl fmt::Display for Report {
             match sl.verdict() {
                 Verdict::Unstable => writeln!(
                     f,
-                    "  verdict: locally unstable at {} Hz (spectral radius {:.6} > 1 at t = {}; > 1 at {} of {} sampled times): sample faster or lower the gains",
+                    "  verdict: locally unstable at {} Hz (spectral radius {:.6} > 1 at t = {}; > 1 at {} of {} sampled times): sample faster, or move the gains as below",
                     g4(sl.rate_hz),
                     w.radius,
                     g4(w.t),
@@ -200,7 +200,76 @@ impl fmt::Display for Report {
                 )?,
             }
         }
+        if let Some(sens) = &self.sensitivities {
+            write_sensitivities(f, sens, &self.gains)?;
+        }
         Ok(())
+    }
+}
+
+/// Which way to move the gains: the table and the advice it gives.
+fn write_sensitivities(
+    f: &mut fmt::Formatter<'_>,
+    s: &super::Sensitivities,
+    gains: &crate::sim::Gains,
+) -> fmt::Result {
+    writeln!(
+        f,
+        "
+which way to move the gains (each scaled on every joint; change per unit ln g, i.e. per factor e; negative: raising it helps):"
+    )?;
+    let sampled = s.t_sampled.is_some();
+    match s.t_sampled {
+        Some(ts) => writeln!(
+            f,
+            "  {:<8} {:>22} {:>22}",
+            "gain",
+            format!("d maxRe/d ln g (t={})", g4(s.t)),
+            format!("d radius/d ln g (t={})", g4(ts))
+        )?,
+        None => writeln!(
+            f,
+            "  {:<8} {:>22}",
+            "gain",
+            format!("d maxRe/d ln g (t={})", g4(s.t))
+        )?,
+    }
+    for g in &s.gains {
+        match g.radius {
+            Some(r) => writeln!(f, "  {:<8} {:>22} {:>22}", g.gain, g4(g.max_re), g4(r))?,
+            None => writeln!(f, "  {:<8} {:>22}", g.gain, g4(g.max_re))?,
+        }
+    }
+    let ranked = s.ranked(sampled);
+    let moves: Vec<String> = ranked
+        .iter()
+        .map(|(gain, raise, _)| {
+            let now = gains
+                .get(gain)
+                .and_then(|v| v.first())
+                .copied()
+                .unwrap_or(f64::NAN);
+            let to = if *raise { now * 2.0 } else { now / 2.0 };
+            format!(
+                "{} {gain} (e.g. --gain {gain}={})",
+                if *raise { "raise" } else { "lower" },
+                g4(to)
+            )
+        })
+        .collect();
+    if moves.is_empty() {
+        writeln!(f, "  no gain moves the worst mode measurably from here")
+    } else {
+        writeln!(
+            f,
+            "  way forward ({}, largest effect first): {}; re-run fj check with the new gains (the effect is local: check, then step again)",
+            if sampled {
+                "for the sampled loop"
+            } else {
+                "for the continuous loop"
+            },
+            moves.join(", ")
+        )
     }
 }
 

@@ -116,19 +116,35 @@ pub fn linearise_sampled(
         } else {
             duration * k as f64 / (times - 1) as f64
         };
-        let (s, _) = operating_point(model, gains, t);
-        let jac = |rel| sampled_jacobian(model, gains, t, period, substeps, &s, rel);
-        let radius = spectral_radius(jac(JACOBIAN_STEP)?)?;
-        let fine = spectral_radius(jac(JACOBIAN_STEP / 10.0)?)?;
-        out.push(SampledTime {
-            t,
-            radius,
-            step_change_abs: (radius - fine).abs(),
-        });
+        out.push(sampled_time(model, gains, t, period, substeps)?);
     }
     Ok(SampledLinearisation {
         rate_hz,
         substeps,
         times: out,
+    })
+}
+
+/// One sampled period linearised at the reference's operating point at
+/// time `t` (one row of [`SampledLinearisation`]), `substeps` RK4 steps
+/// of the plant per period.
+///
+/// # Errors
+/// A period that cannot be simulated or a Jacobian without eigenvalues.
+pub fn sampled_time(
+    model: &SimModel,
+    gains: &Gains,
+    t: f64,
+    period: f64,
+    substeps: usize,
+) -> Result<SampledTime, CheckError> {
+    let (s, _) = operating_point(model, gains, t);
+    let jac = |rel| sampled_jacobian(model, gains, t, period, substeps, &s, rel);
+    let radius = spectral_radius(jac(JACOBIAN_STEP)?)?;
+    let fine = spectral_radius(jac(JACOBIAN_STEP / 10.0)?)?;
+    Ok(SampledTime {
+        t,
+        radius,
+        step_change_abs: (radius - fine).abs(),
     })
 }
