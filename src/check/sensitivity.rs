@@ -59,12 +59,12 @@ impl Sensitivities {
     }
 }
 
-fn scaled(gains: &Gains, index: usize, factor: f64) -> Gains {
-    let mut all = gains.clone().to_array();
-    for g in &mut all[index] {
+fn scaled(gains: &Gains, gain: &str, factor: f64) -> Gains {
+    let mut out = gains.clone();
+    for g in out.get_mut(gain).into_iter().flatten() {
         *g *= factor;
     }
-    Gains::from_array(all)
+    out
 }
 
 /// The sensitivities of `gains` at the worst times of `continuous` and,
@@ -82,8 +82,8 @@ pub fn sensitivities(
     let t_sampled = sampled.map(|s| s.worst().t);
     let (up, down) = (LOG_STEP.exp(), (-LOG_STEP).exp());
     let mut out = Vec::with_capacity(GAIN_NAMES.len());
-    for (index, &gain) in GAIN_NAMES.iter().enumerate() {
-        let (hi, lo) = (scaled(gains, index, up), scaled(gains, index, down));
+    for gain in GAIN_NAMES {
+        let (hi, lo) = (scaled(gains, gain, up), scaled(gains, gain, down));
         let max_re = (frozen_time(model, &hi, t)?.max_re - frozen_time(model, &lo, t)?.max_re)
             / (2.0 * LOG_STEP);
         let radius = match sampled {

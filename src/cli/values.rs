@@ -177,10 +177,11 @@ impl GainSetting {
     /// # Errors
     /// A per-joint list of the wrong length, or a joint the arm does not have.
     pub fn apply(&self, gains: &mut Gains) -> Result<(), GainFitError> {
-        let mut all = std::mem::take(gains).to_array();
-        let target = &mut all[self.index];
+        let Some(target) = gains.get_mut(self.name()) else {
+            return Ok(());
+        };
         let n = target.len();
-        let fit = match &self.values {
+        match &self.values {
             GainValues::Every(v) => {
                 target.fill(*v);
                 Ok(())
@@ -204,9 +205,7 @@ impl GainSetting {
                     n,
                 }),
             },
-        };
-        *gains = Gains::from_array(all);
-        fit
+        }
     }
 
     /// `gains` with every setting applied, in order.
