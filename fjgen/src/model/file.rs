@@ -31,6 +31,9 @@ pub struct RawModel {
     pub parameters: Option<Spanned<RawParameters>>,
     pub dynamics: Spanned<RawDynamics>,
     pub gains: Spanned<RawGains>,
+    /// `[presets.NAME]`: other gain sets, chosen by name (`--gains NAME`).
+    #[serde(default)]
+    pub presets: Option<Spanned<std::collections::BTreeMap<String, Spanned<RawGains>>>>,
     #[serde(default)]
     pub limits: Option<Spanned<RawLimits>>,
     pub scenario: Spanned<RawScenario>,
@@ -397,6 +400,7 @@ const TABLE_FIELDS: &[&[&str]] = &[
         "parameters",
         "dynamics",
         "gains",
+        "presets",
         "limits",
         "scenario",
     ],

@@ -114,6 +114,35 @@ fn gains_are_one_number_or_one_per_joint() {
 }
 
 #[test]
+fn presets_are_gain_sets_checked_like_gains() {
+    let two = parse_str("models/two_link.toml", TWO_LINK).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(two.presets.len(), 1);
+    let (name, tuned) = &two.presets[0];
+    assert_eq!(name, "tuned");
+    assert_eq!(tuned.kd, [23.4, 23.4]);
+    assert_ne!(*tuned, two.gains);
+    let text = two_link_with(
+        "[presets.tuned]\nlambda1 = 10.5",
+        "[presets.tuned]\nlambda1 = -1.0",
+    );
+    let errs = errors(&text);
+    let e = only(&errs);
+    assert!(
+        e.to_string().contains("gain `lambda1` must be positive"),
+        "{e}"
+    );
+    assert_eq!(e.location(), pos_of(&text, "-1.0"));
+    let text = two_link_with(
+        "[presets.tuned]\nlambda1 = 10.5",
+        "[presets.tuned]\nlambda = 10.5",
+    );
+    assert!(
+        errors(&text).to_string().contains("lambda"),
+        "unknown key refused"
+    );
+}
+
+#[test]
 fn load_reads_the_file_from_disk() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/two_link.toml");
     let m = load(&path).unwrap_or_else(|e| panic!("{e}"));

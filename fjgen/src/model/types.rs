@@ -176,6 +176,9 @@ pub struct Model {
     pub actuator_damping: Vec<ConstExpr>,
     /// One value per joint for each gain, all > 0.
     pub gains: Gains<Vec<f64>>,
+    /// Other gain sets of the file (`[presets.NAME]`), by name in sorted
+    /// order, each checked as `[gains]` is.
+    pub presets: Vec<(String, Gains<Vec<f64>>)>,
     pub limits: Option<Limits>,
     /// Actuator torque limits `[limits] torque` (N·m, > 0): the controller
     /// applies `u_i` clamped to `[−torque_i, torque_i]`.

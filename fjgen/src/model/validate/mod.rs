@@ -219,6 +219,14 @@ impl Validator<'_> {
         }
 
         let (gains, gain_spans) = self.gains(raw.gains.get_ref(), n);
+        let mut presets = Some(Vec::new());
+        for (name, g) in raw.presets.iter().flat_map(|p| p.get_ref()) {
+            let (preset, _) = self.gains(g.get_ref(), n);
+            match (preset, presets.as_mut()) {
+                (Some(preset), Some(list)) => list.push((name.clone(), preset)),
+                _ => presets = None,
+            }
+        }
         let (limits, torque_limits) = match raw.limits.as_ref() {
             Some(l) => self.limits(l, &params, n_sym, n),
             None => (None, None),
@@ -274,6 +282,7 @@ impl Validator<'_> {
             actuator_inertia: j_ok?,
             actuator_damping: b_ok?,
             gains: gains?,
+            presets: presets?,
             limits,
             torque_limits,
             limits_origin,
