@@ -14,3 +14,4 @@ pub mod plot;
 pub mod report;
 pub mod scaffold;
 pub mod sim;
+pub mod tune;

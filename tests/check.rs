@@ -39,6 +39,13 @@ fn report(name: &str, gains: Option<Gains>) -> Report {
     check::check(&p, &g, &options()).expect("check runs")
 }
 
+/// The two-link case's gains (paper, section 4.2) with the given kd on an
+/// n-joint arm: planar3's before `fj tune` was kd = 5, the Panda's kd = 15;
+/// the figures below are pinned for these sets.
+fn paper_gains(n: usize, kd: f64) -> Gains {
+    Gains::from_array([9.0, kd, 120.0, 360.0, 180.0, 120.0].map(|g| vec![g; n]))
+}
+
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs().max(1e-300)
 }
@@ -241,7 +248,7 @@ fn certificates_as_measured() {
     assert!(c.kd_dm > 150.0 && c.kd_dm < 160.0, "{}", c.kd_dm);
 
     // planar3 (kd = 5): D_m ≈ 77, so l1 = 120 < kd·D_m ≈ 383; not certified.
-    let r = report("planar3", None);
+    let r = report("planar3", Some(paper_gains(3, 5.0)));
     let c = r
         .certificate
         .as_ref()
@@ -343,7 +350,10 @@ fn linearisation_verdicts() {
     ];
     for (name, kd, want) in cases {
         let p = pipeline(name);
-        let mut g = check::model_gains(&p);
+        let mut g = match name {
+            "planar3" => paper_gains(3, 5.0),
+            _ => check::model_gains(&p),
+        };
         if let Some(kd) = kd {
             g.kd.fill(kd);
         }
@@ -433,7 +443,27 @@ fn fj(args: &[&str]) -> (bool, String, String) {
 
 #[test]
 fn cli_check_prints_the_verdicts() {
-    let (ok, out, err) = fj(&["check", "planar3", "--samples", "100", "--times", "3"]);
+    // planar3 with the two-link case's gains and kd = 5 (its gains before
+    // `fj tune`: one value for every joint, so the paper's conditions apply).
+    let paper = [
+        "--gain",
+        "lambda1=9",
+        "--gain",
+        "l1=120",
+        "--gain",
+        "k1=360",
+        "--gain",
+        "k2=180",
+        "--gain",
+        "l2=120",
+    ];
+    let args = |kd: &'static str| {
+        let mut a = vec!["check", "planar3", "--samples", "100", "--times", "3"];
+        a.extend(paper);
+        a.extend(["--gain", kd]);
+        a
+    };
+    let (ok, out, err) = fj(&args("kd=5"));
     assert!(ok, "{err}");
     let first = out.lines().next().unwrap_or("");
     assert!(
@@ -452,16 +482,7 @@ fn cli_check_prints_the_verdicts() {
     ] {
         assert!(out.contains(needle), "missing `{needle}` in\n{out}");
     }
-    let (ok, out, err) = fj(&[
-        "check",
-        "planar3",
-        "--samples",
-        "100",
-        "--times",
-        "3",
-        "--gain",
-        "kd=15",
-    ]);
+    let (ok, out, err) = fj(&args("kd=15"));
     assert!(ok, "{err}");
     assert!(out.contains("kd = 15"), "{out}");
     assert!(
@@ -479,8 +500,9 @@ fn cli_check_prints_the_verdicts() {
 /// 331 Hz and diverging at 327 Hz (tests/sim.rs), and here stable at 331
 /// (spectral radius 0.9960) and unstable at 320 (1.138); at 1 kHz its
 /// radius 0.99524 is e^(−4.77 · 1 ms), the continuous loop's slowest
-/// mode. The Panda, which does not track at 1 kHz in simulation (4.2 rad)
-/// and does at 1.25 kHz: radius 1.0064 at 1 kHz, 0.9987 at 1.25 kHz.
+/// mode. The Panda with the two-link case's gains, which does not track at
+/// 1 kHz in simulation (4.2 rad) and does at 1.25 kHz: radius 1.0064 at
+/// 1 kHz, 0.9987 at 1.25 kHz; with its shipped (tuned) gains stable at 1 kHz.
 #[test]
 fn sampled_data_verdicts_match_the_simulated_rates() {
     let two = interpreted::from_pipeline(&pipeline("two_link"));
@@ -504,19 +526,24 @@ fn sampled_data_verdicts_match_the_simulated_rates() {
     assert_eq!(slow.verdict(), Verdict::Unstable);
     assert!(slow.worst().radius > 1.05, "{}", slow.worst().radius);
 
+    // The Panda: the two-link case's gains need more than 1 kHz; its
+    // shipped (tuned) gains do not.
     let panda = interpreted::from_pipeline(&pipeline("panda"));
-    let g = panda.gains.clone();
+    let g = paper_gains(7, 15.0);
     let one = check::linearise_sampled(&panda, &g, 1000.0, 1).unwrap();
     assert_eq!(one.verdict(), Verdict::Unstable, "{:?}", one.times);
     let ok = check::linearise_sampled(&panda, &g, 1250.0, 1).unwrap();
     assert_eq!(ok.verdict(), Verdict::Stable, "{:?}", ok.times);
+    let tuned = check::linearise_sampled(&panda, &panda.gains, 1000.0, 1).unwrap();
+    assert_eq!(tuned.verdict(), Verdict::Stable, "{:?}", tuned.times);
     assert!(check::linearise_sampled(&panda, &g, f64::NAN, 1).is_err());
 }
 
 /// When gains fail, `fj check` says which way to move each: on planar3
-/// with kd = 15 at 1 kHz (radius 1.11) every suggested move, taken alone
-/// with a factor 2, lowers the sampled radius, raising k1 among them; a
-/// stable loop gets no advice.
+/// with the two-link case's gains (kd = 15) at 1 kHz (radius 1.11) every
+/// suggested move, taken alone with a factor 2, lowers the sampled radius,
+/// raising k1 among them, and it points at `fj tune`; the shipped (tuned)
+/// gains are stable and get no advice.
 #[test]
 fn failing_gains_get_a_way_forward() {
     let p = pipeline("planar3");
@@ -532,10 +559,9 @@ fn failing_gains_get_a_way_forward() {
             .worst()
             .radius
     };
-    let mut g = check::model_gains(&p);
-    let shipped = check::check(&p, &g, &options).unwrap();
+    let shipped = check::check(&p, &check::model_gains(&p), &options).unwrap();
     assert!(shipped.sensitivities.is_none());
-    g.kd.fill(15.0);
+    let g = Gains::from_array([9.0, 15.0, 120.0, 360.0, 180.0, 120.0].map(|v| vec![v; 3]));
     let r = check::check(&p, &g, &options).unwrap();
     let base = r.sampled.as_ref().unwrap().worst().radius;
     assert!(base > 1.05, "{base}");
@@ -560,4 +586,5 @@ fn failing_gains_get_a_way_forward() {
     let text = r.to_string();
     assert!(text.contains("way forward (for the sampled loop"), "{text}");
     assert!(text.contains("raise k1 (e.g. --gain k1=720)"), "{text}");
+    assert!(text.contains("`fj tune planar3 --rate 1000`"), "{text}");
 }

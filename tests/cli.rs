@@ -413,3 +413,41 @@ fn a_diverging_run_writes_what_it_has_and_says_what_diverged() {
     assert!(ok, "{stderr}");
     assert!(check.contains("locally unstable at 300 Hz"), "{check}");
 }
+
+/// `--gains NAME` runs a model file's `[presets.NAME]`; an unknown preset
+/// is refused with the names there are.
+#[test]
+fn gain_presets_by_name() {
+    let (ok, paper, err) = fj(&["simulate", "two_link", "--rate", "1000"]);
+    assert!(ok, "{err}");
+    let (ok, tuned, err) = fj(&["simulate", "two_link", "--rate", "1000", "--gains", "tuned"]);
+    assert!(ok, "{err}");
+    // Measured: decay rate 4.79 /s with the paper's gains, 8.90 /s tuned.
+    let rate = |out: &str| -> f64 {
+        out.lines()
+            .find_map(|l| l.strip_prefix("decay rate of |e1|"))
+            .and_then(|l| l.split_whitespace().next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(f64::NAN)
+    };
+    assert!(rate(&paper) > 4.5 && rate(&paper) < 5.1, "{paper}");
+    assert!(rate(&tuned) > 8.0, "{tuned}");
+    let (ok, _, err) = fj(&["simulate", "two_link", "--gains", "fast"]);
+    assert!(!ok);
+    assert!(
+        err.contains("--gains fast: `two_link` has no preset `fast` (presets: tuned)"),
+        "{err}"
+    );
+    let (ok, _, err) = fj(&["check", "panda", "--gains", "tuned"]);
+    assert!(!ok);
+    assert!(
+        err.contains("`panda` has no preset `tuned` (presets: paper)"),
+        "{err}"
+    );
+    let (ok, _, err) = fj(&["simulate", "fjgen/tests/models/four_r.toml", "--gains", "x"]);
+    assert!(!ok);
+    assert!(
+        err.contains("its file has no [presets.NAME] table"),
+        "{err}"
+    );
+}

@@ -295,13 +295,17 @@ fn two_link_tracking_stays_bounded_under_twenty_percent_mismatch() {
 }
 
 /// The Panda with Franka's torque limits (`[limits] torque` of
-/// models/panda.toml) at 1 kHz. Measured: the start transient asks up to
+/// models/panda.toml) at 1 kHz, with the two-link case's gains (the
+/// Panda's before `fj tune`, pinned here for the comparison of the
+/// observer's torque). Measured: the start transient asks up to
 /// 305 N·m; with the limits, clipped at 391 of 10 001 samples and
 /// second-half max |e1| 6.6e-4 rad (bounded, not converging: clipping
 /// recurs); fed the commanded torque, clipped at 7 712 samples and
 /// 2.3e-3 rad; eq 24 as printed with the applied torque diverges at
 /// 0.095 s. Unlimited at 1 kHz the loop does not track (4.2 rad: these
 /// gains need ≳ 1.2 kHz on the Panda); at 2 kHz with the limits 4.3e-6 rad.
+/// The shipped (tuned) gains track at 1 kHz within the limits: clipped at
+/// 4 samples, second-half max |e1| 4.1e-6 rad.
 #[test]
 fn panda_at_one_kilohertz_with_its_torque_limits() {
     let m = compiled::model("panda").expect("panda is compiled in");
@@ -309,10 +313,17 @@ fn panda_at_one_kilohertz_with_its_torque_limits() {
         m.torque_limits.as_deref(),
         Some(&[87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0][..])
     );
+    let shipped = run(&m, |c| c.mode = Mode::Sampled { rate_hz: 1000.0 }).unwrap();
+    let s = Summary::of(&shipped);
+    assert!(s.max_e1_second_half < 1e-5, "{}", s.max_e1_second_half);
+    assert!(shipped.stats.saturated < 20, "{}", shipped.stats.saturated);
+    let paper =
+        fj::sim::Gains::from_array([9.0, 15.0, 120.0, 360.0, 180.0, 120.0].map(|g| vec![g; 7]));
     let at = |rate_hz: f64, ot: ObserverTorque| {
         run(&m, |c| {
             c.mode = Mode::Sampled { rate_hz };
             c.observer_torque = ot;
+            c.gains = paper.clone();
         })
     };
     let applied = at(1000.0, ObserverTorque::Applied).unwrap();
@@ -333,6 +344,7 @@ fn panda_at_one_kilohertz_with_its_torque_limits() {
     let unlimited = run(&m, |c| {
         c.mode = Mode::Sampled { rate_hz: 1000.0 };
         c.torque_limits = None;
+        c.gains = paper.clone();
     });
     if let Ok(tr) = &unlimited {
         let s = Summary::of(tr);
@@ -348,10 +360,12 @@ fn panda_at_one_kilohertz_with_its_torque_limits() {
 
 /// A payload the controller does not know: a point mass at the Panda's
 /// flange (0.107 m along the last frame's z), merged into the tip body.
-/// Measured (continuous, `fj simulate panda --payload 3 --payload-com
-/// 0,0,0.107`): second-half max |e1| 1.6e-2 rad with 1 kg, 4.9e-2 rad with
-/// Franka's rated 3 kg — bounded, roughly proportional to the mass (no
-/// integral action); the arm without payload tracks to 3e-11.
+/// Measured (continuous, 6 s, `fj simulate panda --payload 3 --payload-com
+/// 0,0,0.107 --duration 6`, the shipped gains): second-half max |e1|
+/// 2.0e-3 rad with 1 kg, 6.0e-3 rad with Franka's rated 3 kg — bounded,
+/// proportional to the mass (no integral action); the arm without payload
+/// tracks to 4e-13. (With the two-link case's gains, the Panda's before
+/// `fj tune`: 1.6e-2 and 4.9e-2 rad.)
 #[test]
 fn panda_with_an_unknown_payload_stays_bounded() {
     use fjgen::generate::Pipeline;
@@ -367,8 +381,8 @@ fn panda_with_an_unknown_payload_stays_bounded() {
         eprintln!("{kg} kg: {:.3e} rad", s.max_e1_second_half);
         errs.push(s.max_e1_second_half);
     }
-    assert!(errs[0] > 5e-3 && errs[0] < 3e-2, "{errs:?}");
-    assert!(errs[1] > 2.0 * errs[0] && errs[1] < 0.1, "{errs:?}");
+    assert!(errs[0] > 1e-3 && errs[0] < 4e-3, "{errs:?}");
+    assert!(errs[1] > 2.0 * errs[0] && errs[1] < 2e-2, "{errs:?}");
     let e = two_link_model_payload_error();
     assert!(e.contains("kinematic chain"), "{e}");
 }

@@ -98,12 +98,15 @@ fn paper_cases_converge_in_continuous_time() {
 
 #[test]
 fn chain_models_converge_with_their_gains() {
-    // Measured with the default integrator: panda (10 s) second-half max
-    // |e1| 3.0e-11 rad, rate 9.0 /s, max |u| 391 N·m; planar3 (20 s)
-    // 8.3e-8 rad, rate 1.36 /s, max |u| 2.2e4 N·m.
-    for (name, half_bound, rate_range) in
-        [("panda", 3e-10, (7.0, 11.0)), ("planar3", 1e-6, (1.0, 1.8))]
-    {
+    // Measured with the default integrator and the shipped (`fj tune`)
+    // gains: panda (10 s) second-half max |e1| 3.8e-13 rad (too fast for a
+    // fitted rate: fewer than 3 decaying 0.25 s windows), max |u| 175 N·m
+    // (Franka's limits); planar3 (20 s) 2.3e-14 rad, rate 10.8 /s, max |u|
+    // 1.8e4 N·m (no limits in its file).
+    for (name, half_bound, rate_range) in [
+        ("panda", 1e-11, None),
+        ("planar3", 1e-12, Some((8.0, 14.0))),
+    ] {
         let m = paper(name);
         let tr = run(&m, |_| {});
         let s = Summary::of(&tr);
@@ -113,22 +116,22 @@ fn chain_models_converge_with_their_gains() {
             "{name}: {}",
             s.max_e1_second_half
         );
-        let rate = s.rate.expect("a fitted rate");
-        assert!(
-            rate > rate_range.0 && rate < rate_range.1,
-            "{name}: rate {rate}"
-        );
+        if let Some((lo, hi)) = rate_range {
+            let rate = s.rate.expect("a fitted rate");
+            assert!(rate > lo && rate < hi, "{name}: rate {rate}");
+        }
     }
 }
 
-/// planar3 with the two-link case's kd = 15 does not converge (measured: a
-/// bounded error of ~1 rad in the second half); kd = 5 (its file's value)
-/// does (`chain_models_converge_with_their_gains`).
+/// planar3 with the two-link case's gains (kd = 15) does not converge
+/// (measured: a bounded error of ~1 rad in the second half); its shipped
+/// (`fj tune`) gains do (`chain_models_converge_with_their_gains`).
 #[test]
-fn planar3_needs_a_small_kd() {
+fn planar3_needs_other_gains_than_the_two_link_case() {
     let m = paper("planar3");
     let tr = run(&m, |c| {
-        c.gains.kd.fill(15.0);
+        c.gains =
+            fj::sim::Gains::from_array([9.0, 15.0, 120.0, 360.0, 180.0, 120.0].map(|g| vec![g; 3]));
         c.duration = 10.0;
     });
     let s = Summary::of(&tr);
@@ -419,8 +422,8 @@ impl Law for Push {
 fn toy(stiffness: f64, law: f64, dq1: f64) -> SimModel {
     SimModel {
         name: "toy".into(),
-        plant: Box::new(Shrinking([stiffness])),
-        law: Box::new(Push(law)),
+        plant: std::sync::Arc::new(Shrinking([stiffness])),
+        law: std::sync::Arc::new(Push(law)),
         gains: Gains::from_array([1.0; 6].map(|g| vec![g])),
         scenario: Scenario {
             duration: 10.0,

@@ -249,3 +249,15 @@ pub fn frozen_time(model: &SimModel, gains: &Gains, t: f64) -> Result<FrozenTime
         step_change_abs,
     })
 }
+
+/// The largest real part of the closed loop's eigenvalues at the
+/// reference's operating point at time `t`, from one Jacobian with step
+/// [`JACOBIAN_STEP`]: [`frozen_time`] without its residual and step check,
+/// for searches that evaluate many gain sets.
+///
+/// # Errors
+/// A vector field or Jacobian that cannot be evaluated.
+pub fn max_re_at(model: &SimModel, gains: &Gains, t: f64) -> Result<f64, CheckError> {
+    let (s, _) = operating_point(model, gains, t);
+    Ok(max_real_eigenvalue(jacobian(model, gains, t, &s, JACOBIAN_STEP)?)?.0)
+}

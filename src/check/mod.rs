@@ -63,9 +63,13 @@ use crate::sim::{SimError, SimModel, interpreted};
 pub use bounds::{Bound, Bounds, alpha_jacobians};
 pub use certificate::{Certificate, Condition};
 pub use linearise::{
-    FrozenTime, JACOBIAN_STEP, Linearisation, Verdict, linearise, operating_point,
+    FrozenTime, JACOBIAN_STEP, Linearisation, Verdict, frozen_time, linearise, max_re_at,
+    operating_point,
 };
-pub use sampled::{SAMPLED_RK4_STEP, SampledLinearisation, SampledTime, linearise_sampled};
+pub use sampled::{
+    SAMPLED_RK4_STEP, SampledLinearisation, SampledTime, linearise_sampled, sampled_radius,
+    sampled_time,
+};
 pub use sensitivity::{GainSensitivity, Sensitivities, sensitivities};
 
 /// γ of (15): 1, where the printed κ2 (with `−½`) and the derivation of V̇1

@@ -202,6 +202,15 @@ impl fmt::Display for Report {
         }
         if let Some(sens) = &self.sensitivities {
             write_sensitivities(f, sens, &self.gains)?;
+            let rate = self
+                .options
+                .rate_hz
+                .map_or(String::new(), |r| format!(" --rate {}", g4(r)));
+            writeln!(
+                f,
+                "  or let fj tune move every gain per joint: `fj tune {}{rate}` finds gains stable with margin, at the corners of ±20 % mismatch and within the torque limits, or says why none are (add --write to keep them in the model file)",
+                self.model
+            )?;
         }
         Ok(())
     }

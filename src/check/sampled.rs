@@ -138,13 +138,32 @@ pub fn sampled_time(
     period: f64,
     substeps: usize,
 ) -> Result<SampledTime, CheckError> {
-    let (s, _) = operating_point(model, gains, t);
-    let jac = |rel| sampled_jacobian(model, gains, t, period, substeps, &s, rel);
-    let radius = spectral_radius(jac(JACOBIAN_STEP)?)?;
-    let fine = spectral_radius(jac(JACOBIAN_STEP / 10.0)?)?;
+    let radius = sampled_radius(model, gains, t, period, substeps, JACOBIAN_STEP)?;
+    let fine = sampled_radius(model, gains, t, period, substeps, JACOBIAN_STEP / 10.0)?;
     Ok(SampledTime {
         t,
         radius,
         step_change_abs: (radius - fine).abs(),
     })
+}
+
+/// The spectral radius of one sampled period at the reference's operating
+/// point at time `t`, from one Jacobian with central-difference step `rel`
+/// (relative to `max(|s_j|, 1)`): [`sampled_time`] without its step check,
+/// for searches that evaluate many gain sets.
+///
+/// # Errors
+/// A period that cannot be simulated or a Jacobian without eigenvalues.
+pub fn sampled_radius(
+    model: &SimModel,
+    gains: &Gains,
+    t: f64,
+    period: f64,
+    substeps: usize,
+    rel: f64,
+) -> Result<f64, CheckError> {
+    let (s, _) = operating_point(model, gains, t);
+    spectral_radius(sampled_jacobian(
+        model, gains, t, period, substeps, &s, rel,
+    )?)
 }

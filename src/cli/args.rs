@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 use fj::check::CheckOptions;
+use fj::tune::TuneOptions;
 
 use super::values::{
     self, CheckRate, DhArg, GainSetting, IntegratorKind, MismatchSetting, ObserverTorqueArg,
@@ -47,6 +48,9 @@ pub enum Command {
     Simulate(Box<SimulateArgs>),
     /// Monte-Carlo sweep of plant/model mismatch (K, J, B, D, g scaled), in parallel; summary table.
     Mismatch(MismatchArgs),
+    /// Find gains that work at a controller rate: stable with margin (sampled and continuous),
+    /// stable at the corners of ±S mismatch, within the torque limits, tracking; or say why none do.
+    Tune(TuneArgs),
     /// Write a commented model file to start from: the chain and limits from a URDF
     /// (or a blank DH table), with K, J, B marked "TODO" to fill in.
     New(NewArgs),
@@ -59,6 +63,10 @@ pub struct CheckArgs {
     /// Check these gains instead of the model's, e.g. `--gain kd=15` (repeatable).
     #[arg(long = "gain", value_name = "NAME=VALUE", value_parser = values::gain)]
     pub gains: Vec<GainSetting>,
+    /// Start from the model file's gain preset `[presets.NAME]` instead of its `[gains]`
+    /// (then `--gain` settings apply on top).
+    #[arg(long = "gains", value_name = "PRESET")]
+    pub preset: Option<String>,
     /// Random samples per sampled bound (D_M, D_m, C_M, beta1, mu1).
     #[arg(long, default_value_t = CheckOptions::default().samples)]
     pub samples: usize,
@@ -71,6 +79,53 @@ pub struct CheckArgs {
     /// Controller rate (Hz) of the sampled-data linearisation, or `none`.
     #[arg(long, value_name = "HZ|none", default_value = "1000", value_parser = values::check_rate)]
     pub rate: CheckRate,
+}
+
+#[derive(clap::Args)]
+pub struct TuneArgs {
+    /// A model name from `models/` or a path to a model file.
+    pub model: String,
+    /// Controller rate, Hz.
+    #[arg(long, default_value_t = TuneOptions::default().rate_hz, value_parser = values::hz)]
+    pub rate: f64,
+    /// Torque limits, N·m: one value for every joint or one per joint;
+    /// `none` lifts the model file's `[limits] torque`.
+    #[arg(long, value_name = "LIMITS", value_parser = values::torque_limits)]
+    pub torque_limit: Option<TorqueLimits>,
+    /// Mismatch half-width S: the gains must hold at the 32 corners of factors 1 ± S on
+    /// D/C, g, K, J, B (0: no mismatch).
+    #[arg(long, default_value_t = TuneOptions::default().mismatch, value_name = "S", value_parser = values::spread)]
+    pub mismatch: f64,
+    /// Seed of the search's restarts.
+    #[arg(long, default_value_t = TuneOptions::default().seed)]
+    pub seed: u64,
+    /// Gain sets the search may evaluate at the requested rate (half as many at each faster
+    /// rate tried); with the seed, this makes the result reproducible.
+    #[arg(long, default_value_t = TuneOptions::default().evaluations)]
+    pub evaluations: usize,
+    /// Wall-clock cap, s: stops the search wherever it is (the result then depends on the
+    /// machine's speed).
+    #[arg(long, value_name = "SECONDS", value_parser = values::seconds)]
+    pub budget: Option<f64>,
+    /// Required decay rate of the nominal loops, 1/s.
+    #[arg(long, value_name = "PER_SECOND", default_value_t = TuneOptions::default().margin, value_parser = values::decay_rate)]
+    pub margin: f64,
+    /// Start from these gains instead of the model file's, e.g. `--gain kd=15` (repeatable).
+    #[arg(long = "gain", value_name = "NAME=VALUE", value_parser = values::gain)]
+    pub gains: Vec<GainSetting>,
+    /// Start from the model file's gain preset `[presets.NAME]` instead of its `[gains]`
+    /// (then `--gain` settings apply on top).
+    #[arg(long = "gains", value_name = "PRESET")]
+    pub preset: Option<String>,
+    /// Do not try faster rates when no gains work at `--rate`.
+    #[arg(long)]
+    pub no_fallback: bool,
+    /// Write the gains found into the model file's `[gains]` (comments kept).
+    #[arg(long)]
+    pub write: bool,
+    /// Interpret the model from its file even if it is compiled in.
+    #[arg(long)]
+    pub interpret: bool,
 }
 
 #[derive(clap::Args)]
@@ -133,6 +188,10 @@ pub struct SimulateArgs {
     /// Override a gain, e.g. `--gain kd=10` (repeatable).
     #[arg(long = "gain", value_name = "NAME=VALUE", value_parser = values::gain)]
     pub gains: Vec<GainSetting>,
+    /// Start from the model file's gain preset `[presets.NAME]` instead of its `[gains]`
+    /// (then `--gain` settings apply on top).
+    #[arg(long = "gains", value_name = "PRESET")]
+    pub preset: Option<String>,
     /// Fig. 4: run with kd = 10 under the linear and the paper's nonlinear observer and plot both e1.
     #[arg(long)]
     pub compare_observers: bool,

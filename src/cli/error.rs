@@ -53,6 +53,22 @@ pub enum Error {
     /// `fj check`'s gain analysis failed.
     #[error(transparent)]
     Check(#[from] CheckError),
+    /// `--gains NAME` names no preset of the model file.
+    #[error("--gains {preset}: `{model}` has no preset `{preset}` ({})", if available.is_empty() { "its file has no [presets.NAME] table".to_owned() } else { format!("presets: {}", available.join(", ")) })]
+    NoPreset {
+        preset: String,
+        model: String,
+        available: Vec<String>,
+    },
+    /// `fj tune` refused an option.
+    #[error(transparent)]
+    Tune(#[from] fj::tune::TuneError),
+    /// `fj tune --write` could not update the model file.
+    #[error(transparent)]
+    TuneWrite(#[from] fj::tune::write::WriteError),
+    /// `fj tune --write` on a model that is not a file.
+    #[error("--write: no model file for `{0}` (give its path)")]
+    TuneWriteNoFile(String),
     /// The mismatch sweep refused its configuration or model.
     #[error(transparent)]
     Sweep(#[from] SweepError),

@@ -16,7 +16,7 @@ use fj::sim::sweep::SweepConfig;
 use fjgen::generate::{Options, Pipeline};
 
 pub use args::Cli;
-use args::{CheckArgs, Command, MismatchArgs, NewArgs};
+use args::{CheckArgs, Command, MismatchArgs, NewArgs, TuneArgs};
 pub use error::Error;
 use values::GainSetting;
 
@@ -45,15 +45,44 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Stats { model } => out!("{}", fj::report::stats(&model_path(&model))?),
         Command::Simulate(args) => simulate::simulate(*args)?,
         Command::Mismatch(args) => mismatch(args)?,
+        Command::Tune(args) => tune(args)?,
         Command::New(args) => new(args)?,
     }
     Ok(())
 }
 
+/// The gains to start from: the model file's preset `preset` if given,
+/// else `default` (the file's `[gains]`).
+pub(crate) fn base_gains(
+    model: &str,
+    preset: Option<&str>,
+    default: fj::sim::Gains,
+) -> Result<fj::sim::Gains, Error> {
+    let Some(name) = preset else {
+        return Ok(default);
+    };
+    let m = fjgen::model::load(&model_path(model)).map_err(fjgen::generate::Error::from)?;
+    let names: Vec<String> = m.presets.iter().map(|(n, _)| n.clone()).collect();
+    m.presets
+        .into_iter()
+        .find(|(n, _)| n == name)
+        .map(|(_, g)| g)
+        .ok_or_else(|| Error::NoPreset {
+            preset: name.to_owned(),
+            model: model.to_owned(),
+            available: names,
+        })
+}
+
 fn check(args: CheckArgs) -> Result<(), Error> {
     let p = Pipeline::from_file(&model_path(&args.model))?;
     out!("{}", ChecksPassed::of(&p));
-    let gains = GainSetting::apply_all(&args.gains, fj::check::model_gains(&p))?;
+    let base = base_gains(
+        &args.model,
+        args.preset.as_deref(),
+        fj::check::model_gains(&p),
+    )?;
+    let gains = GainSetting::apply_all(&args.gains, base)?;
     let options = fj::check::CheckOptions {
         samples: args.samples,
         seed: args.seed,
@@ -89,6 +118,71 @@ fn mismatch(args: MismatchArgs) -> Result<(), Error> {
         rayon::current_num_threads(),
         start.elapsed().as_secs_f64()
     );
+    Ok(())
+}
+
+fn tune(args: TuneArgs) -> Result<(), Error> {
+    let model = sim_model(&args.model, args.interpret)?;
+    let n = model.plant.n();
+    let base = base_gains(&args.model, args.preset.as_deref(), model.gains.clone())?;
+    let start = GainSetting::apply_all(&args.gains, base)?;
+    let torque_limits = match &args.torque_limit {
+        Some(l) => l.per_joint(n)?,
+        None => model.torque_limits.clone(),
+    };
+    let options = fj::tune::TuneOptions {
+        rate_hz: args.rate,
+        torque_limits,
+        mismatch: args.mismatch,
+        seed: args.seed,
+        evaluations: args.evaluations,
+        budget: args.budget.map(std::time::Duration::from_secs_f64),
+        margin: args.margin,
+        fallback: !args.no_fallback,
+        ..fj::tune::TuneOptions::default()
+    };
+    let bar = indicatif::ProgressBar::new(options.evaluations as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed:>4} [{bar:30}] {pos}/{len} gain sets {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let progress = |p: fj::tune::Progress| {
+        bar.set_length(p.budget as u64);
+        bar.set_position(p.done as u64);
+        if let Some(s) = p.sigma {
+            bar.set_message(format!("(best σ {s:.3} 1/s)"));
+        }
+    };
+    let report = fj::tune::tune(&model, &start, &options, &progress)?;
+    bar.finish_and_clear();
+    out!("{report}");
+    if args.write {
+        let path = model_path(&args.model);
+        if !path.exists() {
+            return Err(Error::TuneWriteNoFile(args.model));
+        }
+        match report.working() {
+            Some(r) => {
+                if let (Some(b), Some(v)) = (&r.best, &r.verification) {
+                    let comment = format!(
+                        "fj tune --rate {} --mismatch {} --seed {} --evaluations {}: sampled radius {:.6}, σ = {:.3} 1/s",
+                        r.rate_hz,
+                        options.mismatch,
+                        options.seed,
+                        options.evaluations,
+                        v.sampled.worst().radius,
+                        v.sigma()
+                    );
+                    fj::tune::write::write_gains(&path, &b.gains, &comment)?;
+                    outln!("wrote the gains into {}", path.display());
+                }
+            }
+            None => outln!("--write: nothing written (no gains work)"),
+        }
+    }
     Ok(())
 }
 

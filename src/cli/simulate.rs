@@ -47,7 +47,12 @@ fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
     if let Some(rate_hz) = args.rate {
         cfg.mode = Mode::Sampled { rate_hz };
     }
-    cfg.gains = GainSetting::apply_all(&args.gains, std::mem::take(&mut cfg.gains))?;
+    let base = super::base_gains(
+        &args.model,
+        args.preset.as_deref(),
+        std::mem::take(&mut cfg.gains),
+    )?;
+    cfg.gains = GainSetting::apply_all(&args.gains, base)?;
     if let Some(limits) = &args.torque_limit {
         cfg.torque_limits = limits.per_joint(model.plant.n())?;
     }
@@ -222,6 +227,9 @@ fn check_hint(args: &SimulateArgs, cfg: &SimConfig, mismatched: bool) -> String 
         args.model.clone()
     };
     let mut cmd = format!("fj check {model}");
+    if let Some(p) = &args.preset {
+        cmd.push_str(&format!(" --gains {p}"));
+    }
     for g in &args.gains {
         cmd.push_str(&format!(" --gain {g}"));
     }

@@ -44,6 +44,8 @@ pub enum ValueError {
     Seconds,
     #[error("must be a positive number of Hz")]
     Hz,
+    #[error("must be a positive decay rate, 1/s")]
+    DecayRate,
     #[error("expected a rate > 0 in Hz or `none`")]
     RateOrNone,
     #[error("must be a standard deviation ≥ 0 (rad)")]
@@ -74,6 +76,11 @@ pub fn seconds(s: &str) -> Result<f64, ValueError> {
 /// A rate > 0, Hz.
 pub fn hz(s: &str) -> Result<f64, ValueError> {
     checked(s, |v| v.is_finite() && v > 0.0, ValueError::Hz)
+}
+
+/// A decay rate > 0, 1/s.
+pub fn decay_rate(s: &str) -> Result<f64, ValueError> {
+    checked(s, |v| v.is_finite() && v > 0.0, ValueError::DecayRate)
 }
 
 /// A standard deviation ≥ 0, rad.

@@ -8,8 +8,10 @@ use fjctrl::{ArmModel, Controller, LawInputs, StepError, StepOptions};
 use super::controller::{ControllerSettings, SampledController};
 use super::{Gains, Inputs, Law, Output, Plant, Scenario, SimModel};
 
-/// The plant functions of a compiled model with joint count `N`.
-struct CompiledPlant<M: ArmModel<N>, const N: usize>(std::marker::PhantomData<M>);
+/// The plant functions of a compiled model with joint count `N`. The
+/// marker is `fn() -> M`, which is `Send + Sync` whatever `M` is, so the
+/// plant can be shared across the threads of a sweep or a tune.
+struct CompiledPlant<M: ArmModel<N>, const N: usize>(std::marker::PhantomData<fn() -> M>);
 
 fn arr<const N: usize>(v: &[f64]) -> [f64; N] {
     std::array::from_fn(|i| v.get(i).copied().unwrap_or(f64::NAN))
@@ -49,7 +51,7 @@ impl<M: ArmModel<N>, const N: usize> Plant for CompiledPlant<M, N> {
 /// The fast control path of a compiled model.
 struct CompiledLaw<M: ArmModel<N>, const N: usize> {
     actuator_inertia: Vec<f64>,
-    model: std::marker::PhantomData<M>,
+    model: std::marker::PhantomData<fn() -> M>,
 }
 
 impl<M: ArmModel<N> + 'static, const N: usize> Law for CompiledLaw<M, N> {
@@ -168,10 +170,10 @@ macro_rules! compiled_model {
             let s = m::SCENARIO;
             $found = Some(SimModel {
                 name: m::NAME.to_string(),
-                plant: Box::new(CompiledPlant::<m::Model, { m::N }>(
+                plant: std::sync::Arc::new(CompiledPlant::<m::Model, { m::N }>(
                     std::marker::PhantomData,
                 )),
-                law: Box::new(CompiledLaw::<m::Model, { m::N }> {
+                law: std::sync::Arc::new(CompiledLaw::<m::Model, { m::N }> {
                     actuator_inertia: m::ACTUATOR_INERTIA.to_vec(),
                     model: std::marker::PhantomData,
                 }),

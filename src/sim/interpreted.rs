@@ -3,6 +3,7 @@
 //! but lets a user try a model file before adding it to `models/`.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use fjcore::LawInputs;
 use fjgen::generate::{Error, Pipeline};
@@ -143,11 +144,11 @@ pub fn from_file(path: &Path) -> Result<SimModel, Error> {
 /// The arm of a pipeline as a plant (D, C, g by graph evaluation; K, J, B):
 /// e.g. a payload-carrying variant of a model
 /// ([`fjgen::model::Model::with_payload`]) under the original controller.
-pub fn plant_from_pipeline(p: &Pipeline) -> Box<dyn Plant> {
+pub fn plant_from_pipeline(p: &Pipeline) -> Arc<dyn Plant> {
     let n = p.law.n;
     let g = &p.graph;
     let flat = |m: &[Vec<Id>]| m.iter().flatten().copied().collect::<Vec<Id>>();
-    Box::new(GraphPlant {
+    Arc::new(GraphPlant {
         n,
         inertia: Tape::new(g, &flat(&p.law.arm.inertia)),
         coriolis: Tape::new(g, &flat(&p.law.arm.coriolis)),
@@ -175,7 +176,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
     SimModel {
         name: m.name.clone(),
         plant,
-        law: Box::new(law),
+        law: Arc::new(law),
         gains: m.gains.clone(),
         scenario: m.scenario.clone(),
         torque_limits: m.torque_limits.clone(),

@@ -1,6 +1,8 @@
 //! Model mismatch: the simulated plant's parameters scaled against the
 //! model the controller was generated from.
 
+use std::sync::Arc;
+
 use super::{Plant, SimModel};
 
 /// Scale factors of the simulated plant against the model the controller
@@ -67,7 +69,7 @@ impl Mismatch {
 
 /// A plant whose parameters are those of another scaled by a [`Mismatch`].
 pub struct ScaledPlant {
-    inner: Box<dyn Plant>,
+    inner: Arc<dyn Plant>,
     m: Mismatch,
     stiffness: Vec<f64>,
     actuator_inertia: Vec<f64>,
@@ -76,7 +78,7 @@ pub struct ScaledPlant {
 
 impl ScaledPlant {
     /// `inner` with its parameters scaled.
-    pub fn new(inner: Box<dyn Plant>, m: Mismatch) -> Self {
+    pub fn new(inner: Arc<dyn Plant>, m: Mismatch) -> Self {
         let scale = |v: &[f64], f: f64| v.iter().map(|x| x * f).collect();
         ScaledPlant {
             stiffness: scale(inner.stiffness(), m.stiffness),
@@ -136,7 +138,7 @@ impl SimModel {
     /// unchanged: it still assumes the model's values).
     pub fn with_mismatch(mut self, m: Mismatch) -> SimModel {
         if m != Mismatch::default() {
-            self.plant = Box::new(ScaledPlant::new(self.plant, m));
+            self.plant = Arc::new(ScaledPlant::new(self.plant, m));
         }
         self
     }

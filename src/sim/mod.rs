@@ -51,13 +51,15 @@ pub use stepper::{MAX_STEPS_PER_SECOND, MIN_STEPS_PER_INTERVAL};
 pub use summary::Summary;
 pub use trajectory::{CSV_COLUMNS, RunStats, Trajectory};
 
+use std::sync::Arc;
+
 use fjctrl::reference::{JointSample, Sample};
 
 /// The law's gains, one value per joint ([`fjcore::Gains`]).
 pub type Gains = fjcore::Gains<Vec<f64>>;
 
 /// The rigid-link flexible-joint plant: D, C, g of the arm and its K, J, B.
-pub trait Plant {
+pub trait Plant: Send + Sync {
     /// Number of joints.
     fn n(&self) -> usize;
     /// D(q), row-major n×n into `out`.
@@ -81,7 +83,7 @@ pub type Inputs = fjcore::LawInputs<Vec<f64>>;
 pub type Output = fjcore::ControlOutput<Vec<f64>>;
 
 /// The control law of one model.
-pub trait Law {
+pub trait Law: Send + Sync {
     /// Number of joints.
     fn n(&self) -> usize;
     /// u (eq 28), ṗ1 (eq 11), ṗ2 (eq 24).
@@ -100,14 +102,16 @@ pub trait Law {
 }
 
 /// A model ready to simulate: its plant, its law, defaults and how it is
-/// evaluated.
+/// evaluated. Cloning shares the plant and the law (they are immutable), so
+/// a clone with a scaled plant ([`SimModel::with_mismatch`]) costs little.
+#[derive(Clone)]
 pub struct SimModel {
     /// Model name.
     pub name: String,
     /// The plant (the model's own dynamics, possibly scaled for mismatch runs).
-    pub plant: Box<dyn Plant>,
+    pub plant: Arc<dyn Plant>,
     /// The controller's law.
-    pub law: Box<dyn Law>,
+    pub law: Arc<dyn Law>,
     /// The model file's gains.
     pub gains: Gains,
     /// The model file's scenario.

@@ -1,0 +1,423 @@
+//! The text of `fj tune`: the `[gains]` block, the value of every
+//! constraint, the simulated run with the gains found, and, when nothing
+//! works, the cause.
+
+use std::fmt::{self, Write as _};
+
+use fjcore::GAIN_NAMES;
+
+use super::evaluate::{
+    CORNER_MARGIN_FRACTION, Evaluation, MAX_EULER_FACTOR, MAX_SATURATED, RunCheck, TRACKING_BOUND,
+};
+use super::{RateResult, TimeScales, TuneReport, Verification};
+use crate::sim::Gains;
+use crate::sim::sweep::draw;
+
+/// One gain as TOML: a number when every joint has the same value, else an
+/// array.
+pub fn toml_value(values: &[f64]) -> String {
+    let num = |v: f64| {
+        let s = format!("{v}");
+        if s.contains(['.', 'e', 'E']) || s.contains("inf") || s.contains("NaN") {
+            s
+        } else {
+            format!("{s}.0")
+        }
+    };
+    match values.split_first() {
+        Some((first, rest)) if rest.iter().all(|v| v == first) => num(*first),
+        _ => format!(
+            "[{}]",
+            values
+                .iter()
+                .map(|v| num(*v))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// The `[gains]` table of `gains`, one line per gain.
+pub fn gains_block(gains: &Gains) -> String {
+    let mut s = String::from("[gains]\n");
+    for name in GAIN_NAMES {
+        if let Some(v) = gains.get(name) {
+            let _ = writeln!(s, "{name} = {}", toml_value(v));
+        }
+    }
+    s
+}
+
+fn yes(ok: bool) -> &'static str {
+    if ok { "yes" } else { "NO" }
+}
+
+fn factors(corner: usize, spread: f64) -> String {
+    let m = draw(corner, spread, 0);
+    format!(
+        "D,C ×{:.2}, g ×{:.2}, K ×{:.2}, J ×{:.2}, B ×{:.2}",
+        m.inertia, m.gravity, m.stiffness, m.actuator_inertia, m.actuator_damping
+    )
+}
+
+fn write_run(f: &mut fmt::Formatter<'_>, run: &RunCheck, limits: Option<&[f64]>) -> fmt::Result {
+    if let Some(e) = &run.error {
+        return writeln!(f, "  the run stopped: {e}");
+    }
+    writeln!(
+        f,
+        "  {:<10} {:>14} {:>16} {:>12} {:>10}",
+        "joint", "max |e1_i|", "last ¼ max |e1_i|", "max |u_i|", "limit"
+    )?;
+    for i in 0..run.max_e1_joint.len() {
+        let limit = limits.map_or("none".to_string(), |l| format!("{:.4e}", l[i]));
+        writeln!(
+            f,
+            "  {:<10} {:>14.4e} {:>16.4e} {:>12.4e} {:>10}",
+            format!("joint {}", i + 1),
+            run.max_e1_joint[i],
+            run.late_e1_joint[i],
+            run.max_u_joint[i],
+            limit
+        )?;
+    }
+    writeln!(f, "  {:<10} {:>14} {:>16} {:>12}", "", "rad", "rad", "N·m")?;
+    writeln!(
+        f,
+        "  torque clipped at {} of {} samples ({:.2} %)",
+        run.saturated,
+        run.samples,
+        100.0 * run.saturated_fraction()
+    )
+}
+
+fn write_verification(f: &mut fmt::Formatter<'_>, v: &Verification, r: &TuneReport) -> fmt::Result {
+    let rho_max = (-v.margin / v.rate_hz).exp();
+    let rho_corner = (-CORNER_MARGIN_FRACTION * v.margin / v.rate_hz).exp();
+    let w = v.sampled.worst();
+    let c = v.continuous.worst();
+    writeln!(
+        f,
+        "constraints at {} Hz (checked again with the rounded gains):",
+        v.rate_hz
+    )?;
+    writeln!(
+        f,
+        "  {:<58} {:>12} {:>12} {:>4}",
+        "constraint", "value", "limit", "met"
+    )?;
+    let row = |f: &mut fmt::Formatter<'_>, what: String, value: String, limit: String, ok: bool| {
+        writeln!(f, "  {what:<58} {value:>12} {limit:>12} {:>4}", yes(ok))
+    };
+    row(
+        f,
+        "observer Euler factor max(l1, l2 + B/J) · dt".into(),
+        format!("{:.4}", v.euler),
+        format!("≤ {MAX_EULER_FACTOR}"),
+        v.euler <= MAX_EULER_FACTOR,
+    )?;
+    row(
+        f,
+        format!(
+            "sampled radius, worst of {} times (t = {:.2} s)",
+            v.sampled.times.len(),
+            w.t
+        ),
+        format!("{:.6}", w.radius),
+        format!("≤ {rho_max:.6}"),
+        w.radius <= rho_max && v.sampled.verdict() == crate::check::Verdict::Stable,
+    )?;
+    row(
+        f,
+        format!("continuous slowest mode max Re λ (t = {:.2} s), 1/s", c.t),
+        format!("{:.4}", c.max_re),
+        format!("≤ {:.4}", -v.margin),
+        c.max_re <= -v.margin && v.continuous.verdict() == crate::check::Verdict::Stable,
+    )?;
+    if let Some((rho, corner)) = v.corner {
+        row(
+            f,
+            format!(
+                "sampled radius at ±{:.0} % mismatch, worst of 32 corners × 5 times",
+                100.0 * r.options.mismatch
+            ),
+            format!("{rho:.6}"),
+            format!("≤ {rho_corner:.6}"),
+            rho <= rho_corner,
+        )?;
+        writeln!(
+            f,
+            "      (worst corner: {})",
+            factors(corner, r.options.mismatch)
+        )?;
+    }
+    row(
+        f,
+        "scenario at the rate: torque clipped, fraction of samples".into(),
+        format!("{:.4}", v.run.saturated_fraction()),
+        format!("≤ {MAX_SATURATED}"),
+        v.run.error.is_none() && v.run.saturated_fraction() <= MAX_SATURATED,
+    )?;
+    if let Some(cap) = &v.torque_cap {
+        let worst = v
+            .run
+            .max_u_joint
+            .iter()
+            .zip(cap)
+            .map(|(u, c)| u / c)
+            .fold(0.0, f64::max);
+        row(
+            f,
+            "no torque limits: peak |u_i| / the starting gains' peak, worst".into(),
+            format!("{worst:.4}"),
+            "≤ 1".into(),
+            worst <= 1.0,
+        )?;
+    }
+    row(
+        f,
+        "scenario at the rate: max |e1_i| over the last quarter, rad".into(),
+        format!("{:.4e}", v.run.late_e1()),
+        format!("< {TRACKING_BOUND}"),
+        v.run.error.is_none() && v.run.late_e1() < TRACKING_BOUND,
+    )?;
+    if !v.corner_runs.is_empty() {
+        let worst = v
+            .corner_runs
+            .iter()
+            .map(|(_, run)| {
+                if run.error.is_some() {
+                    f64::INFINITY
+                } else {
+                    run.late_e1()
+                }
+            })
+            .fold(0.0, f64::max);
+        let failing = v.failing_corner_runs();
+        row(
+            f,
+            format!(
+                "scenario at every corner: worst last-quarter max |e1_i| ({} of {} hold)",
+                v.corner_runs.len() - failing.len(),
+                v.corner_runs.len()
+            ),
+            format!("{worst:.4e}"),
+            format!("< {TRACKING_BOUND}"),
+            failing.is_empty(),
+        )?;
+    }
+    writeln!(
+        f,
+        "  guaranteed decay rate σ = min(−rate · ln ρ, −max Re λ): {:.4} 1/s (time constant {:.3} s)",
+        v.sigma(),
+        1.0 / v.sigma().max(1e-12)
+    )?;
+    writeln!(f)?;
+    writeln!(
+        f,
+        "the scenario simulated at {} Hz with these gains ({:.1} s, torque limited):",
+        v.rate_hz, v.run.duration
+    )?;
+    write_run(f, &v.run, r.options.torque_limits.as_deref())
+}
+
+/// The first constraint group a gain set fails, in words.
+fn failed_group(e: &Evaluation, rate_hz: f64, margin: f64) -> String {
+    if let Some(err) = &e.error {
+        return format!("the analysis failed: {err}");
+    }
+    if e.euler > MAX_EULER_FACTOR {
+        return format!(
+            "the observers' forward-Euler factor is {:.3} > {MAX_EULER_FACTOR}",
+            e.euler
+        );
+    }
+    if let Some((rho, t)) = e.radius {
+        let need = (-margin / rate_hz).exp();
+        if rho > need {
+            return format!(
+                "the sampled loop is not stable with margin: radius {rho:.6} at t = {t:.2} s (need ≤ {need:.6})"
+            );
+        }
+    }
+    if let Some((re, t)) = e.max_re
+        && re > -margin
+    {
+        return format!(
+            "the continuous loop's slowest mode is {re:.4} 1/s at t = {t:.2} s (need ≤ {})",
+            -margin
+        );
+    }
+    if let Some((rho, _)) = e.corner
+        && e.run.is_none()
+    {
+        return format!("a mismatch corner is not stable: radius {rho:.6}");
+    }
+    if let Some(run) = &e.run {
+        if let Some(err) = &run.error {
+            return format!("the simulated scenario stopped: {err}");
+        }
+        if run.saturated_fraction() > MAX_SATURATED {
+            return format!(
+                "the torque limits clip at {:.1} % of the samples (allowed {:.0} %)",
+                100.0 * run.saturated_fraction(),
+                100.0 * MAX_SATURATED
+            );
+        }
+        if run.late_e1() >= TRACKING_BOUND {
+            return format!(
+                "the simulated scenario does not track: last-quarter max |e1_i| = {:.3e} rad",
+                run.late_e1()
+            );
+        }
+    }
+    "the search found it feasible; its full check (below) is not".into()
+}
+
+fn write_cause(f: &mut fmt::Formatter<'_>, r: &TuneReport, at: &RateResult) -> fmt::Result {
+    let s: &TimeScales = &r.scales;
+    let (j, hz) = s.fastest_link_mode();
+    if let Some(b) = &at.best {
+        writeln!(
+            f,
+            "  closest gain set: {}",
+            failed_group(&b.evaluation, at.rate_hz, r.options.margin)
+        )?;
+    }
+    writeln!(
+        f,
+        "  the arm's fastest link-side mode is joint {}'s, √(K/D_ii) = {:.1} Hz (K = {:.4e} N·m/rad, \
+         lightest D_ii = {:.4e} kg·m²): {:.1} controller samples per period of it at {} Hz",
+        j + 1,
+        hz,
+        s.stiffness[j],
+        s.d_min[j],
+        at.rate_hz / hz,
+        at.rate_hz
+    )?;
+    writeln!(
+        f,
+        "  per joint, link-side √(K/D_ii) and motor-side √(K/J) modes, Hz:"
+    )?;
+    for i in 0..s.n() {
+        writeln!(
+            f,
+            "    joint {}: {:8.1} {:8.1}",
+            i + 1,
+            s.link_mode_hz(i),
+            s.motor_mode_hz(i)
+        )?;
+    }
+    Ok(())
+}
+
+impl fmt::Display for TuneReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let o = &self.options;
+        writeln!(
+            f,
+            "fj tune {} at {} Hz: margin {} 1/s, ±{:.0} % mismatch corners, torque limits {}, seed {}",
+            self.model,
+            o.rate_hz,
+            o.margin,
+            100.0 * o.mismatch,
+            o.torque_limits
+                .as_ref()
+                .map_or("none".to_string(), |l| format!("{l:?} N·m")),
+            o.seed
+        )?;
+        let evaluations: usize = std::iter::once(&self.requested)
+            .chain(&self.fallbacks)
+            .map(|r| r.evaluations)
+            .sum();
+        let cut = std::iter::once(&self.requested)
+            .chain(&self.fallbacks)
+            .any(|r| r.stopped_by_time);
+        writeln!(
+            f,
+            "{evaluations} gain sets evaluated in {:.1} s on {} threads{}",
+            self.seconds,
+            rayon::current_num_threads(),
+            if cut {
+                " (cut by --budget: not reproducible; give more time or fewer --evaluations)"
+            } else {
+                ""
+            }
+        )?;
+        writeln!(f)?;
+        if let (true, Some(v), Some(b)) = (
+            self.requested.works(),
+            &self.requested.verification,
+            &self.requested.best,
+        ) {
+            writeln!(
+                f,
+                "# fj tune --rate {} --mismatch {} --seed {}: sampled radius {:.6}, σ = {:.3} 1/s",
+                o.rate_hz,
+                o.mismatch,
+                o.seed,
+                v.sampled.worst().radius,
+                v.sigma()
+            )?;
+            write!(f, "{}", gains_block(&b.gains))?;
+            writeln!(f)?;
+            return write_verification(f, v, self);
+        }
+        writeln!(
+            f,
+            "no gains found that meet every constraint at {} Hz.",
+            o.rate_hz
+        )?;
+        writeln!(f, "cause:")?;
+        write_cause(f, self, &self.requested)?;
+        if let Some(v) = &self.requested.verification {
+            writeln!(f)?;
+            writeln!(f, "the search's best gain set, checked in full:")?;
+            if let Some(b) = &self.requested.best {
+                write!(f, "{}", gains_block(&b.gains))?;
+            }
+            write_verification(f, v, self)?;
+        }
+        writeln!(f)?;
+        let working = self.fallbacks.iter().find(|r| r.works());
+        match working.and_then(|w| Some((w, w.verification.as_ref()?, w.best.as_ref()?))) {
+            Some((w, v, b)) => {
+                let tried: Vec<String> = self
+                    .fallbacks
+                    .iter()
+                    .map(|r| format!("{} Hz", r.rate_hz))
+                    .collect();
+                writeln!(
+                    f,
+                    "faster rates tried: {}; the lowest that works is {} Hz, with:",
+                    tried.join(", "),
+                    w.rate_hz
+                )?;
+                writeln!(
+                    f,
+                    "# fj tune --rate {} --mismatch {} --seed {}: sampled radius {:.6}, σ = {:.3} 1/s",
+                    w.rate_hz,
+                    o.mismatch,
+                    o.seed,
+                    v.sampled.worst().radius,
+                    v.sigma()
+                )?;
+                write!(f, "{}", gains_block(&b.gains))?;
+                writeln!(f)?;
+                write_verification(f, v, self)
+            }
+            None if self.fallbacks.is_empty() => writeln!(f, "(faster rates not tried)"),
+            None => {
+                let last = self.fallbacks.last().map_or(o.rate_hz, |r| r.rate_hz);
+                writeln!(
+                    f,
+                    "no gains found up to {last} Hz either; at {last} Hz the closest gain set:"
+                )?;
+                if let Some(r) = self.fallbacks.last() {
+                    write_cause(f, self, r)?;
+                }
+                Ok(())
+            }
+        }
+    }
+}

@@ -1,0 +1,178 @@
+//! `fj tune`: it finds 1 kHz gains where the given ones fail, the gains it
+//! prints converge when simulated independently, it is reproducible for a
+//! seed, it says "no" with a cause when nothing works at the rate, and it
+//! refuses bad options without panicking.
+
+use fj::lookup::sim_model;
+use fj::sim::{Gains, Mode, SimConfig, SimModel, Summary, simulate};
+use fj::tune::{TuneError, TuneOptions, tune};
+
+/// The two-link case's gains (paper, section 4.2) on an n-joint arm.
+fn paper_gains(n: usize) -> Gains {
+    Gains::from_array([9.0, 15.0, 120.0, 360.0, 180.0, 120.0].map(|g| vec![g; n]))
+}
+
+/// Second-half max |e1| of the model's scenario sampled at `rate` Hz with
+/// `gains` and the model's torque limits: the simulator run on its own,
+/// outside `fj tune`.
+fn second_half_error(model: &SimModel, gains: &Gains, rate: f64) -> f64 {
+    let mut cfg = SimConfig::new(model);
+    cfg.mode = Mode::Sampled { rate_hz: rate };
+    cfg.gains = gains.clone();
+    let tr = simulate(model, &mut cfg).expect("the tuned gains simulate");
+    Summary::of(&tr).max_e1_second_half
+}
+
+fn quiet(_: fj::tune::Progress) {}
+
+#[test]
+fn planar3_gets_1khz_gains_from_the_kd15_set_that_fails() {
+    let model = sim_model("planar3", false).unwrap();
+    let start = paper_gains(3);
+    // The starting point fails at 1 kHz: one sampled period grows errors.
+    let before = fj::check::linearise_sampled(&model, &start, 1000.0, 5).unwrap();
+    assert!(before.worst().radius > 1.05, "{}", before.worst().radius);
+    let options = TuneOptions {
+        evaluations: 60,
+        fallback: false,
+        ..TuneOptions::default()
+    };
+    let report = tune(&model, &start, &options, &quiet).unwrap();
+    assert!(report.requested.works(), "{report}");
+    let v = report.requested.verification.as_ref().unwrap();
+    let gains = &report.requested.best.as_ref().unwrap().gains;
+    // Stable with margin at 21 times, at every ±20 % corner, and every
+    // corner's run tracks.
+    assert!(
+        v.sampled.worst().radius < (-1.0f64 / 1000.0).exp(),
+        "{report}"
+    );
+    assert_eq!(v.corner_runs.len(), 32);
+    assert!(v.failing_corner_runs().is_empty(), "{report}");
+    assert!(v.sigma() > 1.0, "{report}");
+    // The printed gains converge when simulated on their own.
+    let e = second_half_error(&model, gains, 1000.0);
+    assert!(e < 1e-4, "second-half max |e1| = {e:e} rad\n{report}");
+    let text = report.to_string();
+    assert!(text.contains("[gains]\nlambda1 = "), "{text}");
+}
+
+#[test]
+fn one_seed_one_result() {
+    let model = sim_model("one_link", false).unwrap();
+    let options = TuneOptions {
+        evaluations: 20,
+        fallback: false,
+        ..TuneOptions::default()
+    };
+    let a = tune(&model, &model.gains, &options, &quiet).unwrap();
+    let b = tune(&model, &model.gains, &options, &quiet).unwrap();
+    let gains = |r: &fj::tune::TuneReport| r.requested.best.as_ref().map(|b| b.gains.clone());
+    assert!(gains(&a).is_some());
+    assert_eq!(gains(&a), gains(&b));
+    assert_eq!(a.requested.evaluations, b.requested.evaluations);
+}
+
+#[test]
+fn too_slow_a_rate_gets_a_plain_no_a_cause_and_a_rate_that_works() {
+    // planar3 at 30 Hz (its fastest link-side mode is 6.5 Hz): measured,
+    // the closest gain set's sampled radius is 0.9929 against the 0.9672
+    // the margin asks, and 90 Hz works.
+    let model = sim_model("planar3", false).unwrap();
+    let options = TuneOptions {
+        rate_hz: 30.0,
+        evaluations: 40,
+        mismatch: 0.0,
+        ..TuneOptions::default()
+    };
+    let report = tune(&model, &model.gains, &options, &quiet).unwrap();
+    assert!(!report.requested.works(), "{report}");
+    let text = report.to_string();
+    assert!(
+        text.contains("no gains found that meet every constraint at 30 Hz"),
+        "{text}"
+    );
+    assert!(text.contains("cause:\n  closest gain set: "), "{text}");
+    assert!(
+        text.contains("fastest link-side mode is joint 3's"),
+        "{text}"
+    );
+    let working = report.working().expect("a faster rate works");
+    assert!(working.rate_hz > 30.0);
+    assert!(
+        text.contains(&format!("the lowest that works is {} Hz", working.rate_hz)),
+        "{text}"
+    );
+    let gains = &working.best.as_ref().unwrap().gains;
+    let e = second_half_error(&model, gains, working.rate_hz);
+    // It tracks as `fj tune` and `fj mismatch` define it (measured: 5.6e-3
+    // rad at 90 Hz, converging slowly from the 0.5 rad start).
+    assert!(
+        e < fj::tune::evaluate::TRACKING_BOUND,
+        "second-half max |e1| = {e:e} rad at {} Hz",
+        working.rate_hz
+    );
+}
+
+#[test]
+fn bad_options_are_refused_not_panicked_on() {
+    let model = sim_model("one_link", false).unwrap();
+    let bad = [
+        TuneOptions {
+            rate_hz: 0.0,
+            ..TuneOptions::default()
+        },
+        TuneOptions {
+            rate_hz: f64::NAN,
+            ..TuneOptions::default()
+        },
+        TuneOptions {
+            mismatch: 1.5,
+            ..TuneOptions::default()
+        },
+        TuneOptions {
+            evaluations: 3,
+            ..TuneOptions::default()
+        },
+        TuneOptions {
+            margin: -1.0,
+            ..TuneOptions::default()
+        },
+        TuneOptions {
+            torque_limits: Some(vec![1.0, 2.0]),
+            ..TuneOptions::default()
+        },
+    ];
+    for o in bad {
+        let r = tune(&model, &model.gains, &o, &quiet);
+        assert!(matches!(r, Err(TuneError::Option(_))), "{o:?}");
+    }
+    let wrong = paper_gains(2);
+    let r = tune(&model, &wrong, &TuneOptions::default(), &quiet);
+    assert!(matches!(r, Err(TuneError::Option(_))));
+}
+
+/// A six-joint standard-DH arm (the test model `six_r`, interpreted from
+/// its file): 1 kHz gains from the paper's, and they converge. Slow in the
+/// graph evaluator (minutes), so run by `.ci/run` in release:
+/// `cargo test --release --test tune -- --ignored`.
+#[test]
+#[ignore = "minutes in the graph evaluator; .ci/run runs it in release"]
+fn a_six_joint_dh_arm_gets_1khz_gains() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/fjgen/tests/models/six_r.toml");
+    let model = fj::sim::interpreted::from_file(std::path::Path::new(path)).unwrap();
+    let start = paper_gains(6);
+    let before = fj::check::linearise_sampled(&model, &start, 1000.0, 3).unwrap();
+    assert!(before.worst().radius > 1.0, "{}", before.worst().radius);
+    let options = TuneOptions {
+        evaluations: 40,
+        mismatch: 0.0,
+        fallback: false,
+        ..TuneOptions::default()
+    };
+    let report = tune(&model, &start, &options, &quiet).unwrap();
+    assert!(report.requested.works(), "{report}");
+    let gains = &report.requested.best.as_ref().unwrap().gains;
+    let e = second_half_error(&model, gains, 1000.0);
+    assert!(e < 1e-3, "second-half max |e1| = {e:e} rad\n{report}");
+}
