@@ -1,0 +1,337 @@
+//! `fj.Controller`: a compiled model's [`fjctrl::Controller`] from Python,
+//! with the model's constants and dynamics.
+//!
+//! The controller keeps a clock `t`: [`PyController::reset`] sets it,
+//! every [`PyController::step`] uses the model scenario's reference at `t`
+//! (unless given another time or an explicit reference sample) and then
+//! advances it by `dt`, which is what a loop sampled at a fixed rate does
+//! (`fj::sim`'s sampled loop reads the reference at t_k = k / rate).
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use fjcore::GAIN_NAMES;
+use fjctrl::StepError;
+
+use crate::arm::{self, Arm, Reference};
+use crate::convert;
+
+/// A `StepError` as the `ValueError` Python sees, saying which call
+/// refused what.
+fn refused(call: &str, e: StepError, max_dt: f64) -> PyErr {
+    let extra = match e {
+        StepError::TimeStepTooLarge => format!(" (max_dt = {max_dt:e} s)"),
+        _ => String::new(),
+    };
+    PyValueError::new_err(format!(
+        "{call} refused: {e}{extra}; the state is unchanged"
+    ))
+}
+
+/// The `ValueError` for a model name that is not compiled in.
+pub fn unknown_model(name: &str) -> PyErr {
+    PyValueError::new_err(format!(
+        "unknown model {name:?}: the compiled models are {} (a model file added to models/ \
+         is compiled in when the module is rebuilt)",
+        arm::names().join(", ")
+    ))
+}
+
+/// The paper's position-only backstepping controller of one compiled
+/// model, stepped at a fixed rate (zero-order hold on the torque).
+///
+/// `Controller(model, gains=None)`: `model` is a name from `fj.models()`;
+/// `gains` a dict `{name: value}` overriding some or all of the model
+/// file's gains (names lambda1, kd, l1, k1, k2, l2; a number for every
+/// joint or one value per joint). The torque limits start as the model
+/// file's `[limits] torque` (`torque_limits` changes them; None removes
+/// them). Call `reset(q1, x1)` with the first measurement, then
+/// `u = step(dt, q1, x1)` once per sample.
+#[pyclass(name = "Controller", module = "fj")]
+pub struct PyController {
+    arm: Box<dyn Arm>,
+    /// The controller's clock, s: the time of the next sample.
+    t: f64,
+}
+
+impl PyController {
+    fn vector(&self, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+        convert::vector(obj, self.arm.n(), what, false)
+    }
+
+    /// The reference a call uses: the explicit sample, or the scenario's
+    /// at `t`.
+    fn reference_at(&self, t: f64, reference: Option<&Bound<'_, PyAny>>) -> PyResult<Reference> {
+        match reference.filter(|r| !r.is_none()) {
+            Some(r) => convert::reference(r, self.arm.n()),
+            None => Ok(self.arm.reference(t)),
+        }
+    }
+}
+
+#[pymethods]
+impl PyController {
+    #[new]
+    #[pyo3(signature = (model, gains = None))]
+    fn new(model: &str, gains: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let mut arm = arm::by_name(model).ok_or_else(|| unknown_model(model))?;
+        if let Some(g) = gains.filter(|g| !g.is_none()) {
+            let g = convert::gains(g, arm.n(), &arm.default_gains())?;
+            arm.set_gains(&g);
+        }
+        Ok(PyController { arm, t: 0.0 })
+    }
+
+    /// The model's name.
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.arm.name()
+    }
+
+    /// Number of joints.
+    #[getter]
+    fn n(&self) -> usize {
+        self.arm.n()
+    }
+
+    /// K, the joint stiffness diagonal (N·m/rad, link side).
+    #[getter]
+    fn stiffness<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        convert::array1(py, self.arm.stiffness())
+    }
+
+    /// J, the actuator inertia diagonal (kg·m², link side).
+    #[getter]
+    fn actuator_inertia<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        convert::array1(py, self.arm.actuator_inertia())
+    }
+
+    /// B, the actuator damping diagonal (N·m·s/rad, link side).
+    #[getter]
+    fn actuator_damping<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        convert::array1(py, self.arm.actuator_damping())
+    }
+
+    /// The model file's position limits as `(lower, upper)` arrays (rad),
+    /// or None.
+    #[getter]
+    fn position_limits<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let Some(l) = self.arm.position_limits() else {
+            return Ok(None);
+        };
+        let lower: Vec<f64> = l.iter().map(|p| p.0).collect();
+        let upper: Vec<f64> = l.iter().map(|p| p.1).collect();
+        let pair = (convert::array1(py, &lower)?, convert::array1(py, &upper)?);
+        Ok(Some(pair.into_pyobject(py)?.into_any()))
+    }
+
+    /// The model file's `[limits] torque` (N·m), or None.
+    #[getter]
+    fn model_torque_limits<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.arm
+            .model_torque_limits()
+            .map(|l| convert::array1(py, &l))
+            .transpose()
+    }
+
+    /// The torque limits `step` clamps to (N·m), or None for none. Set a
+    /// number, one value per joint (each > 0), or None.
+    #[getter]
+    fn get_torque_limits<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.arm
+            .torque_limits()
+            .map(|l| convert::array1(py, &l))
+            .transpose()
+    }
+
+    #[setter]
+    fn set_torque_limits(&mut self, value: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let l = convert::torque_limits(value, self.arm.n())?;
+        self.arm.set_torque_limits(l.as_deref());
+        Ok(())
+    }
+
+    /// The model file's scenario: a dict with `duration` (s), `q1`, `dq1`,
+    /// `x1`, `x2` (initial state) and `reference` (one dict per joint:
+    /// `kind` and its parameters).
+    #[getter]
+    fn scenario<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.arm.scenario();
+        let d = PyDict::new(py);
+        d.set_item("duration", s.duration)?;
+        d.set_item("q1", convert::array1(py, &s.q1)?)?;
+        d.set_item("dq1", convert::array1(py, &s.dq1)?)?;
+        d.set_item("x1", convert::array1(py, &s.x1)?)?;
+        d.set_item("x2", convert::array1(py, &s.x2)?)?;
+        let refs = s
+            .reference
+            .iter()
+            .map(|r| convert::reference_dict(py, r))
+            .collect::<PyResult<Vec<_>>>()?;
+        d.set_item("reference", PyList::new(py, refs)?)?;
+        Ok(d)
+    }
+
+    /// The gains in use: a dict `{name: array of one value per joint}`.
+    /// Setting it takes a dict of some or all gains (a number or one value
+    /// per joint, each > 0); the others keep their values.
+    #[getter]
+    fn get_gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        convert::gains_dict(py, &self.arm.gains())
+    }
+
+    #[setter]
+    fn set_gains(&mut self, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let g = convert::gains(value, self.arm.n(), &self.arm.gains())?;
+        self.arm.set_gains(&g);
+        Ok(())
+    }
+
+    /// The model file's gains, as `gains`.
+    #[getter]
+    fn default_gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        convert::gains_dict(py, &self.arm.default_gains())
+    }
+
+    /// One gain's values per joint (`name` one of lambda1, kd, l1, k1, k2, l2).
+    fn gain<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        let g = self.arm.gains();
+        let v = g.get(name).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "unknown gain {name:?}: the gains are {}",
+                GAIN_NAMES.join(", ")
+            ))
+        })?;
+        convert::array1(py, v)
+    }
+
+    /// Sets one gain: a number for every joint or one value per joint (> 0).
+    fn set_gain(&mut self, name: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let v = convert::gain_values(name, value, self.arm.n())?;
+        let mut g = self.arm.gains();
+        if let Some(slot) = g.get_mut(name) {
+            *slot = v;
+        }
+        self.arm.set_gains(&g);
+        Ok(())
+    }
+
+    /// The longest `dt` `step` accepts with the current gains, s:
+    /// `1 / max_i max(l1_i, l2_i + B_i/J_i)` (the observers' forward-Euler
+    /// bound; a stable loop needs a much shorter period).
+    #[getter]
+    fn max_dt(&self) -> f64 {
+        self.arm.max_dt()
+    }
+
+    /// The clock, s: the time at which the next `step` samples the
+    /// scenario's reference.
+    #[getter]
+    fn get_t(&self) -> f64 {
+        self.t
+    }
+
+    /// The link-velocity observer state p1 (eq 11).
+    #[getter]
+    fn p1<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        convert::array1(py, &self.arm.observer_states().0)
+    }
+
+    /// The actuator-velocity observer state p2 (eq 24).
+    #[getter]
+    fn p2<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        convert::array1(py, &self.arm.observer_states().1)
+    }
+
+    /// The scenario's reference at `t` as a (5, n) array: rows q1d, q̇1d,
+    /// q̈1d, q1d⁽³⁾, q1d⁽⁴⁾ (the form `reference=` takes).
+    fn reference<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyAny>> {
+        let t = convert::scalar(t, "t")?;
+        convert::array2(py, &self.arm.reference(t), self.arm.n())
+    }
+
+    /// Starts the observers from the first measurement (link positions
+    /// `q1`, actuator positions `x1`, rad), the arm assumed at rest, and
+    /// sets the clock to `t`. The reference is the scenario's at `t`, or
+    /// the (5, n) sample `reference`. Raises ValueError on a NaN or
+    /// infinite value or a wrong length (the state is then unchanged).
+    #[pyo3(signature = (q1, x1, t = 0.0, reference = None))]
+    fn reset(
+        &mut self,
+        q1: &Bound<'_, PyAny>,
+        x1: &Bound<'_, PyAny>,
+        t: f64,
+        reference: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let t = convert::scalar(t, "t")?;
+        let (q1, x1) = (self.vector(q1, "q1")?, self.vector(x1, "x1")?);
+        let r = self.reference_at(t, reference)?;
+        self.arm
+            .reset(&q1, &x1, &r)
+            .map_err(|e| refused("reset", e, self.arm.max_dt()))?;
+        self.t = t;
+        Ok(())
+    }
+
+    /// One sample: reads `q1`, `x1` (rad), returns the torque u (N·m, a
+    /// numpy array, clamped to `torque_limits`) to hold for the next `dt`
+    /// seconds, and advances the observers over `dt`. The reference is the
+    /// scenario's at `t` (default: the clock), or the (5, n) sample
+    /// `reference`; the clock becomes that time + `dt`. Raises ValueError
+    /// on dt ≤ 0 or beyond `max_dt`, a NaN or infinite input, a wrong
+    /// length, or a non-finite result (the state is then unchanged).
+    #[pyo3(signature = (dt, q1, x1, t = None, reference = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        dt: f64,
+        q1: &Bound<'py, PyAny>,
+        x1: &Bound<'py, PyAny>,
+        t: Option<f64>,
+        reference: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let t = convert::scalar(t.unwrap_or(self.t), "t")?;
+        let (q1, x1) = (self.vector(q1, "q1")?, self.vector(x1, "x1")?);
+        let r = self.reference_at(t, reference)?;
+        let u = self
+            .arm
+            .step(dt, &q1, &x1, &r)
+            .map_err(|e| refused("step", e, self.arm.max_dt()))?;
+        self.t = t + dt;
+        convert::array1(py, &u)
+    }
+
+    /// D(q1), the link inertia matrix (n×n, kg·m²).
+    fn inertia<'py>(&self, py: Python<'py>, q1: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let q1 = self.vector(q1, "q1")?;
+        convert::matrix(py, &self.arm.inertia(&q1), self.arm.n())
+    }
+
+    /// C(q1, dq1), the Christoffel-form Coriolis matrix (n×n): the link
+    /// equation's velocity term is `C(q1, dq1) @ dq1`.
+    fn coriolis<'py>(
+        &self,
+        py: Python<'py>,
+        q1: &Bound<'py, PyAny>,
+        dq1: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (q1, dq1) = (self.vector(q1, "q1")?, self.vector(dq1, "dq1")?);
+        convert::matrix(py, &self.arm.coriolis(&q1, &dq1), self.arm.n())
+    }
+
+    /// g(q1), the gravity torques (N·m).
+    fn gravity<'py>(&self, py: Python<'py>, q1: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let q1 = self.vector(q1, "q1")?;
+        convert::array1(py, &self.arm.gravity(&q1))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "fj.Controller({:?}, n={}, t={})",
+            self.arm.name(),
+            self.arm.n(),
+            self.t
+        )
+    }
+}

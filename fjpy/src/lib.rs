@@ -1,0 +1,50 @@
+//! fjpy — the Python module `fj`: fj's generated controllers and its
+//! simulator from Python (PyO3, built into a wheel by maturin; see
+//! `fjpy/pyproject.toml`).
+//!
+//! - `fj.models()`: the names of the models compiled into `fjctrl` (one per
+//!   `models/*.toml`; a model file added there is in the next build).
+//! - `fj.Controller(model, gains=None)`: the model's own
+//!   [`fjctrl::Controller`] — `reset(q1, x1, t=0.0)`, `step(dt, q1, x1)`
+//!   returning the torque as a numpy array — with the gains and torque
+//!   limits as numpy arrays, the model's constants (K, J, B, limits,
+//!   scenario) and its dynamics D(q1), C(q1, q̇1), g(q1).
+//! - `fj.simulate(model, rate=None, duration=None, …)`: the model's
+//!   scenario by `fj::sim`, returned as numpy arrays.
+//!
+//! Every bad input (NaN, a wrong length, dt ≤ 0, an unknown model or gain)
+//! raises `ValueError` with a message naming the argument; nothing here
+//! panics on input, and the simulator runs under `catch_unwind`.
+
+use pyo3::prelude::*;
+
+pub mod arm;
+mod controller;
+mod convert;
+mod simulate;
+
+pyo3::create_exception!(
+    fj,
+    SimulationError,
+    pyo3::exceptions::PyRuntimeError,
+    "A simulation that stopped: the loop diverged or the integrator failed."
+);
+
+/// The names of the models compiled into fj, e.g. `["one_link", "panda",
+/// "planar3", "two_link"]`.
+#[pyfunction]
+fn models() -> Vec<&'static str> {
+    arm::names().to_vec()
+}
+
+/// The module `fj`.
+#[pymodule]
+#[pyo3(name = "fj")]
+fn fj_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(models, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add_class::<controller::PyController>()?;
+    m.add("SimulationError", m.py().get_type::<SimulationError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

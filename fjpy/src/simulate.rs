@@ -1,0 +1,212 @@
+//! `fj.simulate`: a compiled model's scenario under its controller, by the
+//! root crate's simulator ([`fj::sim::simulate_to_stop`]), returned as
+//! numpy arrays.
+//!
+//! The arguments are read and checked while holding the GIL; the run
+//! itself releases it (a Panda run takes seconds) and is wrapped in
+//! `catch_unwind`, so that not even a bug in the simulator can unwind into
+//! Python: it becomes a `RuntimeError`.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use fj::sim::{Integrator, Mode, SimConfig, SimError, Summary, Trajectory, compiled};
+
+use crate::SimulationError;
+use crate::controller::unknown_model;
+use crate::convert;
+
+/// What a run needs, read from the Python arguments (all `Send`: the run
+/// happens without the GIL).
+struct Run {
+    model: String,
+    rate: Option<f64>,
+    duration: Option<f64>,
+    output_step: f64,
+    integrator: Integrator,
+    gains: Option<fjcore::Gains<Vec<f64>>>,
+    /// `None`: the model's limits; `Some(None)`: no limits.
+    torque_limits: Option<Option<Vec<f64>>>,
+}
+
+/// How a run ended, without the GIL.
+enum Outcome {
+    Done(Box<Trajectory>),
+    Refused(String),
+    Stopped(String),
+}
+
+fn run(r: Run) -> Outcome {
+    let Some(model) = compiled::model(&r.model) else {
+        return Outcome::Refused(format!("unknown model {:?}", r.model));
+    };
+    let mut cfg = SimConfig::new(&model);
+    if let Some(d) = r.duration {
+        cfg.duration = d;
+    }
+    cfg.output_step = r.output_step;
+    cfg.integrator = r.integrator;
+    if let Some(rate_hz) = r.rate {
+        cfg.mode = Mode::Sampled { rate_hz };
+    }
+    if let Some(g) = r.gains {
+        cfg.gains = g;
+    }
+    if let Some(l) = r.torque_limits {
+        cfg.torque_limits = l;
+    }
+    match fj::sim::simulate_to_stop(&model, &mut cfg) {
+        Ok(tr) => Outcome::Done(Box::new(tr)),
+        Err(stop) => match stop.error {
+            SimError::BadConfig(_) => Outcome::Refused(stop.error.to_string()),
+            _ => Outcome::Stopped(stop.to_string()),
+        },
+    }
+}
+
+fn positive(x: f64, what: &str) -> PyResult<f64> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{what} = {x}: need a finite number > 0"
+        )))
+    }
+}
+
+/// Simulates a compiled model's scenario under its generated controller
+/// with fj's own simulator (the plant of eqs 1–2) and returns a dict of
+/// numpy arrays, one row per output sample (every `output_step` s, t = 0
+/// included): `t` (rows,) and `q1`, `dq1`, `x1`, `x2`, `q1d`, `dq1d`,
+/// `e1`, `u`, `p1`, `p2`, `r1_tilde`, `x2_tilde` (rows, n); `summary`,
+/// the figures `fj simulate` prints (`fj::sim::Summary`); `samples` and
+/// `saturated`, the controller samples taken and those a limit clipped.
+///
+/// `rate` (Hz): sampled data — the model's `fjctrl::Controller` stepped at
+/// that rate, zero-order hold on u; None: continuous time. `duration`
+/// (s): default the scenario's. `gains`: a dict overriding some or all of
+/// the model file's gains. `limit_torque`: clamp u to `torque_limits`
+/// (default the model file's `[limits] torque`; a number or one value per
+/// joint). `integrator`: "dp" (adaptive Dormand–Prince, `rtol`, `atol`) or
+/// "rk4" (fixed steps of at most `dt` s).
+///
+/// Raises ValueError for an unknown model or a bad argument, and
+/// fj.SimulationError (a RuntimeError) when the run diverges or the
+/// integrator fails.
+#[pyfunction]
+#[pyo3(signature = (
+    model, rate = None, duration = None, gains = None, limit_torque = true,
+    torque_limits = None, output_step = 0.01, integrator = "dp", rtol = 1e-8,
+    atol = 1e-10, dt = 1e-4,
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    model: &str,
+    rate: Option<f64>,
+    duration: Option<f64>,
+    gains: Option<&Bound<'py, PyAny>>,
+    limit_torque: bool,
+    torque_limits: Option<&Bound<'py, PyAny>>,
+    output_step: f64,
+    integrator: &str,
+    rtol: f64,
+    atol: f64,
+    dt: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let arm = crate::arm::by_name(model).ok_or_else(|| unknown_model(model))?;
+    let n = arm.n();
+    let rate = rate.map(|r| positive(r, "rate")).transpose()?;
+    let duration = duration.map(|d| positive(d, "duration")).transpose()?;
+    let output_step = positive(output_step, "output_step")?;
+    let integrator = match integrator {
+        "dp" => Integrator::DormandPrince {
+            rtol: positive(rtol, "rtol")?,
+            atol: positive(atol, "atol")?,
+        },
+        "rk4" => Integrator::Rk4 {
+            dt: positive(dt, "dt")?,
+        },
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "integrator {other:?}: one of \"dp\" (Dormand–Prince) or \"rk4\""
+            )));
+        }
+    };
+    let gains = gains
+        .filter(|g| !g.is_none())
+        .map(|g| convert::gains(g, n, &arm.default_gains()))
+        .transpose()?;
+    let torque_limits = if limit_torque {
+        convert::torque_limits(torque_limits, n)?.map(Some)
+    } else {
+        Some(None)
+    };
+    let job = Run {
+        model: model.to_owned(),
+        rate,
+        duration,
+        output_step,
+        integrator,
+        gains,
+        torque_limits,
+    };
+    let outcome = py
+        .detach(|| catch_unwind(AssertUnwindSafe(|| run(job))))
+        .map_err(|_| {
+            PyRuntimeError::new_err("fj's simulator panicked (a bug: please report it)")
+        })?;
+    let tr = match outcome {
+        Outcome::Done(tr) => tr,
+        Outcome::Refused(m) => return Err(PyValueError::new_err(m)),
+        Outcome::Stopped(m) => return Err(SimulationError::new_err(m)),
+    };
+    let d = PyDict::new(py);
+    d.set_item("model", model)?;
+    d.set_item("rate", rate)?;
+    d.set_item("t", convert::array1(py, &tr.t)?)?;
+    let columns: [(&str, &Vec<Vec<f64>>); 12] = [
+        ("q1", &tr.q1),
+        ("dq1", &tr.dq1),
+        ("x1", &tr.x1),
+        ("x2", &tr.x2),
+        ("q1d", &tr.q1d),
+        ("dq1d", &tr.dq1d),
+        ("e1", &tr.e1),
+        ("u", &tr.u),
+        ("p1", &tr.p1),
+        ("p2", &tr.p2),
+        ("r1_tilde", &tr.r1_tilde),
+        ("x2_tilde", &tr.x2_tilde),
+    ];
+    for (name, rows) in columns {
+        d.set_item(name, convert::array2(py, rows, n)?)?;
+    }
+    d.set_item("summary", summary(py, &Summary::of(&tr))?)?;
+    d.set_item("samples", tr.stats.samples)?;
+    d.set_item("saturated", tr.stats.saturated)?;
+    Ok(d)
+}
+
+/// [`Summary`] as a dict: the norms over joints as floats, the per-joint
+/// peaks as arrays, `decay_rate` None when no decay was fitted.
+fn summary<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("max_e1", s.max_e1)?;
+    d.set_item("max_e1_second_half", s.max_e1_second_half)?;
+    d.set_item("rms_e1_second_half", s.rms_e1_second_half)?;
+    d.set_item("max_u", s.max_u)?;
+    d.set_item("final_r1_tilde", s.final_r1_tilde)?;
+    d.set_item("final_x2_tilde", s.final_x2_tilde)?;
+    d.set_item("decay_rate", s.rate)?;
+    d.set_item("max_e1_joint", convert::array1(py, &s.max_e1_joint)?)?;
+    d.set_item(
+        "max_e1_second_half_joint",
+        convert::array1(py, &s.max_e1_second_half_joint)?,
+    )?;
+    d.set_item("max_u_joint", convert::array1(py, &s.max_u_joint)?)?;
+    Ok(d)
+}
