@@ -20,18 +20,18 @@ use fjgen::model::Formulation;
 /// (model, operations of the control path as the law builds it, as
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
-    ("one_link", 97, 72),
-    ("panda", 11972, 8140),
-    ("planar3", 1664, 1195),
-    ("two_link", 444, 301),
+    ("one_link", 97, 70),
+    ("panda", 11972, 8022),
+    ("planar3", 1945, 1156),
+    ("two_link", 444, 295),
 ];
 
 /// The same for test models that are not shipped (path under `fjgen/`):
 /// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2,
 /// `four_r` its first four joints.
 const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[
-    ("tests/models/four_r.toml", 4488, 3184),
-    ("tests/models/six_r.toml", 10588, 6418),
+    ("tests/models/four_r.toml", 4488, 3111),
+    ("tests/models/six_r.toml", 9580, 6047),
 ];
 
 fn pipeline(model: &str) -> Pipeline {
@@ -207,9 +207,9 @@ fn right_angles_leave_no_rounding_residue_in_the_module() {
 
 /// A chain model whose file does not name a formulation gets the one with
 /// the smaller control path, and the counts it compared are those of the
-/// two formulations forced: four_r (four joints) and planar3 are smaller
-/// Lagrangian, by the emitted counts; the Panda and six_r recursive, by
-/// counts as built over 2× apart. A file that names one gets it.
+/// two formulations forced: four_r (four joints) is smaller Lagrangian and
+/// planar3 recursive, by the emitted counts; the Panda and six_r
+/// recursive, by counts as built over 2× apart. A file that names one gets it.
 #[test]
 fn the_formulation_is_the_smaller_control_path() {
     use Formulation::{Lagrangian, Recursive};
@@ -226,7 +226,7 @@ fn the_formulation_is_the_smaller_control_path() {
         control_path_ops(&p).1
     };
     for (path, chosen) in [
-        ("../models/planar3.toml", Lagrangian),
+        ("../models/planar3.toml", Recursive),
         ("tests/models/four_r.toml", Lagrangian),
     ] {
         let p = pipeline_at(path);

@@ -23,9 +23,9 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::frames::{
-    self, M3, V3, add, axis_rotation, cm, cmv, cross, konst, mc, mtv, mul_s, mv, scale,
+    self, M3, V3, add, axis_rotation, cm, cmv, cross, konst, mtv, mul_s, mv, scale,
 };
-use crate::model::chain::Chain;
+use crate::model::chain::{Chain, Frame, Inertial};
 use crate::sym::{Graph, Id};
 
 /// A spatial motion or force vector: angular part, linear part.
@@ -105,16 +105,18 @@ fn inertia_times(g: &mut Graph, mass: f64, com: &V3, ic: &Matrix3<f64>, m: &Sv) 
 
 /// One RNEA pass: `D q̈ + h(q, q̇) + [g]` (gravity only if `gravity`).
 /// `qdd = None` means q̈ = 0.
+#[allow(clippy::too_many_arguments)]
 fn pass(
     g: &mut Graph,
     chain: &Chain,
     xs: &[Xform],
     axes: &[Sv],
+    bodies: &[Inertial],
     qd: &[Id],
     qdd: Option<&[Id]>,
     gravity: bool,
 ) -> Vec<Id> {
-    let n = chain.joints.len();
+    let n = xs.len();
     let zero = g.num(0.0);
     let z3 = Vector3::from_element(zero);
     let mut v = Sv { ang: z3, lin: z3 };
@@ -146,7 +148,7 @@ fn pass(
             };
             a = sv_add(g, &a, &sa);
         }
-        let body = &chain.joints[i].body;
+        let body = &bodies[i];
         let com = konst(g, &body.com);
         let ia = inertia_times(g, body.mass, &com, &body.inertia, &a);
         let iv = inertia_times(g, body.mass, &com, &body.inertia, &v);
@@ -156,33 +158,88 @@ fn pass(
     backward(g, xs, axes, f)
 }
 
+/// A constant rotation that takes z to the unit vector `u`: a signed
+/// permutation (exact) when `u` is a coordinate axis, otherwise any
+/// orthonormal frame whose third column is `u`.
+fn z_to(u: &Vector3<f64>) -> Matrix3<f64> {
+    let unit = |k: usize| {
+        u.iter()
+            .enumerate()
+            .all(|(j, &x)| (j == k) == (x.abs() == 1.0))
+    };
+    if unit(2) {
+        let s = u[2];
+        return Matrix3::new(1.0, 0.0, 0.0, 0.0, s, 0.0, 0.0, 0.0, s);
+    }
+    if unit(0) {
+        let s = u[0];
+        return Matrix3::new(0.0, 0.0, s, 1.0, 0.0, 0.0, 0.0, s, 0.0);
+    }
+    if unit(1) {
+        let s = u[1];
+        return Matrix3::new(0.0, s, 0.0, 0.0, 0.0, s, 1.0, 0.0, 0.0);
+    }
+    let k = (0..3)
+        .min_by(|&i, &j| u[i].abs().total_cmp(&u[j].abs()))
+        .unwrap_or(0);
+    let x = Vector3::ith(k, 1.0).cross(u).normalize();
+    let y = u.cross(&x);
+    Matrix3::from_columns(&[x, y, *u])
+}
+
 /// Per joint: the motion transform from the previous body and the joint's
 /// motion subspace in its body's frame (constants).
-fn joint_terms(g: &mut Graph, chain: &Chain, q: &[Id]) -> (Vec<Xform>, Vec<Sv>) {
+///
+/// The pass does not use the chain's body frames but *joint frames*: body
+/// i's frame is placed on its joint axis, turned so that the axis is z,
+/// just after the joint's rotation (`G_i = F_{i−1} · pre_i · R_i · Rz(q_i)`
+/// with `R_i` taking z to the axis). The transform between neighbours is
+/// then a constant one followed by `Rz(q_i)`, the origin offset is
+/// constant, the motion subspace is `(e_z, 0)` and the joint torque is the
+/// z component of the body's moment, which saves products in every
+/// transform of the pass (for a standard-DH table the body frames put a
+/// joint-dependent offset `(a cos q, a sin q, d)` into each). Each body's
+/// inertial data is moved into its joint frame once, numerically.
+fn joint_terms(g: &mut Graph, chain: &Chain, q: &[Id]) -> (Vec<Xform>, Vec<Sv>, Vec<Inertial>) {
     let n = chain.joints.len();
     let mut xs = Vec::with_capacity(n);
     let mut axes = Vec::with_capacity(n);
+    let mut bodies = Vec::with_capacity(n);
+    // From the previous joint frame to the previous body frame.
+    let mut to_prev_body = Frame::identity();
+    let zero = g.num(0.0);
+    let one = g.num(1.0);
     for (j, &qi) in chain.joints.iter().zip(q) {
-        let u = j.axis;
-        // pre.R · Rot(u, q) · post.R
-        let rot = axis_rotation(g, &u, qi);
-        let joint_rot = cm(g, &j.pre.rotation, &rot);
-        let body_rot = mc(g, &joint_rot, &j.post.rotation);
-        let pre_t = konst(g, &j.pre.translation);
-        let post_t = konst(g, &j.post.translation);
-        let turned = mv(g, &joint_rot, &post_t);
-        let r = add(g, &pre_t, &turned);
-        xs.push(Xform { rot: body_rot, r });
-        let pr = j.post.rotation.transpose();
-        let wb = pr * u;
-        let at = -(pr * j.post.translation);
-        let vb = at.cross(&wb);
+        let norm = j.axis.norm();
+        let u = if norm > 0.0 {
+            j.axis / norm
+        } else {
+            Vector3::z()
+        };
+        let r_axis = z_to(&u);
+        let turn = Frame {
+            rotation: r_axis,
+            translation: Vector3::zeros(),
+        };
+        let fixed = to_prev_body.then(&j.pre).then(&turn);
+        let unturn = Frame {
+            rotation: r_axis.transpose(),
+            translation: Vector3::zeros(),
+        };
+        let to_body = unturn.then(&j.post);
+        bodies.push(j.body.transformed(&to_body));
+        to_prev_body = to_body;
+        let rz = axis_rotation(g, &Vector3::z(), qi);
+        xs.push(Xform {
+            rot: cm(g, &fixed.rotation, &rz),
+            r: konst(g, &fixed.translation),
+        });
         axes.push(Sv {
-            ang: konst(g, &wb),
-            lin: konst(g, &vb),
+            ang: Vector3::new(zero, zero, one),
+            lin: Vector3::from_element(zero),
         });
     }
-    (xs, axes)
+    (xs, axes, bodies)
 }
 
 /// `s q` for a joint's motion subspace `s` and a joint rate `q`.
@@ -214,7 +271,7 @@ pub fn inverse_dynamics(
     w: &[Id],
 ) -> Vec<Id> {
     let n = chain.joints.len();
-    let (xs, axes) = joint_terms(g, chain, q);
+    let (xs, axes, bodies) = joint_terms(g, chain, q);
     let w_half: Vec<Id> = w.iter().map(|&x| g.scale(0.5, x)).collect();
     let zero = g.num(0.0);
     let z3 = Vector3::from_element(zero);
@@ -242,7 +299,7 @@ pub fn inverse_dynamics(
         let lin = sv_add(g, &xa, &sa);
         acc = sv_add(g, &lin, &cor);
         // I a + v ×* I w' + w' ×* I v
-        let body = &chain.joints[i].body;
+        let body = &bodies[i];
         let com = konst(g, &body.com);
         let ia = inertia_times(g, body.mass, &com, &body.inertia, &acc);
         let ivv = inertia_times(g, body.mass, &com, &body.inertia, &vv);
@@ -287,9 +344,9 @@ pub fn inverse_dynamics_polarised(
     half_sum: &[Id],
     half_diff: &[Id],
 ) -> Vec<Id> {
-    let (xs, axes) = joint_terms(g, chain, q);
-    let first = pass(g, chain, &xs, &axes, half_sum, Some(a), true);
-    let second = pass(g, chain, &xs, &axes, half_diff, None, false);
+    let (xs, axes, bodies) = joint_terms(g, chain, q);
+    let first = pass(g, chain, &xs, &axes, &bodies, half_sum, Some(a), true);
+    let second = pass(g, chain, &xs, &axes, &bodies, half_diff, None, false);
     first
         .iter()
         .zip(&second)

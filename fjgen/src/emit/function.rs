@@ -509,11 +509,14 @@ impl<D: Dag> Emitter<'_, D> {
     /// A sum: negative terms subtracted, a positive term first when there is
     /// one, the constant last.
     fn sum(&self, ops: &[Id]) -> Expr {
-        let mut constant = None;
+        // The graph folds a sum's constants into one; the emission passes
+        // keep that, but every constant is written in any case, so that the
+        // code computes the node whatever its shape.
+        let mut constants = Vec::new();
         let mut terms: Vec<(bool, Expr)> = Vec::with_capacity(ops.len());
         for &o in ops {
             if let Some(c) = self.graph.as_const(o) {
-                constant = Some(c);
+                constants.push(c);
                 continue;
             }
             if !self.is_named(o)
@@ -531,12 +534,14 @@ impl<D: Dag> Emitter<'_, D> {
             terms.insert(0, t);
         }
         let mut terms = terms.into_iter();
-        let (neg, first) = terms.next().expect("a sum has a non-constant term");
+        let Some((neg, first)) = terms.next() else {
+            return self.standalone(constants.iter().sum());
+        };
         let mut acc = if neg { first.negated() } else { first };
         for (neg, t) in terms {
             acc = acc.bin(if neg { Op::Sub } else { Op::Add }, t);
         }
-        if let Some(c) = constant {
+        for c in constants {
             let op = if c < 0.0 { Op::Sub } else { Op::Add };
             acc = acc.bin(op, self.coefficient(c.abs()));
         }

@@ -3,6 +3,7 @@
 //! straight-line code without changing its values beyond rounding (they
 //! only re-associate and factor):
 //!
+//! - [`EmitDag::distribute_constants`]: `c·(c₁·a + c₂·b)` → `(c c₁)·a + (c c₂)·b`;
 //! - [`EmitDag::factor_constant_coefficients`]: `c·a − c·b + d` → `c·(a − b) + d`;
 //! - [`EmitDag::share_partial_sums`]: the graph's constructors flatten sums
 //!   and products whole, which makes equal expressions one node but hides
@@ -374,6 +375,174 @@ impl EmitDag {
 }
 
 impl EmitDag {
+    /// Distributes a constant over a sum whose every term carries a
+    /// constant coefficient: `c·(c₁·a + c₂·b + k)` becomes
+    /// `(c c₁)·a + (c c₂)·b + c k`, one multiplication fewer (the α1 of eq 9
+    /// is `K⁻¹[D a + …]`, and with constant D and g every term of the
+    /// bracket is scaled already). Only a product used once, of a sum used
+    /// by it alone whose terms are used by that sum alone, is rewritten, so
+    /// nothing is computed twice; the terms join the sum that uses the
+    /// product, like terms collected. Values only re-associate. Run first: the passes after
+    /// it factor shared coefficients back where two terms have the same one.
+    pub fn distribute_constants(&mut self, outputs: &[Id]) -> Rewrite {
+        let cone = self.cone(outputs);
+        let uses = self.use_counts(outputs, &cone);
+        let once = |id: &Id| uses.get(id).copied().unwrap_or(0) == 1;
+        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        for &id in &cone {
+            let r = match self.node(id).clone() {
+                Node::Const(_) | Node::Sym(_) => id,
+                Node::Add(ops) => {
+                    let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
+                    if mapped == ops.to_vec() {
+                        id
+                    } else {
+                        // A distributed product used here alone joins this
+                        // sum; one used elsewhere too stays a sum of its own.
+                        let mut terms = Vec::with_capacity(mapped.len());
+                        for (o, &t) in ops.iter().zip(&mapped) {
+                            match self.node(t) {
+                                Node::Add(inner)
+                                    if once(o) && !matches!(self.node(*o), Node::Add(_)) =>
+                                {
+                                    terms.extend_from_slice(inner)
+                                }
+                                _ => terms.push(t),
+                            }
+                        }
+                        self.flat_sum(&terms)
+                    }
+                }
+                Node::Mul(ops) => {
+                    let scaled = match *ops {
+                        [k, sum] if once(&sum) => match self.as_const(k) {
+                            Some(c) if c.is_finite() => {
+                                let single = once_of(&sum, self, &uses);
+                                self.scaled_terms(c, new[&sum], &single)
+                            }
+                            _ => None,
+                        },
+                        _ => None,
+                    };
+                    match scaled {
+                        Some(sum) => sum,
+                        None => self.remap_operands(id, &new),
+                    }
+                }
+                Node::Pow(..) | Node::Func(..) => self.remap_unary(id, &new),
+            };
+            new.insert(id, r);
+        }
+        Rewrite {
+            outputs: outputs.iter().map(|o| new[o]).collect(),
+            image: new,
+        }
+    }
+
+    /// The sum `sum` with each term multiplied by `c` into its own
+    /// constant coefficient (its constant terms folded into one), or `None`
+    /// if a term has no constant coefficient or is used elsewhere (`single`
+    /// says which terms are used once).
+    fn scaled_terms(&mut self, c: f64, sum: Id, single: &[bool]) -> Option<Id> {
+        let Node::Add(terms) = self.node(sum).clone() else {
+            return None;
+        };
+        if single.len() != terms.len() || !single.iter().all(|&s| s) {
+            return None;
+        }
+        let mut out = Vec::with_capacity(terms.len());
+        for &t in terms.iter() {
+            match self.node(t).clone() {
+                Node::Const(b) => {
+                    let k = c * f64::from_bits(b);
+                    if !k.is_finite() {
+                        return None;
+                    }
+                    out.push(self.num(k));
+                }
+                Node::Mul(f) if f.len() >= 2 => {
+                    // A coefficient of ±1 costs nothing (a sign): scaling
+                    // it would cost a multiplication.
+                    let k = self.as_const(f[0]).filter(|k| k.abs() != 1.0)?;
+                    let ck = c * k;
+                    if !ck.is_finite() || ck == 0.0 {
+                        return None;
+                    }
+                    let mut g = vec![self.num(ck)];
+                    g.extend_from_slice(&f[1..]);
+                    out.push(self.intern(Node::Mul(g.into_boxed_slice())));
+                }
+                _ => return None,
+            }
+        }
+        Some(self.flat_sum(&out))
+    }
+}
+
+impl EmitDag {
+    /// The sum of `terms` as one node in the graph's canonical form:
+    /// constants folded into one, and terms that differ only in their
+    /// constant coefficient collected (`2·x + 3·x` is `5·x`). The later
+    /// passes rely on a sum having at most one constant and no two such
+    /// terms.
+    fn flat_sum(&mut self, terms: &[Id]) -> Id {
+        use std::collections::BTreeMap;
+        let mut constant = 0.0;
+        // The non-constant factors of a term → its summed coefficient.
+        let mut coefficient: BTreeMap<Vec<Id>, f64> = BTreeMap::new();
+        for &t in terms {
+            let (c, rest) = match self.node(t) {
+                Node::Const(b) => {
+                    constant += f64::from_bits(*b);
+                    continue;
+                }
+                Node::Mul(f) => match f.first().and_then(|&k| self.as_const(k)) {
+                    Some(c) => (c, f[1..].to_vec()),
+                    None => (1.0, f.to_vec()),
+                },
+                _ => (1.0, vec![t]),
+            };
+            *coefficient.entry(rest).or_insert(0.0) += c;
+        }
+        let mut out = Vec::with_capacity(coefficient.len() + 1);
+        for (rest, c) in coefficient {
+            if c == 0.0 {
+                continue;
+            }
+            out.push(if c == 1.0 && rest.len() == 1 {
+                rest[0]
+            } else if c == 1.0 {
+                self.intern(Node::Mul(rest.into_boxed_slice()))
+            } else {
+                let mut f = vec![self.num(c)];
+                f.extend(rest);
+                self.intern(Node::Mul(f.into_boxed_slice()))
+            });
+        }
+        if constant != 0.0 || out.is_empty() {
+            out.push(self.num(constant));
+        }
+        if out.len() == 1 {
+            return out[0];
+        }
+        out.sort_unstable();
+        self.intern(Node::Add(out.into_boxed_slice()))
+    }
+}
+
+/// For the sum `sum` of the original cone: whether each of its terms is
+/// used by it alone.
+fn once_of(sum: &Id, dag: &EmitDag, uses: &HashMap<Id, usize>) -> Vec<bool> {
+    match dag.node(*sum) {
+        Node::Add(terms) => terms
+            .iter()
+            .map(|t| uses.get(t).copied().unwrap_or(0) == 1)
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+impl EmitDag {
     /// Factors constant coefficients out of sums: `c·a − c·b + c·d + e`
     /// becomes `c·(a − b + d) + e` when at least two terms share `|c|`,
     /// saving one multiplication per extra term. Values only re-associate.
@@ -621,20 +790,38 @@ impl EmitDag {
     }
 }
 
-/// The passes as emission runs them on each function: constant coefficients
-/// factored, partial sums shared, then common pairs extracted — with shared
-/// factors factored out first where that lowers the function's operation
-/// count (greedy factoring can cost common pairs).
+/// The passes as emission runs them on each function: constants
+/// distributed, constant coefficients factored, partial sums shared; then
+/// the cheapest of three orders of the two greedy passes, which compete for
+/// the same operands (factoring a shared factor out of a sum can break a
+/// pair that several sums have in common, and the reverse): common pairs
+/// alone; shared factors, then common pairs; common pairs, then shared
+/// factors, then common pairs again.
 pub fn run(dag: &mut EmitDag, outputs: &[Id]) -> Rewrite {
-    let factored = dag.factor_constant_coefficients(outputs);
+    let distributed = dag.distribute_constants(outputs);
+    let factored = dag.factor_constant_coefficients(&distributed.outputs);
     let shared = dag.share_partial_sums(&factored.outputs);
-    let plain = dag.extract_common_pairs(&shared.outputs);
-    let with_factors = dag.factor_common_factors(&shared.outputs);
-    let with_pairs = dag.extract_common_pairs(&with_factors.outputs);
-    let before = factored.then(shared);
-    if dag.op_counts(&with_pairs.outputs).total() < dag.op_counts(&plain.outputs).total() {
-        before.then(with_factors).then(with_pairs)
-    } else {
-        before.then(plain)
+    let before = distributed.then(factored).then(shared.clone());
+
+    let pairs = dag.extract_common_pairs(&shared.outputs);
+    let factors = dag.factor_common_factors(&shared.outputs);
+    let factors_pairs = dag.extract_common_pairs(&factors.outputs);
+    let pairs_factors = dag.factor_common_factors(&pairs.outputs);
+    let pairs_factors_pairs = dag.extract_common_pairs(&pairs_factors.outputs);
+    let cost = |dag: &EmitDag, r: &Rewrite| dag.op_counts(&r.outputs).total();
+    let candidates = [
+        cost(dag, &pairs),
+        cost(dag, &factors_pairs),
+        cost(dag, &pairs_factors_pairs),
+    ];
+    // The first of the cheapest, so that ties keep the simpler order.
+    let best = (0..3).min_by_key(|&k| candidates[k]).unwrap_or(0);
+    match best {
+        1 => before.then(factors).then(factors_pairs),
+        2 => before
+            .then(pairs)
+            .then(pairs_factors)
+            .then(pairs_factors_pairs),
+        _ => before.then(pairs),
     }
 }
