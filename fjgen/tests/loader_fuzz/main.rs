@@ -73,7 +73,7 @@ mod mutations;
 mod targeted;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::mpsc;
+use std::sync::{Mutex, MutexGuard, mpsc};
 use std::time::{Duration, Instant};
 
 use fjgen::generate::Pipeline;
@@ -134,8 +134,19 @@ fn huge_numbers_do_not_panic() {
     );
 }
 
+/// The tests that build inputs of hundreds of MiB take turns: the test
+/// harness runs tests on parallel threads, and two of them paging against
+/// each other made the timed one below (the loader fails fast) take 0.4 s
+/// alone and up to 6 s beside the other on a 2-core machine.
+static MEMORY_HEAVY: Mutex<()> = Mutex::new(());
+
+fn memory_heavy() -> MutexGuard<'static, ()> {
+    MEMORY_HEAVY.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 #[test]
 fn enormous_shapes_do_not_panic() {
+    let _turn = memory_heavy();
     fuzz("enormous_shapes", 60, enormous_shape(), |t| no_panic(&t));
 }
 
@@ -146,6 +157,7 @@ fn long_identifiers_do_not_panic() {
 
 #[test]
 fn long_files_do_not_panic() {
+    let _turn = memory_heavy();
     fuzz("long_files", 6, long_file(), |t| no_panic(&t));
 }
 
@@ -175,6 +187,7 @@ fn damaged_urdf_files_do_not_panic() {
 /// Fixed enormous inputs, once each: refused quickly, with bounded memory.
 #[test]
 fn enormous_inputs_fail_fast() {
+    let _turn = memory_heavy();
     type Make = Box<dyn Fn() -> String>;
     let cases: Vec<(&str, Make)> = vec![
         (
