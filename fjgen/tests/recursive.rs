@@ -8,13 +8,12 @@
 
 mod support;
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use fjgen::dynamics::lower_model;
 use fjgen::dynamics::recursive::{inverse_dynamics, inverse_dynamics_polarised};
 use fjgen::model;
-use fjgen::sym::{Graph, Id, Tape};
+use fjgen::sym::{Graph, Id, Substitution, Tape};
 use support::numeric;
 use support::rng::Rng;
 
@@ -66,7 +65,7 @@ fn compare(path: &str) -> [f64; 4] {
     let polarised = inverse_dynamics_polarised(&mut g, &chain, &q, &a, &half_sum, &half_diff);
     // D a + C(q, v) w + g with the Christoffel C of the expanded Lagrangian.
     let c_flat: Vec<Id> = numeric_arm.coriolis.iter().flatten().copied().collect();
-    let map: HashMap<Id, Id> = arm.dq.iter().copied().zip(v.iter().copied()).collect();
+    let map: Substitution = arm.dq.iter().copied().zip(v.iter().copied()).collect();
     let c_v: Vec<Vec<Id>> = g
         .substitute(&c_flat, &map)
         .chunks(n)

@@ -35,10 +35,8 @@
 //! Points where the interpreter's value is not finite or has magnitude
 //! `≥ 1e8` are skipped (the engine may extend the domain, e.g. `x·0 → 0`).
 
-use std::collections::HashMap;
-
 use fjgen::emit::EmitDag;
-use fjgen::sym::{Dag, Func, Graph, Id, Node, OpCounts, Tape};
+use fjgen::sym::{Dag, Func, Graph, Id, Node, OpCounts, Substitution, Tape};
 use num_dual::{Dual64, DualNum, HyperDual64};
 use proptest::prelude::*;
 use proptest::test_runner::Config;
@@ -895,7 +893,7 @@ proptest! {
         let qid = *build(&mut g, &syms, &q).last().unwrap();
         let qv = eval_mag(&q, &x).last().unwrap().0;
         prop_assume!(usable(qv));
-        let map: HashMap<Id, Id> = [(syms[0], qid)].into_iter().collect();
+        let map: Substitution = [(syms[0], qid)].into_iter().collect();
         let subst = g.substitute(&ids, &map);
         prop_assert_eq!(subst.len(), ids.len());
         let got = Tape::new(&g, &subst).eval(&x);
@@ -917,11 +915,11 @@ proptest! {
             );
         }
         // substituting a symbol by itself, or a symbol that does not occur, changes nothing
-        let ident: HashMap<Id, Id> = [(syms[0], syms[0])].into_iter().collect();
+        let ident: Substitution = [(syms[0], syms[0])].into_iter().collect();
         prop_assert_eq!(g.substitute(&ids, &ident), ids.clone());
         let w = g.symbol("w");
         let one = g.num(1.0);
-        let unused: HashMap<Id, Id> = [(w, one)].into_iter().collect();
+        let unused: Substitution = [(w, one)].into_iter().collect();
         prop_assert_eq!(g.substitute(&ids, &unused), ids);
         let canon = check_canonical(&g);
         prop_assert!(canon.is_ok(), "{}", canon.unwrap_err());

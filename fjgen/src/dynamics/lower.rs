@@ -1,6 +1,6 @@
 //! From a validated model file to an [`Arm`] on the graph.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::{Arm, CoriolisSource, christoffel, dq_name, q_name};
 use crate::model::expr::{BinOp, Expr, ExprKind};
@@ -56,7 +56,7 @@ pub fn lower_model(g: &mut Graph, model: &Model) -> Result<Arm, ModelErrors> {
     let n = model.n;
     let q: Vec<Id> = (0..n).map(|i| g.symbol(&q_name(i))).collect();
     let dq: Vec<Id> = (0..n).map(|i| g.symbol(&dq_name(i))).collect();
-    let mut names: HashMap<String, Id> = HashMap::new();
+    let mut names: HashMap<String, Id> = HashMap::default();
     let mut params = Vec::new();
     for (name, v) in &model.parameters {
         let s = g.symbol(&param_name(name));

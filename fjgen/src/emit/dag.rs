@@ -3,7 +3,7 @@
 //! results need not be canonical (a sum may have a sum as an operand,
 //! shared partial sums re-associate). The graph itself is never written to.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use crate::sym::{Dag, Graph, Id, Node};
 

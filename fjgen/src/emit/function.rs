@@ -2,7 +2,9 @@
 //! `pub fn` of straight-line `let`s ([`emit_fn`]); see the module
 //! documentation of [`crate::emit`] for what the code looks like.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::BTreeMap;
+
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{ToTokens, format_ident, quote};
@@ -228,7 +230,8 @@ struct Plan {
 impl Plan {
     fn new<D: Dag>(graph: &D, outputs: &[Id], preferred: &HashMap<Id, String>) -> Plan {
         let cone = graph.cone(outputs);
-        let mut uses: HashMap<Id, usize> = HashMap::with_capacity(cone.len());
+        let mut uses: HashMap<Id, usize> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         for &id in &cone {
             graph.for_each_operand(id, |o| *uses.entry(o).or_insert(0) += 1);
         }
@@ -245,7 +248,7 @@ impl Plan {
                 _ => {}
             }
         }
-        let mut pair_of: HashMap<Id, (Id, Id, Id)> = HashMap::new();
+        let mut pair_of: HashMap<Id, (Id, Id, Id)> = HashMap::default();
         for (&arg, &(s, c)) in &trig {
             if let (Some(s), Some(c)) = (s, c) {
                 pair_of.insert(s, (arg, s, c));
@@ -255,8 +258,9 @@ impl Plan {
         }
 
         let is_output: HashSet<Id> = outputs.iter().copied().collect();
-        let mut names: HashMap<Id, Ident> = HashMap::new();
-        let mut depth: HashMap<Id, usize> = HashMap::with_capacity(cone.len());
+        let mut names: HashMap<Id, Ident> = HashMap::default();
+        let mut depth: HashMap<Id, usize> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         let mut lets = Vec::new();
         for &id in &cone {
             if matches!(graph.node(id), Node::Const(_) | Node::Sym(_)) || names.contains_key(&id) {
@@ -349,7 +353,7 @@ impl<D: Dag> Emitter<'_, D> {
         }
         // The last block that reads each bound node (usize::MAX: the
         // returned expression does).
-        let mut last_read: HashMap<Id, usize> = HashMap::new();
+        let mut last_read: HashMap<Id, usize> = HashMap::default();
         for (k, l) in lets.iter().enumerate() {
             let block = k / LET_BLOCK;
             let root = match l {

@@ -3,7 +3,7 @@
 //! partials), and the `ArmModel` impl, which `fjctrl`'s
 //! `impl_arm_model!` macro writes next to the trait.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::path::{Path, PathBuf};
 
 use proc_macro2::{Literal, TokenStream};
@@ -207,7 +207,7 @@ fn build(
     };
     // The law's named quantities in this cone, by the paper's names; the
     // first name of a node wins.
-    let mut names: HashMap<Id, String> = HashMap::new();
+    let mut names: HashMap<Id, String> = HashMap::default();
     if f.reads == Reads::Law {
         for (quantity, ids) in law.named() {
             for (i, id) in ids.iter().enumerate() {
@@ -247,7 +247,7 @@ fn build(
         ],
     };
     // u = J[…] (eq 28): the factor J of each u_i, by name.
-    let mut factor_names: HashMap<Id, (f64, TokenStream)> = HashMap::new();
+    let mut factor_names: HashMap<Id, (f64, TokenStream)> = HashMap::default();
     if f.reads == Reads::Law {
         for (i, u) in law.u.iter().enumerate() {
             if let Some(&image) = rewrite.image.get(u) {

@@ -21,7 +21,7 @@
 //! [`Rewrite`]: the new outputs and the image of every node, so that the
 //! law's named quantities can be followed into the emitted code.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::dag::{EmitDag, Rewrite};
 use crate::sym::{Dag, Id, Node};
@@ -118,7 +118,8 @@ impl EmitDag {
     /// rounding; the operation count never grows.
     pub fn share_partial_sums(&mut self, outputs: &[Id]) -> Rewrite {
         let cone = self.cone(outputs);
-        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        let mut new: HashMap<Id, Id> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         let (mut sums, mut products) = (Known::default(), Known::default());
         for &id in &cone {
             let node = self.node(id).clone();
@@ -223,7 +224,7 @@ impl EmitDag {
         // Pair counts, per kind; a BTreeMap keeps every choice deterministic.
         type Key = (bool, u32, u32);
         let mut count: BTreeMap<Key, usize> = BTreeMap::new();
-        let mut users: HashMap<u32, Vec<usize>> = HashMap::new();
+        let mut users: HashMap<u32, Vec<usize>> = HashMap::default();
         for (e, entry) in entries.iter().enumerate() {
             let Some(entry) = entry else { continue };
             if entry.ops.windows(2).any(|w| w[0] == w[1]) {
@@ -388,7 +389,8 @@ impl EmitDag {
         let cone = self.cone(outputs);
         let uses = self.use_counts(outputs, &cone);
         let once = |id: &Id| uses.get(id).copied().unwrap_or(0) == 1;
-        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        let mut new: HashMap<Id, Id> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         for &id in &cone {
             let r = match self.node(id).clone() {
                 Node::Const(_) | Node::Sym(_) => id,
@@ -553,7 +555,8 @@ impl EmitDag {
         // A term used elsewhere too stays as it is: factoring it would
         // compute its product twice.
         let uses = self.use_counts(outputs, &cone);
-        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        let mut new: HashMap<Id, Id> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         for &id in &cone {
             let node = self.node(id).clone();
             let r = match node {
@@ -648,7 +651,8 @@ impl EmitDag {
         // A term used elsewhere too stays as it is: factoring it would
         // compute its product twice.
         let uses = self.use_counts(outputs, &cone);
-        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        let mut new: HashMap<Id, Id> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         for &id in &cone {
             let node = self.node(id).clone();
             let r = match node {
@@ -763,7 +767,7 @@ impl EmitDag {
     /// How often each node is used within `cone` (an output counts twice, so
     /// it is never taken for a single-use term).
     fn use_counts(&self, outputs: &[Id], cone: &[Id]) -> HashMap<Id, usize> {
-        let mut uses: HashMap<Id, usize> = HashMap::new();
+        let mut uses: HashMap<Id, usize> = HashMap::default();
         for &o in outputs {
             *uses.entry(o).or_insert(0) += 2;
         }

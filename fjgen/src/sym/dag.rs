@@ -2,7 +2,7 @@
 //! emission stage's rewrites of it (`crate::emit::EmitDag`), share one set
 //! of walks — cones, operation counts, evaluation.
 
-use std::collections::HashSet;
+use rustc_hash::FxHashSet as HashSet;
 
 use super::graph::{Id, Node};
 
@@ -58,7 +58,7 @@ pub trait Dag {
     /// The nodes that `outputs` depend on (including themselves), in
     /// ascending (topological) order.
     fn cone(&self, outputs: &[Id]) -> Vec<Id> {
-        let mut seen = HashSet::new();
+        let mut seen = HashSet::default();
         let mut stack: Vec<Id> = outputs.to_vec();
         let mut out = Vec::new();
         while let Some(id) = stack.pop() {

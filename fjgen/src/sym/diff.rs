@@ -1,7 +1,7 @@
 //! Exact symbolic derivatives: forward-mode directional derivatives
 //! (Jacobian-vector products), partials, gradients and Jacobians.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::graph::{Func, Graph, Id, Node, as_int_exponent};
 
@@ -31,7 +31,8 @@ impl Graph {
         let known: HashMap<Id, Id> = known.iter().copied().collect();
         let cone = self.cone(outputs);
         // None: the tangent is structurally zero.
-        let mut tan: HashMap<Id, Option<Id>> = HashMap::with_capacity(cone.len());
+        let mut tan: HashMap<Id, Option<Id>> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         for &id in &cone {
             let t = match known.get(&id) {
                 Some(&k) => (!self.is_zero(k)).then_some(k),

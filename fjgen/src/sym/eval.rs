@@ -33,7 +33,8 @@ impl Tape {
     /// Flattens the cone of `outputs`. Linear in the cone's size.
     pub fn new<D: Dag>(graph: &D, outputs: &[Id]) -> Tape {
         let cone = graph.cone(outputs);
-        let mut slot = std::collections::HashMap::with_capacity(cone.len());
+        let mut slot =
+            rustc_hash::FxHashMap::with_capacity_and_hasher(cone.len(), Default::default());
         let mut instrs = Vec::with_capacity(cone.len());
         for (i, &id) in cone.iter().enumerate() {
             let s = |o: &Id| -> u32 { slot[o] };

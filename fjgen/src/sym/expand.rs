@@ -1,6 +1,6 @@
 //! Polynomial expansion, used to decide symbolic equality.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::graph::{Graph, Id, Node, as_int_exponent};
 
@@ -16,7 +16,8 @@ impl Graph {
     /// Returns `None` when a sum would exceed [`MAX_EXPANDED_TERMS`].
     pub fn expand(&mut self, id: Id) -> Option<Id> {
         let cone = self.cone(&[id]);
-        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        let mut new: HashMap<Id, Id> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         for &n in &cone {
             let node = self.node(n).clone();
             let r = match node {

@@ -1,6 +1,8 @@
 //! The hash-consed expression graph and its simplifying constructors.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
+
+use rustc_hash::FxHashMap as HashMap;
 use std::fmt;
 
 use super::dag::Dag;
@@ -10,6 +12,9 @@ use super::dag::Dag;
 /// topological order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Id(u32);
+
+/// What [`Graph::substitute`] replaces: symbol node → replacement.
+pub type Substitution = HashMap<Id, Id>;
 
 impl Id {
     /// Position of the node in the graph.
@@ -535,11 +540,13 @@ impl Graph {
         Dag::for_each_operand(self, id, f)
     }
 
-    /// Replaces symbols by expressions in `outputs`, simplifying as it
+    /// Replaces symbols by expressions in `outputs` (`map`: symbol node →
+    /// its replacement; collect one from pairs), simplifying as it
     /// rebuilds. Linear in the size of the outputs' cone.
-    pub fn substitute(&mut self, outputs: &[Id], map: &HashMap<Id, Id>) -> Vec<Id> {
+    pub fn substitute(&mut self, outputs: &[Id], map: &Substitution) -> Vec<Id> {
         let cone = self.cone(outputs);
-        let mut new: HashMap<Id, Id> = HashMap::with_capacity(cone.len());
+        let mut new: HashMap<Id, Id> =
+            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
         for &id in &cone {
             let node = self.node(id).clone();
             let r = match node {

@@ -56,7 +56,7 @@ mod vector;
 pub use dag::Dag;
 pub use eval::Tape;
 pub use expand::MAX_EXPANDED_TERMS;
-pub use graph::{Func, Graph, Id, Node};
+pub use graph::{Func, Graph, Id, Node, Substitution};
 pub use stats::{OpCounts, op_counts};
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! Operation counts of a set of outputs, as straight-line code would do them.
 
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use std::fmt;
 
 use super::dag::Dag;
@@ -75,7 +75,7 @@ pub fn op_counts<D: Dag>(dag: &D, outputs: &[Id]) -> OpCounts {
     let cone = dag.cone(outputs);
     // A negation (reciprocal) is inlined into its user only when it has
     // exactly one use, by a sum (product); a let-bound one costs its op.
-    let mut uses: HashMap<Id, (usize, bool, bool)> = HashMap::new(); // (uses, by a sum, by a product)
+    let mut uses: HashMap<Id, (usize, bool, bool)> = HashMap::default(); // (uses, by a sum, by a product)
     for &o in outputs {
         uses.entry(o).or_insert((0, true, true)).0 += 2;
     }
