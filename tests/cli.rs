@@ -366,6 +366,36 @@ fn mismatch_sweep_prints_its_table() {
     assert!(out.contains("worst run #"), "{out}");
 }
 
+/// `fj mismatch` runs the gains it is given: two_link at 1 kHz at the 32
+/// corners of ±10 % mismatch tracks at 16 with the paper's gains and at all
+/// 32 with `[presets.tuned]` (which `fj tune two_link --mismatch 0.1` found).
+#[test]
+fn mismatch_sweep_takes_a_preset_and_gains() {
+    let sweep = |extra: &[&str]| {
+        let mut args = vec![
+            "mismatch", "two_link", "--rate", "1000", "--runs", "0", "--spread", "0.1",
+        ];
+        args.extend_from_slice(extra);
+        let (ok, out, err) = fj(&args);
+        assert!(ok, "{args:?}: {err}");
+        out
+    };
+    let tracking = "tracking (second-half max |e1| ≤ 0.05 rad)";
+    let paper = sweep(&[]);
+    assert!(paper.contains(&format!("{tracking}: 16 of 32")), "{paper}");
+    let tuned = sweep(&["--gains", "tuned"]);
+    assert!(tuned.contains(&format!("{tracking}: 32 of 32")), "{tuned}");
+    // --gain applies on top of the preset: the tuned set with the paper's
+    // kd = 15 holds only 16 corners again (measured).
+    let changed = sweep(&["--gains", "tuned", "--gain", "kd=15"]);
+    assert!(
+        changed.contains(&format!("{tracking}: 16 of 32")),
+        "{changed}"
+    );
+    let (ok, _, err) = fj(&["mismatch", "two_link", "--gains", "fast"]);
+    assert!(!ok && err.contains("fast"), "{err}");
+}
+
 #[test]
 fn a_diverging_run_writes_what_it_has_and_says_what_diverged() {
     // two_link sampled at 300 Hz (its lowest stable rate is ≈ 331 Hz):

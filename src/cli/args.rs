@@ -258,6 +258,13 @@ pub struct MismatchArgs {
     /// A run tracks when its second-half max |e1| is at most this, rad.
     #[arg(long, default_value_t = 0.05, value_parser = values::bound)]
     pub bound: f64,
+    /// Run with these gains instead of the model's, e.g. `--gain kd=15` (repeatable).
+    #[arg(long = "gain", value_name = "NAME=VALUE", value_parser = values::gain)]
+    pub gains: Vec<GainSetting>,
+    /// Start from the model file's gain preset `[presets.NAME]` instead of its `[gains]`
+    /// (then `--gain` settings apply on top).
+    #[arg(long = "gains", value_name = "PRESET")]
+    pub preset: Option<String>,
     /// Interpret the model from its file even if it is compiled in.
     #[arg(long)]
     pub interpret: bool,

@@ -97,7 +97,9 @@ fn check(args: CheckArgs) -> Result<(), Error> {
 
 fn mismatch(args: MismatchArgs) -> Result<(), Error> {
     // Fail early, with the model's own error, before starting the pool.
-    sim_model(&args.model, args.interpret)?;
+    let model = sim_model(&args.model, args.interpret)?;
+    let base = base_gains(&args.model, args.preset.as_deref(), model.gains)?;
+    let gains = GainSetting::apply_all(&args.gains, base)?;
     let cfg = SweepConfig {
         random_runs: args.runs,
         spread: args.spread,
@@ -109,7 +111,11 @@ fn mismatch(args: MismatchArgs) -> Result<(), Error> {
         tracking_bound: args.bound,
     };
     let start = Instant::now();
-    let make = || sim_model(&args.model, args.interpret).map_err(Into::into);
+    let make = || {
+        let mut m = sim_model(&args.model, args.interpret)?;
+        m.gains = gains.clone();
+        Ok(m)
+    };
     let report = fj::sim::sweep::mismatch_sweep(make, cfg)?;
     out!("{}", report.table());
     outln!(
