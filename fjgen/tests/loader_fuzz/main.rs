@@ -134,10 +134,9 @@ fn huge_numbers_do_not_panic() {
     );
 }
 
-/// The tests that build inputs of hundreds of MiB take turns: the test
-/// harness runs tests on parallel threads, and two of them paging against
-/// each other made the timed one below (the loader fails fast) take 0.4 s
-/// alone and up to 6 s beside the other on a 2-core machine.
+/// The tests that build inputs of hundreds of MiB take turns (the test
+/// harness runs tests on parallel threads), so that peak memory stays that
+/// of one of them and the enormous inputs below are timed on their own.
 static MEMORY_HEAVY: Mutex<()> = Mutex::new(());
 
 fn memory_heavy() -> MutexGuard<'static, ()> {
@@ -183,6 +182,9 @@ fn damaged_urdf_files_do_not_panic() {
         |(m, u)| check(Input::Urdf(m, u)),
     );
 }
+
+/// How long any one enormous input may take to be refused.
+const FAIL_FAST: Duration = Duration::from_secs(30);
 
 /// Fixed enormous inputs, once each: refused quickly, with bounded memory.
 #[test]
@@ -239,7 +241,11 @@ fn enormous_inputs_fail_fast() {
         if let Err(e) = result {
             panic!("{name}: {e}");
         }
-        assert!(took < Duration::from_secs(5), "{name} took {took:?}");
+        // A guard against super-linear work on these inputs (a 200 MB
+        // document, a 10^9-joint model), not a speed measurement: in the
+        // test profile on a 2-core machine the slowest case took 0.4 s
+        // alone and up to 6.3 s beside the other tests of this binary.
+        assert!(took < FAIL_FAST, "{name} took {took:?}");
     }
     let peak = peak_rss_mib();
     assert!(peak < MEMORY_LIMIT_MIB, "peak RSS {peak} MiB");
