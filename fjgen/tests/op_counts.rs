@@ -20,18 +20,18 @@ use fjgen::model::Formulation;
 /// (model, operations of the control path as the law builds it, as
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
-    ("one_link", 97, 70),
-    ("panda", 11972, 8022),
-    ("planar3", 1945, 1156),
-    ("two_link", 444, 295),
+    ("one_link", 93, 67),
+    ("panda", 11915, 7968),
+    ("planar3", 1916, 1135),
+    ("two_link", 410, 273),
 ];
 
 /// The same for test models that are not shipped (path under `fjgen/`):
 /// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2,
 /// `four_r` its first four joints.
 const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[
-    ("tests/models/four_r.toml", 4488, 3111),
-    ("tests/models/six_r.toml", 9580, 6047),
+    ("tests/models/four_r.toml", 4464, 3084),
+    ("tests/models/six_r.toml", 9518, 5989),
 ];
 
 fn pipeline(model: &str) -> Pipeline {

@@ -232,7 +232,20 @@ impl Law {
         s.extend(seeds(&[(&x.q1, &v1)]));
         let rho1 = g.jvp_known(&alpha1, &s, &known_rho);
         // ∂α1/∂q1 r̂1 + ρ1: the same derivative along q̂̇1 = r̂1 + v1, one sweep.
-        let mut s = seeds(&ref_dirs1);
+        // Along the estimated motion ṗ1 = −l1 ė1 exactly (r̂1' = ṗ1 + l1 ė1
+        // = 0, eqs 10–11). Seeding p1 with that form rather than with eq 11's
+        // lets the sweeps cancel r̂1's tangent wherever r̂1 = p1 + l1 e1 was
+        // flattened into a larger sum (q̂̇1 + q̂̇1', r̂1 − λ1 e1, …), where
+        // the known tangent of the r̂1 node cannot reach.
+        let l1_de = g.vmul(l1, &de_est);
+        let p1_dot_est = g.vneg(&l1_de);
+        let est_dirs1: [(&[Id], &[Id]); 4] = [
+            (&x.q1d, &x.q1d_dot),
+            (&x.q1d_dot, &x.q1d_ddot),
+            (&x.q1d_ddot, &x.q1d_d3),
+            (&x.p1, &p1_dot_est),
+        ];
+        let mut s = seeds(&est_dirs1);
         s.extend(seeds(&[(&x.q1, &q1_dot_hat)]));
         let dalpha1_along = g.jvp_known(&alpha1, &s, &known_est);
         let k1_z1 = g.vmul(k1, &z1);
@@ -277,7 +290,14 @@ impl Law {
         };
         // ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2 = actuator − v + (derivative of α2
         // along q̂̇1, x̂2 and the reference): one sweep.
-        let mut s = seeds(&ref_dirs2);
+        let est_dirs2: [(&[Id], &[Id]); 5] = [
+            (&x.q1d, &x.q1d_dot),
+            (&x.q1d_dot, &x.q1d_ddot),
+            (&x.q1d_ddot, &x.q1d_d3),
+            (&x.q1d_d3, &x.q1d_d4),
+            (&x.p1, &p1_dot_est),
+        ];
+        let mut s = seeds(&est_dirs2);
         s.extend(seeds(&[(&x.q1, &q1_dot_hat), (&x.x1, &x2_hat)]));
         let dalpha2_along = g.jvp_known(&alpha2, &s, &known_est);
         // u = J[−z1 − k2 z2 + ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2] (28), written
