@@ -547,13 +547,9 @@ pub unsafe extern "C" fn fj_controller_create(
 /// not used again afterwards.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fj_controller_destroy(controller: *mut FjController) {
-    if controller.is_null() {
-        return;
-    }
-    // SAFETY: from Box::into_raw in fj_controller_create and not yet freed,
-    // by the caller's contract.
-    let handle = unsafe { Box::from_raw(controller) };
-    let _ = catch_unwind(AssertUnwindSafe(move || drop(handle)));
+    // SAFETY: NULL, or from Box::into_raw in fj_controller_create and not
+    // yet freed, by the caller's contract.
+    unsafe { free_handle(controller) }
 }
 
 /// The controller's model; NULL for a NULL handle.
@@ -848,13 +844,23 @@ pub unsafe extern "C" fn fj_plant_create(
 /// `plant` is NULL or a live handle from [`fj_plant_create`], not used again.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fj_plant_destroy(plant: *mut FjPlant) {
-    if plant.is_null() {
+    // SAFETY: NULL, or from Box::into_raw in fj_plant_create and not yet
+    // freed, by the caller's contract.
+    unsafe { free_handle(plant) }
+}
+
+/// Frees a handle made by `Box::into_raw`; NULL is ignored, and a panic in
+/// a destructor stays on this side of the boundary.
+///
+/// # Safety
+/// `handle` is NULL or from `Box::into_raw` and not yet freed.
+unsafe fn free_handle<T>(handle: *mut T) {
+    if handle.is_null() {
         return;
     }
-    // SAFETY: from Box::into_raw in fj_plant_create and not yet freed, by
-    // the caller's contract.
-    let handle = unsafe { Box::from_raw(plant) };
-    let _ = catch_unwind(AssertUnwindSafe(move || drop(handle)));
+    // SAFETY: by this function's contract.
+    let boxed = unsafe { Box::from_raw(handle) };
+    let _ = catch_unwind(AssertUnwindSafe(move || drop(boxed)));
 }
 
 /// The plant's state: link positions q1 and velocities q̇1, motor positions

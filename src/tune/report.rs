@@ -9,7 +9,7 @@ use fjcore::GAIN_NAMES;
 use super::evaluate::{
     CORNER_MARGIN_FRACTION, Evaluation, MAX_EULER_FACTOR, MAX_SATURATED, RunCheck, TRACKING_BOUND,
 };
-use super::{RateResult, TimeScales, TuneReport, Verification};
+use super::{Candidate, RateResult, TimeScales, TuneReport, Verification};
 use crate::sim::Gains;
 use crate::sim::sweep::draw;
 
@@ -89,6 +89,29 @@ fn write_run(f: &mut fmt::Formatter<'_>, run: &RunCheck, limits: Option<&[f64]>)
         run.samples,
         100.0 * run.saturated_fraction()
     )
+}
+
+/// Gains that work at `rate_hz`: the comment line saying how they were
+/// made, the `[gains]` block, and their verification.
+fn write_found(
+    f: &mut fmt::Formatter<'_>,
+    r: &TuneReport,
+    rate_hz: f64,
+    v: &Verification,
+    best: &Candidate,
+) -> fmt::Result {
+    writeln!(
+        f,
+        "# fj tune --rate {} --mismatch {} --seed {}: sampled radius {:.6}, σ = {:.3} 1/s",
+        rate_hz,
+        r.options.mismatch,
+        r.options.seed,
+        v.sampled.worst().radius,
+        v.sigma()
+    )?;
+    write!(f, "{}", gains_block(&best.gains))?;
+    writeln!(f)?;
+    write_verification(f, v, r)
 }
 
 fn write_verification(f: &mut fmt::Formatter<'_>, v: &Verification, r: &TuneReport) -> fmt::Result {
@@ -350,18 +373,7 @@ impl fmt::Display for TuneReport {
             &self.requested.verification,
             &self.requested.best,
         ) {
-            writeln!(
-                f,
-                "# fj tune --rate {} --mismatch {} --seed {}: sampled radius {:.6}, σ = {:.3} 1/s",
-                o.rate_hz,
-                o.mismatch,
-                o.seed,
-                v.sampled.worst().radius,
-                v.sigma()
-            )?;
-            write!(f, "{}", gains_block(&b.gains))?;
-            writeln!(f)?;
-            return write_verification(f, v, self);
+            return write_found(f, self, o.rate_hz, v, b);
         }
         writeln!(
             f,
@@ -393,18 +405,7 @@ impl fmt::Display for TuneReport {
                     tried.join(", "),
                     w.rate_hz
                 )?;
-                writeln!(
-                    f,
-                    "# fj tune --rate {} --mismatch {} --seed {}: sampled radius {:.6}, σ = {:.3} 1/s",
-                    w.rate_hz,
-                    o.mismatch,
-                    o.seed,
-                    v.sampled.worst().radius,
-                    v.sigma()
-                )?;
-                write!(f, "{}", gains_block(&b.gains))?;
-                writeln!(f)?;
-                write_verification(f, v, self)
+                write_found(f, self, w.rate_hz, v, b)
             }
             None if self.fallbacks.is_empty() => writeln!(f, "(faster rates not tried)"),
             None => {
