@@ -21,8 +21,8 @@ use fjgen::model::Formulation;
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
     ("one_link", 93, 67),
-    ("panda", 11915, 7968),
-    ("planar3", 1916, 1135),
+    ("panda", 7583, 4627),
+    ("planar3", 838, 522),
     ("two_link", 410, 273),
 ];
 
@@ -30,8 +30,8 @@ const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
 /// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2,
 /// `four_r` its first four joints.
 const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[
-    ("tests/models/four_r.toml", 4464, 3084),
-    ("tests/models/six_r.toml", 9518, 5989),
+    ("tests/models/four_r.toml", 3277, 1890),
+    ("tests/models/six_r.toml", 5324, 3187),
 ];
 
 fn pipeline(model: &str) -> Pipeline {
@@ -207,9 +207,10 @@ fn right_angles_leave_no_rounding_residue_in_the_module() {
 
 /// A chain model whose file does not name a formulation gets the one with
 /// the smaller control path, and the counts it compared are those of the
-/// two formulations forced: four_r (four joints) is smaller Lagrangian and
-/// planar3 recursive, by the emitted counts; the Panda and six_r
-/// recursive, by counts as built over 2× apart. A file that names one gets it.
+/// two formulations forced: skew2 (two joints, a twist of 0.7 rad) is
+/// smaller Lagrangian, planar3 and four_r recursive, by the emitted counts;
+/// the Panda and six_r recursive, by counts as built over 2× apart. A file
+/// that names one gets it.
 #[test]
 fn the_formulation_is_the_smaller_control_path() {
     use Formulation::{Lagrangian, Recursive};
@@ -227,7 +228,8 @@ fn the_formulation_is_the_smaller_control_path() {
     };
     for (path, chosen) in [
         ("../models/planar3.toml", Recursive),
-        ("tests/models/four_r.toml", Lagrangian),
+        ("tests/models/four_r.toml", Recursive),
+        ("tests/models/skew2.toml", Lagrangian),
     ] {
         let p = pipeline_at(path);
         let emitted = control_path_ops(&p).1;

@@ -1,24 +1,29 @@
 //! `D(q) a + C(q, v) w + g(q)` on the graph by the recursive Newton–Euler
-//! algorithm (spatial form, Featherstone 2008, ch. 5), for chain models.
+//! algorithm, for chain models.
 //!
 //! The control law needs this combination in α1 (eq 9) with `v = q̂̇1` and
-//! `w = v1`, and differentiates it twice more. Built from the expanded
+//! `w = v1`, and differentiates it twice more, so every operation of it is
+//! paid about five times in the control path. Built from the expanded
 //! Lagrangian (D and the Christoffel C as matrices), it costs O(n³) terms
 //! before differentiation; the recursion costs O(n).
 //!
 //! RNEA gives `D q̈ + h(q, q̇) + g` with `h(q, q̇) = C(q, q̇) q̇`, a quadratic
 //! form in q̇. The Christoffel C is the symmetric bilinear form of h
 //! (`C(q, v) w = Σ_ij Γ_kij v_i w_j` with Γ_kij = Γ_kji, Property P3), so
-//! `C(q, v) w = ½[h(v + w) − h(v) − h(w)]`. In RNEA q̇ enters the body
-//! velocities linearly and the rest only through two products of
-//! velocities per body, the velocity-product acceleration `v_i ×m S_i q̇_i`
-//! and the force `v_i ×* I_i v_i`; everything after them is linear. So
-//! [`inverse_dynamics`] carries both velocity sets through the bodies and
+//! `C(q, v) w = ½[h(v + w) − h(v) − h(w)]`. In RNEA q̇ enters the angular
+//! velocities linearly and the rest only through products of two
+//! velocities; everything after them is linear. So [`inverse_dynamics`]
+//! carries the angular velocities of both sets through the bodies and
 //! replaces each product by its symmetric bilinear form,
-//! `x × y → ½(x_v × y_w + x_w × y_v)`: one pass gives `D a + C(q, v) w + g`
-//! exactly. [`inverse_dynamics_polarised`] gives the same by polarisation,
-//! `C(q, v) w = ¼[h(v + w) − h(v − w)]`, in two passes (kept as an
-//! independent construction to check the one-pass form against).
+//! `x_j x_k → ½(v_j w_k + v_k w_j)`: one pass gives `D a + C(q, v) w + g`
+//! exactly. It is the classical (Luh–Walker–Paul) recursion, which needs
+//! no linear velocities, in joint frames, with each body's six symmetric
+//! products of the two angular velocities computed once and every
+//! velocity-product term (centripetal, gyroscopic) a constant combination
+//! of them. [`inverse_dynamics_polarised`] gives the same by polarisation,
+//! `C(q, v) w = ¼[h(v + w) − h(v − w)]`, in two plain passes of the spatial
+//! form (Featherstone 2008, ch. 5), an independent construction the
+//! one-pass form is checked against.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -47,6 +52,8 @@ fn sv_add(g: &mut Graph, a: &Sv, b: &Sv) -> Sv {
 struct Xform {
     rot: M3,
     r: V3,
+    /// `r` as numbers.
+    offset: Vector3<f64>,
 }
 
 impl Xform {
@@ -233,6 +240,7 @@ fn joint_terms(g: &mut Graph, chain: &Chain, q: &[Id]) -> (Vec<Xform>, Vec<Sv>, 
         xs.push(Xform {
             rot: cm(g, &fixed.rotation, &rz),
             r: konst(g, &fixed.translation),
+            offset: fixed.translation,
         });
         axes.push(Sv {
             ang: Vector3::new(zero, zero, one),
@@ -242,26 +250,126 @@ fn joint_terms(g: &mut Graph, chain: &Chain, q: &[Id]) -> (Vec<Xform>, Vec<Sv>, 
     (xs, axes, bodies)
 }
 
-/// `s q` for a joint's motion subspace `s` and a joint rate `q`.
-fn along(g: &mut Graph, s: &Sv, q: Id) -> Sv {
-    Sv {
-        ang: mul_s(g, q, &s.ang),
-        lin: mul_s(g, q, &s.lin),
+/// The pairs `(b, d)`, `b ≤ d`, of [`SymProducts`], in order.
+const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+
+/// The symmetric products `S_bd = x_b y_d + x_d y_b` (`b < d`) and
+/// `S_bb = x_b y_b` of two angular velocities, in the order of [`PAIRS`].
+/// Every product of two velocities in a body's Newton–Euler terms is a
+/// constant combination of these six.
+type SymProducts = [Id; 6];
+
+fn sym_products(g: &mut Graph, x: &V3, y: &V3) -> SymProducts {
+    PAIRS.map(|(b, d)| {
+        if b == d {
+            g.mul(x[b], y[b])
+        } else {
+            let s = g.mul(x[b], y[d]);
+            let t = g.mul(x[d], y[b]);
+            g.add(s, t)
+        }
+    })
+}
+
+/// The coefficient of `S_bd` (see [`SymProducts`]) in
+/// `Σ_bd T[b][d] (x_b y_d + x_d y_b)`, the sum over all `b, d`.
+fn pair_coefficient(row: &[[f64; 3]; 3], b: usize, d: usize) -> f64 {
+    if b == d {
+        2.0 * row[b][b]
+    } else {
+        row[b][d] + row[d][b]
     }
 }
 
+/// `out_a = Σ_bd T[a][b][d] (x_b y_d + x_d y_b)` for a constant tensor `T`,
+/// from the symmetric products `s` of `x` and `y`: twice the symmetric
+/// bilinear form of the quadratic form `Σ_bd T[a][b][d] x_b x_d`.
+fn bilinear(g: &mut Graph, t: &[[[f64; 3]; 3]; 3], s: &SymProducts) -> V3 {
+    let mut out = [s[0]; 3];
+    for (a, row) in t.iter().enumerate() {
+        let terms: Vec<Id> = PAIRS
+            .iter()
+            .zip(s)
+            .filter_map(|(&(b, d), &sbd)| {
+                let c = pair_coefficient(row, b, d);
+                (c != 0.0).then(|| g.scale(c, sbd))
+            })
+            .collect();
+        out[a] = g.sum(terms);
+    }
+    Vector3::new(out[0], out[1], out[2])
+}
+
+/// The non-zero coefficients of `I ω̇` and of `ω × I ω` for an inertia `I`.
+fn coefficients(i: &Matrix3<f64>) -> usize {
+    let gyro = gyroscopic_tensor(i);
+    let pairs = gyro
+        .iter()
+        .flat_map(|row| PAIRS.iter().map(|&(b, d)| pair_coefficient(row, b, d)))
+        .filter(|&c| c != 0.0)
+        .count();
+    i.iter().filter(|&&x| x != 0.0).count() + pairs
+}
+
+/// The Levi-Civita symbol.
+fn eps(a: usize, b: usize, c: usize) -> f64 {
+    match (a, b, c) {
+        (0, 1, 2) | (1, 2, 0) | (2, 0, 1) => 1.0,
+        (0, 2, 1) | (2, 1, 0) | (1, 0, 2) => -1.0,
+        _ => 0.0,
+    }
+}
+
+/// The tensor of `x × (x × p)` for a constant `p`:
+/// `T[a][b][d] = Σ_ce ε_abc ε_cde p_e`.
+fn centripetal_tensor(p: &Vector3<f64>) -> [[[f64; 3]; 3]; 3] {
+    let mut t = [[[0.0; 3]; 3]; 3];
+    for (a, ta) in t.iter_mut().enumerate() {
+        for (b, tab) in ta.iter_mut().enumerate() {
+            for (d, x) in tab.iter_mut().enumerate() {
+                *x = (0..3)
+                    .flat_map(|c| (0..3).map(move |e| (c, e)))
+                    .map(|(c, e)| eps(a, b, c) * eps(c, d, e) * p[e])
+                    .sum();
+            }
+        }
+    }
+    t
+}
+
+/// The tensor of `x × (I x)` for a constant `I`: `T[a][b][d] = Σ_c ε_abc I_cd`.
+fn gyroscopic_tensor(i: &Matrix3<f64>) -> [[[f64; 3]; 3]; 3] {
+    let mut t = [[[0.0; 3]; 3]; 3];
+    for (a, ta) in t.iter_mut().enumerate() {
+        for (b, tab) in ta.iter_mut().enumerate() {
+            for (d, x) in tab.iter_mut().enumerate() {
+                *x = (0..3).map(|c| eps(a, b, c) * i[(c, d)]).sum();
+            }
+        }
+    }
+    t
+}
+
 /// `D(q) a + C(q, v) w + g(q)` of `chain` (C the Christoffel form) in one
-/// RNEA pass that carries the body velocities of both `v` and `w` (see the
-/// module docs).
+/// classical Newton–Euler pass that carries the angular velocities of both
+/// `v` and `w` (see the module docs).
 ///
-/// With `V_i`, `W_i` the body velocities of the two sets
-/// (`V_i = X_i V_{i−1} + S_i v_i`, `S_i` the joint's motion subspace), the
-/// pass uses `A_i = X_i A_{i−1} + S_i a_i + ½(V_i ×m S_i w_i + W_i ×m S_i v_i)`
-/// and `f_i = I_i A_i + ½(V_i ×* I_i W_i + W_i ×* I_i V_i)`, the symmetric
-/// bilinear forms of RNEA's `V_i ×m S_i q̇_i` and `V_i ×* I_i V_i`; with
-/// `v = w` it is RNEA. The ½ is taken once, on `w`: the pass propagates
-/// `w' = ½w` and adds both products unhalved. In the velocity-product
-/// acceleration `V_i` is replaced by `X_i V_{i−1}`, as `S_i ×m S_i = 0`.
+/// In joint frames (see [`joint_terms`]), with `Ω_i`, `W_i` the angular
+/// velocities of the two sets and `ω̇_i`, `a_i` the angular and the origin's
+/// linear acceleration:
+/// `ω̇_i = Eᵀω̇_{i−1} + z a_i + EᵀΩ_{i−1} × z w_i + EᵀW_{i−1} × z v_i`,
+/// `a_i = Eᵀ(a_{i−1} + ω̇_{i−1} × r_i + B_{i−1}(r_i))` with
+/// `B(p) = Ω × (W × p) + W × (Ω × p)` and `a_{−1} = −g₀`; body i's force
+/// `f_i = m (a_i + ω̇_i × c + B_i(c))` and moment about its origin
+/// `n_i = I_o ω̇_i + Ω_i × I_o W_i + W_i × I_o Ω_i + m c × a_i`
+/// (`I_o = I_c + m(|c|² − c cᵀ)`, the inertia about the origin), or the
+/// same vector about the centre of mass plus `c × f_i`, whichever inertia
+/// is sparser; then the
+/// backward sums `F_i = f_i + E F_{i+1}`,
+/// `N_i = n_i + E N_{i+1} + r × E F_{i+1}` and `τ_i = N_i·z`. These are
+/// RNEA's terms with every product of two velocities replaced by its
+/// symmetric bilinear form, so `v = w` gives RNEA. The ½ of the bilinear
+/// form is taken once, on `w` (`W_i` is the angular velocity of `½w`).
 pub fn inverse_dynamics(
     g: &mut Graph,
     chain: &Chain,
@@ -271,45 +379,87 @@ pub fn inverse_dynamics(
     w: &[Id],
 ) -> Vec<Id> {
     let n = chain.joints.len();
-    let (xs, axes, bodies) = joint_terms(g, chain, q);
+    let (xs, _, bodies) = joint_terms(g, chain, q);
     let w_half: Vec<Id> = w.iter().map(|&x| g.scale(0.5, x)).collect();
     let zero = g.num(0.0);
     let z3 = Vector3::from_element(zero);
-    let mut vv = Sv { ang: z3, lin: z3 };
-    let mut vw = Sv { ang: z3, lin: z3 };
-    let mut acc = Sv {
-        ang: z3,
-        lin: konst(g, &-chain.gravity),
-    };
-    let mut f: Vec<Sv> = Vec::with_capacity(n);
+    let (mut om_v, mut om_w, mut om_dot) = (z3, z3, z3);
+    let mut acc = konst(g, &-chain.gravity);
+    // B_{i−1}(r_i) needs the previous body's velocity products.
+    let mut prods: SymProducts = [zero; 6];
+    let mut forces: Vec<(V3, V3)> = Vec::with_capacity(n);
     for i in 0..n {
-        let s = axes[i];
-        let sv = along(g, &s, v[i]);
-        let sw = along(g, &s, w_half[i]);
-        let xv = xs[i].motion(g, &vv);
-        let xw = xs[i].motion(g, &vw);
-        vv = sv_add(g, &xv, &sv);
-        vw = sv_add(g, &xw, &sw);
-        // X a + S a_i + (X v ×m S w' + X w' ×m S v)
-        let xa = xs[i].motion(g, &acc);
-        let sa = along(g, &s, a[i]);
-        let c1 = crm(g, &xv, &sw);
-        let c2 = crm(g, &xw, &sv);
-        let cor = sv_add(g, &c1, &c2);
-        let lin = sv_add(g, &xa, &sa);
-        acc = sv_add(g, &lin, &cor);
-        // I a + v ×* I w' + w' ×* I v
+        let x = &xs[i];
+        let r = x.offset;
+        // a_i = Eᵀ(a_{i−1} + ω̇_{i−1} × r + B_{i−1}(r))
+        let rc = konst(g, &r);
+        let wr = cross(g, &om_dot, &rc);
+        let b = bilinear(g, &centripetal_tensor(&r), &prods);
+        let sum = add(g, &acc, &wr);
+        let sum = add(g, &sum, &b);
+        acc = mtv(g, &x.rot, &sum);
+        // angular velocities and acceleration
+        let pv = mtv(g, &x.rot, &om_v);
+        let pw = mtv(g, &x.rot, &om_w);
+        let pd = mtv(g, &x.rot, &om_dot);
+        om_v = Vector3::new(pv[0], pv[1], g.add(pv[2], v[i]));
+        om_w = Vector3::new(pw[0], pw[1], g.add(pw[2], w_half[i]));
+        // Eᵀω̇ + z a_i + pv × z w_i + pw × z v_i
+        let x_term = {
+            let s = g.mul(pv[1], w_half[i]);
+            let t = g.mul(pw[1], v[i]);
+            g.sum([pd[0], s, t])
+        };
+        let y_term = {
+            let s = g.mul(pv[0], w_half[i]);
+            let t = g.mul(pw[0], v[i]);
+            let st = g.add(s, t);
+            g.sub(pd[1], st)
+        };
+        om_dot = Vector3::new(x_term, y_term, g.add(pd[2], a[i]));
+        prods = sym_products(g, &om_v, &om_w);
+        // body force and moment about the origin
         let body = &bodies[i];
-        let com = konst(g, &body.com);
-        let ia = inertia_times(g, body.mass, &com, &body.inertia, &acc);
-        let ivv = inertia_times(g, body.mass, &com, &body.inertia, &vv);
-        let ivw = inertia_times(g, body.mass, &com, &body.inertia, &vw);
-        let f1 = crf(g, &vv, &ivw);
-        let f2 = crf(g, &vw, &ivv);
-        let fv = sv_add(g, &f1, &f2);
-        f.push(sv_add(g, &ia, &fv));
+        let c = body.com;
+        let cc = konst(g, &c);
+        let wc = cross(g, &om_dot, &cc);
+        let bc = bilinear(g, &centripetal_tensor(&c), &prods);
+        let ac = add(g, &acc, &wc);
+        let ac = add(g, &ac, &bc);
+        let f = scale(g, body.mass, &ac);
+        // The moment about the origin, `I_o ω̇ + Ω × I_o W + W × I_o Ω +
+        // m c × a_i`, or about the centre of mass plus `c × f`: the same
+        // vector; whichever inertia has fewer non-zero coefficients.
+        let io = body.inertia + (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * body.mass;
+        let (inertia, lever, force) = if coefficients(&io) <= coefficients(&body.inertia) {
+            (io, scale(g, body.mass, &cc), acc)
+        } else {
+            (body.inertia, cc, f)
+        };
+        let iw = cmv(g, &inertia, &om_dot);
+        let gyro = bilinear(g, &gyroscopic_tensor(&inertia), &prods);
+        let lf = cross(g, &lever, &force);
+        let nsum = add(g, &iw, &gyro);
+        let nm = add(g, &nsum, &lf);
+        forces.push((f, nm));
     }
-    backward(g, &xs, &axes, f)
+    let mut tau = vec![zero; n];
+    for i in (0..n).rev() {
+        let (f, nm) = forces[i];
+        tau[i] = nm[2];
+        if i > 0 {
+            let x = &xs[i];
+            let ef = mv(g, &x.rot, &f);
+            let en = mv(g, &x.rot, &nm);
+            let rf = cross(g, &x.r, &ef);
+            let (pf, pn) = forces[i - 1];
+            let pf = add(g, &pf, &ef);
+            let pn = add(g, &pn, &en);
+            let pn = add(g, &pn, &rf);
+            forces[i - 1] = (pf, pn);
+        }
+    }
+    tau
 }
 
 /// The backward pass: joint torques `Sᵀ f_i` from the body forces, each

@@ -155,9 +155,8 @@ impl Law {
         // D(q1) a + C(q1, q̂̇1) v1 + g(q1)
         let dynamics: Vec<Id> = match (&arm.chain, arm.formulation) {
             (Some(chain), Formulation::Recursive) => {
-                // One Newton–Euler pass carrying both velocity sets;
-                // C(q, q̂̇1) v1 = C(q, v1) q̂̇1 (C symmetric in its vectors).
-                crate::dynamics::recursive::inverse_dynamics(g, chain, &x.q1, &a, &v1, &q1_dot_hat)
+                // One Newton–Euler pass carrying both velocity sets.
+                crate::dynamics::recursive::inverse_dynamics(g, chain, &x.q1, &a, &q1_dot_hat, &v1)
             }
             _ => {
                 // C(q1, q̂̇1): the velocity symbols substituted by the estimate.
