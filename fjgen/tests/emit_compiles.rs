@@ -311,7 +311,8 @@ fn emitted_code_compiles_and_matches_the_tape() {
     std::fs::write(
         dir.join("Cargo.toml"),
         "[package]\nname = \"emit-check\"\nversion = \"0.0.0\"\nedition = \"2024\"\n\n\
-         [features]\ndefault = [\"std\"]\nstd = []\ndual = []\n\n[workspace]\n",
+         [features]\ndefault = [\"std\"]\nstd = []\ndual = []\n\n\
+         [dependencies]\nlibm = \"0.2\"\n\n[workspace]\n",
     )
     .unwrap();
     std::fs::write(dir.join("src/main.rs"), &src).unwrap();
