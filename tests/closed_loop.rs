@@ -255,9 +255,9 @@ fn saturated_step_feeds_the_actuator_observer_the_applied_torque() {
     assert_eq!(u[1], d.u[1], "joint 2 within its limit");
     // Joint 1 (clipped): eq 24 with the applied torque and without v;
     // joint 2: eq 24 unchanged.
-    let x = r.law_inputs(q1, x1, free.p1, free.p2);
-    let v = m::v(&x, &m::DEFAULT_GAINS);
-    let p2_dot_1 = d.p2_dot[0] + (u[0] - d.u[0]) / m::ACTUATOR_INERTIA[0] - v[0];
+    // v as the control path computes it (the emitted `v` function agrees
+    // to rounding, not bit for bit), the correction added as one term.
+    let p2_dot_1 = d.p2_dot[0] + ((u[0] - d.u[0]) / m::ACTUATOR_INERTIA[0] - d.v[0]);
     assert_eq!(c.p2[0], free.p2[0] + 1e-3 * p2_dot_1);
     assert_eq!(c.p2[1], free.p2[1] + 1e-3 * d.p2_dot[1]);
     for i in 0..2 {

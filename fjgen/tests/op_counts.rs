@@ -23,7 +23,7 @@ const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
     ("one_link", 93, 67),
     ("panda", 7583, 4627),
     ("planar3", 838, 522),
-    ("two_link", 410, 273),
+    ("two_link", 410, 277),
 ];
 
 /// The same for test models that are not shipped (path under `fjgen/`):

@@ -56,6 +56,7 @@ pub mod function;
 pub mod module;
 pub mod passes;
 pub mod table;
+mod trig;
 
 #[cfg(test)]
 mod tests;

@@ -487,7 +487,7 @@ impl EmitDag {
     /// constant coefficient collected (`2·x + 3·x` is `5·x`). The later
     /// passes rely on a sum having at most one constant and no two such
     /// terms.
-    fn flat_sum(&mut self, terms: &[Id]) -> Id {
+    pub(super) fn flat_sum(&mut self, terms: &[Id]) -> Id {
         use std::collections::BTreeMap;
         let mut constant = 0.0;
         // The non-constant factors of a term → its summed coefficient.
@@ -794,18 +794,20 @@ impl EmitDag {
     }
 }
 
-/// The passes as emission runs them on each function: constants
-/// distributed, constant coefficients factored, partial sums shared; then
+/// The passes as emission runs them on each function: sines and cosines of
+/// angle sums from those of their parts ([`EmitDag::expand_angle_sums`]),
+/// constants distributed, constant coefficients factored, partial sums shared; then
 /// the cheapest of three orders of the two greedy passes, which compete for
 /// the same operands (factoring a shared factor out of a sum can break a
 /// pair that several sums have in common, and the reverse): common pairs
 /// alone; shared factors, then common pairs; common pairs, then shared
 /// factors, then common pairs again.
 pub fn run(dag: &mut EmitDag, outputs: &[Id]) -> Rewrite {
-    let distributed = dag.distribute_constants(outputs);
+    let angles = dag.expand_angle_sums(outputs);
+    let distributed = dag.distribute_constants(&angles.outputs);
     let factored = dag.factor_constant_coefficients(&distributed.outputs);
     let shared = dag.share_partial_sums(&factored.outputs);
-    let before = distributed.then(factored).then(shared.clone());
+    let before = angles.then(distributed).then(factored).then(shared.clone());
 
     let pairs = dag.extract_common_pairs(&shared.outputs);
     let factors = dag.factor_common_factors(&shared.outputs);

@@ -270,3 +270,37 @@ fn shared_factors_are_factored_out_of_sums() {
     let (u, w) = (g.eval(&[s2], &v)[0], Tape::new(&dag, &f2).eval(&v)[0]);
     assert!((u - w).abs() <= 1e-15 * u.abs().max(1.0), "{u} vs {w}");
 }
+
+#[test]
+fn sines_and_cosines_of_angle_sums_come_from_their_parts() {
+    let mut g = Graph::new();
+    let [a, b, c] = ["a", "b", "c"].map(|s| g.symbol(s));
+    let ab = g.add(a, b);
+    let abc = g.sum([a, b, c]);
+    let ac = g.add(a, c);
+    let mut outs: Vec<Id> = Vec::new();
+    for x in [a, b, c, ab, abc] {
+        outs.extend([g.sin(x), g.cos(x)]);
+    }
+    outs.push(g.sin(ac));
+    let before = g.op_counts(&outs);
+    let mut dag = EmitDag::from_graph(&g);
+    let rewritten = dag.expand_angle_sums(&outs).outputs;
+    let after = dag.op_counts(&rewritten);
+    // a + b from a and b; a + b + c from (a + b) and c, whose own call is
+    // kept (the pass runs once); a + c from a and c.
+    assert_eq!((before.sin_cos, after.sin_cos), (6, 4));
+    let x: [f64; 3] = [0.7, -2.3, 1.9];
+    let (u, w) = (g.eval(&outs, &x), Tape::new(&dag, &rewritten).eval(&x));
+    for (u, w) in u.iter().zip(&w) {
+        assert!((u - w).abs() <= 4e-16, "{u} vs {w}");
+    }
+    // Without both the sine and the cosine of a part nothing is rewritten.
+    let mut g = Graph::new();
+    let [a, b] = ["a", "b"].map(|s| g.symbol(s));
+    let ab = g.add(a, b);
+    let outs = [g.sin(a), g.cos(a), g.sin(b), g.sin(ab), g.cos(ab)];
+    let mut dag = EmitDag::from_graph(&g);
+    let same = dag.expand_angle_sums(&outs).outputs;
+    assert_eq!(same, outs);
+}
