@@ -3,6 +3,7 @@
 //! partials), and the `ArmModel` impl, which `fjctrl`'s
 //! `impl_arm_model!` macro writes next to the trait.
 
+use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
 use std::path::{Path, PathBuf};
 
@@ -65,44 +66,56 @@ pub fn emit_module(
     let n = law.n;
     let constants = named_constants(model, law);
     let base = EmitDag::from_graph(graph);
-    let mut functions: Vec<Function> = LAW_FUNCTIONS
+    // The functions in module order: the table's (but the control path),
+    // the explicit partials, the control path last.
+    let (control, table): (Vec<&LawFn>, Vec<&LawFn>) = LAW_FUNCTIONS
         .iter()
-        .filter(|f| f.returns != Returns::Control)
-        .map(|f| function(f, law, &base, &constants, options))
-        .collect();
-    if let Some(partials) = partials {
-        for p in partials {
-            let wrt = argument_symbol(p.wrt);
-            let eq = if p.alpha == 1 { "eq 9" } else { "eq 21" };
-            let doc = format!(
-                "∂α{a}/∂{wrt}, the explicit n×n Jacobian of α{a} ({eq}): entry `[i][j]` is \
-                 ∂α{a}_i/∂{wrt}_j, all other arguments held fixed (docs/control-law.md, section 4).",
-                a = p.alpha
-            );
-            let outputs: Vec<Id> = p.matrix.iter().flatten().copied().collect();
-            let row = LawFn {
-                name: "",
-                equation: eq,
-                formula: "",
-                reads: Reads::Law,
-                returns: Returns::Matrix,
-                outputs: |_| Vec::new(),
-                inline: false,
-            };
-            let mut f = build(
-                &row, &p.name, &doc, outputs, law, &base, &constants, options,
-            );
-            // A Jacobian's entries are not the law's quantities.
-            f.spec.names.clear();
-            f.spec.factor_names.clear();
-            functions.push(f);
-        }
+        .partition(|f| f.returns == Returns::Control);
+    let mut outputs: Vec<Vec<Id>> = table.iter().map(|f| (f.outputs)(law)).collect();
+    for p in partials.unwrap_or(&[]) {
+        outputs.push(p.matrix.iter().flatten().copied().collect());
     }
-    let control = LAW_FUNCTIONS
+    outputs.extend(control.iter().map(|f| (f.outputs)(law)));
+    // Each function's passes run on a copy of the graph of its own, so they
+    // run in parallel and the result does not depend on their order.
+    let mut cones: Vec<(EmitDag, Rewrite)> = outputs
+        .par_iter()
+        .map(|outs| rewritten(&base, outs, options))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .rev()
+        .collect();
+    let mut next = || cones.pop().expect("one cone per function");
+    let mut functions: Vec<Function> = table
         .iter()
-        .find(|f| f.returns == Returns::Control)
-        .expect("the table has the control path");
-    functions.push(function(control, law, &base, &constants, options));
+        .map(|f| function(f, law, next(), &constants))
+        .collect();
+    for p in partials.unwrap_or(&[]) {
+        let wrt = argument_symbol(p.wrt);
+        let eq = if p.alpha == 1 { "eq 9" } else { "eq 21" };
+        let doc = format!(
+            "∂α{a}/∂{wrt}, the explicit n×n Jacobian of α{a} ({eq}): entry `[i][j]` is \
+             ∂α{a}_i/∂{wrt}_j, all other arguments held fixed (docs/control-law.md, section 4).",
+            a = p.alpha
+        );
+        let row = LawFn {
+            name: "",
+            equation: eq,
+            formula: "",
+            reads: Reads::Law,
+            returns: Returns::Matrix,
+            outputs: |_| Vec::new(),
+            inline: false,
+        };
+        let mut f = build(&row, &p.name, &doc, law, next(), &constants);
+        // A Jacobian's entries are not the law's quantities.
+        f.spec.names.clear();
+        f.spec.factor_names.clear();
+        functions.push(f);
+    }
+    for f in control {
+        functions.push(function(f, law, next(), &constants));
+    }
 
     let mut items = Vec::new();
     let mut stats = Vec::new();
@@ -163,48 +176,41 @@ pub fn emit_module(
     })
 }
 
-/// A function of the table, built.
+/// The cone of `outputs` in a copy of `base`, rewritten by the passes
+/// (if `options` says so).
+fn rewritten(base: &EmitDag, outputs: &[Id], options: EmitOptions) -> (EmitDag, Rewrite) {
+    let mut dag = base.clone();
+    let rewrite = if options.passes {
+        passes::run(&mut dag, outputs)
+    } else {
+        Rewrite::identity(&dag, outputs)
+    };
+    (dag, rewrite)
+}
+
+/// A function of the table, built from its rewritten cone.
 fn function(
     f: &LawFn,
     law: &Law,
-    base: &EmitDag,
+    cone: (EmitDag, Rewrite),
     constants: &NamedConstants,
-    options: EmitOptions,
 ) -> Function {
     let doc = format!("{}\n\nThe paper's {}.", f.formula, f.equation);
-    build(
-        f,
-        f.name,
-        &doc,
-        (f.outputs)(law),
-        law,
-        base,
-        constants,
-        options,
-    )
+    build(f, f.name, &doc, law, cone, constants)
 }
 
-/// The spec and cone of one function: its cone rewritten by the passes in
-/// a copy of the graph of its own (so no function's rewrite depends on
+/// The spec of one function from its cone as [`rewritten`] made it (in a
+/// copy of the graph of its own, so no function's rewrite depends on
 /// another's), the law's named quantities followed into it.
-#[allow(clippy::too_many_arguments)]
 fn build(
     f: &LawFn,
     name: &str,
     doc: &str,
-    outputs: Vec<Id>,
     law: &Law,
-    base: &EmitDag,
+    (dag, rewrite): (EmitDag, Rewrite),
     constants: &NamedConstants,
-    options: EmitOptions,
 ) -> Function {
     let n = law.n;
-    let mut dag = base.clone();
-    let rewrite = if options.passes {
-        passes::run(&mut dag, &outputs)
-    } else {
-        Rewrite::identity(&dag, &outputs)
-    };
     // The law's named quantities in this cone, by the paper's names; the
     // first name of a node wins.
     let mut names: HashMap<Id, String> = HashMap::default();
