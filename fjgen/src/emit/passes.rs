@@ -779,7 +779,7 @@ impl EmitDag {
 
     /// A product, power or function node with its operands replaced by
     /// their images in `new` (the node itself if none changed).
-    fn remap_operands(&mut self, id: Id, new: &HashMap<Id, Id>) -> Id {
+    pub(super) fn remap_operands(&mut self, id: Id, new: &HashMap<Id, Id>) -> Id {
         match self.node(id).clone() {
             Node::Mul(ops) => {
                 let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();

@@ -90,30 +90,14 @@ impl EmitDag {
                     self.flat_sum(&terms)
                 }
                 Node::Add(ops) => {
-                    let mut mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
-                    if mapped == ops.to_vec() {
-                        id
-                    } else {
-                        mapped.sort_unstable();
-                        self.intern(Node::Add(mapped.into_boxed_slice()))
-                    }
-                }
-                Node::Mul(ops) => {
                     let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
                     if mapped == ops.to_vec() {
                         id
                     } else {
-                        // The constant factor stays first.
-                        let (mut k, mut rest): (Vec<Id>, Vec<Id>) = mapped
-                            .into_iter()
-                            .partition(|&o| self.as_const(o).is_some());
-                        rest.sort_unstable();
-                        k.extend(rest);
-                        self.intern(Node::Mul(k.into_boxed_slice()))
+                        self.flat_sum(&mapped)
                     }
                 }
-                Node::Pow(b, e) => self.rebuilt(id, Node::Pow(new[&b], new[&e])),
-                Node::Func(f, a) => self.rebuilt(id, Node::Func(f, new[&a])),
+                Node::Mul(_) | Node::Pow(..) | Node::Func(..) => self.remap_operands(id, &new),
             };
             new.insert(id, r);
         }
@@ -131,14 +115,5 @@ impl EmitDag {
             ops.insert(0, self.num(c));
         }
         self.intern(Node::Mul(ops.into_boxed_slice()))
-    }
-
-    /// `node`, or `id` itself when `node` is what `id` already is.
-    fn rebuilt(&mut self, id: Id, node: Node) -> Id {
-        if &node == self.node(id) {
-            id
-        } else {
-            self.intern(node)
-        }
     }
 }
