@@ -350,6 +350,24 @@ fn gyroscopic_tensor(i: &Matrix3<f64>) -> [[[f64; 3]; 3]; 3] {
     t
 }
 
+/// `a + ω̇ × p + B(p)`: the acceleration of the point at the constant
+/// offset `p` from an origin with acceleration `a`, in a body with angular
+/// acceleration `ω̇` and velocity products `prods`, the centripetal term
+/// `B(p) = Ω × (W × p) + W × (Ω × p)` symmetrised.
+fn point_acceleration(
+    g: &mut Graph,
+    a: &V3,
+    om_dot: &V3,
+    prods: &SymProducts,
+    p: &Vector3<f64>,
+) -> V3 {
+    let pc = konst(g, p);
+    let wp = cross(g, om_dot, &pc);
+    let b = bilinear(g, &centripetal_tensor(p), prods);
+    let sum = add(g, a, &wp);
+    add(g, &sum, &b)
+}
+
 /// `D(q) a + C(q, v) w + g(q)` of `chain` (C the Christoffel form) in one
 /// classical Newton–Euler pass that carries the angular velocities of both
 /// `v` and `w` (see the module docs).
@@ -390,14 +408,9 @@ pub fn inverse_dynamics(
     let mut forces: Vec<(V3, V3)> = Vec::with_capacity(n);
     for i in 0..n {
         let x = &xs[i];
-        let r = x.offset;
         // a_i = Eᵀ(a_{i−1} + ω̇_{i−1} × r + B_{i−1}(r))
-        let rc = konst(g, &r);
-        let wr = cross(g, &om_dot, &rc);
-        let b = bilinear(g, &centripetal_tensor(&r), &prods);
-        let sum = add(g, &acc, &wr);
-        let sum = add(g, &sum, &b);
-        acc = mtv(g, &x.rot, &sum);
+        let origin = point_acceleration(g, &acc, &om_dot, &prods, &x.offset);
+        acc = mtv(g, &x.rot, &origin);
         // angular velocities and acceleration
         let pv = mtv(g, &x.rot, &om_v);
         let pw = mtv(g, &x.rot, &om_w);
@@ -418,14 +431,11 @@ pub fn inverse_dynamics(
         };
         om_dot = Vector3::new(x_term, y_term, g.add(pd[2], a[i]));
         prods = sym_products(g, &om_v, &om_w);
-        // body force and moment about the origin
+        // body force f_i = m (a_i + ω̇_i × c + B_i(c)) and moment
         let body = &bodies[i];
         let c = body.com;
         let cc = konst(g, &c);
-        let wc = cross(g, &om_dot, &cc);
-        let bc = bilinear(g, &centripetal_tensor(&c), &prods);
-        let ac = add(g, &acc, &wc);
-        let ac = add(g, &ac, &bc);
+        let ac = point_acceleration(g, &acc, &om_dot, &prods, &c);
         let f = scale(g, body.mass, &ac);
         // The moment about the origin, `I_o ω̇ + Ω × I_o W + W × I_o Ω +
         // m c × a_i`, or about the centre of mass plus `c × f`: the same
