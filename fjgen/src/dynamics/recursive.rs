@@ -372,9 +372,11 @@ fn point_acceleration(
 /// classical Newton–Euler pass that carries the angular velocities of both
 /// `v` and `w` (see the module docs).
 ///
-/// In joint frames (see [`joint_terms`]), with `Ω_i`, `W_i` the angular
-/// velocities of the two sets and `ω̇_i`, `a_i` the angular and the origin's
-/// linear acceleration:
+/// In joint frames (each body's frame on its joint axis, the axis as z, so
+/// that the rotation from the previous frame is a constant one times
+/// `Rz(q_i)`, called `E`, and the offset `r_i` is constant), with `Ω_i`,
+/// `W_i` the angular velocities of the two sets and `ω̇_i`, `a_i` the
+/// angular and the origin's linear acceleration:
 /// `ω̇_i = Eᵀω̇_{i−1} + z a_i + EᵀΩ_{i−1} × z w_i + EᵀW_{i−1} × z v_i`,
 /// `a_i = Eᵀ(a_{i−1} + ω̇_{i−1} × r_i + B_{i−1}(r_i))` with
 /// `B(p) = Ω × (W × p) + W × (Ω × p)` and `a_{−1} = −g₀`; body i's force
