@@ -106,6 +106,22 @@ fn seeds(pairs: &[(&[Id], &[Id])]) -> Vec<(Id, Id)> {
         .collect()
 }
 
+/// The seeds of a derivative along a motion of the law's arguments: the
+/// reference along its own derivatives (`q1d ← q̇1d`, …, up to
+/// `q1d⁽ᵏ⁾ ← q1d⁽ᵏ⁺¹⁾` with k = `orders`: 3 for α1's arguments, 4 for
+/// α2's), p1 along `p1_rate`, q1 along `q1_rate`.
+fn motion(x: &Inputs, orders: usize, p1_rate: &[Id], q1_rate: &[Id]) -> Vec<(Id, Id)> {
+    let reference = [&x.q1d, &x.q1d_dot, &x.q1d_ddot, &x.q1d_d3, &x.q1d_d4];
+    let mut pairs: Vec<(&[Id], &[Id])> = reference
+        .windows(2)
+        .take(orders)
+        .map(|w| (w[0].as_slice(), w[1].as_slice()))
+        .collect();
+    pairs.push((&x.p1, p1_rate));
+    pairs.push((&x.q1, q1_rate));
+    seeds(&pairs)
+}
+
 impl Law {
     /// Builds the law for `arm` on `g`.
     pub fn build(g: &mut Graph, arm: &Arm) -> Law {
@@ -221,14 +237,7 @@ impl Law {
 
         // ρ1 = ∂α1/∂q1 v1 + ∂α1/∂q1d q̇1d + ∂α1/∂q̇1d q̈1d + ∂α1/∂q̈1d q1d⁽³⁾
         //      + ∂α1/∂p1 ṗ1 (19)
-        let ref_dirs1: [(&[Id], &[Id]); 4] = [
-            (&x.q1d, &x.q1d_dot),
-            (&x.q1d_dot, &x.q1d_ddot),
-            (&x.q1d_ddot, &x.q1d_d3),
-            (&x.p1, &p1_dot),
-        ];
-        let mut s = seeds(&ref_dirs1);
-        s.extend(seeds(&[(&x.q1, &v1)]));
+        let s = motion(x, 3, &p1_dot, &v1);
         let rho1 = g.jvp_known(&alpha1, &s, &known_rho);
         // ∂α1/∂q1 r̂1 + ρ1: the same derivative along q̂̇1 = r̂1 + v1, one sweep.
         // Along the estimated motion ṗ1 = −l1 ė1 exactly (r̂1' = ṗ1 + l1 ė1
@@ -238,14 +247,7 @@ impl Law {
         // the known tangent of the r̂1 node cannot reach.
         let l1_de = g.vmul(l1, &de_est);
         let p1_dot_est = g.vneg(&l1_de);
-        let est_dirs1: [(&[Id], &[Id]); 4] = [
-            (&x.q1d, &x.q1d_dot),
-            (&x.q1d_dot, &x.q1d_ddot),
-            (&x.q1d_ddot, &x.q1d_d3),
-            (&x.p1, &p1_dot_est),
-        ];
-        let mut s = seeds(&est_dirs1);
-        s.extend(seeds(&[(&x.q1, &q1_dot_hat)]));
+        let s = motion(x, 3, &p1_dot_est, &q1_dot_hat);
         let dalpha1_along = g.jvp_known(&alpha1, &s, &known_est);
         let k1_z1 = g.vmul(k1, &z1);
         let alpha2 = {
@@ -273,15 +275,7 @@ impl Law {
         let actuator = g.vadd(&jk, &jb); // J⁻¹K(x1 − q1) + J⁻¹B x̂2
         // ρ2 = actuator − v + ∂α2/∂q1 v1 + ∂α2/∂q1d q̇1d + ∂α2/∂q̇1d q̈1d
         //      + ∂α2/∂q̈1d q1d⁽³⁾ + ∂α2/∂q1d⁽³⁾ q1d⁽⁴⁾ + ∂α2/∂p1 ṗ1 (after 27)
-        let ref_dirs2: [(&[Id], &[Id]); 5] = [
-            (&x.q1d, &x.q1d_dot),
-            (&x.q1d_dot, &x.q1d_ddot),
-            (&x.q1d_ddot, &x.q1d_d3),
-            (&x.q1d_d3, &x.q1d_d4),
-            (&x.p1, &p1_dot),
-        ];
-        let mut s = seeds(&ref_dirs2);
-        s.extend(seeds(&[(&x.q1, &v1)]));
+        let s = motion(x, 4, &p1_dot, &v1);
         let rho2_deriv = g.jvp_known(&alpha2, &s, &known_rho);
         let rho2 = {
             let s = g.vsub(&actuator, &v);
@@ -289,15 +283,8 @@ impl Law {
         };
         // ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2 = actuator − v + (derivative of α2
         // along q̂̇1, x̂2 and the reference): one sweep.
-        let est_dirs2: [(&[Id], &[Id]); 5] = [
-            (&x.q1d, &x.q1d_dot),
-            (&x.q1d_dot, &x.q1d_ddot),
-            (&x.q1d_ddot, &x.q1d_d3),
-            (&x.q1d_d3, &x.q1d_d4),
-            (&x.p1, &p1_dot_est),
-        ];
-        let mut s = seeds(&est_dirs2);
-        s.extend(seeds(&[(&x.q1, &q1_dot_hat), (&x.x1, &x2_hat)]));
+        let mut s = motion(x, 4, &p1_dot_est, &q1_dot_hat);
+        s.extend(seeds(&[(&x.x1, &x2_hat)]));
         let dalpha2_along = g.jvp_known(&alpha2, &s, &known_est);
         // u = J[−z1 − k2 z2 + ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2] (28), written
         // as J[c − v + actuator] with c = −z1 − k2 z2 + (derivative of α2
