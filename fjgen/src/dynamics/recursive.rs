@@ -48,19 +48,18 @@ fn sv_add(g: &mut Graph, a: &Sv, b: &Sv) -> Sv {
 }
 
 /// The motion transform from body i−1 to body i: body i has orientation
-/// `rot` (Eᵀ) and origin `r` in body i−1's frame.
+/// `rot` (Eᵀ) and origin `r` (a constant) in body i−1's frame.
 struct Xform {
     rot: M3,
-    r: V3,
-    /// `r` as numbers.
-    offset: Vector3<f64>,
+    r: Vector3<f64>,
 }
 
 impl Xform {
     /// `X m`: `(Eω, E(v − r × ω))`.
     fn motion(&self, g: &mut Graph, m: &Sv) -> Sv {
         let ang = mtv(g, &self.rot, &m.ang);
-        let rw = cross(g, &self.r, &m.ang);
+        let r = konst(g, &self.r);
+        let rw = cross(g, &r, &m.ang);
         let d = frames::sub(g, &m.lin, &rw);
         let lin = mtv(g, &self.rot, &d);
         Sv { ang, lin }
@@ -69,7 +68,8 @@ impl Xform {
     fn force_back(&self, g: &mut Graph, f: &Sv) -> Sv {
         let lin = mv(g, &self.rot, &f.lin);
         let n = mv(g, &self.rot, &f.ang);
-        let rf = cross(g, &self.r, &lin);
+        let r = konst(g, &self.r);
+        let rf = cross(g, &r, &lin);
         let ang = add(g, &n, &rf);
         Sv { ang, lin }
     }
@@ -239,8 +239,7 @@ fn joint_terms(g: &mut Graph, chain: &Chain, q: &[Id]) -> (Vec<Xform>, Vec<Sv>, 
         let rz = axis_rotation(g, &Vector3::z(), qi);
         xs.push(Xform {
             rot: cm(g, &fixed.rotation, &rz),
-            r: konst(g, &fixed.translation),
-            offset: fixed.translation,
+            r: fixed.translation,
         });
         axes.push(Sv {
             ang: Vector3::new(zero, zero, one),
@@ -411,7 +410,7 @@ pub fn inverse_dynamics(
     for i in 0..n {
         let x = &xs[i];
         // a_i = Eᵀ(a_{i−1} + ω̇_{i−1} × r + B_{i−1}(r))
-        let origin = point_acceleration(g, &acc, &om_dot, &prods, &x.offset);
+        let origin = point_acceleration(g, &acc, &om_dot, &prods, &x.r);
         acc = mtv(g, &x.rot, &origin);
         // angular velocities and acceleration
         let pv = mtv(g, &x.rot, &om_v);
@@ -463,7 +462,8 @@ pub fn inverse_dynamics(
             let x = &xs[i];
             let ef = mv(g, &x.rot, &f);
             let en = mv(g, &x.rot, &nm);
-            let rf = cross(g, &x.r, &ef);
+            let r = konst(g, &x.r);
+            let rf = cross(g, &r, &ef);
             let (pf, pn) = forces[i - 1];
             let pf = add(g, &pf, &ef);
             let pn = add(g, &pn, &en);

@@ -78,14 +78,12 @@ pub fn emit_module(
     outputs.extend(control.iter().map(|f| (f.outputs)(law)));
     // Each function's passes run on a copy of the graph of its own, so they
     // run in parallel and the result does not depend on their order.
-    let mut cones: Vec<(EmitDag, Rewrite)> = outputs
+    let mut cones = outputs
         .par_iter()
         .map(|outs| rewritten(&base, outs, options))
-        .collect::<Vec<_>>()
-        .into_iter()
-        .rev()
-        .collect();
-    let mut next = || cones.pop().expect("one cone per function");
+        .collect::<Vec<(EmitDag, Rewrite)>>()
+        .into_iter();
+    let mut next = || cones.next().expect("one cone per function");
     let mut functions: Vec<Function> = table
         .iter()
         .map(|f| function(f, law, next(), &constants))
