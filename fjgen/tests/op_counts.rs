@@ -20,18 +20,18 @@ use fjgen::model::Formulation;
 /// (model, operations of the control path as the law builds it, as
 /// emitted), measured when pinned.
 const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
-    ("one_link", 93, 67),
-    ("panda", 7583, 4627),
-    ("planar3", 838, 522),
-    ("two_link", 410, 277),
+    ("one_link", 87, 62),
+    ("panda", 7541, 4593),
+    ("planar3", 808, 504),
+    ("two_link", 386, 263),
 ];
 
 /// The same for test models that are not shipped (path under `fjgen/`):
 /// `six_r` is a six-joint standard-DH arm with twist angles of ±π/2,
 /// `four_r` its first four joints.
 const TEST_MODEL_OPS: &[(&str, usize, usize)] = &[
-    ("tests/models/four_r.toml", 3277, 1890),
-    ("tests/models/six_r.toml", 5324, 3187),
+    ("tests/models/four_r.toml", 3241, 1864),
+    ("tests/models/six_r.toml", 5276, 3149),
 ];
 
 fn pipeline(model: &str) -> Pipeline {
@@ -171,7 +171,11 @@ fn two_link_emitted_function_op_counts() {
 /// 1.9e-17 m, written from `d·cos α` in f64: data of the file, kept).
 #[test]
 fn right_angles_leave_no_rounding_residue_in_the_module() {
-    for path in ["../models/panda.toml", "tests/models/six_r.toml"] {
+    for path in [
+        "../models/planar3.toml",
+        "../models/panda.toml",
+        "tests/models/six_r.toml",
+    ] {
         let code = pipeline_at(path)
             .emit(&Options::default())
             .expect("emits")
@@ -208,7 +212,7 @@ fn right_angles_leave_no_rounding_residue_in_the_module() {
 /// A chain model whose file does not name a formulation gets the one with
 /// the smaller control path, and the counts it compared are those of the
 /// two formulations forced: skew2 (two joints, a twist of 0.7 rad) is
-/// smaller Lagrangian, planar3 and four_r recursive, by the emitted counts;
+/// smaller Lagrangian, four_r recursive, by the emitted counts; planar3,
 /// the Panda and six_r recursive, by counts as built over 2× apart. A file
 /// that names one gets it.
 #[test]
@@ -227,7 +231,6 @@ fn the_formulation_is_the_smaller_control_path() {
         control_path_ops(&p).1
     };
     for (path, chosen) in [
-        ("../models/planar3.toml", Recursive),
         ("tests/models/four_r.toml", Recursive),
         ("tests/models/skew2.toml", Lagrangian),
     ] {
@@ -248,7 +251,11 @@ fn the_formulation_is_the_smaller_control_path() {
         assert_eq!(p.arm.formulation, chosen, "{path}");
         assert_eq!(emitted, lagrangian.min(recursive), "{path}");
     }
-    for path in ["../models/panda.toml", "tests/models/six_r.toml"] {
+    for path in [
+        "../models/planar3.toml",
+        "../models/panda.toml",
+        "tests/models/six_r.toml",
+    ] {
         let p = pipeline_at(path);
         assert_eq!(p.arm.formulation, Recursive, "{path}");
         let FormulationChoice::ByBuiltOps {

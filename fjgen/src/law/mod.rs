@@ -160,14 +160,14 @@ impl Law {
         let lambda1_e1 = g.vmul(lambda1, &e1);
         let v1 = g.vsub(&x.q1d_dot, &lambda1_e1); // v1 = q̇1d − λ1 e1
         let q1_dot_hat = g.vadd(&r1_hat, &v1); // q̂̇1 = r̂1 + v1
-        let lambda1_sq: Vec<Id> = lambda1.iter().map(|&l| g.powi(l, 2)).collect();
-        let lambda1_r1 = g.vmul(lambda1, &r1_hat);
-        let lambda1_sq_e1 = g.vmul(&lambda1_sq, &e1);
-        let a = {
-            // a = q̈1d − λ1 r̂1 + λ1² e1 (9, correction 1)
-            let s = g.vsub(&x.q1d_ddot, &lambda1_r1);
-            g.vadd(&s, &lambda1_sq_e1)
-        };
+        // a = q̈1d − λ1 r̂1 + λ1² e1 (9, correction 1), built as
+        // q̈1d − λ1 (r̂1 − λ1 e1): that is v1's derivative along the estimated
+        // motion (ė1 = r̂1 − λ1 e1, below), so α1 and its sweeps share one
+        // node where two equal sums would both be computed.
+        let de_est = g.vsub(&r1_hat, &lambda1_e1);
+        let lambda1_de = g.vmul(lambda1, &de_est);
+        let dv_est = g.vsub(&x.q1d_ddot, &lambda1_de);
+        let a = dv_est.clone();
         // D(q1) a + C(q1, q̂̇1) v1 + g(q1)
         let dynamics: Vec<Id> = match (&arm.chain, arm.formulation) {
             (Some(chain), Formulation::Recursive) => {
@@ -197,10 +197,11 @@ impl Law {
         let bracket = g.vsub(&dynamics, &kd_r1);
         let k_inv_bracket = g.vscale(&k_inv, &bracket);
         let alpha1 = g.vadd(&x.q1, &k_inv_bracket); // α1 = q1 + K⁻¹[…] (9)
-        let l1_lambda1 = g.vmul(l1, lambda1);
-        let l1_lambda1_e1 = g.vmul(&l1_lambda1, &e1);
+        // ṗ1 = −l1 r̂1 + l1 λ1 e1 (11), built as −l1 (r̂1 − λ1 e1) = −l1 ė1
+        // with ė1 along the estimated motion (below).
+        let l1_de = g.vmul(l1, &de_est);
+        let p1_dot = g.vneg(&l1_de);
         let l1_r1 = g.vmul(l1, &r1_hat);
-        let p1_dot = g.vsub(&l1_lambda1_e1, &l1_r1); // ṗ1 = −l1 r̂1 + l1 λ1 e1 (11)
         let z1 = g.vsub(&x.x1, &alpha1); // z1 = x1 − α1
 
         // Tangents of e1, r̂1, v1, q̂̇1 along the two kinds of direction the
@@ -218,9 +219,6 @@ impl Law {
         let lambda1_sq_e1 = g.vmul(&lambda1_sq, &e1);
         let dv_rho = g.vadd(&x.q1d_ddot, &lambda1_sq_e1);
         let dq_rho = g.vadd(&dr_rho, &dv_rho);
-        let de_est = g.vsub(&r1_hat, &lambda1_e1);
-        let lambda1_de = g.vmul(lambda1, &de_est);
-        let dv_est = g.vsub(&x.q1d_ddot, &lambda1_de);
         let zero = g.num(0.0);
         let known_rho = seeds(&[
             (&e1, &de_rho),
@@ -241,13 +239,11 @@ impl Law {
         let rho1 = g.jvp_known(&alpha1, &s, &known_rho);
         // ∂α1/∂q1 r̂1 + ρ1: the same derivative along q̂̇1 = r̂1 + v1, one sweep.
         // Along the estimated motion ṗ1 = −l1 ė1 exactly (r̂1' = ṗ1 + l1 ė1
-        // = 0, eqs 10–11). Seeding p1 with that form rather than with eq 11's
-        // lets the sweeps cancel r̂1's tangent wherever r̂1 = p1 + l1 e1 was
-        // flattened into a larger sum (q̂̇1 + q̂̇1', r̂1 − λ1 e1, …), where
-        // the known tangent of the r̂1 node cannot reach.
-        let l1_de = g.vmul(l1, &de_est);
-        let p1_dot_est = g.vneg(&l1_de);
-        let s = motion(x, 3, &p1_dot_est, &q1_dot_hat);
+        // = 0, eqs 10–11). ṗ1 is built in that form rather than as eq 11's
+        // sum, which lets the sweeps cancel r̂1's tangent wherever
+        // r̂1 = p1 + l1 e1 was flattened into a larger sum (q̂̇1 + q̂̇1',
+        // r̂1 − λ1 e1, …), where the known tangent of the r̂1 node cannot reach.
+        let s = motion(x, 3, &p1_dot, &q1_dot_hat);
         let dalpha1_along = g.jvp_known(&alpha1, &s, &known_est);
         let k1_z1 = g.vmul(k1, &z1);
         let alpha2 = {
@@ -283,7 +279,7 @@ impl Law {
         };
         // ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2 = actuator − v + (derivative of α2
         // along q̂̇1, x̂2 and the reference): one sweep.
-        let mut s = motion(x, 4, &p1_dot_est, &q1_dot_hat);
+        let mut s = motion(x, 4, &p1_dot, &q1_dot_hat);
         s.extend(seeds(&[(&x.x1, &x2_hat)]));
         let dalpha2_along = g.jvp_known(&alpha2, &s, &known_est);
         // u = J[−z1 − k2 z2 + ∂α2/∂q1 r̂1 + ∂α2/∂x1 x̂2 + ρ2] (28), written
