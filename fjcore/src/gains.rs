@@ -16,7 +16,9 @@ pub const GAIN_NAMES: [&str; 6] = ["lambda1", "kd", "l1", "k1", "k2", "l2"];
 /// controllers: changing a gain never needs regeneration. `Gains<T>` holds
 /// anything per gain: per-joint values (`[f64; N]`, `Vec<f64>`), one value
 /// for every joint (`f64`), graph symbols, where the model file wrote it.
+/// `repr(C)`: laid out the same for any two `T` of one layout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+#[repr(C)]
 pub struct Gains<T = f64> {
     /// λ1 > 0, the filtered-error slope (`r1 = ė1 + λ1 e1`).
     pub lambda1: T,

@@ -22,8 +22,10 @@ pub const ALPHA2_PARTIAL_ARGS: [&str; 7] =
 
 /// Everything the law reads at one instant: measurements, observer states
 /// and the reference with four derivatives, one `V` (a per-joint vector)
-/// each.
+/// each. `repr(C)`: laid out the same for any two `V` of one layout, which
+/// lets a controller read `[f64; N]` inputs as those of an `f64` wrapper.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[repr(C)]
 pub struct LawInputs<V> {
     /// Measured link positions q1.
     pub q1: V,
@@ -105,8 +107,9 @@ impl<V> LawInputs<V> {
 /// ṗ1 (eq 11), ṗ2 (eq 24), and v (after eq 29), which u cancels inside ṗ2;
 /// v is computed on the way to u and returned so that a controller can
 /// leave it out of ṗ2 on a torque-limited joint without evaluating the law
-/// again.
+/// again. `repr(C)`, as [`LawInputs`].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[repr(C)]
 pub struct ControlOutput<V> {
     /// Actuator torques u.
     pub u: V,

@@ -30,8 +30,15 @@ pub trait ArmModel<const N: usize> {
     /// return the emitted Jacobians (the model file's `[options]
     /// explicit_partials`; by default on when they are small).
     const EXPLICIT_PARTIALS: bool;
-    /// u, ṗ1, ṗ2 by the fast path (directional derivatives).
+    /// u, ṗ1, ṗ2 by the fast path (directional derivatives), with fused
+    /// multiply–adds where the CPU has them ([`crate::real::fma_available`];
+    /// the emitted `control` on [`crate::real::Fused`], compiled for FMA),
+    /// else as [`ArmModel::control_unfused`]. The two agree to rounding
+    /// (`tests/fused.rs`).
     fn control(x: &LawInputs<f64, N>, gains: &Gains<f64, N>) -> ControlOutput<f64, N>;
+    /// u, ṗ1, ṗ2 by the fast path on plain `f64`: every product and sum
+    /// rounded on its own, so the same bits on every CPU.
+    fn control_unfused(x: &LawInputs<f64, N>, gains: &Gains<f64, N>) -> ControlOutput<f64, N>;
     /// D(q1), the link inertia matrix (eq 1).
     fn inertia<T: Real>(q1: &[T; N]) -> [[T; N]; N];
     /// C(q1, q̇1), Christoffel form (eq 1, Property P3).
@@ -58,6 +65,37 @@ pub trait ArmModel<const N: usize> {
 
 pub use fjcore::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS};
 
+/// `x` read as [`Fused`](crate::real::Fused) numbers, without a copy.
+#[cfg(feature = "std")]
+#[inline(always)]
+pub fn fused_inputs<const N: usize>(x: &LawInputs<f64, N>) -> &LawInputs<crate::real::Fused, N> {
+    // SAFETY: `Fused` is a `repr(transparent)` `f64`, so `[Fused; N]` is
+    // laid out as `[f64; N]`, and `LawInputs` is `repr(C)`: the two types
+    // have one layout, and every bit pattern is valid for both.
+    unsafe { &*(x as *const LawInputs<f64, N>).cast::<LawInputs<crate::real::Fused, N>>() }
+}
+
+/// `gains` read as [`Fused`](crate::real::Fused) numbers, without a copy.
+#[cfg(feature = "std")]
+#[inline(always)]
+pub fn fused_gains<const N: usize>(gains: &Gains<f64, N>) -> &Gains<crate::real::Fused, N> {
+    // SAFETY: as in `fused_inputs`; `Gains` is `repr(C)`.
+    unsafe { &*(gains as *const Gains<f64, N>).cast::<Gains<crate::real::Fused, N>>() }
+}
+
+/// `out` as plain `f64`s.
+#[cfg(feature = "std")]
+#[inline(always)]
+pub fn unfused_output<const N: usize>(
+    out: ControlOutput<crate::real::Fused, N>,
+) -> ControlOutput<f64, N> {
+    // SAFETY: as in `fused_inputs`; `ControlOutput` is `repr(C)`, and both
+    // types are `Copy`.
+    unsafe {
+        *(&out as *const ControlOutput<crate::real::Fused, N>).cast::<ControlOutput<f64, N>>()
+    }
+}
+
 /// Implements [`ArmModel`] for the `Model` of a generated module by
 /// forwarding to the module's functions (`control`, `inertia`, …, and the
 /// explicit partials listed, in [`ALPHA1_PARTIAL_ARGS`] and
@@ -79,6 +117,20 @@ macro_rules! impl_arm_model {
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
         pub struct Model;
 
+        /// [`control`] on [`Fused`](crate::real::Fused) numbers, compiled
+        /// for CPUs with FMA: `control` is inlined here (it is
+        /// `#[inline(always)]`), so its `mul_add`s become fused
+        /// multiply–add instructions.
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        #[target_feature(enable = "fma")]
+        fn control_fused(
+            x: &$crate::LawInputs<f64, N>,
+            gains: &$crate::Gains<f64, N>,
+        ) -> $crate::ControlOutput<f64, N> {
+            use $crate::arm_model::{fused_gains, fused_inputs, unfused_output};
+            unfused_output(control(fused_inputs(x), fused_gains(gains)))
+        }
+
         impl $crate::ArmModel<N> for Model {
             const NAME: &'static str = NAME;
             const DEFAULT_GAINS: $crate::Gains<f64, N> = DEFAULT_GAINS;
@@ -91,6 +143,19 @@ macro_rules! impl_arm_model {
             const EXPLICIT_PARTIALS: bool = EXPLICIT_PARTIALS;
             #[inline]
             fn control(
+                x: &$crate::LawInputs<f64, N>,
+                gains: &$crate::Gains<f64, N>,
+            ) -> $crate::ControlOutput<f64, N> {
+                #[cfg(all(feature = "std", target_arch = "x86_64"))]
+                if $crate::real::fma_available() {
+                    // SAFETY: `control_fused` needs FMA, which the CPU has
+                    // (checked just above).
+                    return unsafe { control_fused(x, gains) };
+                }
+                control(x, gains)
+            }
+            #[inline]
+            fn control_unfused(
                 x: &$crate::LawInputs<f64, N>,
                 gains: &$crate::Gains<f64, N>,
             ) -> $crate::ControlOutput<f64, N> {

@@ -56,6 +56,14 @@ pub trait Real:
     fn powf(self, e: f64) -> Self;
     /// Real power with a variable exponent `x^e`.
     fn powd(self, e: Self) -> Self;
+    /// `self · a + b`. The emitted code writes every product it adds to a
+    /// sum this way. By default (and for `f64`) it is the product then the
+    /// sum, two roundings, bit for bit what `b + self * a` gives; [`Fused`]
+    /// rounds once (a fused multiply–add instruction).
+    #[inline]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        self * a + b
+    }
 }
 
 #[cfg(feature = "std")]
@@ -308,4 +316,111 @@ mod dual_tests {
         assert!((d.eps - expect).abs() < 1e-12);
         assert!((d.re - f(x)).abs() < 1e-15);
     }
+}
+
+/// An `f64` whose [`Real::mul_add`] is fused (`f64::mul_add`): one
+/// rounding, and one instruction where the function is compiled for a CPU
+/// with FMA. Everything else is `f64`'s.
+///
+/// The generated models' [`crate::ArmModel::control`] runs the emitted
+/// `control` on `Fused` inside a function compiled with the `fma` target
+/// feature when the CPU has it (detected once at run time), and on `f64`
+/// otherwise; [`crate::ArmModel::control_unfused`] always takes the `f64`
+/// path. Outside such a function `f64::mul_add` is a library call: `Fused`
+/// is correct anywhere but fast only there.
+#[cfg(feature = "std")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, PartialOrd)]
+#[repr(transparent)]
+pub struct Fused(pub f64);
+
+#[cfg(feature = "std")]
+mod fused {
+    use super::{Fused, Real};
+    use core::ops::{Add, Div, Mul, Neg, Sub};
+
+    macro_rules! binary {
+        ($($tr:ident $f:ident $op:tt),*) => {$(
+            impl $tr for Fused {
+                type Output = Fused;
+                #[inline]
+                fn $f(self, r: Fused) -> Fused {
+                    Fused(self.0 $op r.0)
+                }
+            }
+            impl $tr<f64> for Fused {
+                type Output = Fused;
+                #[inline]
+                fn $f(self, r: f64) -> Fused {
+                    Fused(self.0 $op r)
+                }
+            }
+        )*};
+    }
+    binary!(Add add +, Sub sub -, Mul mul *, Div div /);
+
+    impl Neg for Fused {
+        type Output = Fused;
+        #[inline]
+        fn neg(self) -> Fused {
+            Fused(-self.0)
+        }
+    }
+
+    impl From<f64> for Fused {
+        #[inline]
+        fn from(v: f64) -> Fused {
+            Fused(v)
+        }
+    }
+
+    macro_rules! unary {
+        ($($f:ident),*) => {$(
+            #[inline]
+            fn $f(self) -> Self {
+                Fused(Real::$f(self.0))
+            }
+        )*};
+    }
+
+    impl Real for Fused {
+        unary!(sin, cos, tan, exp, ln, sqrt, recip);
+        #[inline]
+        fn sin_cos(self) -> (Self, Self) {
+            let (s, c) = Real::sin_cos(self.0);
+            (Fused(s), Fused(c))
+        }
+        #[inline]
+        fn powi(self, n: i32) -> Self {
+            Fused(Real::powi(self.0, n))
+        }
+        #[inline]
+        fn powf(self, e: f64) -> Self {
+            Fused(Real::powf(self.0, e))
+        }
+        #[inline]
+        fn powd(self, e: Self) -> Self {
+            Fused(Real::powd(self.0, e.0))
+        }
+        #[inline]
+        fn mul_add(self, a: Self, b: Self) -> Self {
+            Fused(f64::mul_add(self.0, a.0, b.0))
+        }
+    }
+}
+
+/// Whether this CPU runs fused multiply–adds (x86-64 with FMA; detected
+/// once, then a load). [`crate::ArmModel::control`] takes the [`Fused`]
+/// path where this is true.
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+#[inline]
+pub fn fma_available() -> bool {
+    std::is_x86_feature_detected!("fma")
+}
+
+/// Whether this CPU runs fused multiply–adds: never on this target (the
+/// run-time choice is made on x86-64 only).
+#[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+#[inline]
+pub fn fma_available() -> bool {
+    false
 }

@@ -35,6 +35,8 @@ pub(super) enum Expr {
     Atom(TokenStream),
     /// `receiver.method(arg?)`.
     Method(Box<Expr>, &'static str, Option<Box<Expr>>),
+    /// `receiver.mul_add(a, b)`, `receiver · a + b` (`Real::mul_add`).
+    MulAdd(Box<Expr>, Box<Expr>, Box<Expr>),
     /// `-x`.
     Neg(Box<Expr>),
     /// `l op r`, left-associative.
@@ -60,6 +62,11 @@ impl Expr {
     /// `self.method(arg)`.
     pub(super) fn call_with(self, method: &'static str, arg: Expr) -> Expr {
         Expr::Method(Box::new(self), method, Some(Box::new(arg)))
+    }
+
+    /// `self.mul_add(a, b)`: `self · a + b`.
+    pub(super) fn mul_add(self, a: Expr, b: Expr) -> Expr {
+        Expr::MulAdd(Box::new(self), Box::new(a), Box::new(b))
     }
 
     /// `self op rhs`.
@@ -105,7 +112,7 @@ impl Expr {
 
     fn prec(&self) -> u8 {
         match self {
-            Expr::Atom(_) | Expr::Method(..) => PREC_POSTFIX,
+            Expr::Atom(_) | Expr::Method(..) | Expr::MulAdd(..) => PREC_POSTFIX,
             Expr::Neg(_) => PREC_UNARY,
             Expr::Bin(_, op, _) => op.prec(),
         }
@@ -129,6 +136,10 @@ impl ToTokens for Expr {
                     Some(a) => quote!(#recv.#m(#a)),
                     None => quote!(#recv.#m()),
                 }
+            }
+            Expr::MulAdd(recv, a, b) => {
+                let recv = recv.tokens_at(PREC_POSTFIX);
+                quote!(#recv.mul_add(#a, #b))
             }
             Expr::Neg(x) => {
                 let x = x.tokens_at(PREC_UNARY);
@@ -178,6 +189,14 @@ mod tests {
         assert_eq!(text(&a("x").negated().call("sqrt")), "(- x) . sqrt ()");
         let lit = Expr::atom(quote!(2.0_f64)).call_with("powd", a("x"));
         assert_eq!(text(&lit.negated()), "- (2.0_f64 . powd (x))");
+        let fma = a("a")
+            .bin(Op::Mul, a("b"))
+            .mul_add(a("c").negated(), sum.clone());
+        assert_eq!(text(&fma), "(a * b) . mul_add (- c , a + b)");
+        assert_eq!(
+            text(&a("x").mul_add(a("y"), a("z")).negated()),
+            "- x . mul_add (y , z)"
+        );
         let sq = a("x").bin(Op::Mul, a("x"));
         assert_eq!(text(&a("c").times_flat(sq)), "c * x * x");
     }

@@ -80,7 +80,9 @@ pub struct FnSpec {
     pub outputs: Vec<Id>,
     /// How the outputs are returned.
     pub shape: Shape,
-    /// Adds `#[inline]`.
+    /// Adds `#[inline(always)]`: `control` is inlined into each model's
+    /// FMA-compiled wrapper (`fjctrl::impl_arm_model!`), where it must be
+    /// compiled with the wrapper's target features.
     pub inline: bool,
     /// Names for nodes that are named quantities (`e1_0`, `z1_1`): such a
     /// node is always `let`-bound, under that name. Other bound nodes are `tK`.
@@ -177,7 +179,7 @@ pub fn emit_fn<D: Dag>(
         };
         quote!(#[doc = #line])
     });
-    let inline = spec.inline.then(|| quote!(#[inline]));
+    let inline = spec.inline.then(|| quote!(#[inline(always)]));
     let name = Ident::new(&spec.name, Span::call_site());
     let FnSpec { generics, ret, .. } = spec;
     quote! {
@@ -329,6 +331,9 @@ fn symbols_of<D: Dag>(
         })
         .collect()
 }
+
+/// A product as (the rest, one factor), written `rest.mul_add(factor, …)`.
+type MulAddSplit = (Expr, Expr);
 
 struct Emitter<'a, D> {
     graph: &'a D,
@@ -517,39 +522,74 @@ impl<D: Dag> Emitter<'_, D> {
         // keep that, but every constant is written in any case, so that the
         // code computes the node whatever its shape.
         let mut constants = Vec::new();
-        let mut terms: Vec<(bool, Expr)> = Vec::with_capacity(ops.len());
+        // Each term: whether it is subtracted, its expression, and for an
+        // inlined product its split into (the rest, one factor), by which
+        // it is added as `rest.mul_add(±factor, sum so far)`.
+        let mut terms: Vec<(bool, Expr, Option<MulAddSplit>)> = Vec::with_capacity(ops.len());
         for &o in ops {
             if let Some(c) = self.graph.as_const(o) {
                 constants.push(c);
                 continue;
             }
-            if !self.is_named(o)
-                && let Node::Mul(m) = self.graph.node(o)
-                && let (c, factors) = self.split_coef(m)
-                && c < 0.0
-            {
-                terms.push((true, self.product(factors, -c)));
-            } else {
-                terms.push((false, self.operand(o)));
+            let product = match self.graph.node(o) {
+                Node::Mul(m) if !self.is_named(o) => Some(self.split_coef(m)),
+                _ => None,
+            };
+            match product {
+                Some((c, factors)) => {
+                    let neg = c < 0.0;
+                    let whole = self.product(factors, c.abs());
+                    terms.push((neg, whole, self.mul_add_split(factors, c.abs())));
+                }
+                None => terms.push((false, self.operand(o), None)),
             }
         }
-        if let Some(p) = terms.iter().position(|(neg, _)| !neg) {
+        if let Some(p) = terms.iter().position(|(neg, ..)| !neg) {
             let t = terms.remove(p);
             terms.insert(0, t);
         }
         let mut terms = terms.into_iter();
-        let Some((neg, first)) = terms.next() else {
+        let Some((neg, first, _)) = terms.next() else {
             return self.standalone(constants.iter().sum());
         };
         let mut acc = if neg { first.negated() } else { first };
-        for (neg, t) in terms {
-            acc = acc.bin(if neg { Op::Sub } else { Op::Add }, t);
+        for (neg, t, split) in terms {
+            acc = match split {
+                Some((rest, factor)) => {
+                    let factor = if neg { factor.negated() } else { factor };
+                    rest.mul_add(factor, acc)
+                }
+                None => acc.bin(if neg { Op::Sub } else { Op::Add }, t),
+            };
         }
         for c in constants {
             let op = if c < 0.0 { Op::Sub } else { Op::Add };
             acc = acc.bin(op, self.coefficient(c.abs()));
         }
         acc
+    }
+
+    /// A product `c · Π factors` (c > 0) split as (the rest, one factor)
+    /// for `rest.mul_add(factor, …)`: the coefficient is the factor if it
+    /// is not 1, else the last factor. `None` for a product with a
+    /// denominator or of one factor alone.
+    fn mul_add_split(&self, factors: &[Id], c: f64) -> Option<MulAddSplit> {
+        let divides = factors.iter().any(|&f| {
+            !self.is_named(f)
+                && matches!(self.graph.node(f), Node::Pow(_, e)
+                    if self.graph.as_const(*e).is_some_and(|v| v < 0.0))
+        });
+        if divides || factors.is_empty() {
+            return None;
+        }
+        if c != 1.0 {
+            return Some((self.product(factors, 1.0), self.standalone(c)));
+        }
+        let (last, rest) = factors.split_last()?;
+        if rest.is_empty() {
+            return None;
+        }
+        Some((self.product(rest, 1.0), self.operand(*last)))
     }
 
     /// `|c| · Π factors`, with negative constant powers as a denominator.

@@ -28,7 +28,12 @@
 //! - when both `sin a` and `cos a` occur, they are computed together:
 //!   `let (sK, cK) = a.sin_cos();`;
 //! - sums with negative coefficients are differences (`a - b * 2.0 + 3.0`,
-//!   constant last); products keep their constant as a trailing factor
+//!   constant last); every inlined product after a sum's first term is
+//!   added by `Real::mul_add`, its coefficient or last factor as the
+//!   multiplier: `a + b * c - d * 2.0` is
+//!   `d.mul_add(-T::from(2.0), b.mul_add(c, a))` (for `f64` the same
+//!   roundings as the sum written out; fused on `fjctrl::real::Fused`);
+//!   products keep their constant as a trailing factor
 //!   (`x * 2.5`: the scalar on the left, so `Mul<f64>` applies), negative
 //!   constant powers go to a denominator (`a * b / (c * d)`), `x^-1` alone
 //!   is `x.recip()`; a coefficient −1 is a negation;
