@@ -2,7 +2,10 @@
 //! one evaluation of the law (u, ṗ1, ṗ2) three ways, and of generating the
 //! model's module:
 //!
-//! - `fast/<model>`: the emitted `control` (directional derivatives);
+//! - `fast/<model>`: the emitted `control` (directional derivatives), as
+//!   `ArmModel::control` runs it: with fused multiply–adds where the CPU
+//!   has FMA;
+//! - `unfused/<model>`: the same on plain `f64` (`ArmModel::control_unfused`);
 //! - `explicit/<model>`: the emitted α1, α2 and explicit Jacobians of α2
 //!   combined by the contract's formulas;
 //! - `numdual/<model>`: α1, α2 written by hand on the emitted D, C, g (for a
@@ -27,7 +30,7 @@ use common::{check_agreement, control_by_hand, explicit, points};
 use criterion::Criterion;
 use fjctrl::{ArmModel, LawInputs};
 
-const VARIANTS: [&str; 4] = ["fast", "explicit", "numdual", "generate"];
+const VARIANTS: [&str; 5] = ["fast", "unfused", "explicit", "numdual", "generate"];
 
 /// Times `f` on the points, one point per call, cycling.
 fn law_bench<const N: usize>(
@@ -67,6 +70,9 @@ fn bench_arm<M: ArmModel<N>, H: common::HandDynamics<N>, const N: usize>(
     );
     law_bench(c, "fast", M::NAME, &pts, |x| {
         M::control(x, black_box(&gains))
+    });
+    law_bench(c, "unfused", M::NAME, &pts, |x| {
+        M::control_unfused(x, black_box(&gains))
     });
     if M::EXPLICIT_PARTIALS {
         law_bench(c, "explicit", M::NAME, &pts, |x| {
@@ -133,20 +139,25 @@ fn ratio(a: Option<f64>, b: Option<f64>) -> String {
 }
 
 fn print_table(dir: &Path, since: SystemTime) {
-    println!("\nmedians (criterion, this run):\n");
     println!(
-        "| model | fast | explicit | numdual | generate | fast/explicit | fast/numdual |\n|---|---|---|---|---|---|---|"
+        "\nmedians (criterion, this run; fused multiply–adds in `fast`: {}):\n",
+        fjctrl::real::fma_available()
+    );
+    println!(
+        "| model | fast | unfused | explicit | numdual | generate | fast/explicit | fast/numdual | unfused/numdual |\n|---|---|---|---|---|---|---|---|---|"
     );
     for name in fjctrl::models::MODEL_NAMES {
-        let [f, e, n, g] = VARIANTS.map(|v| median_ns(dir, v, name, since));
+        let [f, u, e, n, g] = VARIANTS.map(|v| median_ns(dir, v, name, since));
         println!(
-            "| {name} | {} | {} | {} | {} | {} | {} |",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |",
             fmt_ns(f),
+            fmt_ns(u),
             fmt_ns(e),
             fmt_ns(n),
             fmt_ns(g),
             ratio(f, e),
-            ratio(f, n)
+            ratio(f, n),
+            ratio(u, n)
         );
     }
 }
