@@ -536,10 +536,12 @@ impl<D: Dag> Emitter<'_, D> {
                 _ => None,
             };
             match product {
+                Some((c, factors)) if c < 0.0 => {
+                    let whole = self.product(factors, -c);
+                    terms.push((true, whole, self.mul_add_split(factors, -c)));
+                }
                 Some((c, factors)) => {
-                    let neg = c < 0.0;
-                    let whole = self.product(factors, c.abs());
-                    terms.push((neg, whole, self.mul_add_split(factors, c.abs())));
+                    terms.push((false, self.operand(o), self.mul_add_split(factors, c)));
                 }
                 None => terms.push((false, self.operand(o), None)),
             }
@@ -574,11 +576,9 @@ impl<D: Dag> Emitter<'_, D> {
     /// is not 1, else the last factor. `None` for a product with a
     /// denominator or of one factor alone.
     fn mul_add_split(&self, factors: &[Id], c: f64) -> Option<MulAddSplit> {
-        let divides = factors.iter().any(|&f| {
-            !self.is_named(f)
-                && matches!(self.graph.node(f), Node::Pow(_, e)
-                    if self.graph.as_const(*e).is_some_and(|v| v < 0.0))
-        });
+        let divides = factors
+            .iter()
+            .any(|&f| self.denominator(f, factors).is_some());
         if divides || factors.is_empty() {
             return None;
         }
@@ -592,19 +592,28 @@ impl<D: Dag> Emitter<'_, D> {
         Some((self.product(rest, 1.0), self.operand(*last)))
     }
 
+    /// `(b, v)` if the factor `f` of a product of `factors` is written in
+    /// its denominator as `b^v`: an inlined power `b^-v` with v > 0, unless
+    /// `b` is a factor too (`x / x` would trip clippy::eq_op; such a factor
+    /// stays `x.recip()`).
+    fn denominator(&self, f: Id, factors: &[Id]) -> Option<(Id, f64)> {
+        if self.is_named(f) {
+            return None;
+        }
+        let Node::Pow(b, e) = self.graph.node(f) else {
+            return None;
+        };
+        let v = self.graph.as_const(*e)?;
+        (v < 0.0 && !factors.contains(b)).then_some((*b, -v))
+    }
+
     /// `|c| · Π factors`, with negative constant powers as a denominator.
     fn product(&self, factors: &[Id], c: f64) -> Expr {
         let mut num: Vec<Expr> = Vec::with_capacity(factors.len() + 1);
         let mut den: Vec<Expr> = Vec::new();
         for &f in factors {
-            // `x / x` would trip clippy::eq_op; keep such a factor as x.recip().
-            if !self.is_named(f)
-                && let Node::Pow(b, e) = self.graph.node(f)
-                && let Some(v) = self.graph.as_const(*e)
-                && v < 0.0
-                && !factors.contains(b)
-            {
-                den.push(self.power(*b, -v));
+            if let Some((b, v)) = self.denominator(f, factors) {
+                den.push(self.power(b, v));
             } else {
                 num.push(self.operand(f));
             }

@@ -167,12 +167,12 @@ impl Law {
         let de_est = g.vsub(&r1_hat, &lambda1_e1);
         let lambda1_de = g.vmul(lambda1, &de_est);
         let dv_est = g.vsub(&x.q1d_ddot, &lambda1_de);
-        let a = dv_est.clone();
+        let a = &dv_est;
         // D(q1) a + C(q1, q̂̇1) v1 + g(q1)
         let dynamics: Vec<Id> = match (&arm.chain, arm.formulation) {
             (Some(chain), Formulation::Recursive) => {
                 // One Newton–Euler pass carrying both velocity sets.
-                crate::dynamics::recursive::inverse_dynamics(g, chain, &x.q1, &a, &q1_dot_hat, &v1)
+                crate::dynamics::recursive::inverse_dynamics(g, chain, &x.q1, a, &q1_dot_hat, &v1)
             }
             _ => {
                 // C(q1, q̂̇1): the velocity symbols substituted by the estimate.
@@ -188,7 +188,7 @@ impl Law {
                     .chunks(n.max(1))
                     .map(<[Id]>::to_vec)
                     .collect();
-                let d_a = g.matvec(&numeric.inertia, &a);
+                let d_a = g.matvec(&numeric.inertia, a);
                 let c_v1 = g.matvec(&c_hat, &v1);
                 g.vsum(&[&d_a, &c_v1, &numeric.gravity])
             }
