@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::plot::{Figure, LineStyle, PlotError, Series, write_png};
-use crate::sim::Trajectory;
+use fjsim::Trajectory;
 
 /// Width of every figure, px.
 pub const WIDTH: u32 = 900;

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::sim::{SimModel, compiled, interpreted};
+use fjsim::{SimModel, compiled, interpreted};
 
 /// Why no model could be had.
 #[derive(Debug, thiserror::Error)]

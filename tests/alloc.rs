@@ -147,7 +147,7 @@ fn measure<M: ArmModel<N>, const N: usize>(
     let inputs: Vec<LawInputs<f64, N>> = (0..STEPS)
         .map(|k| {
             let (q1, x1, r) = measure_at(k);
-            r.law_inputs(q1, x1, ctrl.p1, ctrl.p2)
+            LawInputs::new(q1, x1, ctrl.p1, ctrl.p2, r)
         })
         .collect();
     black_box(control(&inputs[0], &gains));

@@ -5,12 +5,12 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use fj::check::{self, CheckOptions, Report, Verdict};
-use fj::sim::Gains;
-use fj::sim::interpreted;
 use fjctrl::Sample;
 use fjgen::generate::Pipeline;
 use fjgen::sym::Tape;
+use fjsim::Gains;
+use fjsim::check::{self, CheckOptions, Report, Verdict};
+use fjsim::interpreted;
 use nalgebra::DMatrix;
 use num_dual::Dual64;
 
@@ -187,15 +187,15 @@ fn two_link_bounds_against_a_dense_grid_and_hand_points() {
         for j in 0..2 {
             let mut v = vec![Dual64::from(0.0); p.graph.symbol_count()];
             for i in 0..2 {
-                let e1 = q[i] - refs[i].q;
+                let e1 = q[i] - refs[i].q1d;
                 v[slot(x.q1[i])] = Dual64::new(q[i], if i == j { 1.0 } else { 0.0 });
                 v[slot(x.x1[i])] = Dual64::from(q[i]);
                 v[slot(x.p1[i])] = Dual64::from(rh[i] - gains.l1[i] * e1);
-                v[slot(x.q1d[i])] = Dual64::from(refs[i].q);
-                v[slot(x.q1d_dot[i])] = Dual64::from(refs[i].dq);
-                v[slot(x.q1d_ddot[i])] = Dual64::from(refs[i].ddq);
-                v[slot(x.q1d_d3[i])] = Dual64::from(refs[i].d3q);
-                v[slot(x.q1d_d4[i])] = Dual64::from(refs[i].d4q);
+                v[slot(x.q1d[i])] = Dual64::from(refs[i].q1d);
+                v[slot(x.q1d_dot[i])] = Dual64::from(refs[i].q1d_dot);
+                v[slot(x.q1d_ddot[i])] = Dual64::from(refs[i].q1d_ddot);
+                v[slot(x.q1d_d3[i])] = Dual64::from(refs[i].q1d_d3);
+                v[slot(x.q1d_d4[i])] = Dual64::from(refs[i].q1d_d4);
             }
             let gv = gains.clone().to_array();
             for (syms, values) in p.law.gains.clone().to_array().iter().zip(gv) {
@@ -507,7 +507,7 @@ fn cli_check_prints_the_verdicts() {
 fn sampled_data_verdicts_match_the_simulated_rates() {
     let two = interpreted::from_pipeline(&pipeline("two_link"));
     let g = two.gains.clone();
-    let at = |m: &fj::sim::SimModel, g: &Gains, r: f64| {
+    let at = |m: &fjsim::SimModel, g: &Gains, r: f64| {
         check::linearise_sampled(m, g, r, 3).expect("linearises")
     };
     let fast = at(&two, &g, 1000.0);

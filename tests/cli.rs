@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use fj::sim::{SimConfig, compiled, interpreted, simulate};
+use fjsim::{SimConfig, compiled, interpreted, simulate};
 
 fn out_dir(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
@@ -149,9 +149,9 @@ fn interpreted_and_compiled_trajectories_agree() {
         assert!(i.interpreted && !c.interpreted);
         // Fixed steps, so that both runs take the same steps and differ only
         // by the rounding of two evaluation orders of the same law.
-        let cfg = |m: &fj::sim::SimModel| {
+        let cfg = |m: &fjsim::SimModel| {
             let mut cfg = SimConfig::new(m);
-            cfg.integrator = fj::sim::Integrator::Rk4 { dt: 1e-4 };
+            cfg.integrator = fjsim::Integrator::Rk4 { dt: 1e-4 };
             cfg
         };
         let tc = simulate(&c, &mut cfg(&c)).expect("compiled run");
@@ -181,7 +181,7 @@ fn interpreted_and_compiled_trajectories_agree() {
 /// 3.5e-11 nominal.
 #[test]
 fn mismatched_plant_stays_bounded() {
-    use fj::sim::{Mismatch, Summary};
+    use fjsim::{Mismatch, Summary};
     let nominal = compiled::model("two_link").expect("compiled in");
     let nominal_e = Summary::of(&simulate(&nominal, &mut SimConfig::new(&nominal)).expect("runs"))
         .max_e1_second_half;

@@ -4,12 +4,12 @@
 //! Every figure asserted here was measured with the same configuration
 //! through the CLI (commands in README, "Robustness").
 
-use fj::sim::sweep::{CORNERS, SweepConfig, draw, mismatch_sweep};
-use fj::sim::{
+use fjctrl::reference::JointReference;
+use fjsim::sweep::{CORNERS, SweepConfig, draw, mismatch_sweep};
+use fjsim::{
     Mode, ObserverTorque, Sensors, SimConfig, SimModel, Summary, Trajectory, VelocitySource,
     compiled, simulate,
 };
-use fjctrl::reference::JointReference;
 
 fn two_link() -> SimModel {
     compiled::model("two_link").expect("two_link is compiled in")
@@ -318,7 +318,7 @@ fn panda_at_one_kilohertz_with_its_torque_limits() {
     assert!(s.max_e1_second_half < 1e-5, "{}", s.max_e1_second_half);
     assert!(shipped.stats.saturated < 20, "{}", shipped.stats.saturated);
     let paper =
-        fj::sim::Gains::from_array([9.0, 15.0, 120.0, 360.0, 180.0, 120.0].map(|g| vec![g; 7]));
+        fjsim::Gains::from_array([9.0, 15.0, 120.0, 360.0, 180.0, 120.0].map(|g| vec![g; 7]));
     let at = |rate_hz: f64, ot: ObserverTorque| {
         run(&m, |c| {
             c.mode = Mode::Sampled { rate_hz };
@@ -376,7 +376,7 @@ fn panda_with_an_unknown_payload_stays_bounded() {
         let heavy =
             Pipeline::from_model(p.model.with_payload(kg, [0.0, 0.0, 0.107]).unwrap()).unwrap();
         let mut m = compiled::model("panda").unwrap();
-        m.plant = fj::sim::interpreted::plant_from_pipeline(&heavy);
+        m.plant = fjsim::interpreted::plant_from_pipeline(&heavy);
         let s = Summary::of(&run(&m, |c| c.duration = 6.0).unwrap());
         eprintln!("{kg} kg: {:.3e} rad", s.max_e1_second_half);
         errs.push(s.max_e1_second_half);

@@ -9,13 +9,13 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Instant;
 
-use fj::sim::Gains;
-use fj::sim::compiled::model;
-use fj::sim::{
+use fjctrl::reference::JointReference;
+use fjsim::Gains;
+use fjsim::compiled::model;
+use fjsim::{
     Inputs, Integrator, Law, Mode, ObserverKind, Output, Plant, Scenario, SimConfig, SimError,
     SimModel, Summary, Trajectory, lowest_stable_rate, simulate, stable_at,
 };
-use fjctrl::reference::JointReference;
 
 fn paper(name: &str) -> SimModel {
     model(name).unwrap_or_else(|| panic!("no model {name}"))
@@ -131,7 +131,7 @@ fn planar3_needs_other_gains_than_the_two_link_case() {
     let m = paper("planar3");
     let tr = run(&m, |c| {
         c.gains =
-            fj::sim::Gains::from_array([9.0, 15.0, 120.0, 360.0, 180.0, 120.0].map(|g| vec![g; 3]));
+            fjsim::Gains::from_array([9.0, 15.0, 120.0, 360.0, 180.0, 120.0].map(|g| vec![g; 3]));
         c.duration = 10.0;
     });
     let s = Summary::of(&tr);
@@ -520,8 +520,8 @@ fn bad_configurations_are_refused() {
 
 #[test]
 fn a_stopped_run_keeps_its_samples_and_says_what_diverged() {
-    use fj::sim::DIVERGENCE_LIMIT;
-    use fj::sim::{Passed, Quantity, simulate_to_stop};
+    use fjsim::DIVERGENCE_LIMIT;
+    use fjsim::{Passed, Quantity, simulate_to_stop};
     // two_link sampled at 300 Hz, below its ≈ 331 Hz limit. Measured: the
     // torque of joint 1 passes 1e12 at the sample t = 0.13 s.
     let m = paper("two_link");

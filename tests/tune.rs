@@ -4,8 +4,8 @@
 //! refuses bad options without panicking.
 
 use fj::lookup::sim_model;
-use fj::sim::{Gains, Mode, SimConfig, SimModel, Summary, simulate};
-use fj::tune::{TuneError, TuneOptions, tune};
+use fjsim::tune::{TuneError, TuneOptions, tune};
+use fjsim::{Gains, Mode, SimConfig, SimModel, Summary, simulate};
 
 /// The two-link case's gains (paper, section 4.2) on an n-joint arm.
 fn paper_gains(n: usize) -> Gains {
@@ -23,14 +23,14 @@ fn second_half_error(model: &SimModel, gains: &Gains, rate: f64) -> f64 {
     Summary::of(&tr).max_e1_second_half
 }
 
-fn quiet(_: fj::tune::Progress) {}
+fn quiet(_: fjsim::tune::Progress) {}
 
 #[test]
 fn planar3_gets_1khz_gains_from_the_kd15_set_that_fails() {
     let model = sim_model("planar3", false).unwrap();
     let start = paper_gains(3);
     // The starting point fails at 1 kHz: one sampled period grows errors.
-    let before = fj::check::linearise_sampled(&model, &start, 1000.0, 5).unwrap();
+    let before = fjsim::check::linearise_sampled(&model, &start, 1000.0, 5).unwrap();
     assert!(before.worst().radius > 1.05, "{}", before.worst().radius);
     let options = TuneOptions {
         evaluations: 60,
@@ -67,7 +67,7 @@ fn one_seed_one_result() {
     };
     let a = tune(&model, &model.gains, &options, &quiet).unwrap();
     let b = tune(&model, &model.gains, &options, &quiet).unwrap();
-    let gains = |r: &fj::tune::TuneReport| r.requested.best.as_ref().map(|b| b.gains.clone());
+    let gains = |r: &fjsim::tune::TuneReport| r.requested.best.as_ref().map(|b| b.gains.clone());
     assert!(gains(&a).is_some());
     assert_eq!(gains(&a), gains(&b));
     assert_eq!(a.requested.evaluations, b.requested.evaluations);
@@ -108,7 +108,7 @@ fn too_slow_a_rate_gets_a_plain_no_a_cause_and_a_rate_that_works() {
     // It tracks as `fj tune` and `fj mismatch` define it (measured: 5.6e-3
     // rad at 90 Hz, converging slowly from the 0.5 rad start).
     assert!(
-        e < fj::tune::evaluate::TRACKING_BOUND,
+        e < fjsim::tune::evaluate::TRACKING_BOUND,
         "second-half max |e1| = {e:e} rad at {} Hz",
         working.rate_hz
     );
@@ -160,9 +160,9 @@ fn bad_options_are_refused_not_panicked_on() {
 #[ignore = "minutes in the graph evaluator; .ci/run runs it in release"]
 fn a_six_joint_dh_arm_gets_1khz_gains() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/fjgen/tests/models/six_r.toml");
-    let model = fj::sim::interpreted::from_file(std::path::Path::new(path)).unwrap();
+    let model = fjsim::interpreted::from_file(std::path::Path::new(path)).unwrap();
     let start = paper_gains(6);
-    let before = fj::check::linearise_sampled(&model, &start, 1000.0, 3).unwrap();
+    let before = fjsim::check::linearise_sampled(&model, &start, 1000.0, 3).unwrap();
     assert!(before.worst().radius > 1.0, "{}", before.worst().radius);
     let options = TuneOptions {
         evaluations: 40,

@@ -124,8 +124,8 @@ fn gains_to_flat<const N: usize>(gains: &Gains<f64, N>, out: &mut [f64]) -> Resu
     Ok(())
 }
 
-/// The flat reference `r[k * N + i]` as a `ReferenceSample<N>`.
-fn reference_from_flat<const N: usize>(flat: &[f64]) -> Result<ReferenceSample<N>, Failure> {
+/// The flat reference `r[k * N + i]` as a `ReferenceSample<[f64; N]>`.
+fn reference_from_flat<const N: usize>(flat: &[f64]) -> Result<ReferenceSample<[f64; N]>, Failure> {
     if flat.len() != FJ_REFERENCE_DERIVATIVES as usize * N {
         return Err(length());
     }
@@ -139,7 +139,7 @@ fn reference_from_flat<const N: usize>(flat: &[f64]) -> Result<ReferenceSample<N
     })
 }
 
-fn reference_to_flat<const N: usize>(r: &ReferenceSample<N>, out: &mut [f64]) {
+fn reference_to_flat<const N: usize>(r: &ReferenceSample<[f64; N]>, out: &mut [f64]) {
     let parts = [&r.q1d, &r.q1d_dot, &r.q1d_ddot, &r.q1d_d3, &r.q1d_d4];
     for (chunk, p) in out.chunks_exact_mut(N.max(1)).zip(parts) {
         chunk.copy_from_slice(p);

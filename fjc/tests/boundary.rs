@@ -72,7 +72,7 @@ fn find(name: &str) -> *const FjModel {
     m
 }
 
-fn flat_reference<const N: usize>(r: &ReferenceSample<N>) -> Vec<f64> {
+fn flat_reference<const N: usize>(r: &ReferenceSample<[f64; N]>) -> Vec<f64> {
     [r.q1d, r.q1d_dot, r.q1d_ddot, r.q1d_d3, r.q1d_d4].concat()
 }
 

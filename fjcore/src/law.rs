@@ -2,6 +2,8 @@
 //! `[f64; N]` in the controller, `Vec<f64>` in the simulator, vectors of
 //! graph nodes in the generator.
 
+use crate::reference::ReferenceSample;
+
 /// Names of the law's input vectors, in [`LawInputs::fields`] order; the
 /// generator's symbols are `q1_0`, `x1_0`, …, `q1d_d4_{n−1}`.
 pub const INPUT_NAMES: [&str; 9] = [
@@ -22,7 +24,9 @@ pub const ALPHA2_PARTIAL_ARGS: [&str; 7] =
 
 /// Everything the law reads at one instant: measurements, observer states
 /// and the reference with four derivatives, one `V` (a per-joint vector)
-/// each. `repr(C)`: laid out the same for any two `V` of one layout, which
+/// each. The reference's five fields are those of a [`ReferenceSample`]
+/// ([`LawInputs::new`], [`LawInputs::reference`]), kept flat so that the
+/// generated law reads them as `x.q1d[i]`. `repr(C)`: laid out the same for any two `V` of one layout, which
 /// lets a controller read `[f64; N]` inputs as those of an `f64` wrapper.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 #[repr(C)]
@@ -48,6 +52,52 @@ pub struct LawInputs<V> {
 }
 
 impl<V> LawInputs<V> {
+    /// The inputs from the measurements q1, x1, the observer states p1, p2
+    /// and a reference sample.
+    pub fn new(q1: V, x1: V, p1: V, p2: V, reference: ReferenceSample<V>) -> Self {
+        let ReferenceSample {
+            q1d,
+            q1d_dot,
+            q1d_ddot,
+            q1d_d3,
+            q1d_d4,
+        } = reference;
+        LawInputs {
+            q1,
+            x1,
+            p1,
+            p2,
+            q1d,
+            q1d_dot,
+            q1d_ddot,
+            q1d_d3,
+            q1d_d4,
+        }
+    }
+
+    /// The reference part (q1d and its four derivatives), by reference.
+    pub fn reference(&self) -> ReferenceSample<&V> {
+        ReferenceSample {
+            q1d: &self.q1d,
+            q1d_dot: &self.q1d_dot,
+            q1d_ddot: &self.q1d_ddot,
+            q1d_d3: &self.q1d_d3,
+            q1d_d4: &self.q1d_d4,
+        }
+    }
+
+    /// Replaces the reference part.
+    pub fn set_reference(&mut self, reference: ReferenceSample<V>) {
+        let [a, b, c, d, e] = reference.to_array();
+        (
+            self.q1d,
+            self.q1d_dot,
+            self.q1d_ddot,
+            self.q1d_d3,
+            self.q1d_d4,
+        ) = (a, b, c, d, e);
+    }
+
     /// `(name, vector)` for each input, in [`INPUT_NAMES`] order.
     pub fn fields(&self) -> [(&'static str, &V); 9] {
         [
@@ -85,6 +135,25 @@ impl<V> LawInputs<V> {
             "q1d_d4" => &mut self.q1d_d4,
             _ => return None,
         })
+    }
+
+    /// Each input by reference (e.g. `LawInputs<&[f64]>` of
+    /// `LawInputs<Vec<f64>>`).
+    pub fn as_ref<E: ?Sized>(&self) -> LawInputs<&E>
+    where
+        V: AsRef<E>,
+    {
+        LawInputs {
+            q1: self.q1.as_ref(),
+            x1: self.x1.as_ref(),
+            p1: self.p1.as_ref(),
+            p2: self.p2.as_ref(),
+            q1d: self.q1d.as_ref(),
+            q1d_dot: self.q1d_dot.as_ref(),
+            q1d_ddot: self.q1d_ddot.as_ref(),
+            q1d_d3: self.q1d_d3.as_ref(),
+            q1d_d4: self.q1d_d4.as_ref(),
+        }
     }
 
     /// Each input mapped through `f` (e.g. to another scalar type).
@@ -132,6 +201,19 @@ impl<V> ControlOutput<V> {
         ]
     }
 
+    /// Each output by mutable reference, to be written in place.
+    pub fn as_mut<E: ?Sized>(&mut self) -> ControlOutput<&mut E>
+    where
+        V: AsMut<E>,
+    {
+        ControlOutput {
+            u: self.u.as_mut(),
+            p1_dot: self.p1_dot.as_mut(),
+            p2_dot: self.p2_dot.as_mut(),
+            v: self.v.as_mut(),
+        }
+    }
+
     /// Each output mapped through `f`.
     pub fn map<W>(self, mut f: impl FnMut(V) -> W) -> ControlOutput<W> {
         ControlOutput {
@@ -168,5 +250,13 @@ mod tests {
         let names: [&str; 4] = o.fields().map(|(n, _)| n);
         assert_eq!(names, OUTPUT_NAMES);
         assert_eq!(x.map(u16::from).q1d_d4, 8);
+        let r: [&str; 5] = x.reference().fields().map(|(n, _)| n);
+        assert_eq!(r, crate::REFERENCE_NAMES);
+        assert_eq!(INPUT_NAMES[4..], crate::REFERENCE_NAMES);
+        assert_eq!(*x.reference().q1d_dot, 5);
+        let mut y = LawInputs::new(0, 1, 2, 3, ReferenceSample::from_array([4, 5, 6, 7, 8]));
+        assert_eq!(y, x);
+        y.set_reference(ReferenceSample::from_array([9; 5]));
+        assert_eq!((y.q1d, y.q1d_d4, y.p2), (9, 9, 3));
     }
 }

@@ -5,10 +5,12 @@
 //! - [`LawInputs`], [`ControlOutput`]: what the law reads and returns, over
 //!   any per-joint storage (`[f64; N]` in the controller, `Vec<f64>` in the
 //!   simulator, vectors of graph nodes in the generator);
+//! - [`ReferenceSample`]: q1d and its four derivatives at one instant, the
+//!   one shape of a reference sample over any storage;
 //! - [`JointReference`] and [`Scenario`]: the reference trajectories and a
 //!   model's default run, each with its one validation;
 //! - the name tables: [`GAIN_NAMES`], [`INPUT_NAMES`], [`OUTPUT_NAMES`],
-//!   [`ALPHA1_PARTIAL_ARGS`], [`ALPHA2_PARTIAL_ARGS`].
+//!   [`REFERENCE_NAMES`], [`ALPHA1_PARTIAL_ARGS`], [`ALPHA2_PARTIAL_ARGS`].
 //!
 //! `no_std`, no dependencies, nothing allocates.
 #![no_std]
@@ -22,5 +24,7 @@ pub use gains::{GAIN_NAMES, Gains};
 pub use law::{
     ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ControlOutput, INPUT_NAMES, LawInputs, OUTPUT_NAMES,
 };
-pub use reference::{JointReference, ReferenceError, S4_ABS_BOUND};
+pub use reference::{
+    JointReference, REFERENCE_NAMES, ReferenceError, ReferenceSample, S4_ABS_BOUND,
+};
 pub use scenario::{Scenario, ScenarioError};

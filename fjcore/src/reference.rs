@@ -1,6 +1,7 @@
 //! Reference trajectories `q1d(t)`: what each joint's reference is and
-//! when one is valid. Sampling them (the values and four derivatives the
-//! law needs) is `fjctrl::reference`'s.
+//! when one is valid, and [`ReferenceSample`], the one shape of a sample
+//! (q1d and its four derivatives). Sampling a trajectory is
+//! `fjctrl::reference`'s.
 
 use core::fmt;
 
@@ -44,6 +45,143 @@ pub enum JointReference {
         /// The position held at all times.
         value: f64,
     },
+}
+
+/// Names of a reference sample's parts, in [`ReferenceSample::fields`]
+/// order: q1d and its first four time derivatives, spelled as the law's
+/// inputs ([`crate::INPUT_NAMES`]) spell them.
+pub const REFERENCE_NAMES: [&str; 5] = ["q1d", "q1d_dot", "q1d_ddot", "q1d_d3", "q1d_d4"];
+
+/// The reference q1d and its first four time derivatives at one instant,
+/// what the law reads of the reference (eq 9 to eq 28 differentiate q1d up
+/// to q1d⁽⁴⁾). One `V` each: `f64` for one joint, `[f64; N]` in the
+/// controller, `Vec<f64>` in the simulator and the Python module, `&[f64]`
+/// at a run-time boundary. `repr(C)`, as [`crate::LawInputs`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+#[repr(C)]
+pub struct ReferenceSample<V> {
+    /// The reference position q1d.
+    pub q1d: V,
+    /// q̇1d.
+    pub q1d_dot: V,
+    /// q̈1d.
+    pub q1d_ddot: V,
+    /// q1d⁽³⁾.
+    pub q1d_d3: V,
+    /// q1d⁽⁴⁾.
+    pub q1d_d4: V,
+}
+
+impl<V> ReferenceSample<V> {
+    /// From the parts in [`REFERENCE_NAMES`] order.
+    pub fn from_array([q1d, q1d_dot, q1d_ddot, q1d_d3, q1d_d4]: [V; 5]) -> Self {
+        ReferenceSample {
+            q1d,
+            q1d_dot,
+            q1d_ddot,
+            q1d_d3,
+            q1d_d4,
+        }
+    }
+
+    /// The parts in [`REFERENCE_NAMES`] order.
+    pub fn to_array(self) -> [V; 5] {
+        [
+            self.q1d,
+            self.q1d_dot,
+            self.q1d_ddot,
+            self.q1d_d3,
+            self.q1d_d4,
+        ]
+    }
+
+    /// `(name, part)` for each part, in [`REFERENCE_NAMES`] order.
+    pub fn fields(&self) -> [(&'static str, &V); 5] {
+        [
+            ("q1d", &self.q1d),
+            ("q1d_dot", &self.q1d_dot),
+            ("q1d_ddot", &self.q1d_ddot),
+            ("q1d_d3", &self.q1d_d3),
+            ("q1d_d4", &self.q1d_d4),
+        ]
+    }
+
+    /// Each part mapped through `f`.
+    pub fn map<W>(self, f: impl FnMut(V) -> W) -> ReferenceSample<W> {
+        ReferenceSample::from_array(self.to_array().map(f))
+    }
+
+    /// Each part by reference.
+    pub fn as_ref<E: ?Sized>(&self) -> ReferenceSample<&E>
+    where
+        V: AsRef<E>,
+    {
+        ReferenceSample {
+            q1d: self.q1d.as_ref(),
+            q1d_dot: self.q1d_dot.as_ref(),
+            q1d_ddot: self.q1d_ddot.as_ref(),
+            q1d_d3: self.q1d_d3.as_ref(),
+            q1d_d4: self.q1d_d4.as_ref(),
+        }
+    }
+
+    /// Each part by mutable reference.
+    pub fn as_mut<E: ?Sized>(&mut self) -> ReferenceSample<&mut E>
+    where
+        V: AsMut<E>,
+    {
+        ReferenceSample {
+            q1d: self.q1d.as_mut(),
+            q1d_dot: self.q1d_dot.as_mut(),
+            q1d_ddot: self.q1d_ddot.as_mut(),
+            q1d_d3: self.q1d_d3.as_mut(),
+            q1d_d4: self.q1d_d4.as_mut(),
+        }
+    }
+}
+
+impl<T: Copy> ReferenceSample<T> {
+    /// The same sample on each of `N` joints.
+    pub fn per_joint<const N: usize>(self) -> ReferenceSample<[T; N]> {
+        self.map(|v| [v; N])
+    }
+}
+
+impl<V: AsRef<[f64]>> ReferenceSample<V> {
+    /// Joint `i`'s sample (`None` past the last joint of any part).
+    pub fn joint(&self, i: usize) -> Option<ReferenceSample<f64>> {
+        Some(ReferenceSample {
+            q1d: *self.q1d.as_ref().get(i)?,
+            q1d_dot: *self.q1d_dot.as_ref().get(i)?,
+            q1d_ddot: *self.q1d_ddot.as_ref().get(i)?,
+            q1d_d3: *self.q1d_d3.as_ref().get(i)?,
+            q1d_d4: *self.q1d_d4.as_ref().get(i)?,
+        })
+    }
+
+    /// Whether every part has `n` entries.
+    pub fn has_len(&self, n: usize) -> bool {
+        self.fields().iter().all(|(_, v)| v.as_ref().len() == n)
+    }
+
+    /// Whether every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.fields()
+            .iter()
+            .all(|(_, v)| v.as_ref().iter().all(|x| x.is_finite()))
+    }
+}
+
+impl<V: AsMut<[f64]>> ReferenceSample<V> {
+    /// Sets joint `i`'s entries to `s` (nothing past the last joint).
+    pub fn set_joint(&mut self, i: usize, s: ReferenceSample<f64>) {
+        let parts = self.as_mut::<[f64]>().to_array();
+        for (part, value) in parts.into_iter().zip(s.to_array()) {
+            if let Some(slot) = part.get_mut(i) {
+                *slot = value;
+            }
+        }
+    }
 }
 
 /// Why a [`JointReference`] cannot be tracked.

@@ -97,9 +97,9 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         &mut self,
         q1: &[f64; N],
         x1: &[f64; N],
-        r: &ReferenceSample<N>,
+        r: &ReferenceSample<[f64; N]>,
     ) -> Result<(), StepError> {
-        step::check_inputs(&r.law_inputs(*q1, *x1, self.p1, self.p2))?;
+        step::check_inputs(&LawInputs::new(*q1, *x1, self.p1, self.p2, *r))?;
         step::observer_start(
             &self.gains,
             q1,
@@ -117,9 +117,9 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         &self,
         q1: &[f64; N],
         x1: &[f64; N],
-        r: &ReferenceSample<N>,
+        r: &ReferenceSample<[f64; N]>,
     ) -> ControlOutput<f64, N> {
-        M::control(&r.law_inputs(*q1, *x1, self.p1, self.p2), &self.gains)
+        M::control(&LawInputs::new(*q1, *x1, self.p1, self.p2, *r), &self.gains)
     }
 
     /// The longest time step [`Controller::step`] accepts, s:
@@ -155,7 +155,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         dt: f64,
         q1: &[f64; N],
         x1: &[f64; N],
-        r: &ReferenceSample<N>,
+        r: &ReferenceSample<[f64; N]>,
     ) -> Result<[f64; N], StepError> {
         self.step_with(dt, q1, x1, r, StepOptions::default())
             .map(|s| s.output.u)
@@ -174,7 +174,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         dt: f64,
         q1: &[f64; N],
         x1: &[f64; N],
-        r: &ReferenceSample<N>,
+        r: &ReferenceSample<[f64; N]>,
         options: StepOptions,
     ) -> Result<Stepped<[f64; N]>, StepError> {
         let settings = StepSettings {
@@ -185,7 +185,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
             observer_torque: options.observer_torque,
         };
         let gains = self.gains;
-        let x = r.law_inputs(*q1, *x1, self.p1, self.p2);
+        let x = LawInputs::new(*q1, *x1, self.p1, self.p2, *r);
         step::step(&settings, &x, &mut self.p1, &mut self.p2, |x| {
             M::control(x, &gains)
         })

@@ -6,7 +6,9 @@
 //! `control` function that returns u, ṗ1, ṗ2. [`Controller`] holds the
 //! observer states and steps the law at a fixed rate; [`step`] is that step
 //! over slices (observer start, saturation, forward Euler), which the
-//! simulator uses too.
+//! simulator uses too. [`dynamic`] (with `std`) is every compiled-in arm
+//! chosen by name at run time, over slices: what the C ABI, the Python
+//! module and the simulator reach the generated models through.
 //!
 //! The f64 path allocates nothing and cannot panic; without the default
 //! `std` feature the crate is `no_std` (maths from `libm`).
@@ -21,10 +23,15 @@ pub mod step;
 pub use arm_model::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel};
 pub use controller::{ControlOutput, Controller, Gains, LawInputs, Scenario, saturate};
 pub use real::Real;
-pub use reference::Sample;
+pub use reference::{ReferenceSample, Sample};
 pub use step::{ObserverTorque, StepError, StepOptions, Stepped};
 
-/// The generated controllers, one module per model file.
+/// The generated controllers, one module per model file. `macro_use`: the
+/// `for_each_model!` family is used by [`dynamic`], declared below.
+#[macro_use]
 pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
+
+#[cfg(feature = "std")]
+pub mod dynamic;

@@ -22,22 +22,7 @@
 //! let _ = (s.q1d, s.q1d_dot, s.q1d_ddot, s.q1d_d3, s.q1d_d4);
 //! ```
 
-/// Value and first four time derivatives of one joint's reference at one instant.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct JointSample {
-    /// Position `q(t)`.
-    pub q: f64,
-    /// Velocity `q̇(t)`.
-    pub dq: f64,
-    /// Acceleration `q̈(t)`.
-    pub ddq: f64,
-    /// Jerk `q⁽³⁾(t)`.
-    pub d3q: f64,
-    /// Snap `q⁽⁴⁾(t)`.
-    pub d4q: f64,
-}
-
-pub use fjcore::{JointReference, ReferenceError};
+pub use fjcore::{JointReference, ReferenceError, ReferenceSample};
 
 /// Coefficients of `s(τ)`, ascending powers `τ⁰ … τ⁹`.
 const S0: [f64; 10] = [0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0];
@@ -69,11 +54,11 @@ pub trait Sample {
     /// Never panics and never allocates. Parameters that fail
     /// [`JointReference::validate`] give unspecified (possibly non-finite)
     /// numbers, and a NaN `t` yields NaN for time-varying references.
-    fn sample(&self, t: f64) -> JointSample;
+    fn sample(&self, t: f64) -> ReferenceSample<f64>;
 }
 
 impl Sample for JointReference {
-    fn sample(&self, t: f64) -> JointSample {
+    fn sample(&self, t: f64) -> ReferenceSample<f64> {
         match *self {
             JointReference::Sinusoid {
                 amplitude,
@@ -87,12 +72,12 @@ impl Sample for JointReference {
                 let a2 = a1 * omega;
                 let a3 = a2 * omega;
                 let a4 = a3 * omega;
-                JointSample {
-                    q: offset + amplitude * s,
-                    dq: a1 * c,
-                    ddq: -a2 * s,
-                    d3q: -a3 * c,
-                    d4q: a4 * s,
+                ReferenceSample {
+                    q1d: offset + amplitude * s,
+                    q1d_dot: a1 * c,
+                    q1d_ddot: -a2 * s,
+                    q1d_d3: -a3 * c,
+                    q1d_d4: a4 * s,
                 }
             }
             JointReference::PointToPoint {
@@ -103,14 +88,14 @@ impl Sample for JointReference {
             } => {
                 let tau = (t - start) / duration;
                 if tau <= 0.0 {
-                    JointSample {
-                        q: from,
-                        ..JointSample::default()
+                    ReferenceSample {
+                        q1d: from,
+                        ..ReferenceSample::default()
                     }
                 } else if tau >= 1.0 {
-                    JointSample {
-                        q: to,
-                        ..JointSample::default()
+                    ReferenceSample {
+                        q1d: to,
+                        ..ReferenceSample::default()
                     }
                 } else {
                     // Chain rule: d^k/dt^k [from + Δ s(τ)] = Δ / duration^k · s^(k)(τ).
@@ -120,18 +105,18 @@ impl Sample for JointReference {
                     let k2 = k1 * inv;
                     let k3 = k2 * inv;
                     let k4 = k3 * inv;
-                    JointSample {
-                        q: from + k0 * horner(&S0, tau),
-                        dq: k1 * horner(&S1, tau),
-                        ddq: k2 * horner(&S2, tau),
-                        d3q: k3 * horner(&S3, tau),
-                        d4q: k4 * horner(&S4, tau),
+                    ReferenceSample {
+                        q1d: from + k0 * horner(&S0, tau),
+                        q1d_dot: k1 * horner(&S1, tau),
+                        q1d_ddot: k2 * horner(&S2, tau),
+                        q1d_d3: k3 * horner(&S3, tau),
+                        q1d_d4: k4 * horner(&S4, tau),
                     }
                 }
             }
-            JointReference::Constant { value } => JointSample {
-                q: value,
-                ..JointSample::default()
+            JointReference::Constant { value } => ReferenceSample {
+                q1d: value,
+                ..ReferenceSample::default()
             },
         }
     }
@@ -142,34 +127,6 @@ impl Sample for JointReference {
 pub struct Reference<const N: usize> {
     /// Per-joint references, indexed by joint.
     pub joints: [JointReference; N],
-}
-
-/// q1d and its four derivatives for all joints, as fixed-size arrays.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ReferenceSample<const N: usize> {
-    /// Reference positions `q1d`.
-    pub q1d: [f64; N],
-    /// First derivatives `q̇1d`.
-    pub q1d_dot: [f64; N],
-    /// Second derivatives `q̈1d`.
-    pub q1d_ddot: [f64; N],
-    /// Third derivatives `q1d⁽³⁾`.
-    pub q1d_d3: [f64; N],
-    /// Fourth derivatives `q1d⁽⁴⁾`.
-    pub q1d_d4: [f64; N],
-}
-
-impl<const N: usize> Default for ReferenceSample<N> {
-    /// All entries zero.
-    fn default() -> Self {
-        Self {
-            q1d: [0.0; N],
-            q1d_dot: [0.0; N],
-            q1d_ddot: [0.0; N],
-            q1d_d3: [0.0; N],
-            q1d_d4: [0.0; N],
-        }
-    }
 }
 
 impl<const N: usize> Reference<N> {
@@ -196,17 +153,18 @@ impl<const N: usize> Reference<N> {
 
     /// Evaluates every joint's reference and its first four derivatives at time `t` (s).
     #[must_use]
-    pub fn sample(&self, t: f64) -> ReferenceSample<N> {
-        let mut out = ReferenceSample::<N>::default();
-        for (i, joint) in self.joints.iter().enumerate() {
-            let s = joint.sample(t);
-            out.q1d[i] = s.q;
-            out.q1d_dot[i] = s.dq;
-            out.q1d_ddot[i] = s.ddq;
-            out.q1d_d3[i] = s.d3q;
-            out.q1d_d4[i] = s.d4q;
-        }
+    pub fn sample(&self, t: f64) -> ReferenceSample<[f64; N]> {
+        let mut out = ReferenceSample::<f64>::default().per_joint::<N>();
+        self.sample_into(t, &mut out);
         out
+    }
+
+    /// [`Reference::sample`] into `out` (any per-joint storage; joints past
+    /// the shorter of the two are left alone).
+    pub fn sample_into<V: AsMut<[f64]>>(&self, t: f64, out: &mut ReferenceSample<V>) {
+        for (i, joint) in self.joints.iter().enumerate() {
+            out.set_joint(i, joint.sample(t));
+        }
     }
 
     /// Validates every joint (see [`JointReference::validate`]).
@@ -224,29 +182,6 @@ impl<const N: usize> Reference<N> {
 impl<const N: usize> AsRef<[JointReference]> for Reference<N> {
     fn as_ref(&self) -> &[JointReference] {
         &self.joints
-    }
-}
-
-impl<const N: usize> ReferenceSample<N> {
-    /// The law's inputs from measurements, observer states and this sample.
-    pub fn law_inputs(
-        &self,
-        q1: [f64; N],
-        x1: [f64; N],
-        p1: [f64; N],
-        p2: [f64; N],
-    ) -> crate::LawInputs<f64, N> {
-        crate::LawInputs {
-            q1,
-            x1,
-            p1,
-            p2,
-            q1d: self.q1d,
-            q1d_dot: self.q1d_dot,
-            q1d_ddot: self.q1d_ddot,
-            q1d_d3: self.q1d_d3,
-            q1d_d4: self.q1d_d4,
-        }
     }
 }
 

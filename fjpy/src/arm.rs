@@ -83,7 +83,7 @@ fn arr<const N: usize>(v: &[f64]) -> [f64; N] {
     std::array::from_fn(|i| v.get(i).copied().unwrap_or(f64::NAN))
 }
 
-fn sample<const N: usize>(r: &Reference) -> ReferenceSample<N> {
+fn sample<const N: usize>(r: &Reference) -> ReferenceSample<[f64; N]> {
     ReferenceSample {
         q1d: arr(&r[0]),
         q1d_dot: arr(&r[1]),

@@ -5,7 +5,7 @@
 //! every [`PyController::step`] uses the model scenario's reference at `t`
 //! (unless given another time or an explicit reference sample) and then
 //! advances it by `dt`, which is what a loop sampled at a fixed rate does
-//! (`fj::sim`'s sampled loop reads the reference at t_k = k / rate).
+//! (`fjsim`'s sampled loop reads the reference at t_k = k / rate).
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;

@@ -10,7 +10,7 @@
 //!   limits as numpy arrays, the model's constants (K, J, B, limits,
 //!   scenario) and its dynamics D(q1), C(q1, q̇1), g(q1).
 //! - `fj.simulate(model, rate=None, duration=None, …)`: the model's
-//!   scenario by `fj::sim`, returned as numpy arrays.
+//!   scenario by `fjsim`, returned as numpy arrays.
 //!
 //! Every bad input (NaN, a wrong length, dt ≤ 0, an unknown model or gain)
 //! raises `ValueError` with a message naming the argument; nothing here

@@ -1,5 +1,5 @@
 //! `fj.simulate`: a compiled model's scenario under its controller, by the
-//! root crate's simulator ([`fj::sim::simulate_to_stop`]), returned as
+//! root crate's simulator ([`fjsim::simulate_to_stop`]), returned as
 //! numpy arrays.
 //!
 //! The arguments are read and checked while holding the GIL; the run
@@ -13,7 +13,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use fj::sim::{Integrator, Mode, SimConfig, SimError, Summary, Trajectory, compiled};
+use fjsim::{Integrator, Mode, SimConfig, SimError, Summary, Trajectory, compiled};
 
 use crate::SimulationError;
 use crate::controller::unknown_model;
@@ -58,7 +58,7 @@ fn run(r: Run) -> Outcome {
     if let Some(l) = r.torque_limits {
         cfg.torque_limits = l;
     }
-    match fj::sim::simulate_to_stop(&model, &mut cfg) {
+    match fjsim::simulate_to_stop(&model, &mut cfg) {
         Ok(tr) => Outcome::Done(Box::new(tr)),
         Err(stop) => match stop.error {
             SimError::BadConfig(_) => Outcome::Refused(stop.error.to_string()),
@@ -82,7 +82,7 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
 /// numpy arrays, one row per output sample (every `output_step` s, t = 0
 /// included): `t` (rows,) and `q1`, `dq1`, `x1`, `x2`, `q1d`, `dq1d`,
 /// `e1`, `u`, `p1`, `p2`, `r1_tilde`, `x2_tilde` (rows, n); `summary`,
-/// the figures `fj simulate` prints (`fj::sim::Summary`); `samples` and
+/// the figures `fj simulate` prints (`fjsim::Summary`); `samples` and
 /// `saturated`, the controller samples taken and those a limit clipped.
 ///
 /// `rate` (Hz): sampled data — the model's `fjctrl::Controller` stepped at

@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use fj::check::CheckOptions;
-use fj::tune::TuneOptions;
+use fjsim::check::CheckOptions;
+use fjsim::tune::TuneOptions;
 
 use super::values::{
     self, CheckRate, DhArg, GainSetting, IntegratorKind, MismatchSetting, ObserverTorqueArg,

@@ -4,13 +4,13 @@
 
 use std::path::PathBuf;
 
-use fj::check::CheckError;
 use fj::experiments::payload::PayloadError;
 use fj::lookup::LookupError;
 use fj::plot::PlotError;
 use fj::scaffold::ScaffoldError;
-use fj::sim::sweep::SweepError;
-use fj::sim::{SimError, Stopped};
+use fjsim::check::CheckError;
+use fjsim::sweep::SweepError;
+use fjsim::{SimError, Stopped};
 
 use super::values::{TorqueLimitCount, ValueError};
 
@@ -62,10 +62,10 @@ pub enum Error {
     },
     /// `fj tune` refused an option.
     #[error(transparent)]
-    Tune(#[from] fj::tune::TuneError),
+    Tune(#[from] fjsim::tune::TuneError),
     /// `fj tune --write` could not update the model file.
     #[error(transparent)]
-    TuneWrite(#[from] fj::tune::write::WriteError),
+    TuneWrite(#[from] fjsim::tune::write::WriteError),
     /// `fj tune --write` on a model that is not a file.
     #[error("--write: no model file for `{0}` (give its path)")]
     TuneWriteNoFile(String),

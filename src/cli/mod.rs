@@ -11,9 +11,9 @@ use std::time::Instant;
 
 use fj::lookup::{model_path, sim_model};
 use fj::report::ChecksPassed;
-use fj::sim::Mode;
-use fj::sim::sweep::SweepConfig;
 use fjgen::generate::{Options, Pipeline};
+use fjsim::Mode;
+use fjsim::sweep::SweepConfig;
 
 pub use args::Cli;
 use args::{CheckArgs, Command, MismatchArgs, NewArgs, TuneArgs};
@@ -56,8 +56,8 @@ pub fn run(cli: Cli) -> Result<(), Error> {
 pub(crate) fn base_gains(
     model: &str,
     preset: Option<&str>,
-    default: fj::sim::Gains,
-) -> Result<fj::sim::Gains, Error> {
+    default: fjsim::Gains,
+) -> Result<fjsim::Gains, Error> {
     let Some(name) = preset else {
         return Ok(default);
     };
@@ -80,17 +80,17 @@ fn check(args: CheckArgs) -> Result<(), Error> {
     let base = base_gains(
         &args.model,
         args.preset.as_deref(),
-        fj::check::model_gains(&p),
+        fjsim::check::model_gains(&p),
     )?;
     let gains = GainSetting::apply_all(&args.gains, base)?;
-    let options = fj::check::CheckOptions {
+    let options = fjsim::check::CheckOptions {
         samples: args.samples,
         seed: args.seed,
         times: args.times,
         rate_hz: args.rate.0,
-        ..fj::check::CheckOptions::default()
+        ..fjsim::check::CheckOptions::default()
     };
-    let report = fj::check::check(&p, &gains, &options)?;
+    let report = fjsim::check::check(&p, &gains, &options)?;
     out!("{report}");
     Ok(())
 }
@@ -116,7 +116,7 @@ fn mismatch(args: MismatchArgs) -> Result<(), Error> {
         m.gains = gains.clone();
         Ok(m)
     };
-    let report = fj::sim::sweep::mismatch_sweep(make, cfg)?;
+    let report = fjsim::sweep::mismatch_sweep(make, cfg)?;
     out!("{}", report.table());
     outln!(
         "{} runs on {} threads in {:.1} s",
@@ -136,7 +136,7 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
         Some(l) => l.per_joint(n)?,
         None => model.torque_limits.clone(),
     };
-    let options = fj::tune::TuneOptions {
+    let options = fjsim::tune::TuneOptions {
         rate_hz: args.rate,
         torque_limits,
         mismatch: args.mismatch,
@@ -145,7 +145,7 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
         budget: args.budget.map(std::time::Duration::from_secs_f64),
         margin: args.margin,
         fallback: !args.no_fallback,
-        ..fj::tune::TuneOptions::default()
+        ..fjsim::tune::TuneOptions::default()
     };
     let bar = indicatif::ProgressBar::new(options.evaluations as u64);
     bar.set_style(
@@ -155,14 +155,14 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
         .progress_chars("=> "),
     );
-    let progress = |p: fj::tune::Progress| {
+    let progress = |p: fjsim::tune::Progress| {
         bar.set_length(p.budget as u64);
         bar.set_position(p.done as u64);
         if let Some(s) = p.sigma {
             bar.set_message(format!("(best σ {s:.3} 1/s)"));
         }
     };
-    let report = fj::tune::tune(&model, &start, &options, &progress)?;
+    let report = fjsim::tune::tune(&model, &start, &options, &progress)?;
     bar.finish_and_clear();
     out!("{report}");
     if args.write {
@@ -182,7 +182,7 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
                         v.sampled.worst().radius,
                         v.sigma()
                     );
-                    fj::tune::write::write_gains(&path, &b.gains, &comment)?;
+                    fjsim::tune::write::write_gains(&path, &b.gains, &comment)?;
                     outln!("wrote the gains into {}", path.display());
                 }
             }

@@ -10,7 +10,7 @@ use fj::experiments::payload::{Payload, with_payload};
 use fj::experiments::velocity::compare_velocity;
 use fj::experiments::{Progress, describe_mode};
 use fj::lookup::{model_path, sim_model};
-use fj::sim::{
+use fjsim::{
     Mismatch, Mode, ObserverTorque, Sensors, SimConfig, SimModel, Summary, VelocitySource,
 };
 
@@ -145,7 +145,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     let hint = check_hint(&args, &cfg, mismatch != Mismatch::default());
     let mut run_cfg = fj::experiments::config_like(&cfg);
     run_cfg.progress = progress("simulating");
-    let result = match fj::sim::simulate_to_stop(&model, &mut run_cfg) {
+    let result = match fjsim::simulate_to_stop(&model, &mut run_cfg) {
         // Refused before the first sample: nothing to write.
         Err(stopped) if stopped.trajectory.is_empty() => {
             return Err(Error::Stopped {

@@ -5,10 +5,10 @@
 use std::fmt;
 
 use clap::ValueEnum;
-use fj::sim::Gains;
-use fj::sim::{Integrator, Mismatch, ObserverTorque, VelocitySource};
 use fjcore::GAIN_NAMES;
 use fjgen::model::chain::Convention;
+use fjsim::Gains;
+use fjsim::{Integrator, Mismatch, ObserverTorque, VelocitySource};
 
 /// Why a value was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -27,7 +27,7 @@ pub enum ValueError {
     Gain,
     /// [`Mismatch::set`] refused: an unknown name or a bad factor.
     #[error(transparent)]
-    Mismatch(#[from] fj::sim::MismatchError),
+    Mismatch(#[from] fjsim::MismatchError),
     #[error("`{0}` is not a number")]
     NotANumber(String),
     #[error("not a number (e.g. 131072 or 2^17)")]
@@ -306,7 +306,7 @@ pub fn mismatch(s: &str) -> Result<MismatchSetting, ValueError> {
     let name = Mismatch::NAMES
         .into_iter()
         .find(|&n| n == name)
-        .ok_or_else(|| fj::sim::MismatchError::Unknown(name.to_string()))?;
+        .ok_or_else(|| fjsim::MismatchError::Unknown(name.to_string()))?;
     Ok(MismatchSetting { name, factor })
 }
 

@@ -10,7 +10,7 @@ pub mod velocity;
 
 use std::fmt;
 
-use crate::sim::{Mode, SimConfig, SimModel, Stopped, Summary, Trajectory, simulate_to_stop};
+use fjsim::{Mode, SimConfig, SimModel, Stopped, Summary, Trajectory, simulate_to_stop};
 
 /// A progress callback for one run ([`SimConfig::progress`]).
 pub type Progress = Box<dyn FnMut(f64)>;
@@ -74,7 +74,7 @@ mod tests {
     use super::payload::{Payload, PayloadError, with_payload};
     use super::velocity::{NeedsSampledData, compare_velocity};
     use super::*;
-    use crate::sim::{ObserverKind, compiled};
+    use fjsim::{ObserverKind, compiled};
 
     fn short(model: &SimModel, rate_hz: Option<f64>) -> SimConfig {
         let mut cfg = SimConfig::new(model);

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use super::{Outcome, ProgressFor, config_like, run, write_outcome};
 use crate::plot::{LineStyle, PlotError};
-use crate::sim::{ObserverKind, SimConfig, SimModel, Trajectory};
+use fjsim::{ObserverKind, SimConfig, SimModel, Trajectory};
 
 /// The kd of the paper's Fig. 4.
 pub const FIG4_KD: f64 = 10.0;

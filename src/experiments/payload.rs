@@ -7,7 +7,7 @@ use std::path::Path;
 
 use fjgen::generate::Pipeline;
 
-use crate::sim::{SimModel, interpreted};
+use fjsim::{SimModel, interpreted};
 
 /// A point mass at a position in the tip body's frame.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -5,7 +5,7 @@
 use std::fmt;
 
 use super::{Outcome, ProgressFor, config_like, describe_mode, run, write_outcome};
-use crate::sim::{Mode, SimConfig, SimModel, VelocitySource};
+use fjsim::{Mode, SimConfig, SimModel, VelocitySource};
 
 /// The velocity sources compared, with their labels.
 pub const SOURCES: [(VelocitySource, &str); 2] = [

@@ -18,8 +18,8 @@ where
     [d0.re, d1.re, d2.re, d3.re, d3.eps]
 }
 
-fn as_array(s: JointSample) -> [f64; 5] {
-    [s.q, s.dq, s.ddq, s.d3q, s.d4q]
+fn as_array(s: ReferenceSample<f64>) -> [f64; 5] {
+    [s.q1d, s.q1d_dot, s.q1d_ddot, s.q1d_d3, s.q1d_d4]
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -78,11 +78,11 @@ fn sinusoid_matches_closed_forms() {
         offset: 1.0,
     };
     let s = r.sample(PI / 6.0);
-    assert!(close(s.q, 3.0, 1e-12));
-    assert!(close(s.dq, 0.0, 1e-12));
-    assert!(close(s.ddq, -18.0, 1e-12));
-    assert!(close(s.d3q, 0.0, 1e-11));
-    assert!(close(s.d4q, 162.0, 1e-11));
+    assert!(close(s.q1d, 3.0, 1e-12));
+    assert!(close(s.q1d_dot, 0.0, 1e-12));
+    assert!(close(s.q1d_ddot, -18.0, 1e-12));
+    assert!(close(s.q1d_d3, 0.0, 1e-11));
+    assert!(close(s.q1d_d4, 162.0, 1e-11));
 }
 
 #[test]
@@ -182,8 +182,8 @@ fn p2p_endpoints_and_holds() {
         let end = start + duration;
         let s0 = r.sample(start);
         let s1 = r.sample(end);
-        assert!(close(s0.q, from, 1e-12 * (1.0 + from.abs())));
-        assert!(close(s1.q, to, 1e-12 * (1.0 + to.abs())));
+        assert!(close(s0.q1d, from, 1e-12 * (1.0 + from.abs())));
+        assert!(close(s1.q1d, to, 1e-12 * (1.0 + to.abs())));
 
         // At both ends: derivatives 1..4 ~0 relative to their scale.
         for t in [start, end] {
@@ -213,8 +213,8 @@ fn p2p_endpoints_and_holds() {
             let s = r.sample(t);
             assert_eq!(
                 s,
-                JointSample {
-                    q: from,
+                ReferenceSample {
+                    q1d: from,
                     ..Default::default()
                 }
             );
@@ -223,8 +223,8 @@ fn p2p_endpoints_and_holds() {
             let s = r.sample(t);
             assert_eq!(
                 s,
-                JointSample {
-                    q: to,
+                ReferenceSample {
+                    q1d: to,
                     ..Default::default()
                 }
             );
@@ -246,14 +246,14 @@ fn p2p_fourth_derivative_continuous_at_both_ends() {
         // Peak |d4q| over the motion, for reference: ~622 · s4.
         let mut peak: f64 = 0.0;
         for i in 1..1000 {
-            peak = peak.max(r.sample(start + duration * i as f64 / 1000.0).d4q.abs());
+            peak = peak.max(r.sample(start + duration * i as f64 / 1000.0).q1d_d4.abs());
         }
         assert!(peak > 600.0 * s4);
         for eps_rel in [1e-4, 1e-6, 1e-8] {
             let eps = eps_rel * duration;
             for edge in [start, end] {
-                let before = r.sample(edge - eps).d4q;
-                let after = r.sample(edge + eps).d4q;
+                let before = r.sample(edge - eps).q1d_d4;
+                let after = r.sample(edge + eps).q1d_d4;
                 let jump = (after - before).abs();
                 // Near an end s''''(τ) ≈ ±15120 (τ − τ_end), so the jump
                 // shrinks linearly with ε; allow a little slack.
@@ -278,28 +278,44 @@ fn p2p_midpoint_symmetry() {
         };
         let s = r.sample(start + 0.5 * duration);
         assert!(close(
-            s.q,
+            s.q1d,
             0.5 * (from + to),
             1e-12 * (1.0 + from.abs() + to.abs())
         ));
         // s(1 − τ) = 1 − s(τ): even derivatives vanish at the midpoint.
-        assert!(s.ddq.abs() <= 1e-10 * scale(from, to, duration, 2));
-        assert!(s.d4q.abs() <= 1e-10 * scale(from, to, duration, 4));
+        assert!(s.q1d_ddot.abs() <= 1e-10 * scale(from, to, duration, 2));
+        assert!(s.q1d_d4.abs() <= 1e-10 * scale(from, to, duration, 4));
         // Peak velocity of this profile is s'(1/2) = 315/128.
         let want_dq = (to - from) / duration * 315.0 / 128.0;
-        assert!(close(s.dq, want_dq, 1e-12 * want_dq.abs()));
+        assert!(close(s.q1d_dot, want_dq, 1e-12 * want_dq.abs()));
         // Mirror symmetry of odd derivatives around the midpoint.
         let a = r.sample(start + 0.2 * duration);
         let b = r.sample(start + 0.8 * duration);
         assert!(close(
-            a.q - from,
-            to - b.q,
+            a.q1d - from,
+            to - b.q1d,
             1e-12 * (1.0 + (to - from).abs())
         ));
-        assert!(close(a.dq, b.dq, 1e-10 * scale(from, to, duration, 1)));
-        assert!(close(a.d3q, b.d3q, 1e-9 * scale(from, to, duration, 3)));
-        assert!(close(a.ddq, -b.ddq, 1e-9 * scale(from, to, duration, 2)));
-        assert!(close(a.d4q, -b.d4q, 1e-8 * scale(from, to, duration, 4)));
+        assert!(close(
+            a.q1d_dot,
+            b.q1d_dot,
+            1e-10 * scale(from, to, duration, 1)
+        ));
+        assert!(close(
+            a.q1d_d3,
+            b.q1d_d3,
+            1e-9 * scale(from, to, duration, 3)
+        ));
+        assert!(close(
+            a.q1d_ddot,
+            -b.q1d_ddot,
+            1e-9 * scale(from, to, duration, 2)
+        ));
+        assert!(close(
+            a.q1d_d4,
+            -b.q1d_d4,
+            1e-8 * scale(from, to, duration, 4)
+        ));
     }
 }
 
@@ -379,12 +395,12 @@ fn constant_has_zero_derivatives() {
     for t in [-1.0, 0.0, 3.5, 1e9] {
         assert_eq!(
             r.sample(t),
-            JointSample {
-                q: -0.75,
-                dq: 0.0,
-                ddq: 0.0,
-                d3q: 0.0,
-                d4q: 0.0
+            ReferenceSample {
+                q1d: -0.75,
+                q1d_dot: 0.0,
+                q1d_ddot: 0.0,
+                q1d_d3: 0.0,
+                q1d_d4: 0.0
             }
         );
     }
@@ -462,11 +478,11 @@ fn reference_samples_each_joint() {
         let s = r.sample(t);
         for (i, j) in joints.iter().enumerate() {
             let js = j.sample(t);
-            assert_eq!(s.q1d[i], js.q);
-            assert_eq!(s.q1d_dot[i], js.dq);
-            assert_eq!(s.q1d_ddot[i], js.ddq);
-            assert_eq!(s.q1d_d3[i], js.d3q);
-            assert_eq!(s.q1d_d4[i], js.d4q);
+            assert_eq!(s.q1d[i], js.q1d);
+            assert_eq!(s.q1d_dot[i], js.q1d_dot);
+            assert_eq!(s.q1d_ddot[i], js.q1d_ddot);
+            assert_eq!(s.q1d_d3[i], js.q1d_d3);
+            assert_eq!(s.q1d_d4[i], js.q1d_d4);
         }
     }
     // Midpoint of the point-to-point joint at t = 1.5.
@@ -503,15 +519,18 @@ fn sinusoid_all_and_default() {
     }
     .sample(0.9);
     for i in 0..4 {
-        assert_eq!(s.q1d[i], one.q);
-        assert_eq!(s.q1d_d4[i], one.d4q);
+        assert_eq!(s.q1d[i], one.q1d);
+        assert_eq!(s.q1d_d4[i], one.q1d_d4);
     }
-    assert!(close(one.q, -0.1 + 0.3 * libm::sin(1.55), 1e-15));
+    assert!(close(one.q1d, -0.1 + 0.3 * libm::sin(1.55), 1e-15));
 
-    let z = ReferenceSample::<40>::default();
+    let z = ReferenceSample::<f64>::default().per_joint::<40>();
     assert!(z.q1d.iter().chain(&z.q1d_d4).all(|&v| v == 0.0));
     assert_eq!(z.q1d_dot, [0.0; 40]);
     let e = Reference::<0>::new([]);
     assert_eq!(e.validate(), Ok(()));
-    assert_eq!(e.sample(1.0), ReferenceSample::<0>::default());
+    assert_eq!(
+        e.sample(1.0),
+        ReferenceSample::<f64>::default().per_joint::<0>()
+    );
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 use fjcore::GAIN_NAMES;
 use toml_edit::{Array, DocumentMut, Item, Table, Value};
 
-use crate::sim::Gains;
+use crate::Gains;
 
 /// Why the model file could not be updated.
 #[derive(Debug, thiserror::Error)]

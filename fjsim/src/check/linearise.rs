@@ -3,12 +3,12 @@
 //! that tracks the reference exactly, at equally spaced times; the
 //! eigenvalues of each frozen-time Jacobian.
 
-use crate::sim::Gains;
+use crate::Gains;
 use nalgebra::DMatrix;
 
 use super::eigen::max_real_eigenvalue;
-use super::{CheckError, norm, reference};
-use crate::sim::{SimModel, closed_loop_derivative};
+use super::{CheckError, norm};
+use crate::{SimModel, closed_loop_derivative};
 
 /// The linearisation at one time.
 #[derive(Clone, Debug, PartialEq)]
@@ -88,21 +88,21 @@ impl Linearisation {
 /// `x1*(t) = q1d + K⁻¹(D(q1d) q̈1d + C(q1d, q̇1d) q̇1d + g(q1d))` (from (3)).
 fn x1_star(model: &SimModel, t: f64) -> Vec<f64> {
     let n = model.plant.n();
-    let r = reference(model, t);
+    let r = model.reference(t);
     let mut d = vec![0.0; n * n];
     let mut c = vec![0.0; n * n];
     let mut g = vec![0.0; n];
-    model.plant.inertia(&r[0], &mut d);
-    model.plant.coriolis(&r[0], &r[1], &mut c);
-    model.plant.gravity(&r[0], &mut g);
+    model.plant.inertia(&r.q1d, &mut d);
+    model.plant.coriolis(&r.q1d, &r.q1d_dot, &mut c);
+    model.plant.gravity(&r.q1d, &mut g);
     let k = model.plant.stiffness();
     (0..n)
         .map(|i| {
             let mut s = g[i];
             for j in 0..n {
-                s += d[i * n + j] * r[2][j] + c[i * n + j] * r[1][j];
+                s += d[i * n + j] * r.q1d_ddot[j] + c[i * n + j] * r.q1d_dot[j];
             }
-            r[0][i] + s / k[i]
+            r.q1d[i] + s / k[i]
         })
         .collect()
 }
@@ -114,7 +114,7 @@ fn x1_star(model: &SimModel, t: f64) -> Vec<f64> {
 /// 5e-3 s).
 pub fn operating_point(model: &SimModel, gains: &Gains, t: f64) -> (Vec<f64>, Vec<f64>) {
     let n = model.plant.n();
-    let r = reference(model, t);
+    let r = model.reference(t);
     let h1 = 1e-3;
     let h2 = 5e-3;
     let at = |dt: f64| x1_star(model, t + dt);
@@ -128,19 +128,19 @@ pub fn operating_point(model: &SimModel, gains: &Gains, t: f64) -> (Vec<f64>, Ve
         .map(|i| (-a2[i] + 16.0 * b2[i] - 30.0 * x0[i] + 16.0 * c2[i] - d2[i]) / (12.0 * h2 * h2))
         .collect();
     let mut s = Vec::with_capacity(6 * n);
-    s.extend(&r[0]);
-    s.extend(&r[1]);
+    s.extend(&r.q1d);
+    s.extend(&r.q1d_dot);
     s.extend(&x0);
     s.extend(&dx);
     // The observers exact: r̂1 = r1 = 0 (e1 = 0), x̂2 = x2.
     let (mut p1, mut p2) = (vec![0.0; n], vec![0.0; n]);
-    fjctrl::step::p1_for(gains, &r[0], &r[0], &vec![0.0; n], &mut p1);
+    fjctrl::step::p1_for(gains, &r.q1d, &r.q1d, &vec![0.0; n], &mut p1);
     fjctrl::step::p2_for(gains, &x0, &dx, &mut p2);
     s.extend(&p1);
     s.extend(&p2);
     let mut ds = Vec::with_capacity(6 * n);
-    ds.extend(&r[1]);
-    ds.extend(&r[2]);
+    ds.extend(&r.q1d_dot);
+    ds.extend(&r.q1d_ddot);
     ds.extend(&dx);
     ds.extend(&ddx);
     ds.extend(std::iter::repeat_n(0.0, n));

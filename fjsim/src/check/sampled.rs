@@ -1,15 +1,15 @@
 //! The sampled-data loop linearised along the reference: one controller
 //! period (the controller on exact samples, u held, plant by RK4, p1, p2 by
-//! forward Euler — [`crate::sim::sampled_map`], the model's
+//! forward Euler — [`crate::sampled_map`], the model's
 //! `Controller::step`) differentiated at the operating point.
 
-use crate::sim::Gains;
+use crate::Gains;
 use nalgebra::DMatrix;
 
 use super::CheckError;
 use super::eigen::spectral_radius;
 use super::linearise::{JACOBIAN_STEP, Verdict, central_differences, operating_point};
-use crate::sim::{SimModel, sampled_map};
+use crate::{SimModel, sampled_map};
 
 /// The frozen-time linearisation of one period of the sampled-data loop.
 #[derive(Clone, Debug, PartialEq)]
@@ -24,7 +24,7 @@ pub struct SampledTime {
 
 /// The sampled-data loop linearised along the reference: at each time the
 /// map Φ of one period (law on exact samples, u held, plant by RK4, p1, p2
-/// by forward Euler — `fj::sim::sampled_map`, what `Controller::step` does)
+/// by forward Euler — `crate::sampled_map`, what `Controller::step` does)
 /// is differentiated at the operating point; spectral radius > 1 means a
 /// small error grows from one sample to the next.
 #[derive(Clone, Debug, PartialEq)]

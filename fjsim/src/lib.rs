@@ -1,5 +1,9 @@
-//! The simulator: a flexible-joint arm (eqs 1–2) under its generated
-//! controller, in continuous time or as a sampled-data loop.
+//! fjsim — the simulator of fj: a flexible-joint arm (eqs 1–2) under its
+//! generated controller, in continuous time or as a sampled-data loop;
+//! sensors, mismatch and sweeps; the gain analysis of `fj check`
+//! ([`check`]) and, with the `tune` feature, the gain search of `fj tune`
+//! ([`tune`]). A library only: no command line, plotting or progress bar
+//! (a search reports its progress through a callback).
 //!
 //! The plant and the law are reached through two object-safe traits with
 //! run-time joint counts, so the same simulator runs a model compiled into
@@ -19,6 +23,7 @@
 //! and correct ṗ2 under a torque limit, with `fjctrl::step`'s functions:
 //! `p1(0) = (λ1 e1(0) − q̇1d(0)) − l1 e1(0)`, `p2(0) = −l2 x1(0)`.
 
+pub mod check;
 pub mod compiled;
 pub mod config;
 pub mod continuous;
@@ -37,6 +42,8 @@ mod stepper;
 pub mod summary;
 pub mod sweep;
 pub mod trajectory;
+#[cfg(feature = "tune")]
+pub mod tune;
 
 pub use config::{Integrator, Mode, ObserverKind, ObserverTorque, SimConfig, VelocitySource};
 pub use continuous::closed_loop_derivative;
@@ -53,10 +60,14 @@ pub use trajectory::{CSV_COLUMNS, RunStats, Trajectory};
 
 use std::sync::Arc;
 
-use fjctrl::reference::{JointSample, Sample};
+use fjctrl::reference::Sample as _;
 
 /// The law's gains, one value per joint ([`fjcore::Gains`]).
 pub type Gains = fjcore::Gains<Vec<f64>>;
+
+/// q1d and its four derivatives with run-time length n
+/// ([`fjcore::ReferenceSample`]).
+pub type Sample = fjcore::ReferenceSample<Vec<f64>>;
 
 /// The rigid-link flexible-joint plant: D, C, g of the arm and its K, J, B.
 pub trait Plant: Send + Sync {
@@ -123,13 +134,19 @@ pub struct SimModel {
 }
 
 impl SimModel {
-    /// The scenario's reference and its four derivatives at `t`, per joint.
-    pub fn reference(&self, t: f64) -> Vec<JointSample> {
-        self.scenario
-            .reference
-            .iter()
-            .map(|r| r.sample(t))
-            .collect()
+    /// The scenario's reference and its four derivatives at `t`.
+    pub fn reference(&self, t: f64) -> Sample {
+        let mut out = Sample::default().map(|_: Vec<f64>| vec![0.0; self.scenario.reference.len()]);
+        self.reference_into(t, &mut out);
+        out
+    }
+
+    /// [`SimModel::reference`] into `out` (joints past its length are left
+    /// out), without allocating.
+    pub fn reference_into(&self, t: f64, out: &mut Sample) {
+        for (i, r) in self.scenario.reference.iter().enumerate() {
+            out.set_joint(i, r.sample(t));
+        }
     }
 }
 

@@ -10,8 +10,8 @@ use super::evaluate::{
     CORNER_MARGIN_FRACTION, Evaluation, MAX_EULER_FACTOR, MAX_SATURATED, RunCheck, TRACKING_BOUND,
 };
 use super::{Candidate, RateResult, TimeScales, TuneReport, Verification};
-use crate::sim::Gains;
-use crate::sim::sweep::draw;
+use crate::Gains;
+use crate::sweep::draw;
 
 /// One gain as TOML: a number when every joint has the same value, else an
 /// array.

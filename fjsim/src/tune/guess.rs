@@ -11,7 +11,7 @@
 //! joint with D_ii so that every joint's r1 mode has the same rate; the
 //! search then moves each gain from there.
 
-use crate::sim::{Gains, SimModel};
+use crate::{Gains, SimModel};
 
 /// Per-joint time scales of the arm along its scenario's reference.
 #[derive(Clone, Debug, PartialEq)]
@@ -40,7 +40,7 @@ impl TimeScales {
         let mut d_start = vec![0.0; n];
         for k in 0..SAMPLES {
             let t = model.scenario.duration * k as f64 / (SAMPLES - 1) as f64;
-            let q: Vec<f64> = model.reference(t).iter().map(|s| s.q).collect();
+            let q: Vec<f64> = model.reference(t).q1d;
             model.plant.inertia(&q, &mut d);
             for i in 0..n {
                 d_min[i] = d_min[i].min(d[i * n + i]);

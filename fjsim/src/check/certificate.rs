@@ -1,10 +1,10 @@
 //! The paper's sufficient conditions (end of section 3, with (16) and
 //! (30)) evaluated with the sampled bounds, γ = 1.
 
-use crate::sim::Gains;
+use crate::Gains;
 
-use super::{Bounds, GAMMA, norm, reference};
-use crate::sim::SimModel;
+use super::{Bounds, GAMMA, norm};
+use crate::SimModel;
 
 /// One gain condition at the end of section 3, `gain ≥ required + slope·η`.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,18 +70,24 @@ impl Certificate {
 /// still bounds `‖q̇1d‖ + ‖r1‖ + ‖Λ1 e1‖`).
 pub(crate) fn start(model: &SimModel, gains: &Gains) -> (f64, f64, f64) {
     let s = &model.scenario;
-    let r = reference(model, 0.0);
-    let n = r[0].len();
+    let r = model.reference(0.0);
+    let n = r.q1d.len();
     let lambda1 = |i: usize| gains.lambda1.get(i).copied().unwrap_or(f64::NAN);
-    let e1: Vec<f64> = (0..n).map(|i| s.q1[i] - r[0][i]).collect();
+    let e1: Vec<f64> = (0..n).map(|i| s.q1[i] - r.q1d[i]).collect();
     let r1: Vec<f64> = (0..n)
-        .map(|i| s.dq1[i] - r[1][i] + lambda1(i) * e1[i])
+        .map(|i| s.dq1[i] - r.q1d_dot[i] + lambda1(i) * e1[i])
         .collect();
     let lambda1_max = gains.lambda1.iter().copied().fold(0.0, f64::max);
     let duration = s.duration;
     let grid = ((duration * 2000.0).ceil() as usize).clamp(2001, 200_001);
     let d1 = (0..grid)
-        .map(|k| norm(&reference(model, duration * k as f64 / (grid - 1) as f64)[1]))
+        .map(|k| {
+            norm(
+                &model
+                    .reference(duration * k as f64 / (grid - 1) as f64)
+                    .q1d_dot,
+            )
+        })
         .fold(0.0, f64::max);
     let (e, rr) = (norm(&e1), norm(&r1));
     (e, rr, d1 + rr + lambda1_max * e)

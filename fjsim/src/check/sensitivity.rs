@@ -13,7 +13,7 @@ use fjcore::GAIN_NAMES;
 use super::CheckError;
 use super::linearise::{Linearisation, frozen_time};
 use super::sampled::{SampledLinearisation, sampled_time};
-use crate::sim::{Gains, SimModel};
+use crate::{Gains, SimModel};
 
 /// The step in ln g of the central differences.
 pub const LOG_STEP: f64 = 0.05;

@@ -18,7 +18,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Uniform};
 
 use super::evaluate::{CORNER_MARGIN_FRACTION, Evaluation, Judge};
-use crate::sim::Gains;
+use crate::Gains;
 
 /// Search coordinates: one log-multiplier per gain.
 pub const DIMENSIONS: usize = 6;

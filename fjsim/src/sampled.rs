@@ -10,8 +10,7 @@
 //! written into the observer states, so the same law reads them), and the
 //! Fig. 4 comparison observer's term (which needs the true q̇1).
 
-use crate::sim::Gains;
-use fjctrl::reference::JointSample;
+use crate::Gains;
 use fjctrl::{ObserverTorque, StepError, step};
 
 use super::SimModel;
@@ -36,7 +35,7 @@ fn refused(
     dt: f64,
     ctrl: &dyn SampledController,
     reading: (&[f64], &[f64]),
-    r: &[JointSample],
+    r: &crate::Sample,
 ) -> Stop {
     match e {
         StepError::NonFiniteOutput | StepError::NonFiniteMeasurement => {
@@ -74,7 +73,7 @@ impl FiniteDifference {
         gains: &Gains,
         rate_hz: f64,
         reading: (&[f64], &[f64]),
-        r: &[JointSample],
+        r: &crate::Sample,
     ) -> (Vec<f64>, Vec<f64>) {
         let (q, x) = reading;
         let n = q.len();
@@ -86,11 +85,11 @@ impl FiniteDifference {
         };
         let dq = diff(q, self.last.as_ref().map(|l| &l.0));
         let dx = diff(x, self.last.as_ref().map(|l| &l.1));
-        let q1d: Vec<f64> = r.iter().map(|s| s.q).collect();
+        let q1d: Vec<f64> = r.q1d.clone();
         let r1: Vec<f64> = (0..n)
             .map(|i| {
-                let e1 = q[i] - r[i].q;
-                dq[i] - r[i].dq + gains.lambda1[i] * e1
+                let e1 = q[i] - r.q1d[i];
+                dq[i] - r.q1d_dot[i] + gains.lambda1[i] * e1
             })
             .collect();
         let (mut p1, mut p2) = (vec![0.0; n], vec![0.0; n]);
@@ -170,7 +169,7 @@ pub(crate) fn run(
             let (p1, p2) = ctrl.observer_states();
             p1_used.copy_from_slice(p1);
             p2_used.copy_from_slice(p2);
-            let q1d: Vec<f64> = r.iter().map(|x| x.q).collect();
+            let q1d: Vec<f64> = r.q1d.clone();
             step::r1_hat(&g, &q_meas, &q1d, &p1_used, &mut r1_hat);
             step::x2_hat(&g, &x_meas, &p2_used, &mut x2_hat);
             tr.stats.law_evaluations += 1;

@@ -4,7 +4,7 @@
 //! same t. Torque limits clamp u and correct ṗ2 by
 //! [`fjctrl::step::limit_torque`], as the sampled controller does.
 
-use crate::sim::Gains;
+use crate::Gains;
 use fjctrl::step;
 
 use super::config::{ObserverKind, ObserverTorque, SimConfig};
@@ -145,8 +145,8 @@ pub(crate) fn observer_start(model: &SimModel, gains: &Gains) -> (Vec<f64>, Vec<
     let n = model.plant.n();
     let sc = &model.scenario;
     let r = model.reference(0.0);
-    let q1d: Vec<f64> = r.iter().map(|s| s.q).collect();
-    let q1d_dot: Vec<f64> = r.iter().map(|s| s.dq).collect();
+    let q1d: Vec<f64> = r.q1d.clone();
+    let q1d_dot: Vec<f64> = r.q1d_dot.clone();
     let (mut p1, mut p2) = (vec![0.0; n], vec![0.0; n]);
     step::observer_start(gains, &sc.q1, &sc.x1, &q1d, &q1d_dot, &mut p1, &mut p2);
     (p1, p2)
@@ -196,7 +196,7 @@ pub(crate) fn run(
             let (plant, obs) = s.split_at(4 * n);
             let (p1, p2) = obs.split_at(n);
             let r = model.reference(tk);
-            let q1d: Vec<f64> = r.iter().map(|x| x.q).collect();
+            let q1d: Vec<f64> = r.q1d.clone();
             step::r1_hat(&cfg.gains, &plant[..n], &q1d, p1, &mut r1_hat);
             step::x2_hat(&cfg.gains, &plant[2 * n..3 * n], p2, &mut x2_hat);
             tr.push(

@@ -40,7 +40,7 @@ use rayon::prelude::*;
 
 use crate::check::{CheckError, Linearisation, SampledLinearisation, Verdict};
 use crate::check::{linearise, linearise_sampled};
-use crate::sim::{Gains, SimModel};
+use crate::{Gains, SimModel};
 pub use evaluate::{Evaluation, Judge, RunCheck};
 pub use guess::{TimeScales, first_guess};
 pub use search::{Candidate, Progress};

@@ -11,12 +11,11 @@
 //! The simulator adds no observer start, saturation, ṗ2 correction or
 //! Euler update of its own: what it runs is what `fjctrl` ships.
 
-use crate::sim::Gains;
-use fjctrl::reference::JointSample;
+use crate::Gains;
 use fjctrl::step::{self, StepSettings};
 use fjctrl::{ObserverTorque, StepError};
 
-use super::{Inputs, Law, Output, SimModel};
+use super::{Inputs, Law, Output, Sample, SimModel};
 
 /// How the simulator sets a controller up.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,7 +44,7 @@ pub trait SampledController {
     ///
     /// # Errors
     /// A non-finite measurement or reference.
-    fn reset(&mut self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Result<(), StepError>;
+    fn reset(&mut self, q1: &[f64], x1: &[f64], r: &Sample) -> Result<(), StepError>;
     /// One sample: the torque to hold over the next `dt` s into `u`, and
     /// the observers advanced; true when a torque limit clipped.
     ///
@@ -56,7 +55,7 @@ pub trait SampledController {
         dt: f64,
         q1: &[f64],
         x1: &[f64],
-        r: &[JointSample],
+        r: &Sample,
         u: &mut [f64],
     ) -> Result<bool, StepError>;
     /// The observer states (p1, p2).
@@ -67,7 +66,7 @@ pub trait SampledController {
     /// The law's outputs at the current observer states, before any limit
     /// and without stepping (to say which output of a refused step was not
     /// finite).
-    fn output(&self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Output;
+    fn output(&self, q1: &[f64], x1: &[f64], r: &Sample) -> Output;
 }
 
 /// The controller of `model`: its compiled `fjctrl::Controller` when the
@@ -82,21 +81,18 @@ pub fn for_model<'a>(
     }
 }
 
-/// Fills the reference part of `x` from the samples `r`.
-pub(crate) fn set_reference(x: &mut Inputs, r: &[JointSample]) {
-    for (i, s) in r.iter().enumerate() {
-        let slots = [
-            (&mut x.q1d, s.q),
-            (&mut x.q1d_dot, s.dq),
-            (&mut x.q1d_ddot, s.ddq),
-            (&mut x.q1d_d3, s.d3q),
-            (&mut x.q1d_d4, s.d4q),
-        ];
-        for (v, value) in slots {
-            if let Some(slot) = v.get_mut(i) {
-                *slot = value;
-            }
-        }
+/// Fills the reference part of `x` from the sample `r`, without
+/// allocating (NaN where `r` is short, which the step refuses).
+pub(crate) fn set_reference(x: &mut Inputs, r: &Sample) {
+    let parts = [
+        &mut x.q1d,
+        &mut x.q1d_dot,
+        &mut x.q1d_ddot,
+        &mut x.q1d_d3,
+        &mut x.q1d_d4,
+    ];
+    for (dst, src) in parts.into_iter().zip(r.as_ref::<[f64]>().to_array()) {
+        copy_padded(dst, src);
     }
 }
 
@@ -135,21 +131,12 @@ impl<'a> LawController<'a> {
     /// The law's inputs from the measurements, the observer states and the
     /// reference (an entry missing for some joint reads NaN, which the
     /// step refuses).
-    fn set_inputs(&mut self, q1: &[f64], x1: &[f64], r: &[JointSample]) {
+    fn set_inputs(&mut self, q1: &[f64], x1: &[f64], r: &Sample) {
         let x = &mut self.inputs;
         copy_padded(&mut x.q1, q1);
         copy_padded(&mut x.x1, x1);
         x.p1.clone_from(&self.p1);
         x.p2.clone_from(&self.p2);
-        for v in [
-            &mut x.q1d,
-            &mut x.q1d_dot,
-            &mut x.q1d_ddot,
-            &mut x.q1d_d3,
-            &mut x.q1d_d4,
-        ] {
-            v.fill(f64::NAN);
-        }
         set_reference(x, r);
     }
 }
@@ -166,7 +153,7 @@ impl SampledController for LawController<'_> {
         self.law.n()
     }
 
-    fn reset(&mut self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Result<(), StepError> {
+    fn reset(&mut self, q1: &[f64], x1: &[f64], r: &Sample) -> Result<(), StepError> {
         self.set_inputs(q1, x1, r);
         step::check_inputs(&self.inputs)?;
         let x = &self.inputs;
@@ -187,7 +174,7 @@ impl SampledController for LawController<'_> {
         dt: f64,
         q1: &[f64],
         x1: &[f64],
-        r: &[JointSample],
+        r: &Sample,
         u: &mut [f64],
     ) -> Result<bool, StepError> {
         self.set_inputs(q1, x1, r);
@@ -221,7 +208,7 @@ impl SampledController for LawController<'_> {
         }
     }
 
-    fn output(&self, q1: &[f64], x1: &[f64], r: &[JointSample]) -> Output {
+    fn output(&self, q1: &[f64], x1: &[f64], r: &Sample) -> Output {
         let mut x = Inputs {
             q1: q1.to_vec(),
             x1: x1.to_vec(),
@@ -237,7 +224,7 @@ impl SampledController for LawController<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::compiled;
+    use crate::compiled;
 
     /// The run-time-n step over a law gives the compiled controller's
     /// numbers exactly: two_link clipped on both joints, with each feed of

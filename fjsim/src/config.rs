@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use crate::sim::Gains;
+use crate::Gains;
 
 pub use fjctrl::ObserverTorque;
 

@@ -220,7 +220,7 @@ impl fmt::Display for Report {
 fn write_sensitivities(
     f: &mut fmt::Formatter<'_>,
     s: &super::Sensitivities,
-    gains: &crate::sim::Gains,
+    gains: &crate::Gains,
 ) -> fmt::Result {
     writeln!(
         f,
@@ -355,7 +355,7 @@ fn write_certificate(f: &mut fmt::Formatter<'_>, c: &Certificate) -> fmt::Result
 
 /// `lambda1 = 2, kd = …` for gains equal on every joint, else each gain's
 /// per-joint values (`kd = [2, 2, 1]`).
-pub(crate) fn gains_line(g: &crate::sim::Gains) -> String {
+pub(crate) fn gains_line(g: &crate::Gains) -> String {
     let g = g.as_ref::<[f64]>();
     fjcore::GAIN_NAMES
         .iter()

@@ -55,10 +55,10 @@ pub mod report;
 pub mod sampled;
 pub mod sensitivity;
 
-use crate::sim::Gains;
+use crate::Gains;
 use fjgen::generate::Pipeline;
 
-use crate::sim::{SimError, SimModel, interpreted};
+use crate::{SimError, interpreted};
 
 pub use bounds::{Bound, Bounds, alpha_jacobians};
 pub use certificate::{Certificate, Condition};
@@ -296,19 +296,6 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
         sampled,
         sensitivities,
     })
-}
-
-/// The reference of a model at t: `[q1d, q̇1d, q̈1d, q1d⁽³⁾, q1d⁽⁴⁾]`, each n long.
-pub(crate) fn reference(model: &SimModel, t: f64) -> [Vec<f64>; 5] {
-    let mut r: [Vec<f64>; 5] = Default::default();
-    for s in model.reference(t) {
-        r[0].push(s.q);
-        r[1].push(s.dq);
-        r[2].push(s.ddq);
-        r[3].push(s.d3q);
-        r[4].push(s.d4q);
-    }
-    r
 }
 
 pub(crate) fn norm(v: &[f64]) -> f64 {

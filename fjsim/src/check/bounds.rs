@@ -3,13 +3,13 @@
 //! limits (lower estimates of the suprema the paper needs), and the
 //! Jacobians `∂α1/∂q1`, `∂α2/∂q1` they bound.
 
-use crate::sim::Gains;
+use crate::Gains;
 use fjgen::generate::Pipeline;
 use fjgen::sym::{Graph, Id, Tape};
 use nalgebra::{DMatrix, SymmetricEigen};
 
-use super::{CheckError, CheckOptions, norm, reference};
-use crate::sim::{SimModel, interpreted};
+use super::{CheckError, CheckOptions, norm};
+use crate::{SimModel, interpreted};
 
 /// A sampled bound: a lower estimate of a supremum.
 #[derive(Clone, Debug, PartialEq)]
@@ -164,18 +164,19 @@ impl JacobianTape {
     fn jacobians(
         &self,
         q1: &[f64],
-        r: &[Vec<f64>; 5],
+        r: &crate::Sample,
         p1: &[f64],
         gains: &Gains,
     ) -> (DMatrix<f64>, DMatrix<f64>) {
         let n = self.n;
         let mut v = vec![0.0; self.symbols];
+        let parts = r.as_ref::<[f64]>().to_array();
         for i in 0..n {
             v[self.q1[i]] = q1[i];
             v[self.x1[i]] = q1[i];
             v[self.p1[i]] = p1[i];
-            for k in 0..5 {
-                v[self.reference[k][i]] = r[k][i];
+            for (slots, part) in self.reference.iter().zip(parts) {
+                v[slots[i]] = part[i];
             }
         }
         for (slots, values) in self.gains.iter().zip(gains.as_ref::<[f64]>().to_array()) {
@@ -218,9 +219,9 @@ pub fn alpha_jacobians(
         });
     }
     let model = interpreted::from_pipeline(p);
-    let r = reference(&model, t);
+    let r = model.reference(t);
     let mut p1 = vec![0.0; n];
-    fjctrl::step::p1_for(gains, q1, &r[0], r1_hat, &mut p1);
+    fjctrl::step::p1_for(gains, q1, &r.q1d, r1_hat, &mut p1);
     Ok(JacobianTape::new(p)?.jacobians(q1, &r, &p1, gains))
 }
 
@@ -471,9 +472,9 @@ pub(crate) fn bounds(
     let mut d = [0.0f64; 5];
     for k in 0..d_grid {
         let t = duration * k as f64 / (d_grid - 1) as f64;
-        let r = reference(model, t);
-        for i in 0..5 {
-            d[i] = d[i].max(norm(&r[i]));
+        let r = model.reference(t);
+        for (d, part) in d.iter_mut().zip(r.to_array()) {
+            *d = d.max(norm(&part));
         }
     }
     // β1, μ1: q1 in the box, t in [0, duration], r̂1 in the ball ‖r̂1‖ ≤ V_M.
@@ -486,14 +487,14 @@ pub(crate) fn bounds(
     hi.extend(std::iter::repeat_n(v_m, n));
     let mut fj = |x: &[f64]| -> Result<Vec<f64>, CheckError> {
         let q = &x[..n];
-        let r = reference(model, x[n]);
+        let r = model.reference(x[n]);
         let mut r1 = x[n + 1..].to_vec();
         let l = norm(&r1);
         if l > v_m {
             r1.iter_mut().for_each(|v| *v *= v_m / l);
         }
         let mut p1 = vec![0.0; n];
-        fjctrl::step::p1_for(gains, q, &r[0], &r1, &mut p1);
+        fjctrl::step::p1_for(gains, q, &r.q1d, &r1, &mut p1);
         let (a1, a2) = jac.jacobians(q, &r, &p1, gains);
         Ok(vec![spectral_norm(&a1), spectral_norm(&a2)])
     };

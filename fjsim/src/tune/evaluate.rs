@@ -7,8 +7,8 @@ use rayon::prelude::*;
 use super::TuneOptions;
 use crate::check::{CheckError, max_re_at, sampled_radius};
 use crate::check::{JACOBIAN_STEP, SAMPLED_RK4_STEP};
-use crate::sim::sweep::{CORNERS, draw};
-use crate::sim::{Gains, Mismatch, Mode, SimConfig, SimModel, Summary, simulate};
+use crate::sweep::{CORNERS, draw};
+use crate::{Gains, Mismatch, Mode, SimConfig, SimModel, Summary, simulate};
 
 /// Largest forward-Euler factor `max_i max(l1_i, l2_i + B_i/J_i) · dt` of
 /// the observers accepted: 1 is where their own decay turns into an

@@ -5,8 +5,7 @@
 //! link velocity, which no controller has: only a simulation can run it,
 //! so it lives here and not in `fjctrl`.
 
-use crate::sim::Gains;
-use fjctrl::reference::JointSample;
+use crate::Gains;
 
 use super::config::ObserverKind;
 use super::dynamics::Arm;
@@ -25,7 +24,7 @@ pub(crate) fn extra_p1_dot(
     q1: &[f64],
     dq1: &[f64],
     p1: &[f64],
-    r: &[JointSample],
+    r: &crate::Sample,
 ) -> Result<Option<Vec<f64>>, SimError> {
     let sign = match kind {
         ObserverKind::Linear => return Ok(None),
@@ -34,17 +33,17 @@ pub(crate) fn extra_p1_dot(
     };
     let n = q1.len();
     // r̃1 = r1 − r̂1 with the true r1 = q̇1 − q̇1d + λ1 e1.
-    let q1d: Vec<f64> = r.iter().map(|s| s.q).collect();
+    let q1d: Vec<f64> = r.q1d.clone();
     let mut r1_hat = vec![0.0; n];
     fjctrl::step::r1_hat(gains, q1, &q1d, p1, &mut r1_hat);
     let rt: Vec<f64> = (0..n)
         .map(|i| {
             let e1 = q1[i] - q1d[i];
-            dq1[i] - r[i].dq + gains.lambda1[i] * e1 - r1_hat[i]
+            dq1[i] - r.q1d_dot[i] + gains.lambda1[i] * e1 - r1_hat[i]
         })
         .collect();
     // w = kd r̃1 + C(q1, q̇1d) r̃1; the term is ∓D⁻¹ w.
-    let qd_dot: Vec<f64> = r.iter().map(|s| s.dq).collect();
+    let qd_dot: Vec<f64> = r.q1d_dot.clone();
     let c = arm.coriolis(q1, &qd_dot);
     let w: Vec<f64> = (0..n)
         .map(|i| gains.kd[i] * rt[i] + (0..n).map(|j| c[i * n + j] * rt[j]).sum::<f64>())

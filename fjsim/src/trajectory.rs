@@ -3,8 +3,7 @@
 
 use std::io::{self, Write};
 
-use crate::sim::Gains;
-use fjctrl::reference::JointSample;
+use crate::Gains;
 
 use super::integrate::Stats;
 
@@ -99,15 +98,15 @@ impl Trajectory {
         p: (&[f64], &[f64]),
         u: &[f64],
         estimates: (&[f64], &[f64]),
-        r: &[JointSample],
+        r: &crate::Sample,
         gains: &Gains,
     ) {
         let n = self.n;
         let part = |k: usize| plant.get(k * n..(k + 1) * n).unwrap_or(&[]);
         let (q1, dq1, x1, x2) = (part(0), part(1), part(2), part(3));
         let (r1_hat, x2_hat) = estimates;
-        let q1d: Vec<f64> = r.iter().map(|s| s.q).collect();
-        let dq1d: Vec<f64> = r.iter().map(|s| s.dq).collect();
+        let q1d: Vec<f64> = r.q1d.clone();
+        let dq1d: Vec<f64> = r.q1d_dot.clone();
         let e1: Vec<f64> = q1.iter().zip(&q1d).map(|(q, qd)| q - qd).collect();
         // r̃1 = r1 − r̂1 with the true r1 = q̇1 − q̇1d + λ1 e1.
         let r1_tilde = dq1
