@@ -236,7 +236,7 @@ impl fmt::Debug for dyn Arm {
 /// observer states p1, p2, the gains, the torque limits, reset and step,
 /// over slices. Every method either does all it says or, refused, changes
 /// nothing.
-pub trait ArmController: Send {
+pub trait ArmController: Send + Sync {
     /// N, the joints.
     fn joints(&self) -> usize;
     /// The gains in use.
@@ -317,7 +317,7 @@ struct Ops<M, const N: usize> {
     model: PhantomData<fn() -> M>,
 }
 
-impl<M: ArmModel<N> + Send + 'static, const N: usize> Arm for Ops<M, N> {
+impl<M: ArmModel<N> + Send + Sync + 'static, const N: usize> Arm for Ops<M, N> {
     fn name(&self) -> &'static str {
         M::NAME
     }
@@ -431,7 +431,7 @@ fn valid_gains<const N: usize>(g: &Gains<&[f64]>) -> Result<Gains<[f64; N]>, Err
 /// A model's [`Controller`] behind [`ArmController`].
 struct Handle<M: ArmModel<N>, const N: usize>(Controller<M, N>);
 
-impl<M: ArmModel<N> + Send, const N: usize> ArmController for Handle<M, N> {
+impl<M: ArmModel<N> + Send + Sync, const N: usize> ArmController for Handle<M, N> {
     fn joints(&self) -> usize {
         N
     }

@@ -11,17 +11,17 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use fjcore::GAIN_NAMES;
+use fjcore::{GAIN_NAMES, Gains};
 use fjctrl::StepError;
+use fjctrl::dynamic::{self, Arm, ArmController, Error};
 
-use crate::arm::{self, Arm, Reference};
-use crate::convert;
+use crate::convert::{self, Reference};
 
-/// A `StepError` as the `ValueError` Python sees, saying which call
+/// A refused call as the `ValueError` Python sees, saying which call
 /// refused what.
-fn refused(call: &str, e: StepError, max_dt: f64) -> PyErr {
+fn refused(call: &str, e: Error, max_dt: f64) -> PyErr {
     let extra = match e {
-        StepError::TimeStepTooLarge => format!(" (max_dt = {max_dt:e} s)"),
+        Error::Step(StepError::TimeStepTooLarge) => format!(" (max_dt = {max_dt:e} s)"),
         _ => String::new(),
     };
     PyValueError::new_err(format!(
@@ -34,7 +34,7 @@ pub fn unknown_model(name: &str) -> PyErr {
     PyValueError::new_err(format!(
         "unknown model {name:?}: the compiled models are {} (a model file added to models/ \
          is compiled in when the module is rebuilt)",
-        arm::names().join(", ")
+        dynamic::names().join(", ")
     ))
 }
 
@@ -50,23 +50,46 @@ pub fn unknown_model(name: &str) -> PyErr {
 /// `u = step(dt, q1, x1)` once per sample.
 #[pyclass(name = "Controller", module = "fj")]
 pub struct PyController {
-    arm: Box<dyn Arm>,
+    arm: &'static dyn Arm,
+    ctrl: Box<dyn ArmController>,
     /// The controller's clock, s: the time of the next sample.
     t: f64,
 }
 
 impl PyController {
     fn vector(&self, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
-        convert::vector(obj, self.arm.n(), what, false)
+        convert::vector(obj, self.arm.joints(), what, false)
+    }
+
+    /// The scenario's reference at `t`.
+    fn scenario_reference(&self, t: f64) -> PyResult<Reference> {
+        let mut r = Reference::default().map(|_: Vec<f64>| vec![0.0; self.arm.joints()]);
+        self.arm
+            .reference(t, &mut r.as_mut())
+            .map_err(|e| refused("reference", e, self.ctrl.max_dt()))?;
+        Ok(r)
     }
 
     /// The reference a call uses: the explicit sample, or the scenario's
     /// at `t`.
     fn reference_at(&self, t: f64, reference: Option<&Bound<'_, PyAny>>) -> PyResult<Reference> {
         match reference.filter(|r| !r.is_none()) {
-            Some(r) => convert::reference(r, self.arm.n()),
-            None => Ok(self.arm.reference(t)),
+            Some(r) => convert::reference(r, self.arm.joints()),
+            None => self.scenario_reference(t),
         }
+    }
+
+    /// The gains in use, as vectors.
+    fn current_gains(&self) -> Gains<Vec<f64>> {
+        self.ctrl.gains().map(<[f64]>::to_vec)
+    }
+
+    /// Replaces the gains (checked by `convert::gains` already).
+    fn replace_gains(&mut self, g: &Gains<Vec<f64>>) -> PyResult<()> {
+        let max_dt = self.ctrl.max_dt();
+        self.ctrl
+            .set_gains(&g.as_ref())
+            .map_err(|e| refused("setting the gains", e, max_dt))
     }
 }
 
@@ -75,12 +98,17 @@ impl PyController {
     #[new]
     #[pyo3(signature = (model, gains = None))]
     fn new(model: &str, gains: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
-        let mut arm = arm::by_name(model).ok_or_else(|| unknown_model(model))?;
+        let arm = dynamic::arm(model).ok_or_else(|| unknown_model(model))?;
+        let ctrl = arm
+            .controller(None)
+            .map_err(|e| refused("Controller", e, 0.0))?;
+        let mut c = PyController { arm, ctrl, t: 0.0 };
         if let Some(g) = gains.filter(|g| !g.is_none()) {
-            let g = convert::gains(g, arm.n(), &arm.default_gains())?;
-            arm.set_gains(&g);
+            let defaults = arm.default_gains().map(<[f64]>::to_vec);
+            let g = convert::gains(g, arm.joints(), &defaults)?;
+            c.replace_gains(&g)?;
         }
-        Ok(PyController { arm, t: 0.0 })
+        Ok(c)
     }
 
     /// The model's name.
@@ -92,7 +120,7 @@ impl PyController {
     /// Number of joints.
     #[getter]
     fn n(&self) -> usize {
-        self.arm.n()
+        self.arm.joints()
     }
 
     /// K, the joint stiffness diagonal (N·m/rad, link side).
@@ -130,8 +158,8 @@ impl PyController {
     #[getter]
     fn model_torque_limits<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
         self.arm
-            .model_torque_limits()
-            .map(|l| convert::array1(py, &l))
+            .torque_limits()
+            .map(|l| convert::array1(py, l))
             .transpose()
     }
 
@@ -139,17 +167,19 @@ impl PyController {
     /// number, one value per joint (each > 0), or None.
     #[getter]
     fn get_torque_limits<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        self.arm
+        self.ctrl
             .torque_limits()
-            .map(|l| convert::array1(py, &l))
+            .map(|l| convert::array1(py, l))
             .transpose()
     }
 
     #[setter]
     fn set_torque_limits(&mut self, value: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
-        let l = convert::torque_limits(value, self.arm.n())?;
-        self.arm.set_torque_limits(l.as_deref());
-        Ok(())
+        let l = convert::torque_limits(value, self.arm.joints())?;
+        let max_dt = self.ctrl.max_dt();
+        self.ctrl
+            .set_torque_limits(l.as_deref())
+            .map_err(|e| refused("setting the torque limits", e, max_dt))
     }
 
     /// The model file's scenario: a dict with `duration` (s), `q1`, `dq1`,
@@ -160,10 +190,10 @@ impl PyController {
         let s = self.arm.scenario();
         let d = PyDict::new(py);
         d.set_item("duration", s.duration)?;
-        d.set_item("q1", convert::array1(py, &s.q1)?)?;
-        d.set_item("dq1", convert::array1(py, &s.dq1)?)?;
-        d.set_item("x1", convert::array1(py, &s.x1)?)?;
-        d.set_item("x2", convert::array1(py, &s.x2)?)?;
+        d.set_item("q1", convert::array1(py, s.q1)?)?;
+        d.set_item("dq1", convert::array1(py, s.dq1)?)?;
+        d.set_item("x1", convert::array1(py, s.x1)?)?;
+        d.set_item("x2", convert::array1(py, s.x2)?)?;
         let refs = s
             .reference
             .iter()
@@ -178,25 +208,24 @@ impl PyController {
     /// per joint, each > 0); the others keep their values.
     #[getter]
     fn get_gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        convert::gains_dict(py, &self.arm.gains())
+        convert::gains_dict(py, &self.current_gains())
     }
 
     #[setter]
     fn set_gains(&mut self, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let g = convert::gains(value, self.arm.n(), &self.arm.gains())?;
-        self.arm.set_gains(&g);
-        Ok(())
+        let g = convert::gains(value, self.arm.joints(), &self.current_gains())?;
+        self.replace_gains(&g)
     }
 
     /// The model file's gains, as `gains`.
     #[getter]
     fn default_gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        convert::gains_dict(py, &self.arm.default_gains())
+        convert::gains_dict(py, &self.arm.default_gains().map(<[f64]>::to_vec))
     }
 
     /// One gain's values per joint (`name` one of lambda1, kd, l1, k1, k2, l2).
     fn gain<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-        let g = self.arm.gains();
+        let g = self.ctrl.gains();
         let v = g.get(name).ok_or_else(|| {
             PyValueError::new_err(format!(
                 "unknown gain {name:?}: the gains are {}",
@@ -208,13 +237,12 @@ impl PyController {
 
     /// Sets one gain: a number for every joint or one value per joint (> 0).
     fn set_gain(&mut self, name: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let v = convert::gain_values(name, value, self.arm.n())?;
-        let mut g = self.arm.gains();
+        let v = convert::gain_values(name, value, self.arm.joints())?;
+        let mut g = self.current_gains();
         if let Some(slot) = g.get_mut(name) {
             *slot = v;
         }
-        self.arm.set_gains(&g);
-        Ok(())
+        self.replace_gains(&g)
     }
 
     /// The longest `dt` `step` accepts with the current gains, s:
@@ -222,7 +250,7 @@ impl PyController {
     /// bound; a stable loop needs a much shorter period).
     #[getter]
     fn max_dt(&self) -> f64 {
-        self.arm.max_dt()
+        self.ctrl.max_dt()
     }
 
     /// The clock, s: the time at which the next `step` samples the
@@ -235,20 +263,24 @@ impl PyController {
     /// The link-velocity observer state p1 (eq 11).
     #[getter]
     fn p1<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        convert::array1(py, &self.arm.observer_states().0)
+        convert::array1(py, self.ctrl.observer_states().0)
     }
 
     /// The actuator-velocity observer state p2 (eq 24).
     #[getter]
     fn p2<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        convert::array1(py, &self.arm.observer_states().1)
+        convert::array1(py, self.ctrl.observer_states().1)
     }
 
     /// The scenario's reference at `t` as a (5, n) array: rows q1d, q̇1d,
     /// q̈1d, q1d⁽³⁾, q1d⁽⁴⁾ (the form `reference=` takes).
     fn reference<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyAny>> {
         let t = convert::scalar(t, "t")?;
-        convert::array2(py, &self.arm.reference(t), self.arm.n())
+        convert::array2(
+            py,
+            &self.scenario_reference(t)?.to_array(),
+            self.arm.joints(),
+        )
     }
 
     /// Starts the observers from the first measurement (link positions
@@ -267,9 +299,10 @@ impl PyController {
         let t = convert::scalar(t, "t")?;
         let (q1, x1) = (self.vector(q1, "q1")?, self.vector(x1, "x1")?);
         let r = self.reference_at(t, reference)?;
-        self.arm
-            .reset(&q1, &x1, &r)
-            .map_err(|e| refused("reset", e, self.arm.max_dt()))?;
+        let max_dt = self.ctrl.max_dt();
+        self.ctrl
+            .reset(&q1, &x1, &r.as_ref())
+            .map_err(|e| refused("reset", e, max_dt))?;
         self.t = t;
         Ok(())
     }
@@ -294,10 +327,11 @@ impl PyController {
         let t = convert::scalar(t.unwrap_or(self.t), "t")?;
         let (q1, x1) = (self.vector(q1, "q1")?, self.vector(x1, "x1")?);
         let r = self.reference_at(t, reference)?;
-        let u = self
-            .arm
-            .step(dt, &q1, &x1, &r)
-            .map_err(|e| refused("step", e, self.arm.max_dt()))?;
+        let mut u = vec![0.0; self.arm.joints()];
+        let max_dt = self.ctrl.max_dt();
+        self.ctrl
+            .step(dt, &q1, &x1, &r.as_ref(), &mut u)
+            .map_err(|e| refused("step", e, max_dt))?;
         self.t = t + dt;
         convert::array1(py, &u)
     }
@@ -305,7 +339,12 @@ impl PyController {
     /// D(q1), the link inertia matrix (n×n, kg·m²).
     fn inertia<'py>(&self, py: Python<'py>, q1: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let q1 = self.vector(q1, "q1")?;
-        convert::matrix(py, &self.arm.inertia(&q1), self.arm.n())
+        let n = self.arm.joints();
+        let mut d = vec![0.0; n * n];
+        self.arm
+            .inertia(&q1, &mut d)
+            .map_err(|e| refused("inertia", e, 0.0))?;
+        convert::matrix(py, &d, n)
     }
 
     /// C(q1, dq1), the Christoffel-form Coriolis matrix (n×n): the link
@@ -317,20 +356,29 @@ impl PyController {
         dq1: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (q1, dq1) = (self.vector(q1, "q1")?, self.vector(dq1, "dq1")?);
-        convert::matrix(py, &self.arm.coriolis(&q1, &dq1), self.arm.n())
+        let n = self.arm.joints();
+        let mut c = vec![0.0; n * n];
+        self.arm
+            .coriolis(&q1, &dq1, &mut c)
+            .map_err(|e| refused("coriolis", e, 0.0))?;
+        convert::matrix(py, &c, n)
     }
 
     /// g(q1), the gravity torques (N·m).
     fn gravity<'py>(&self, py: Python<'py>, q1: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let q1 = self.vector(q1, "q1")?;
-        convert::array1(py, &self.arm.gravity(&q1))
+        let mut g = vec![0.0; self.arm.joints()];
+        self.arm
+            .gravity(&q1, &mut g)
+            .map_err(|e| refused("gravity", e, 0.0))?;
+        convert::array1(py, &g)
     }
 
     fn __repr__(&self) -> String {
         format!(
             "fj.Controller({:?}, n={}, t={})",
             self.arm.name(),
-            self.arm.n(),
+            self.arm.joints(),
             self.t
         )
     }

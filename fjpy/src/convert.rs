@@ -8,7 +8,11 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use fjcore::{GAIN_NAMES, Gains, JointReference};
+use fjcore::{GAIN_NAMES, Gains, JointReference, REFERENCE_NAMES, ReferenceSample};
+
+/// A reference sample as the Python side passes it: q1d and its four
+/// derivatives, one vector each.
+pub type Reference = ReferenceSample<Vec<f64>>;
 
 /// `numpy.asarray(obj, dtype="float64")`, or a `ValueError` naming `what`.
 fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -78,8 +82,7 @@ pub fn vector(obj: &Bound<'_, PyAny>, n: usize, what: &str, broadcast: bool) -> 
 
 /// A reference sample: 5 rows of `n` finite floats (q1d, q̇1d, q̈1d,
 /// q1d⁽³⁾, q1d⁽⁴⁾), as a 5×n array or a sequence of 5 sequences.
-pub fn reference(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<[Vec<f64>; 5]> {
-    const ROWS: [&str; 5] = ["q1d", "q1d_dot", "q1d_ddot", "q1d_d3", "q1d_d4"];
+pub fn reference(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Reference> {
     let a = as_f64_array(obj, "reference")?;
     let shape: Vec<usize> = a.getattr("shape")?.extract()?;
     if shape != [5, n] {
@@ -90,11 +93,11 @@ pub fn reference(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<[Vec<f64>; 5]> {
     }
     let rows: Vec<Vec<f64>> = a.call_method0("tolist")?.extract()?;
     let mut out: [Vec<f64>; 5] = Default::default();
-    for ((o, row), name) in out.iter_mut().zip(rows).zip(ROWS) {
+    for ((o, row), name) in out.iter_mut().zip(rows).zip(REFERENCE_NAMES) {
         finite(&row, &format!("reference {name}"))?;
         *o = row;
     }
-    Ok(out)
+    Ok(ReferenceSample::from_array(out))
 }
 
 /// Gains from a dict `{name: number or n values}`, each gain not named

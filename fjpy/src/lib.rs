@@ -18,7 +18,6 @@
 
 use pyo3::prelude::*;
 
-pub mod arm;
 mod controller;
 mod convert;
 mod simulate;
@@ -34,7 +33,7 @@ pyo3::create_exception!(
 /// "planar3", "two_link"]`.
 #[pyfunction]
 fn models() -> Vec<&'static str> {
-    arm::names().to_vec()
+    fjctrl::dynamic::names().to_vec()
 }
 
 /// The module `fj`.

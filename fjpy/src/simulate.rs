@@ -80,7 +80,7 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
 /// Simulates a compiled model's scenario under its generated controller
 /// with fj's own simulator (the plant of eqs 1–2) and returns a dict of
 /// numpy arrays, one row per output sample (every `output_step` s, t = 0
-/// included): `t` (rows,) and `q1`, `dq1`, `x1`, `x2`, `q1d`, `dq1d`,
+/// included): `t` (rows,) and `q1`, `dq1`, `x1`, `x2`, `q1d`, `q1d_dot`,
 /// `e1`, `u`, `p1`, `p2`, `r1_tilde`, `x2_tilde` (rows, n); `summary`,
 /// the figures `fj simulate` prints (`fjsim::Summary`); `samples` and
 /// `saturated`, the controller samples taken and those a limit clipped.
@@ -117,8 +117,8 @@ pub fn simulate<'py>(
     atol: f64,
     dt: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let arm = crate::arm::by_name(model).ok_or_else(|| unknown_model(model))?;
-    let n = arm.n();
+    let arm = fjctrl::dynamic::arm(model).ok_or_else(|| unknown_model(model))?;
+    let n = arm.joints();
     let rate = rate.map(|r| positive(r, "rate")).transpose()?;
     let duration = duration.map(|d| positive(d, "duration")).transpose()?;
     let output_step = positive(output_step, "output_step")?;
@@ -138,7 +138,7 @@ pub fn simulate<'py>(
     };
     let gains = gains
         .filter(|g| !g.is_none())
-        .map(|g| convert::gains(g, n, &arm.default_gains()))
+        .map(|g| convert::gains(g, n, &arm.default_gains().map(<[f64]>::to_vec)))
         .transpose()?;
     let torque_limits = if limit_torque {
         convert::torque_limits(torque_limits, n)?.map(Some)
@@ -174,7 +174,7 @@ pub fn simulate<'py>(
         ("x1", &tr.x1),
         ("x2", &tr.x2),
         ("q1d", &tr.q1d),
-        ("dq1d", &tr.dq1d),
+        ("q1d_dot", &tr.q1d_dot),
         ("e1", &tr.e1),
         ("u", &tr.u),
         ("p1", &tr.p1),
