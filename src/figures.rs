@@ -24,21 +24,21 @@ struct Columns {
     q1d: Vec<f64>,
     e1: Vec<f64>,
     dq1: Vec<f64>,
-    dq1d: Vec<f64>,
+    q1d_dot: Vec<f64>,
     de1: Vec<f64>,
     u: Vec<f64>,
 }
 
 fn columns(tr: &Trajectory, i: usize) -> Columns {
     let dq1 = column(&tr.dq1, i);
-    let dq1d = column(&tr.dq1d, i);
-    let de1 = dq1.iter().zip(&dq1d).map(|(a, b)| a - b).collect();
+    let q1d_dot = column(&tr.q1d_dot, i);
+    let de1 = dq1.iter().zip(&q1d_dot).map(|(a, b)| a - b).collect();
     Columns {
         q1: column(&tr.q1, i),
         q1d: column(&tr.q1d, i),
         e1: column(&tr.e1, i),
         dq1,
-        dq1d,
+        q1d_dot,
         de1,
         u: column(&tr.u, i),
     }
@@ -89,12 +89,12 @@ pub fn write_run_figures(
         .iter()
         .enumerate()
         .map(|(i, c)| Figure {
-            title: format!("Tracking performance of link velocity{} (dotted: dq1d; solid: dq1; dashed: dq1 − dq1d)", joint(i)),
+            title: format!("Tracking performance of link velocity{} (dotted: q1d_dot; solid: dq1; dashed: dq1 − q1d_dot)", joint(i)),
             y_label: "rad/s".into(),
             series: vec![
-                series("dq1d", t, &c.dq1d, LineStyle::Dotted),
+                series("q1d_dot", t, &c.q1d_dot, LineStyle::Dotted),
                 series("dq1", t, &c.dq1, LineStyle::Solid),
-                series("dq1 − dq1d", t, &c.de1, LineStyle::Dashed),
+                series("dq1 − q1d_dot", t, &c.de1, LineStyle::Dashed),
             ],
             note: note.clone(),
         })

@@ -324,7 +324,7 @@ fn csv_header_and_shape() {
     assert_eq!(
         lines[0],
         "t,q1_0,q1_1,dq1_0,dq1_1,x1_0,x1_1,x2_0,x2_1,q1d_0,q1d_1,u_0,u_1,p1_0,p1_1,p2_0,p2_1,\
-         dq1d_0,dq1d_1,r1_tilde_0,r1_tilde_1,x2_tilde_0,x2_tilde_1,e1_0,e1_1"
+         q1d_dot_0,q1d_dot_1,r1_tilde_0,r1_tilde_1,x2_tilde_0,x2_tilde_1,e1_0,e1_1"
     );
     // rows = duration / output_step + 1
     assert_eq!(lines.len(), 1 + 101);
@@ -349,7 +349,7 @@ fn csv_header_and_shape() {
     let s = String::from_utf8(buf).unwrap();
     assert_eq!(
         s.lines().next().unwrap(),
-        "t,q1_0,dq1_0,x1_0,x2_0,q1d_0,u_0,p1_0,p2_0,dq1d_0,r1_tilde_0,x2_tilde_0,e1_0"
+        "t,q1_0,dq1_0,x1_0,x2_0,q1d_0,u_0,p1_0,p2_0,q1d_dot_0,r1_tilde_0,x2_tilde_0,e1_0"
     );
     assert_eq!(s.lines().count(), 1 + 6);
 }

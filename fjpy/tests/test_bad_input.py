@@ -156,7 +156,7 @@ def test_bad_simulations(kwargs, message):
 
 
 def test_a_diverging_run_raises_simulation_error():
-    # README: two_link at 300 Hz diverges (joint 1's torque passes 1e12 at t = 0.130 s).
+    # docs/testing.md: two_link at 300 Hz diverges (joint 1's torque passes 1e12 at t = 0.130 s).
     assert issubclass(fj.SimulationError, RuntimeError)
     with pytest.raises(fj.SimulationError, match="diverged at t ≈ 0.13"):
         fj.simulate("two_link", rate=300.0, duration=1.0)

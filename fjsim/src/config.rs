@@ -72,7 +72,7 @@ pub enum ObserverKind {
     /// added to ṗ1): the sign that cancels the `kd D⁻¹ r̃1` of eq 14's r̃1
     /// dynamics instead of doubling it. Not the contract's reading of the
     /// paper; run alongside it because the contract's sign destabilises
-    /// two_link (see README).
+    /// two_link (docs/testing.md, "The paper's two cases").
     NonlinearOppositeSign,
 }
 

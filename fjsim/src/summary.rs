@@ -289,7 +289,7 @@ mod tests {
             x1: rows(&|_| 0.0),
             x2: rows(&|_| 0.0),
             q1d: rows(&|_| 0.0),
-            dq1d: rows(&|_| 0.0),
+            q1d_dot: rows(&|_| 0.0),
             e1: rows(&|k| e[k]),
             u: rows(&|k| 2.0 * e[k]),
             p1: rows(&|_| 0.0),

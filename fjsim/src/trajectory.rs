@@ -41,7 +41,7 @@ pub struct Trajectory {
     /// Reference q1d.
     pub q1d: Vec<Vec<f64>>,
     /// Reference velocity q̇1d.
-    pub dq1d: Vec<Vec<f64>>,
+    pub q1d_dot: Vec<Vec<f64>>,
     /// Tracking error e1 = q1 − q1d.
     pub e1: Vec<Vec<f64>>,
     /// Torque u applied at that time (sampled mode: the value held).
@@ -74,7 +74,7 @@ impl Trajectory {
             x1: v(),
             x2: v(),
             q1d: v(),
-            dq1d: v(),
+            q1d_dot: v(),
             e1: v(),
             u: v(),
             p1: v(),
@@ -106,12 +106,12 @@ impl Trajectory {
         let (q1, dq1, x1, x2) = (part(0), part(1), part(2), part(3));
         let (r1_hat, x2_hat) = estimates;
         let q1d: Vec<f64> = r.q1d.clone();
-        let dq1d: Vec<f64> = r.q1d_dot.clone();
+        let q1d_dot: Vec<f64> = r.q1d_dot.clone();
         let e1: Vec<f64> = q1.iter().zip(&q1d).map(|(q, qd)| q - qd).collect();
         // r̃1 = r1 − r̂1 with the true r1 = q̇1 − q̇1d + λ1 e1.
         let r1_tilde = dq1
             .iter()
-            .zip(&dq1d)
+            .zip(&q1d_dot)
             .zip(&e1)
             .zip(r1_hat)
             .zip(&gains.lambda1)
@@ -124,7 +124,7 @@ impl Trajectory {
         self.x1.push(x1.to_vec());
         self.x2.push(x2.to_vec());
         self.q1d.push(q1d);
-        self.dq1d.push(dq1d);
+        self.q1d_dot.push(q1d_dot);
         self.u.push(u.to_vec());
         self.p1.push(p.0.to_vec());
         self.p2.push(p.1.to_vec());
@@ -144,7 +144,7 @@ impl Trajectory {
     }
 
     /// The CSV header: `t`, then for each quantity in the order q1, dq1, x1,
-    /// x2, q1d, u, p1, p2, dq1d, r1_tilde, x2_tilde, e1 its columns
+    /// x2, q1d, u, p1, p2, q1d_dot, r1_tilde, x2_tilde, e1 its columns
     /// `name_0 … name_{n−1}`: the suffix is the 0-based joint index (the
     /// Rust arrays' index), so `q1_0` is joint 1, the model file's `q1`.
     pub fn csv_header(&self) -> String {
@@ -167,7 +167,7 @@ impl Trajectory {
             &self.u,
             &self.p1,
             &self.p2,
-            &self.dq1d,
+            &self.q1d_dot,
             &self.r1_tilde,
             &self.x2_tilde,
             &self.e1,
@@ -197,5 +197,5 @@ impl Trajectory {
 
 /// Column names of [`Trajectory::write_csv`], in order (each has `_i` per joint).
 pub const CSV_COLUMNS: [&str; 12] = [
-    "q1", "dq1", "x1", "x2", "q1d", "u", "p1", "p2", "dq1d", "r1_tilde", "x2_tilde", "e1",
+    "q1", "dq1", "x1", "x2", "q1d", "u", "p1", "p2", "q1d_dot", "r1_tilde", "x2_tilde", "e1",
 ];
