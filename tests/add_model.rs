@@ -102,7 +102,8 @@ fn scratch_workspace(name: &str, probe_main: Option<&str>) -> PathBuf {
         copy_file(&ws.join(file), &root.join(file));
     }
     for dir in [
-        "fjcore", "fjgen", "fjctrl", "fjc", "fjpy", "models", "src", "docs", "benches", "tests",
+        "fjcore", "fjgen", "fjctrl", "fjsim", "fjc", "fjpy", "models", "src", "docs", "benches",
+        "tests",
     ] {
         if ws.join(dir).is_dir() {
             copy_tree(&ws.join(dir), &root.join(dir));

@@ -189,3 +189,58 @@ macro_rules! alloc_test {
 mod no_allocation {
     fjctrl::for_each_model!(alloc_test);
 }
+
+/// The run-time layer adds no allocation: 1000 `fjctrl::dynamic` steps of
+/// every compiled-in arm (slices in and out, as the C ABI, the Python
+/// module and the simulator call it), after the controller is made and
+/// warmed up, allocate nothing; nor do its `reference`, `control`,
+/// `inertia`, `coriolis` and `gravity`.
+#[test]
+fn dynamic_steps_allocate_nothing() {
+    use fjcore::{ControlOutput, LawInputs, ReferenceSample};
+    for arm in fjctrl::dynamic::arms() {
+        let n = arm.joints();
+        let mut ctrl = arm.controller(None).expect("the model's gains");
+        let mut r = ReferenceSample::<f64>::default().map(|_| vec![0.0; n]);
+        let (mut q1, mut x1, mut u) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut out = ControlOutput::<Vec<f64>>::default().map(|_| vec![0.0; n]);
+        let mut d = vec![0.0; n * n];
+        let measure =
+            |k: usize, r: &mut ReferenceSample<Vec<f64>>, q1: &mut [f64], x1: &mut [f64]| {
+                let t = k as f64 * DT;
+                arm.reference(t, &mut r.as_mut()).expect("n entries");
+                for i in 0..n {
+                    q1[i] = r.q1d[i] + 0.1 * (3.0 * t + i as f64).sin();
+                    x1[i] = q1[i] + 0.01 * (5.0 * t).cos();
+                }
+            };
+        measure(0, &mut r, &mut q1, &mut x1);
+        ctrl.reset(&q1, &x1, &r.as_ref()).expect("reset");
+        for k in 1..=10 {
+            measure(k, &mut r, &mut q1, &mut x1);
+            ctrl.step(DT, &q1, &x1, &r.as_ref(), &mut u)
+                .expect("warm-up step");
+        }
+        let (allocs, ok) = count(|| {
+            let mut ok = 0usize;
+            for k in 11..11 + STEPS {
+                measure(k, &mut r, &mut q1, &mut x1);
+                ok += usize::from(ctrl.step(DT, &q1, &x1, &r.as_ref(), &mut u).is_ok());
+                let (p1, p2) = ctrl.observer_states();
+                let x = LawInputs::new(&q1[..], &x1[..], p1, p2, r.as_ref());
+                ok += usize::from(arm.control(&x, &ctrl.gains(), &mut out.as_mut()).is_ok());
+                ok += usize::from(arm.inertia(&q1, &mut d).is_ok());
+                ok += usize::from(arm.coriolis(&q1, &x1, &mut d).is_ok());
+                ok += usize::from(arm.gravity(&q1, &mut u).is_ok());
+            }
+            ok
+        });
+        assert_eq!(ok, 5 * STEPS, "{}: every call must succeed", arm.name());
+        assert_eq!(
+            allocs,
+            0,
+            "{}: fjctrl::dynamic allocated {allocs} times",
+            arm.name()
+        );
+    }
+}

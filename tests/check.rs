@@ -1,4 +1,4 @@
-//! `fj check`'s gain analysis (src/check/): the sampled bounds against
+//! `fj check`'s gain analysis (fjsim/src/check/): the sampled bounds against
 //! hand computations, the paper's conditions, the linearisation's verdicts
 //! and the command line.
 
