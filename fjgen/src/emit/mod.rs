@@ -61,7 +61,6 @@ pub mod function;
 pub mod module;
 pub mod passes;
 pub mod table;
-mod trig;
 
 #[cfg(test)]
 mod tests;

@@ -10,7 +10,7 @@
 
 use rustc_hash::FxHashMap as HashMap;
 
-use super::dag::{EmitDag, Rewrite};
+use crate::emit::dag::{EmitDag, Rewrite};
 use crate::sym::{Dag, Func, Id, Node};
 
 impl EmitDag {
@@ -68,43 +68,32 @@ impl EmitDag {
                 split.insert(x, ab);
             }
         }
-        let mut new: HashMap<Id, Id> =
-            HashMap::with_capacity_and_hasher(cone.len(), Default::default());
-        for &id in &cone {
-            let node = self.node(id).clone();
-            let r = match node {
-                Node::Const(_) | Node::Sym(_) => id,
-                Node::Func(f @ (Func::Sin | Func::Cos), x)
-                    if let Some(&(a, b)) = split.get(&x)
-                        && let (Some(&a), Some(&b)) = (new.get(&a), new.get(&b)) =>
-                {
-                    let sa = self.intern(Node::Func(Func::Sin, a));
-                    let ca = self.intern(Node::Func(Func::Cos, a));
-                    let sb = self.intern(Node::Func(Func::Sin, b));
-                    let cb = self.intern(Node::Func(Func::Cos, b));
-                    let terms = if f == Func::Sin {
-                        [self.product(1.0, sa, cb), self.product(1.0, ca, sb)]
-                    } else {
-                        [self.product(1.0, ca, cb), self.product(-1.0, sa, sb)]
-                    };
-                    self.flat_sum(&terms)
-                }
-                Node::Add(ops) => {
-                    let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
-                    if mapped == ops.to_vec() {
-                        id
-                    } else {
-                        self.flat_sum(&mapped)
-                    }
-                }
-                Node::Mul(_) | Node::Pow(..) | Node::Func(..) => self.remap_operands(id, &new),
-            };
-            new.insert(id, r);
-        }
-        Rewrite {
-            outputs: outputs.iter().map(|o| new[o]).collect(),
-            image: new,
-        }
+        self.rewrite_cone(outputs, &cone, |dag, id, node, new| match node {
+            Node::Func(f @ (Func::Sin | Func::Cos), x)
+                if let Some(&(a, b)) = split.get(&x)
+                    && let (Some(&a), Some(&b)) = (new.get(&a), new.get(&b)) =>
+            {
+                let sa = dag.intern(Node::Func(Func::Sin, a));
+                let ca = dag.intern(Node::Func(Func::Cos, a));
+                let sb = dag.intern(Node::Func(Func::Sin, b));
+                let cb = dag.intern(Node::Func(Func::Cos, b));
+                let terms = if f == Func::Sin {
+                    [dag.product(1.0, sa, cb), dag.product(1.0, ca, sb)]
+                } else {
+                    [dag.product(1.0, ca, cb), dag.product(-1.0, sa, sb)]
+                };
+                Some(dag.flat_sum(&terms))
+            }
+            Node::Add(ops) => {
+                let mapped: Vec<Id> = ops.iter().map(|o| new[o]).collect();
+                Some(if mapped == ops.to_vec() {
+                    id
+                } else {
+                    dag.flat_sum(&mapped)
+                })
+            }
+            _ => None,
+        })
     }
 
     /// `c·x·y` in the canonical form of a product (constant first, unless 1).
