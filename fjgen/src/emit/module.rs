@@ -14,7 +14,7 @@ use super::constants::{NamedConstants, f64_tokens, is_near_named};
 use super::function::{FnSpec, Shape, emit_fn, fn_stats, pretty};
 use super::table::{LAW_FUNCTIONS, LawFn, Reads, Returns, argument_symbol};
 use super::{EmitDag, Rewrite, passes};
-use crate::law::{GAIN_NAMES, Law, Partial};
+use crate::law::{GAIN_NAMES, Law, Partial, SymbolRef};
 use crate::model::{Model, Reference};
 use crate::sym::{Graph, Id, OpCounts};
 
@@ -118,7 +118,7 @@ pub fn emit_module(
     let mut items = Vec::new();
     let mut stats = Vec::new();
     for f in &functions {
-        let symbol = |s: u32| symbol_tokens(graph.symbol_name(s), f.reads);
+        let symbol = |s: u32| symbol_tokens(law.symbol_ref(s), graph.symbol_name(s), f.reads);
         items.push(emit_fn(&f.dag, &f.spec, &symbol));
         let st = fn_stats(&f.dag, &f.spec);
         stats.push((f.spec.name.clone(), st.lets, st.ops));
@@ -543,26 +543,21 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
 }
 
 /// The Rust expression that reads a graph symbol inside an emitted
-/// function: `x.q1[0]`, `gains.kd[0]` for the law's functions, `q1[0]`,
-/// `dq1[0]` for the arm's. Every symbol the law's graph has is
-/// `{vector}_{joint}`; any other name is written as it is, so that the
-/// emitted module fails to compile naming it rather than reading the wrong
-/// value.
-fn symbol_tokens(name: &str, reads: Reads) -> TokenStream {
-    let Some((vec, i)) = name
-        .rsplit_once('_')
-        .and_then(|(v, i)| Some((v, i.parse::<usize>().ok()?)))
-    else {
+/// function, from what the law says the symbol is (`what`): `x.q1[0]`,
+/// `gains.kd[0]` for the law's functions, `q1[0]`, `dq1[0]` for the arm's.
+/// A symbol that is none of the law's (`what` is `None`) is written by its
+/// `name`, so that the emitted module fails to compile naming it rather
+/// than reading the wrong value.
+fn symbol_tokens(what: Option<SymbolRef>, name: &str, reads: Reads) -> TokenStream {
+    let Some(what) = what else {
         let raw = format_ident!("{}", name.replace('.', "_"));
         return quote!(#raw);
     };
-    let i = Literal::usize_unsuffixed(i);
-    let v = format_ident!("{}", vec);
-    if GAIN_NAMES.contains(&vec) {
-        quote!(gains.#v[#i])
-    } else if reads == Reads::Law && vec != "dq1" {
-        quote!(x.#v[#i])
-    } else {
-        quote!(#v[#i])
+    let v = format_ident!("{}", what.vector());
+    let i = Literal::usize_unsuffixed(what.joint());
+    match what {
+        SymbolRef::Gain { .. } => quote!(gains.#v[#i]),
+        SymbolRef::Input { .. } if reads == Reads::Law => quote!(x.#v[#i]),
+        SymbolRef::Input { .. } | SymbolRef::LinkVelocity { .. } => quote!(#v[#i]),
     }
 }

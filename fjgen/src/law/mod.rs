@@ -16,6 +16,9 @@ use crate::model::Formulation;
 use crate::sym::{Graph, Id};
 
 pub use fjcore::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, GAIN_NAMES, INPUT_NAMES};
+pub use symbols::SymbolRef;
+
+mod symbols;
 
 /// The law's input symbols: one vector per input of [`LawInputs`], symbol
 /// `{name}_{i}` for joint i (`q1_0`, `q1d_dot_1`, …).
@@ -33,6 +36,9 @@ pub struct Law {
     pub gains: Gains<Vec<Id>>,
     /// Link velocity symbols used by `coriolis` (not a controller input).
     pub dq1: Vec<Id>,
+    /// What each symbol of the graph stands for, by symbol index (as
+    /// [`Law::symbol_ref`] reads it).
+    pub symbols: Vec<Option<SymbolRef>>,
     /// D(q1), C(q1, dq1), g(q1) with constants folded.
     pub arm: NumericArm,
     /// K, J, B diagonals.
@@ -307,6 +313,7 @@ impl Law {
         let p2_dot = g.vsub(&c, &l2_x2);
         Law {
             n,
+            symbols: symbols::symbol_refs(g, &inputs, &gains, &arm.dq),
             dq1: arm.dq.clone(),
             arm: numeric,
             stiffness: arm.stiffness.clone(),
@@ -357,6 +364,12 @@ impl Law {
             }
         }
         out
+    }
+
+    /// What symbol `s` of the law's graph stands for: an input, a gain or
+    /// a link velocity, by vector and joint; `None` for any other symbol.
+    pub fn symbol_ref(&self, s: u32) -> Option<SymbolRef> {
+        self.symbols.get(s as usize).copied().flatten()
     }
 
     /// The law's named quantities, each a vector over the joints, by the
