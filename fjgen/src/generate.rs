@@ -225,7 +225,7 @@ impl Pipeline {
             let mut a = arm.clone();
             a.formulation = formulation;
             let law = Law::build(&mut g, &a);
-            let built = g.op_counts(&control_outputs(&law)).total();
+            let built = g.op_counts(&law.control_outputs()).total();
             (g, law, built)
         };
         let lagrangian = build(Formulation::Lagrangian);
@@ -271,9 +271,10 @@ impl Pipeline {
     }
 
     /// The outputs of the fast control path: u, ṗ1, ṗ2 and v (v is on the
-    /// way to u; `fjctrl::Controller::step` needs it under a torque limit).
+    /// way to u; `fjctrl::Controller::step` needs it under a torque limit),
+    /// in [`fjcore::OUTPUT_NAMES`] order.
     pub fn control_outputs(&self) -> Vec<Id> {
-        control_outputs(&self.law)
+        self.law.control_outputs()
     }
 
     /// The control path as emitted: [`Pipeline::control_outputs`] rewritten
@@ -325,20 +326,10 @@ impl Pipeline {
     }
 }
 
-/// [`Pipeline::control_outputs`] of a law.
-fn control_outputs(l: &Law) -> Vec<Id> {
-    l.u.iter()
-        .chain(&l.p1_dot)
-        .chain(&l.p2_dot)
-        .chain(&l.v)
-        .copied()
-        .collect()
-}
-
 /// [`Pipeline::emitted_control_path`] of a law on its graph.
 fn emitted_control_path(graph: &Graph, law: &Law) -> (EmitDag, Vec<Id>) {
     let mut dag = EmitDag::from_graph(graph);
-    let passed = crate::emit::passes::run(&mut dag, &control_outputs(law));
+    let passed = crate::emit::passes::run(&mut dag, &law.control_outputs());
     (dag, passed.outputs)
 }
 

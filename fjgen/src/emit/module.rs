@@ -14,7 +14,7 @@ use super::constants::{NamedConstants, f64_tokens, is_near_named};
 use super::function::{FnSpec, Shape, emit_fn, fn_stats, pretty};
 use super::table::{LAW_FUNCTIONS, LawFn, Reads, Returns, argument_symbol};
 use super::{EmitDag, Rewrite, passes};
-use crate::law::{GAIN_NAMES, Law, Partial, SymbolRef};
+use crate::law::{GAIN_NAMES, Law, OUTPUT_NAMES, Partial, SymbolRef};
 use crate::model::{Model, Reference};
 use crate::sym::{Graph, Id, OpCounts};
 
@@ -230,7 +230,7 @@ fn build(
             quote!(ControlOutput<T, N>),
             Shape::Struct {
                 path: quote!(ControlOutput),
-                fields: ["u", "p1_dot", "p2_dot", "v"]
+                fields: OUTPUT_NAMES
                     .iter()
                     .map(|f| (f.to_string(), Shape::Vector(n)))
                     .collect(),

@@ -141,13 +141,7 @@ pub const LAW_FUNCTIONS: [LawFn; 9] = [
                   estimated motion; no n×n Jacobian is formed.",
         reads: Reads::Law,
         returns: Returns::Control,
-        outputs: |l| {
-            let mut o = l.u.clone();
-            o.extend(&l.p1_dot);
-            o.extend(&l.p2_dot);
-            o.extend(&l.v);
-            o
-        },
+        outputs: Law::control_outputs,
         inline: true,
     },
 ];

@@ -9,13 +9,13 @@
 //! case of equal entries), so every gain product below is element-wise.
 //! Physical parameters are folded in as constants.
 
-use fjcore::{Gains, LawInputs};
+use fjcore::{ControlOutput, Gains, LawInputs};
 
 use crate::dynamics::{Arm, NumericArm};
 use crate::model::Formulation;
 use crate::sym::{Graph, Id};
 
-pub use fjcore::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, GAIN_NAMES, INPUT_NAMES};
+pub use fjcore::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, GAIN_NAMES, INPUT_NAMES, OUTPUT_NAMES};
 pub use symbols::SymbolRef;
 
 mod symbols;
@@ -370,6 +370,26 @@ impl Law {
     /// a link velocity, by vector and joint; `None` for any other symbol.
     pub fn symbol_ref(&self, s: u32) -> Option<SymbolRef> {
         self.symbols.get(s as usize).copied().flatten()
+    }
+
+    /// The law's outputs u, ṗ1, ṗ2, v ([`fjcore::ControlOutput`]).
+    pub fn outputs(&self) -> ControlOutput<&[Id]> {
+        ControlOutput {
+            u: &self.u,
+            p1_dot: &self.p1_dot,
+            p2_dot: &self.p2_dot,
+            v: &self.v,
+        }
+    }
+
+    /// The law's outputs flat, in [`fjcore::OUTPUT_NAMES`] order: the
+    /// outputs of the control path.
+    pub fn control_outputs(&self) -> Vec<Id> {
+        self.outputs()
+            .fields()
+            .iter()
+            .flat_map(|(_, v)| v.iter().copied())
+            .collect()
     }
 
     /// The law's named quantities, each a vector over the joints, by the
