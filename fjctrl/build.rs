@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+use fjgen::build::{Location, Problem};
+
 fn main() {
     println!("cargo:rerun-if-env-changed=FJ_MODELS_DIR");
     let dir = match std::env::var_os("FJ_MODELS_DIR") {
@@ -17,7 +19,7 @@ fn main() {
     // copies of the workspace sharing one target folder rely on
     // (tests/add_model.rs); a canonical `…/models` would be stored absolute.
     if let Err(e) = fjgen::build::compile_models(&dir) {
-        report(&dir.display().to_string(), &e.to_string());
+        report(&dir.display().to_string(), &e.problems(), &e.to_string());
         std::process::exit(1);
     }
 }
@@ -30,18 +32,17 @@ const SUMMARY_PER_FILE: usize = 5;
 /// output. Cargo prints `cargo::error=` lines first and prominently (as
 /// `error: fjctrl@…: …`, before "failed to run custom build command"):
 /// one line naming each bad file, then one `file:line:col: message` line
-/// per problem. The full rendered report (source lines, carets, help)
-/// goes to stderr, which cargo shows under `--- stderr`, headed by the
-/// same plain line. The exit status 1 makes cargo show that stderr (with
-/// `cargo::error` lines alone it would not).
-fn report(dir: &str, rendered: &str) {
-    let problems = problems(rendered);
+/// per problem (`problems`, in report order). The full `rendered` report
+/// (source lines, carets, help) goes to stderr, which cargo shows under
+/// `--- stderr`, headed by the same plain line. The exit status 1 makes
+/// cargo show that stderr (with `cargo::error` lines alone it would not).
+fn report(dir: &str, problems: &[Problem], rendered: &str) {
     let mut files: Vec<&str> = Vec::new();
-    for (_, at) in &problems {
-        if let Some(file) = at.as_deref().map(file_of)
-            && !files.contains(&file)
+    for problem in problems {
+        if let Some(at) = &problem.at
+            && !files.contains(&at.file.as_str())
         {
-            files.push(file);
+            files.push(&at.file);
         }
     }
     let headline = |file: &str, count: usize| {
@@ -52,14 +53,15 @@ fn report(dir: &str, rendered: &str) {
     };
     let mut first_lines = Vec::new();
     for file in &files {
-        let mine: Vec<&(String, Option<String>)> = problems
+        let mine: Vec<(&str, &Location)> = problems
             .iter()
-            .filter(|(_, at)| at.as_deref().map(file_of) == Some(*file))
+            .filter_map(|p| Some((p.message.as_str(), p.at.as_ref()?)))
+            .filter(|(_, at)| at.file == *file)
             .collect();
         first_lines.push(headline(file, mine.len()));
         println!("cargo::error={}", headline(file, mine.len()));
         for (message, at) in mine.iter().take(SUMMARY_PER_FILE) {
-            println!("cargo::error={}: {message}", at.as_deref().unwrap_or(file));
+            println!("cargo::error={at}: {message}");
         }
         if mine.len() > SUMMARY_PER_FILE {
             println!(
@@ -68,21 +70,16 @@ fn report(dir: &str, rendered: &str) {
             );
         }
     }
-    // Problems that point at no file (two files with one name, an
-    // unreadable folder).
-    let unplaced: Vec<&String> = problems
-        .iter()
-        .filter(|(_, at)| at.is_none())
-        .map(|(m, _)| m)
-        .collect();
     if files.is_empty() {
         first_lines.push(format!(
             "fj could not generate the controllers of the models in `{dir}`"
         ));
         println!("cargo::error={}", first_lines[0]);
     }
-    for m in unplaced {
-        println!("cargo::error={m}");
+    // Problems that point at no file (two files with one name, an
+    // unreadable folder).
+    for problem in problems.iter().filter(|p| p.at.is_none()) {
+        println!("cargo::error={}", problem.message);
     }
     println!(
         "cargo::error=the full report (source lines, carets, help) is under `--- stderr` below"
@@ -91,42 +88,4 @@ fn report(dir: &str, rendered: &str) {
         eprintln!("error: {l}");
     }
     eprintln!("\n{rendered}");
-}
-
-/// The problems of a rendered report: each `error: ` headline with the
-/// `file:line:col` of the `┌─` line that follows it, if any (the summary
-/// line `error: N errors in model file` is not a problem of its own).
-fn problems(rendered: &str) -> Vec<(String, Option<String>)> {
-    let mut out: Vec<(String, Option<String>)> = Vec::new();
-    for line in rendered.lines() {
-        if let Some(message) = line.strip_prefix("error: ") {
-            if !message.ends_with("errors in model file") {
-                out.push((message.trim().to_owned(), None));
-            }
-        } else if let Some((_, at)) = line.split_once("┌─ ")
-            && let Some(last) = out.last_mut()
-            && last.1.is_none()
-        {
-            last.1 = Some(at.trim().to_owned());
-        }
-    }
-    if out.is_empty() {
-        let first = rendered.lines().next().unwrap_or("unknown error").trim();
-        out.push((first.to_owned(), None));
-    }
-    out
-}
-
-/// `path/to/file.toml` of `path/to/file.toml:12:3`.
-fn file_of(at: &str) -> &str {
-    let mut s = at;
-    for _ in 0..2 {
-        match s.rsplit_once(':') {
-            Some((head, tail)) if !tail.is_empty() && tail.bytes().all(|b| b.is_ascii_digit()) => {
-                s = head;
-            }
-            _ => break,
-        }
-    }
-    s
 }

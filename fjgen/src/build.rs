@@ -69,15 +69,111 @@ impl fmt::Display for ModelFailures {
                     name,
                     first,
                     second,
-                } => writeln!(
-                    text,
-                    "error: two model files are named `{name}`: {} and {}",
-                    first.display(),
-                    second.display()
-                ),
+                } => writeln!(text, "error: {}", duplicate_name(name, first, second)),
             };
         }
         f.write_str(text.trim_end())
+    }
+}
+
+/// One problem of a failed [`Config::compile_models`], as a build script
+/// lists it: the headline of its report (the text after `error: `), and
+/// where in which file it is, if it points into one.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Problem {
+    /// The headline, on one line.
+    pub message: String,
+    /// The file, line and column of the report's `┌─ file:line:col`.
+    pub at: Option<Location>,
+}
+
+/// A place in a file: 1-based line and column (in characters, as the
+/// rendered report counts them). `Display` is `file:line:col`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// The file, as the report names it.
+    pub file: String,
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column, in characters.
+    pub col: usize,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}:{}", self.file, self.line, self.col)
+    }
+}
+
+/// The headline of two files giving the same model name.
+fn duplicate_name(name: &str, first: &Path, second: &Path) -> String {
+    format!(
+        "two model files are named `{name}`: {} and {}",
+        first.display(),
+        second.display()
+    )
+}
+
+/// A problem that points at no file, headed by the first line of `text`.
+fn unplaced(text: &str) -> Problem {
+    Problem {
+        message: text
+            .lines()
+            .next()
+            .unwrap_or("unknown error")
+            .trim()
+            .to_owned(),
+        at: None,
+    }
+}
+
+impl Error {
+    /// Every problem, in the order of the rendered report (`Display`): one
+    /// per model error, placed in its file; one for each other failure
+    /// (two files with one model name, an unreadable folder, emitted code
+    /// that does not parse), placed nowhere.
+    pub fn problems(&self) -> Vec<Problem> {
+        let problems = match self {
+            Error::Models(failures) => failures.problems(),
+            _ => Vec::new(),
+        };
+        if problems.is_empty() {
+            return vec![unplaced(&self.to_string())];
+        }
+        problems
+    }
+}
+
+impl ModelFailures {
+    /// The problems of every failure, in file order ([`Error::problems`]).
+    pub fn problems(&self) -> Vec<Problem> {
+        let mut out = Vec::new();
+        for failure in &self.0 {
+            match failure {
+                ModelFailure::Generate(generate::Error::Model(errors)) => {
+                    out.extend(errors.iter().map(|e| {
+                        let (line, col) = e.location();
+                        Problem {
+                            message: unplaced(&e.headline()).message,
+                            at: Some(Location {
+                                file: e.file.clone(),
+                                line,
+                                col,
+                            }),
+                        }
+                    }));
+                }
+                ModelFailure::Generate(e @ generate::Error::Emit(_)) => {
+                    out.push(unplaced(&e.to_string()));
+                }
+                ModelFailure::DuplicateName {
+                    name,
+                    first,
+                    second,
+                } => out.push(unplaced(&duplicate_name(name, first, second))),
+            }
+        }
+        out
     }
 }
 
@@ -259,4 +355,93 @@ fn write_if_changed(path: &Path, text: &str) -> Result<(), Error> {
 /// [`Config::compile_models`] with the default configuration.
 pub fn compile_models(models_dir: impl AsRef<Path>) -> Result<Vec<PathBuf>, Error> {
     Config::new().compile_models(models_dir)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A one-link model file; `gravity` is its gravity expression.
+    fn one_link(name: &str, gravity: &str) -> String {
+        format!(
+            "name = \"{name}\"\njoints = 1\n\n[parameters]\nmgl = 5.0\n\n[dynamics]\n\
+             inertia = [[2.0]]\ngravity = [\"{gravity}\"]\nstiffness = [50.0]\n\
+             actuator_inertia = [1.0]\nactuator_damping = [1.0]\n\n[gains]\nlambda1 = 5.0\n\
+             kd = 10.0\nl1 = 40.0\nk1 = 30.0\nk2 = 30.0\nl2 = 40.0\n\n[scenario]\n\
+             duration = 1.0\nq1 = [0.0]\nx1 = [0.0]\n\
+             reference = [{{ kind = \"constant\", value = 0.5 }}]\n"
+        )
+    }
+
+    /// The typed problems are those of the rendered report: each one's
+    /// headline is an `error: ` line of it, each placed one is followed by
+    /// its `┌─ file:line:col` (a column after a multi-byte character
+    /// included), and the unplaced ones (two files with one name) too.
+    #[test]
+    fn problems_are_the_rendered_reports() {
+        let dir = std::env::temp_dir().join(format!("fj-build-problems-{}", std::process::id()));
+        let models = dir.join("models");
+        std::fs::create_dir_all(&models).expect("a scratch folder");
+        std::fs::create_dir_all(dir.join("out")).expect("a scratch folder");
+        for (file, text) in [
+            ("a.toml", one_link("twin", "mgl*sin(q1)")),
+            ("b.toml", one_link("twin", "mgl*sin(q1)")),
+            ("c.toml", one_link("typo", "mgll*sin(q1) + xx*q1")),
+            ("d.toml", one_link("greek", "αβ + mgl*sin(q1)")),
+        ] {
+            std::fs::write(models.join(file), text).expect("a model file");
+        }
+        let error = Config::new()
+            .out_dir(dir.join("out"))
+            .emit_rerun_if_changed(false)
+            .compile_models(&models)
+            .expect_err("broken models");
+        let rendered = error.to_string();
+        let problems = error.problems();
+        std::fs::remove_dir_all(&dir).ok();
+
+        let headlines: Vec<&str> = rendered
+            .lines()
+            .filter_map(|l| l.strip_prefix("error: "))
+            .filter(|m| !m.ends_with("errors in model file"))
+            .collect();
+        let messages: Vec<&str> = problems.iter().map(|p| p.message.as_str()).collect();
+        assert_eq!(messages, headlines);
+        let placed: Vec<String> = problems
+            .iter()
+            .filter_map(|p| p.at.as_ref().map(Location::to_string))
+            .collect();
+        let arrows: Vec<&str> = rendered
+            .lines()
+            .filter_map(|l| l.split_once("┌─ ").map(|(_, at)| at.trim()))
+            .collect();
+        assert_eq!(placed, arrows);
+        assert_eq!(placed.len(), 3, "{rendered}");
+        assert!(
+            placed.iter().any(|at| at.ends_with("d.toml:9:13")),
+            "{placed:?}"
+        );
+        assert!(
+            problems.iter().any(
+                |p| p.at.is_none() && p.message.starts_with("two model files are named `twin`")
+            ),
+            "{messages:?}"
+        );
+    }
+
+    /// A failure that is not a model's is one unplaced problem, its
+    /// message the report's first line.
+    #[test]
+    fn an_unreadable_folder_is_one_unplaced_problem() {
+        let missing = std::env::temp_dir().join(format!("fj-no-models-{}", std::process::id()));
+        let error = Config::new()
+            .out_dir(&missing)
+            .emit_rerun_if_changed(false)
+            .compile_models(&missing)
+            .expect_err("no folder");
+        let problems = error.problems();
+        assert_eq!(problems.len(), 1);
+        assert_eq!(problems[0].at, None);
+        assert_eq!(problems[0].message, error.to_string());
+    }
 }

@@ -120,6 +120,12 @@ impl ModelError {
         (line, col)
     }
 
+    /// The message as the rendered report heads it (`error: {headline}`):
+    /// shortened if it is very long.
+    pub fn headline(&self) -> std::borrow::Cow<'_, str> {
+        shorten(&self.message)
+    }
+
     /// The source text under the primary span (empty if the span is empty).
     pub fn snippet(&self) -> &str {
         let span = clamp_span(&self.source, &self.span);
