@@ -1,6 +1,6 @@
 //! Every compiled-in arm chosen by name at run time, with slices in and
 //! out: its constants, its dynamics D, C, g (eq 1), the law's fast path,
-//! and its [`Controller`](crate::Controller) with reset and step.
+//! and its [`Controller`] with reset and step.
 //!
 //! The C ABI, the Python module and the simulator know the joint count N
 //! only at run time; this module is the one place where their slices
