@@ -38,6 +38,7 @@ pub mod rates;
 pub mod run;
 pub mod sampled;
 mod sensors;
+pub mod stepped;
 mod stepper;
 pub mod summary;
 pub mod sweep;

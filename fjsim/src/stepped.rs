@@ -1,0 +1,323 @@
+//! A plant advanced one sample period at a time by its caller, for loops
+//! the simulator does not run itself (the C ABI's `fj_plant_step`): the
+//! flexible-joint arm of `docs/control-law.md`, eqs 1–2,
+//!
+//! ```text
+//! D(q1) q̈1 = −C(q1, q̇1) q̇1 − g(q1) − K (q1 − x1)
+//! J ẍ1     = −B ẋ1 − K (x1 − q1) + u
+//! ```
+//!
+//! with the [`Plant`]'s D, C, g and K, J, B, the torque u held over the
+//! period (zero-order hold) and the period cut into equal classical RK4
+//! steps ([`rk4_step`]). The state is `[q1, q̇1, x1, x2]` (x2 = ẋ1), the
+//! layout the sampled loop integrates.
+//!
+//! A step allocates nothing, so it can sit in a caller's 1 kHz loop next
+//! to a controller step that allocates nothing either: the RK4 stages,
+//! D, C and g live in buffers made with the plant, D(q1) is factorised in
+//! place (nalgebra's Cholesky, which needs D symmetric positive definite)
+//! and q̈1 solved into the derivative's own slice.
+
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, DVectorViewMut, linalg::Cholesky};
+
+use super::integrate::{Rk4Scratch, rk4_step, state_ok};
+use super::{Plant, SimModel};
+
+/// Why a [`SteppedPlant`] refused a call; its state is unchanged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PlantError {
+    /// A slice does not have the plant's n entries.
+    #[error("`{what}` has {found} entries, need {expected}")]
+    Length {
+        /// The argument (`"u"`, `"q1"`, …).
+        what: &'static str,
+        /// Its entries.
+        found: usize,
+        /// The plant's joints.
+        expected: usize,
+    },
+    /// dt is not a finite number > 0, or there are no substeps.
+    #[error("dt must be a finite number > 0 and substeps at least 1")]
+    BadTimeStep,
+    /// A torque given to [`SteppedPlant::step`] is NaN or infinite.
+    #[error("a torque u is NaN or infinite")]
+    NonFiniteTorque,
+    /// A state given to [`SteppedPlant::set_state`] is NaN or infinite.
+    #[error("a state entry is NaN or infinite")]
+    NonFiniteState,
+    /// D(q1) is not positive definite at a state an RK4 stage reached.
+    #[error("D(q1) is not positive definite at a state reached")]
+    NotPositiveDefinite,
+    /// The state left the finite numbers during the step.
+    #[error("the plant's state is no longer finite")]
+    Diverged,
+}
+
+/// The right-hand side of eqs 1–2 with its work buffers.
+struct Dynamics {
+    plant: Arc<dyn Plant>,
+    n: usize,
+    /// D(q1), n×n. The plant writes it row-major; D is symmetric, so the
+    /// column-major storage holds D all the same.
+    d: DMatrix<f64>,
+    /// C(q1, q̇1), row-major n×n.
+    c: Vec<f64>,
+    /// g(q1).
+    g: Vec<f64>,
+}
+
+impl Dynamics {
+    fn new(plant: Arc<dyn Plant>) -> Self {
+        let n = plant.n();
+        Dynamics {
+            plant,
+            n,
+            d: DMatrix::zeros(n, n),
+            c: vec![0.0; n * n],
+            g: vec![0.0; n],
+        }
+    }
+
+    /// ẋ of the state x = `[q1, q̇1, x1, x2]` (4n) under the held torque
+    /// `u` into `dx` (4n). A state that is not finite gives a NaN q̈1 (the
+    /// step then reports [`PlantError::Diverged`]); a D(q1) that is not
+    /// positive definite is [`PlantError::NotPositiveDefinite`].
+    fn derivative(&mut self, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), PlantError> {
+        let n = self.n;
+        let (q1, rest) = x.split_at(n);
+        let (dq1, rest) = rest.split_at(n);
+        let (x1, x2) = rest.split_at(n);
+        let (dq1_out, rest) = dx.split_at_mut(n);
+        let (ddq1, rest) = rest.split_at_mut(n);
+        let (dx1, ddx1) = rest.split_at_mut(n);
+        let plant = &*self.plant;
+        let (k, j, b) = (
+            plant.stiffness(),
+            plant.actuator_inertia(),
+            plant.actuator_damping(),
+        );
+        dq1_out.copy_from_slice(dq1);
+        dx1.copy_from_slice(x2);
+        // Eq 2: J ẍ1 = u − B ẋ1 − K (x1 − q1).
+        for (i, a) in ddx1.iter_mut().enumerate() {
+            *a = (u[i] - b[i] * x2[i] - k[i] * (x1[i] - q1[i])) / j[i];
+        }
+        // Eq 1: D(q1) q̈1 = −C(q1, q̇1) q̇1 − g(q1) − K (q1 − x1), the right
+        // side formed in `ddq1` and solved in place.
+        plant.coriolis(q1, dq1, &mut self.c);
+        plant.gravity(q1, &mut self.g);
+        for (i, a) in ddq1.iter_mut().enumerate() {
+            let cq: f64 = self.c[i * n..(i + 1) * n]
+                .iter()
+                .zip(dq1)
+                .map(|(c, w)| c * w)
+                .sum();
+            *a = -cq - self.g[i] - k[i] * (q1[i] - x1[i]);
+        }
+        if !q1.iter().chain(ddq1.iter()).all(|v| v.is_finite()) {
+            ddq1.fill(f64::NAN);
+            return Ok(());
+        }
+        plant.inertia(q1, self.d.as_mut_slice());
+        if !self.d.iter().all(|v| v.is_finite()) {
+            ddq1.fill(f64::NAN);
+            return Ok(());
+        }
+        // Factorised in place; the storage comes back for the next call.
+        let chol = Cholesky::new_unchecked(core::mem::replace(&mut self.d, DMatrix::zeros(0, 0)));
+        let l = chol.l_dirty();
+        let definite = (0..n).all(|i| {
+            let l_ii = l[(i, i)];
+            l_ii.is_finite() && l_ii > 0.0
+        });
+        if definite {
+            chol.solve_mut(&mut DVectorViewMut::from_slice(ddq1, n));
+        }
+        self.d = chol.unpack_dirty();
+        if definite {
+            Ok(())
+        } else {
+            Err(PlantError::NotPositiveDefinite)
+        }
+    }
+}
+
+/// An arm's plant state (q1, q̇1, x1, x2) and what advancing it over one
+/// period takes, allocated once: [`SteppedPlant::step`] integrates eqs 1–2
+/// by RK4 with u held and allocates nothing.
+pub struct SteppedPlant {
+    dynamics: Dynamics,
+    /// `[q1, q̇1, x1, x2]`, 4n.
+    state: Vec<f64>,
+    /// The state being advanced; copied to `state` when the step succeeds.
+    trial: Vec<f64>,
+    scratch: Rk4Scratch,
+}
+
+impl SteppedPlant {
+    /// `model`'s plant at its scenario's initial state (q1, q̇1, x1, x2).
+    ///
+    /// # Errors
+    /// An initial state without n entries or not finite.
+    pub fn at_scenario_start(model: &SimModel) -> Result<Self, PlantError> {
+        let n = model.plant.n();
+        let mut plant = SteppedPlant {
+            dynamics: Dynamics::new(Arc::clone(&model.plant)),
+            state: vec![0.0; 4 * n],
+            trial: vec![0.0; 4 * n],
+            scratch: Rk4Scratch::new(4 * n),
+        };
+        let s = &model.scenario;
+        plant.set_state(&s.q1, &s.dq1, &s.x1, &s.x2)?;
+        Ok(plant)
+    }
+
+    /// n, the joints.
+    pub fn n(&self) -> usize {
+        self.dynamics.n
+    }
+
+    /// The state (q1, q̇1, x1, x2), n entries each.
+    pub fn state(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
+        let n = self.n();
+        let (q1, rest) = self.state.split_at(n);
+        let (dq1, rest) = rest.split_at(n);
+        let (x1, x2) = rest.split_at(n);
+        (q1, dq1, x1, x2)
+    }
+
+    /// Replaces the state: link positions q1 and velocities q̇1, motor
+    /// positions x1 and velocities x2.
+    ///
+    /// # Errors
+    /// A slice without n entries, or an entry that is not finite.
+    pub fn set_state(
+        &mut self,
+        q1: &[f64],
+        dq1: &[f64],
+        x1: &[f64],
+        x2: &[f64],
+    ) -> Result<(), PlantError> {
+        let n = self.n();
+        let parts = [("q1", q1), ("dq1", dq1), ("x1", x1), ("x2", x2)];
+        for (what, v) in parts {
+            check_len(what, v, n)?;
+        }
+        if !parts.iter().all(|(_, v)| v.iter().all(|x| x.is_finite())) {
+            return Err(PlantError::NonFiniteState);
+        }
+        for (chunk, (_, v)) in self.state.chunks_exact_mut(n.max(1)).zip(parts) {
+            chunk.copy_from_slice(v);
+        }
+        Ok(())
+    }
+
+    /// Advances the state by `dt` s with the torque `u` held, in
+    /// `substeps` classical RK4 steps of dt/substeps.
+    ///
+    /// # Errors
+    /// A bad dt or no substeps, a `u` without n entries or not finite, and
+    /// a step that fails ([`PlantError::NotPositiveDefinite`],
+    /// [`PlantError::Diverged`]); the state is then as before the call.
+    pub fn step(&mut self, dt: f64, substeps: usize, u: &[f64]) -> Result<(), PlantError> {
+        if !(dt.is_finite() && dt > 0.0) || substeps == 0 {
+            return Err(PlantError::BadTimeStep);
+        }
+        check_len("u", u, self.n())?;
+        if !u.iter().all(|v| v.is_finite()) {
+            return Err(PlantError::NonFiniteTorque);
+        }
+        let h = dt / substeps as f64;
+        self.trial.copy_from_slice(&self.state);
+        let dynamics = &mut self.dynamics;
+        // Eqs 1–2 are autonomous: the stage times only label the stages.
+        let mut f = |_t: f64, x: &[f64], dx: &mut [f64]| dynamics.derivative(x, u, dx);
+        for k in 0..substeps {
+            rk4_step(&mut f, k as f64 * h, &mut self.trial, h, &mut self.scratch)?;
+            if !state_ok(&self.trial, f64::INFINITY) {
+                return Err(PlantError::Diverged);
+            }
+        }
+        self.state.copy_from_slice(&self.trial);
+        Ok(())
+    }
+}
+
+fn check_len(what: &'static str, v: &[f64], n: usize) -> Result<(), PlantError> {
+    if v.len() == n {
+        Ok(())
+    } else {
+        Err(PlantError::Length {
+            what,
+            found: v.len(),
+            expected: n,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_link() -> SimModel {
+        crate::compiled::model("two_link").expect("two_link is compiled in")
+    }
+
+    /// One step from the scenario start under a held torque moves the
+    /// state and equals RK4 over the simulator's own right-hand side of
+    /// eqs 1–2 (what the sampled loop integrates) to rounding.
+    #[test]
+    fn a_step_agrees_with_the_simulators_plant() {
+        let model = two_link();
+        let mut p = SteppedPlant::at_scenario_start(&model).expect("finite start");
+        let n = p.n();
+        let start: Vec<f64> = {
+            let (a, b, c, d) = p.state();
+            [a, b, c, d].concat()
+        };
+        let u = vec![0.5; n];
+        p.step(1e-3, 10, &u).expect("a finite step");
+        let mut arm = crate::dynamics::Arm::new(&*model.plant);
+        let mut x = start.clone();
+        let mut scratch = Rk4Scratch::new(4 * n);
+        let mut f = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, &u, dx);
+        for k in 0..10 {
+            rk4_step(&mut f, k as f64 * 1e-4, &mut x, 1e-4, &mut scratch).expect("finite");
+        }
+        let (a, b, c, d) = p.state();
+        let stepped = [a, b, c, d].concat();
+        assert_ne!(stepped, start);
+        for (s, r) in stepped.iter().zip(&x) {
+            assert!((s - r).abs() <= 1e-12 * (1.0 + r.abs()), "{s} vs {r}");
+        }
+    }
+
+    #[test]
+    fn refusals_leave_the_state() {
+        let mut p = SteppedPlant::at_scenario_start(&two_link()).expect("finite start");
+        let n = p.n();
+        let before: Vec<f64> = p.state.clone();
+        assert_eq!(
+            p.step(f64::NAN, 1, &vec![0.0; n]),
+            Err(PlantError::BadTimeStep)
+        );
+        assert_eq!(p.step(1e-3, 0, &vec![0.0; n]), Err(PlantError::BadTimeStep));
+        assert_eq!(
+            p.step(1e-3, 1, &vec![f64::NAN; n]),
+            Err(PlantError::NonFiniteTorque)
+        );
+        assert!(matches!(
+            p.step(1e-3, 1, &vec![0.0; n + 1]),
+            Err(PlantError::Length { what: "u", .. })
+        ));
+        let z = vec![0.0; n];
+        assert_eq!(
+            p.set_state(&vec![f64::INFINITY; n], &z, &z, &z),
+            Err(PlantError::NonFiniteState)
+        );
+        assert_eq!(p.step(1e-3, 1, &vec![1e300; n]), Err(PlantError::Diverged));
+        assert_eq!(p.state, before);
+    }
+}
