@@ -24,7 +24,7 @@ pub(crate) struct ClosedLoop<'a> {
     observer: ObserverKind,
     torque_limits: Option<Vec<f64>>,
     observer_torque: ObserverTorque,
-    arm: Arm<'a>,
+    arm: Arm,
     inputs: Inputs,
     n: usize,
     /// Whether the last law evaluation clipped a torque.
@@ -42,7 +42,7 @@ impl<'a> ClosedLoop<'a> {
             observer,
             torque_limits: None,
             observer_torque: ObserverTorque::Applied,
-            arm: Arm::new(&*model.plant),
+            arm: Arm::new(std::sync::Arc::clone(&model.plant)),
             inputs: zero_inputs(n),
             n,
             clipped: false,

@@ -9,30 +9,43 @@
 //! positive definite at a reached state stops the run with
 //! [`SimError::NotPositiveDefinite`].
 
-use nalgebra::{DMatrix, DVector};
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, DVectorViewMut, linalg::Cholesky};
 
 use super::Plant;
 use super::error::SimError;
 
-/// A plant with its work buffers.
-pub(crate) struct Arm<'a> {
-    plant: &'a dyn Plant,
+/// A plant with its work buffers: evaluating eqs 1–2 allocates nothing
+/// (but an error's report), so the same right-hand side serves the
+/// simulator's loops and a caller's 1 kHz loop ([`crate::stepped`]).
+pub(crate) struct Arm {
+    plant: Arc<dyn Plant>,
     n: usize,
+    /// D(q1), row-major n×n, as the plant writes it.
     d: Vec<f64>,
+    /// D(q1) as a matrix, factorised in place.
+    dm: DMatrix<f64>,
     c: Vec<f64>,
     g: Vec<f64>,
 }
 
-impl<'a> Arm<'a> {
-    pub(crate) fn new(plant: &'a dyn Plant) -> Self {
+impl Arm {
+    pub(crate) fn new(plant: Arc<dyn Plant>) -> Self {
         let n = plant.n();
         Arm {
             plant,
             n,
             d: vec![0.0; n * n],
+            dm: DMatrix::zeros(n, n),
             c: vec![0.0; n * n],
             g: vec![0.0; n],
         }
+    }
+
+    /// n, the joints.
+    pub(crate) fn n(&self) -> usize {
+        self.n
     }
 
     /// C(q1, w), row-major n×n.
@@ -47,21 +60,49 @@ impl<'a> Arm<'a> {
         &mut self,
         t: f64,
         q1: &[f64],
-        b: Vec<f64>,
+        mut b: Vec<f64>,
     ) -> Result<Vec<f64>, SimError> {
+        self.solve_d_in_place(t, q1, &mut b)?;
+        Ok(b)
+    }
+
+    /// [`Arm::solve_d`] in place: `b` becomes D(q1)⁻¹ b, without
+    /// allocating. D is factorised in its own matrix, whose storage comes
+    /// back for the next call.
+    fn solve_d_in_place(&mut self, t: f64, q1: &[f64], b: &mut [f64]) -> Result<(), SimError> {
         let n = self.n;
-        if !q1.iter().chain(&b).all(|v| v.is_finite()) {
-            return Ok(vec![f64::NAN; n]);
+        if !q1.iter().chain(b.iter()).all(|v| v.is_finite()) {
+            b.fill(f64::NAN);
+            return Ok(());
         }
         self.plant.inertia(q1, &mut self.d);
         if !self.d.iter().all(|v| v.is_finite()) {
-            return Ok(vec![f64::NAN; n]);
+            b.fill(f64::NAN);
+            return Ok(());
         }
-        let dm = DMatrix::from_row_slice(n, n, &self.d);
-        let Some(ch) = dm.cholesky() else {
-            return Err(SimError::NotPositiveDefinite { t, q1: q1.to_vec() });
-        };
-        Ok(ch.solve(&DVector::from_vec(b)).data.into())
+        for i in 0..n {
+            for j in 0..n {
+                self.dm[(i, j)] = self.d[i * n + j];
+            }
+        }
+        // The factorisation `cholesky()` computes, without its allocation;
+        // a diagonal that is not a positive number is where `cholesky()`
+        // would have refused D.
+        let chol = Cholesky::new_unchecked(core::mem::replace(&mut self.dm, DMatrix::zeros(0, 0)));
+        let l = chol.l_dirty();
+        let definite = (0..n).all(|i| {
+            let l_ii = l[(i, i)];
+            l_ii.is_finite() && l_ii > 0.0
+        });
+        if definite {
+            chol.solve_mut(&mut DVectorViewMut::from_slice(b, n));
+        }
+        self.dm = chol.unpack_dirty();
+        if definite {
+            Ok(())
+        } else {
+            Err(SimError::NotPositiveDefinite { t, q1: q1.to_vec() })
+        }
     }
 
     /// q̈1 of eq 1 into `ddq`.
@@ -74,25 +115,21 @@ impl<'a> Arm<'a> {
         ddq: &mut [f64],
     ) -> Result<(), SimError> {
         let n = self.n;
-        let plant = self.plant;
+        let plant = &*self.plant;
         plant.coriolis(q1, dq1, &mut self.c);
         plant.gravity(q1, &mut self.g);
         let k = plant.stiffness();
-        let rhs: Vec<f64> = (0..n)
-            .map(|i| {
-                -(0..n).map(|j| self.c[i * n + j] * dq1[j]).sum::<f64>()
-                    - self.g[i]
-                    - k[i] * (q1[i] - x1[i])
-            })
-            .collect();
-        let a = self.solve_d(t, q1, rhs)?;
-        ddq.copy_from_slice(&a);
-        Ok(())
+        for (i, a) in ddq.iter_mut().enumerate() {
+            *a = -(0..n).map(|j| self.c[i * n + j] * dq1[j]).sum::<f64>()
+                - self.g[i]
+                - k[i] * (q1[i] - x1[i]);
+        }
+        self.solve_d_in_place(t, q1, ddq)
     }
 
     /// ẍ1 of eq 2 for joint i.
     fn actuator_accel(&self, i: usize, q1: f64, x1: f64, x2: f64, u: f64) -> f64 {
-        let p = self.plant;
+        let p = &*self.plant;
         (u - p.actuator_damping()[i] * x2 - p.stiffness()[i] * (x1 - q1)) / p.actuator_inertia()[i]
     }
 

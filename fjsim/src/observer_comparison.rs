@@ -18,7 +18,7 @@ use super::error::SimError;
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn extra_p1_dot(
     kind: ObserverKind,
-    arm: &mut Arm<'_>,
+    arm: &mut Arm,
     gains: &Gains,
     t: f64,
     q1: &[f64],

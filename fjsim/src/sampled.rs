@@ -128,7 +128,7 @@ pub(crate) fn run(
     for v in [&sc.q1, &sc.dq1, &sc.x1, &sc.x2] {
         s.extend_from_slice(v);
     }
-    let mut arm = Arm::new(&*model.plant);
+    let mut arm = Arm::new(std::sync::Arc::clone(&model.plant));
     let mut stepper = Stepper::new(4 * n, cfg.integrator).map_err(|e| (e, None))?;
     // The torque held over the current interval, and the observer states
     // its sample read (recorded) with the estimates formed from them.
@@ -263,7 +263,7 @@ pub fn sampled_map(
             dt: period / substeps as f64,
         },
     )?;
-    let mut arm = Arm::new(&*model.plant);
+    let mut arm = Arm::new(std::sync::Arc::clone(&model.plant));
     let mut tt = t;
     let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, &u, dx);
     stepper.integrate(&mut rhs, &mut tt, &mut plant, t + period)?;

@@ -12,18 +12,18 @@
 //! steps ([`rk4_step`]). The state is `[q1, q̇1, x1, x2]` (x2 = ẋ1), the
 //! layout the sampled loop integrates.
 //!
-//! A step allocates nothing, so it can sit in a caller's 1 kHz loop next
-//! to a controller step that allocates nothing either: the RK4 stages,
-//! D, C and g live in buffers made with the plant, D(q1) is factorised in
-//! place (nalgebra's Cholesky, which needs D symmetric positive definite)
-//! and q̈1 solved into the derivative's own slice.
+//! The right-hand side is the simulator's own (`crate::dynamics::Arm`,
+//! what the sampled loop integrates), and a step allocates nothing, so it
+//! can sit in a caller's 1 kHz loop next to a controller step that
+//! allocates nothing either: the RK4 stages, D, C and g live in buffers
+//! made with the plant, and D(q1) is factorised in place.
 
 use std::sync::Arc;
 
-use nalgebra::{DMatrix, DVectorViewMut, linalg::Cholesky};
-
+use super::SimModel;
+use super::dynamics::Arm;
+use super::error::SimError;
 use super::integrate::{Rk4Scratch, rk4_step, state_ok};
-use super::{Plant, SimModel};
 
 /// Why a [`SteppedPlant`] refused a call; its state is unchanged.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
@@ -55,100 +55,11 @@ pub enum PlantError {
     Diverged,
 }
 
-/// The right-hand side of eqs 1–2 with its work buffers.
-struct Dynamics {
-    plant: Arc<dyn Plant>,
-    n: usize,
-    /// D(q1), n×n. The plant writes it row-major; D is symmetric, so the
-    /// column-major storage holds D all the same.
-    d: DMatrix<f64>,
-    /// C(q1, q̇1), row-major n×n.
-    c: Vec<f64>,
-    /// g(q1).
-    g: Vec<f64>,
-}
-
-impl Dynamics {
-    fn new(plant: Arc<dyn Plant>) -> Self {
-        let n = plant.n();
-        Dynamics {
-            plant,
-            n,
-            d: DMatrix::zeros(n, n),
-            c: vec![0.0; n * n],
-            g: vec![0.0; n],
-        }
-    }
-
-    /// ẋ of the state x = `[q1, q̇1, x1, x2]` (4n) under the held torque
-    /// `u` into `dx` (4n). A state that is not finite gives a NaN q̈1 (the
-    /// step then reports [`PlantError::Diverged`]); a D(q1) that is not
-    /// positive definite is [`PlantError::NotPositiveDefinite`].
-    fn derivative(&mut self, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), PlantError> {
-        let n = self.n;
-        let (q1, rest) = x.split_at(n);
-        let (dq1, rest) = rest.split_at(n);
-        let (x1, x2) = rest.split_at(n);
-        let (dq1_out, rest) = dx.split_at_mut(n);
-        let (ddq1, rest) = rest.split_at_mut(n);
-        let (dx1, ddx1) = rest.split_at_mut(n);
-        let plant = &*self.plant;
-        let (k, j, b) = (
-            plant.stiffness(),
-            plant.actuator_inertia(),
-            plant.actuator_damping(),
-        );
-        dq1_out.copy_from_slice(dq1);
-        dx1.copy_from_slice(x2);
-        // Eq 2: J ẍ1 = u − B ẋ1 − K (x1 − q1).
-        for (i, a) in ddx1.iter_mut().enumerate() {
-            *a = (u[i] - b[i] * x2[i] - k[i] * (x1[i] - q1[i])) / j[i];
-        }
-        // Eq 1: D(q1) q̈1 = −C(q1, q̇1) q̇1 − g(q1) − K (q1 − x1), the right
-        // side formed in `ddq1` and solved in place.
-        plant.coriolis(q1, dq1, &mut self.c);
-        plant.gravity(q1, &mut self.g);
-        for (i, a) in ddq1.iter_mut().enumerate() {
-            let cq: f64 = self.c[i * n..(i + 1) * n]
-                .iter()
-                .zip(dq1)
-                .map(|(c, w)| c * w)
-                .sum();
-            *a = -cq - self.g[i] - k[i] * (q1[i] - x1[i]);
-        }
-        if !q1.iter().chain(ddq1.iter()).all(|v| v.is_finite()) {
-            ddq1.fill(f64::NAN);
-            return Ok(());
-        }
-        plant.inertia(q1, self.d.as_mut_slice());
-        if !self.d.iter().all(|v| v.is_finite()) {
-            ddq1.fill(f64::NAN);
-            return Ok(());
-        }
-        // Factorised in place; the storage comes back for the next call.
-        let chol = Cholesky::new_unchecked(core::mem::replace(&mut self.d, DMatrix::zeros(0, 0)));
-        let l = chol.l_dirty();
-        let definite = (0..n).all(|i| {
-            let l_ii = l[(i, i)];
-            l_ii.is_finite() && l_ii > 0.0
-        });
-        if definite {
-            chol.solve_mut(&mut DVectorViewMut::from_slice(ddq1, n));
-        }
-        self.d = chol.unpack_dirty();
-        if definite {
-            Ok(())
-        } else {
-            Err(PlantError::NotPositiveDefinite)
-        }
-    }
-}
-
 /// An arm's plant state (q1, q̇1, x1, x2) and what advancing it over one
 /// period takes, allocated once: [`SteppedPlant::step`] integrates eqs 1–2
 /// by RK4 with u held and allocates nothing.
 pub struct SteppedPlant {
-    dynamics: Dynamics,
+    dynamics: Arm,
     /// `[q1, q̇1, x1, x2]`, 4n.
     state: Vec<f64>,
     /// The state being advanced; copied to `state` when the step succeeds.
@@ -164,7 +75,7 @@ impl SteppedPlant {
     pub fn at_scenario_start(model: &SimModel) -> Result<Self, PlantError> {
         let n = model.plant.n();
         let mut plant = SteppedPlant {
-            dynamics: Dynamics::new(Arc::clone(&model.plant)),
+            dynamics: Arm::new(Arc::clone(&model.plant)),
             state: vec![0.0; 4 * n],
             trial: vec![0.0; 4 * n],
             scratch: Rk4Scratch::new(4 * n),
@@ -176,7 +87,7 @@ impl SteppedPlant {
 
     /// n, the joints.
     pub fn n(&self) -> usize {
-        self.dynamics.n
+        self.dynamics.n()
     }
 
     /// The state (q1, q̇1, x1, x2), n entries each.
@@ -232,8 +143,12 @@ impl SteppedPlant {
         let h = dt / substeps as f64;
         self.trial.copy_from_slice(&self.state);
         let dynamics = &mut self.dynamics;
-        // Eqs 1–2 are autonomous: the stage times only label the stages.
-        let mut f = |_t: f64, x: &[f64], dx: &mut [f64]| dynamics.derivative(x, u, dx);
+        let mut f = |t: f64, x: &[f64], dx: &mut [f64]| {
+            dynamics.rhs(t, x, u, dx).map_err(|e| match e {
+                SimError::NotPositiveDefinite { .. } => PlantError::NotPositiveDefinite,
+                _ => PlantError::Diverged,
+            })
+        };
         for k in 0..substeps {
             rk4_step(&mut f, k as f64 * h, &mut self.trial, h, &mut self.scratch)?;
             if !state_ok(&self.trial, f64::INFINITY) {
@@ -266,8 +181,8 @@ mod tests {
     }
 
     /// One step from the scenario start under a held torque moves the
-    /// state and equals RK4 over the simulator's own right-hand side of
-    /// eqs 1–2 (what the sampled loop integrates) to rounding.
+    /// state and equals RK4 over the simulator's right-hand side of eqs
+    /// 1–2 (what the sampled loop integrates) exactly.
     #[test]
     fn a_step_agrees_with_the_simulators_plant() {
         let model = two_link();
@@ -279,7 +194,7 @@ mod tests {
         };
         let u = vec![0.5; n];
         p.step(1e-3, 10, &u).expect("a finite step");
-        let mut arm = crate::dynamics::Arm::new(&*model.plant);
+        let mut arm = Arm::new(Arc::clone(&model.plant));
         let mut x = start.clone();
         let mut scratch = Rk4Scratch::new(4 * n);
         let mut f = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, &u, dx);
@@ -289,9 +204,7 @@ mod tests {
         let (a, b, c, d) = p.state();
         let stepped = [a, b, c, d].concat();
         assert_ne!(stepped, start);
-        for (s, r) in stepped.iter().zip(&x) {
-            assert!((s - r).abs() <= 1e-12 * (1.0 + r.abs()), "{s} vs {r}");
-        }
+        assert_eq!(stepped, x);
     }
 
     #[test]
