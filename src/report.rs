@@ -161,7 +161,8 @@ impl fmt::Display for Stats {
         }
         writeln!(
             f,
-            "control path (u, p1_dot, p2_dot): {} nodes",
+            "control path ({}): {} nodes",
+            fjcore::OUTPUT_NAMES.join(", "),
             self.control_nodes
         )?;
         writeln!(f, "  as built:                    {}", self.control_built)?;

@@ -325,7 +325,7 @@ pub fn control_by_hand<M: ArmModel<N>, H: HandDynamics<N>, const N: usize>(
 /// outputs of two paths.
 pub fn rel_diff<const N: usize>(a: &ControlOutput<f64, N>, b: &ControlOutput<f64, N>) -> f64 {
     let mut worst = 0.0f64;
-    for (x, y) in [(&a.u, &b.u), (&a.p1_dot, &b.p1_dot), (&a.p2_dot, &b.p2_dot)] {
+    for ((_, x), (_, y)) in a.fields().into_iter().zip(b.fields()) {
         for i in 0..N {
             let d = (x[i] - y[i]).abs() / x[i].abs().max(y[i].abs()).max(1.0);
             // NaN must fail, not pass.

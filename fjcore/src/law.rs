@@ -191,6 +191,21 @@ pub struct ControlOutput<V> {
 }
 
 impl<V> ControlOutput<V> {
+    /// From the outputs in [`OUTPUT_NAMES`] order.
+    pub fn from_array([u, p1_dot, p2_dot, v]: [V; 4]) -> Self {
+        ControlOutput {
+            u,
+            p1_dot,
+            p2_dot,
+            v,
+        }
+    }
+
+    /// The outputs in [`OUTPUT_NAMES`] order.
+    pub fn to_array(self) -> [V; 4] {
+        [self.u, self.p1_dot, self.p2_dot, self.v]
+    }
+
     /// `(name, vector)` for each output, in [`OUTPUT_NAMES`] order.
     pub fn fields(&self) -> [(&'static str, &V); 4] {
         [
@@ -249,6 +264,8 @@ mod tests {
         };
         let names: [&str; 4] = o.fields().map(|(n, _)| n);
         assert_eq!(names, OUTPUT_NAMES);
+        assert_eq!(ControlOutput::from_array(o.to_array()), o);
+        assert_eq!(o.to_array(), [1, 2, 3, 4]);
         assert_eq!(x.map(u16::from).q1d_d4, 8);
         let r: [&str; 5] = x.reference().fields().map(|(n, _)| n);
         assert_eq!(r, crate::REFERENCE_NAMES);

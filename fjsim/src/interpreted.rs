@@ -120,14 +120,14 @@ impl Law for GraphLaw {
         self.n
     }
     fn control(&self, x: &Inputs, gains: &Gains) -> Output {
+        // The tape's outputs are `Pipeline::control_outputs`: n of each
+        // output, in `fjcore::OUTPUT_NAMES` order.
         let v = self.control.eval(&self.slots.values(x, gains));
         let n = self.n;
-        Output {
-            u: v[..n].to_vec(),
-            p1_dot: v[n..2 * n].to_vec(),
-            p2_dot: v[2 * n..3 * n].to_vec(),
-            v: v[3 * n..4 * n].to_vec(),
-        }
+        Output::from_array(std::array::from_fn(|k| {
+            v.get(k * n..(k + 1) * n)
+                .map_or_else(|| vec![f64::NAN; n], <[f64]>::to_vec)
+        }))
     }
     fn actuator_inertia(&self) -> &[f64] {
         &self.actuator_inertia

@@ -417,7 +417,9 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
     let mut near = false;
     let gains = {
         let gl = &model.gains;
-        let vals: Vec<TokenStream> = [&gl.lambda1, &gl.kd, &gl.l1, &gl.k1, &gl.k2, &gl.l2]
+        let vals: Vec<TokenStream> = gl
+            .as_ref::<[f64]>()
+            .to_array()
             .iter()
             .map(|g| {
                 let per_joint = g.iter().map(|v| value(*v, &mut near));
