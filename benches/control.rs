@@ -6,6 +6,10 @@
 //!   `ArmModel::control` runs it: with fused multiply–adds where the CPU
 //!   has FMA;
 //! - `unfused/<model>`: the same on plain `f64` (`ArmModel::control_unfused`);
+//! - `dynamic/<model>`: `fast` through the run-time layer
+//!   (`fjctrl::dynamic::Arm::control`: slices in, lengths checked, arrays
+//!   made, outputs copied out), what the C ABI, Python and the simulator
+//!   pay;
 //! - `explicit/<model>`: the emitted α1, α2 and explicit Jacobians of α2
 //!   combined by the contract's formulas;
 //! - `numdual/<model>`: α1, α2 written by hand on the emitted D, C, g (for a
@@ -30,7 +34,9 @@ use common::{check_agreement, control_by_hand, explicit, points};
 use criterion::Criterion;
 use fjctrl::{ArmModel, LawInputs};
 
-const VARIANTS: [&str; 5] = ["fast", "unfused", "explicit", "numdual", "generate"];
+const VARIANTS: [&str; 6] = [
+    "fast", "unfused", "dynamic", "explicit", "numdual", "generate",
+];
 
 /// Times `f` on the points, one point per call, cycling.
 fn law_bench<const N: usize>(
@@ -51,6 +57,35 @@ fn law_bench<const N: usize>(
         })
     });
     g.finish();
+}
+
+/// `M::control` through `fjctrl::dynamic`, on the same points, after
+/// checking that it returns `M::control`'s numbers exactly.
+fn dynamic_bench<M: ArmModel<N>, const N: usize>(
+    c: &mut Criterion,
+    pts: &[LawInputs<f64, N>],
+    gains: &fjctrl::Gains<f64, N>,
+) {
+    let arm = fjctrl::dynamic::arm(M::NAME).expect("every model is in fjctrl::dynamic");
+    let g = gains.as_ref::<[f64]>();
+    let mut out = fjcore::ControlOutput::from_array([[0.0; N]; 4]);
+    for x in pts {
+        arm.control(&x.as_ref(), &g, &mut out.as_mut())
+            .expect("N entries everywhere");
+        assert_eq!(out, M::control(x, gains), "{}: dynamic differs", M::NAME);
+    }
+    let mask = pts.len() - 1;
+    let mut group = c.benchmark_group("dynamic");
+    group.bench_function(M::NAME, |b| {
+        let mut i = 0usize;
+        b.iter(|| {
+            i = (i + 1) & mask;
+            arm.control(&black_box(&pts[i]).as_ref(), &g, &mut out.as_mut())
+                .expect("N entries everywhere");
+            out.u[0]
+        })
+    });
+    group.finish();
 }
 
 fn bench_arm<M: ArmModel<N>, H: common::HandDynamics<N>, const N: usize>(
@@ -74,6 +109,7 @@ fn bench_arm<M: ArmModel<N>, H: common::HandDynamics<N>, const N: usize>(
     law_bench(c, "unfused", M::NAME, &pts, |x| {
         M::control_unfused(x, black_box(&gains))
     });
+    dynamic_bench::<M, N>(c, &pts, &gains);
     if M::EXPLICIT_PARTIALS {
         law_bench(c, "explicit", M::NAME, &pts, |x| {
             explicit::<M, N>(x, black_box(&gains)).expect("the model emits its partials")
@@ -144,17 +180,19 @@ fn print_table(dir: &Path, since: SystemTime) {
         fjctrl::real::fma_available()
     );
     println!(
-        "| model | fast | unfused | explicit | numdual | generate | fast/explicit | fast/numdual | unfused/numdual |\n|---|---|---|---|---|---|---|---|---|"
+        "| model | fast | unfused | dynamic | explicit | numdual | generate | dynamic/fast | fast/explicit | fast/numdual | unfused/numdual |\n|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for name in fjctrl::models::MODEL_NAMES {
-        let [f, u, e, n, g] = VARIANTS.map(|v| median_ns(dir, v, name, since));
+        let [f, u, d, e, n, g] = VARIANTS.map(|v| median_ns(dir, v, name, since));
         println!(
-            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             fmt_ns(f),
             fmt_ns(u),
+            fmt_ns(d),
             fmt_ns(e),
             fmt_ns(n),
             fmt_ns(g),
+            ratio(d, f),
             ratio(f, e),
             ratio(f, n),
             ratio(u, n)
