@@ -92,12 +92,19 @@ pub fn reference(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Reference> {
         )));
     }
     let rows: Vec<Vec<f64>> = a.call_method0("tolist")?.extract()?;
-    let mut out: [Vec<f64>; 5] = Default::default();
-    for ((o, row), name) in out.iter_mut().zip(rows).zip(REFERENCE_NAMES) {
+    let mut out = Reference::default();
+    let parts = [
+        &mut out.q1d,
+        &mut out.q1d_dot,
+        &mut out.q1d_ddot,
+        &mut out.q1d_d3,
+        &mut out.q1d_d4,
+    ];
+    for ((o, row), name) in parts.into_iter().zip(rows).zip(REFERENCE_NAMES) {
         finite(&row, &format!("reference {name}"))?;
         *o = row;
     }
-    Ok(ReferenceSample::from_array(out))
+    Ok(out)
 }
 
 /// Gains from a dict `{name: number or n values}`, each gain not named
