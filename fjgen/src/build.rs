@@ -35,7 +35,8 @@ pub enum Error {
         path: PathBuf,
         source: std::io::Error,
     },
-    /// Some model files could not be generated (nothing was written).
+    /// Some model files could not be generated: the others' modules are
+    /// written, the index (`models.rs`) is not, so the build stops.
     #[error("{0}")]
     Models(ModelFailures),
 }

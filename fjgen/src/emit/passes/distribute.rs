@@ -14,8 +14,10 @@ impl EmitDag {
     /// bracket is scaled already). Only a product used once, of a sum used
     /// by it alone whose terms are used by that sum alone, is rewritten, so
     /// nothing is computed twice; the terms join the sum that uses the
-    /// product, like terms collected. Values only re-associate. Run first: the passes after
-    /// it factor shared coefficients back where two terms have the same one.
+    /// product, like terms collected. Values only re-associate. Runs first
+    /// of the arithmetic passes (after the angle sums, which only add
+    /// products of sines and cosines): the passes after it factor shared
+    /// coefficients back where two terms have the same one.
     pub fn distribute_constants(&mut self, outputs: &[Id]) -> Rewrite {
         let cone = self.cone(outputs);
         let uses = self.use_counts(outputs, &cone);
