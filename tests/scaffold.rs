@@ -301,9 +301,13 @@ fn compile_and_run(code: &str, q: &[f64; 7]) -> Vec<f64> {
         lib.contains(models),
         "fjctrl/src/lib.rs includes its models"
     );
+    // The index fjgen writes beside the modules (`models.rs`), for this one
+    // module: its name and `for_each_model!`, which `fjctrl::dynamic` uses.
     let lib = lib.replace(
         models,
-        "#[allow(clippy::approx_constant)]\n    pub mod arm { include!(\"arm.rs\"); }",
+        "#[allow(clippy::approx_constant)]\n    pub mod arm { include!(\"arm.rs\"); }\n    \
+         pub const MODEL_NAMES: &[&str] = &[\"arm\"];\n    \
+         macro_rules! for_each_model { ($mac:ident) => { $mac!(arm); }; }",
     );
     std::fs::write(src.join("lib.rs"), lib).unwrap();
     std::fs::write(src.join("arm.rs"), code).unwrap();
