@@ -147,31 +147,6 @@ impl<T: Copy> ReferenceSample<T> {
     }
 }
 
-impl<V: AsRef<[f64]>> ReferenceSample<V> {
-    /// Joint `i`'s sample (`None` past the last joint of any part).
-    pub fn joint(&self, i: usize) -> Option<ReferenceSample<f64>> {
-        Some(ReferenceSample {
-            q1d: *self.q1d.as_ref().get(i)?,
-            q1d_dot: *self.q1d_dot.as_ref().get(i)?,
-            q1d_ddot: *self.q1d_ddot.as_ref().get(i)?,
-            q1d_d3: *self.q1d_d3.as_ref().get(i)?,
-            q1d_d4: *self.q1d_d4.as_ref().get(i)?,
-        })
-    }
-
-    /// Whether every part has `n` entries.
-    pub fn has_len(&self, n: usize) -> bool {
-        self.fields().iter().all(|(_, v)| v.as_ref().len() == n)
-    }
-
-    /// Whether every entry is finite.
-    pub fn is_finite(&self) -> bool {
-        self.fields()
-            .iter()
-            .all(|(_, v)| v.as_ref().iter().all(|x| x.is_finite()))
-    }
-}
-
 impl<V: AsMut<[f64]>> ReferenceSample<V> {
     /// Sets joint `i`'s entries to `s` (nothing past the last joint).
     pub fn set_joint(&mut self, i: usize, s: ReferenceSample<f64>) {
