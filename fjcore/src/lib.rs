@@ -9,17 +9,20 @@
 //!   one shape of a reference sample over any storage;
 //! - [`JointReference`] and [`Scenario`]: the reference trajectories and a
 //!   model's default run, each with its one validation;
+//! - [`Drive`]: what a real drive adds to the plant (delays, friction);
 //! - the name tables: [`GAIN_NAMES`], [`INPUT_NAMES`], [`OUTPUT_NAMES`],
 //!   [`REFERENCE_NAMES`], [`ALPHA1_PARTIAL_ARGS`], [`ALPHA2_PARTIAL_ARGS`].
 //!
 //! `no_std`, no dependencies, nothing allocates.
 #![no_std]
 
+mod drive;
 mod gains;
 mod law;
 mod reference;
 mod scenario;
 
+pub use drive::{DEFAULT_FRICTION_VELOCITY, DRIVE_FRICTION_NAMES, Drive, DriveError};
 pub use gains::{GAIN_NAMES, Gains};
 pub use law::{
     ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ControlOutput, INPUT_NAMES, LawInputs, OUTPUT_NAMES,
