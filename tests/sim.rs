@@ -434,6 +434,7 @@ fn toy(stiffness: f64, law: f64, dq1: f64) -> SimModel {
             reference: vec![JointReference::Constant { value: 0.0 }],
         },
         torque_limits: None,
+        drive: None,
         interpreted: false,
     }
 }

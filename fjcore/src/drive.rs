@@ -65,6 +65,22 @@ impl<V> Drive<V> {
         }
     }
 
+    /// Each per-joint field by reference (e.g. `Drive<&[f64]>` of
+    /// `Drive<[f64; N]>`).
+    pub fn as_ref<E: ?Sized>(&self) -> Drive<&E>
+    where
+        V: AsRef<E>,
+    {
+        Drive {
+            delay: self.delay,
+            measurement_delay: self.measurement_delay,
+            motor_coulomb: self.motor_coulomb.as_ref(),
+            link_coulomb: self.link_coulomb.as_ref(),
+            link_viscous: self.link_viscous.as_ref(),
+            friction_velocity: self.friction_velocity,
+        }
+    }
+
     /// The per-joint fields by name ([`DRIVE_FRICTION_NAMES`]).
     pub fn friction_fields(&self) -> [(&'static str, &V); 3] {
         [

@@ -6,6 +6,7 @@
 //! forward-Euler update the step is made of.
 
 use crate::arm_model::ArmModel;
+use crate::drive::{self, Compensation, DelayedSettings, DriveModel, MAX_DELAY, TorqueHistory};
 use crate::reference::ReferenceSample;
 use crate::step::{self, StepOptions, StepSettings, Stepped};
 
@@ -50,7 +51,40 @@ pub struct Controller<M: ArmModel<N>, const N: usize> {
     /// the torque applied. `None`: no limit. Starts as the model file's
     /// `[limits] torque` ([`ArmModel::TORQUE_LIMITS`]).
     pub torque_limits: Option<[f64; N]>,
+    /// The drive the controller assumes between its torque and the arm
+    /// ([`fjcore::Drive`]): with a loop delay (`delay +
+    /// measurement_delay > 0` periods) a step feeds the observers the
+    /// torque that acts on the measured interval and, as
+    /// [`Controller::compensation`] says, predicts over the delay and adds
+    /// friction feed-forward ([`crate::drive`]). Starts as the model
+    /// file's `[drive]` ([`fjcore::Drive::IDEAL`] without one).
+    pub drive: fjcore::Drive<[f64; N]>,
+    /// What a step does about the drive.
+    pub compensation: Compensation,
+    /// The torques sent in the last [`MAX_DELAY`] steps, newest first.
+    history: [[f64; N]; MAX_DELAY],
     model: core::marker::PhantomData<M>,
+}
+
+/// Eq 1 of the arm `M`, as a delayed step's prediction integrates it.
+struct ModelLink<M, const N: usize>(core::marker::PhantomData<M>);
+
+impl<M: ArmModel<N>, const N: usize> drive::LinkDynamics for ModelLink<M, N> {
+    fn link_accel(&mut self, q1: &[f64], dq1: &[f64], f: &[f64], ddq1: &mut [f64]) -> bool {
+        let (Ok(q), Ok(w)) = (<[f64; N]>::try_from(q1), <[f64; N]>::try_from(dq1)) else {
+            return false;
+        };
+        let mut d = M::inertia(&q);
+        let c = M::coriolis(&q, &w);
+        let g = M::gravity(&q);
+        let mut b = [0.0; N];
+        for i in 0..N {
+            b[i] = f[i] - g[i] - (0..N).map(|j| c[i][j] * w[j]).sum::<f64>();
+        }
+        let ok = drive::cholesky_solve(d.as_flattened_mut(), &mut b);
+        ddq1.copy_from_slice(&b);
+        ok
+    }
 }
 
 // By hand: `M` is only a marker, so no `M: Clone`/`M: PartialEq` bound.
@@ -66,6 +100,9 @@ impl<M: ArmModel<N>, const N: usize> PartialEq for Controller<M, N> {
             && self.p1 == other.p1
             && self.p2 == other.p2
             && self.torque_limits == other.torque_limits
+            && self.drive == other.drive
+            && self.compensation == other.compensation
+            && self.history == other.history
     }
 }
 
@@ -78,6 +115,9 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
             p1: [0.0; N],
             p2: [0.0; N],
             torque_limits: M::TORQUE_LIMITS,
+            drive: fjcore::Drive::IDEAL,
+            compensation: Compensation::default(),
+            history: [[0.0; N]; MAX_DELAY],
             model: core::marker::PhantomData,
         }
     }
@@ -109,6 +149,7 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
             &mut self.p1,
             &mut self.p2,
         );
+        self.history = [[0.0; N]; MAX_DELAY];
         Ok(())
     }
 
@@ -177,17 +218,75 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         r: &ReferenceSample<[f64; N]>,
         options: StepOptions,
     ) -> Result<Stepped<[f64; N]>, StepError> {
-        let settings = StepSettings {
+        let gains = self.gains;
+        let feedforward = self.compensation.friction_feedforward;
+        if drive::loop_delay(&self.drive) == 0.0 {
+            let settings = StepSettings {
+                dt,
+                max_dt: (!options.allow_long_steps).then(|| self.max_dt()),
+                torque_limits: self.torque_limits.as_ref().map(|l| &l[..]),
+                actuator_inertia: &M::ACTUATOR_INERTIA,
+                observer_torque: options.observer_torque,
+            };
+            let x = LawInputs::new(*q1, *x1, self.p1, self.p2, *r);
+            let drive = &self.drive;
+            return step::step(&settings, &x, &mut self.p1, &mut self.p2, |x| {
+                let mut out = M::control(x, &gains);
+                if feedforward {
+                    for i in 0..N {
+                        let x2_hat = x.p2[i] + gains.l2[i] * x.x1[i];
+                        out.u[i] +=
+                            drive::coulomb(drive.motor_coulomb[i], x2_hat, drive.friction_velocity);
+                    }
+                }
+                out
+            });
+        }
+        let drive_ref = self.drive.as_ref::<[f64]>();
+        let settings = DelayedSettings {
             dt,
             max_dt: (!options.allow_long_steps).then(|| self.max_dt()),
             torque_limits: self.torque_limits.as_ref().map(|l| &l[..]),
-            actuator_inertia: &M::ACTUATOR_INERTIA,
-            observer_torque: options.observer_torque,
+            model: DriveModel {
+                stiffness: &M::STIFFNESS,
+                actuator_inertia: &M::ACTUATOR_INERTIA,
+                actuator_damping: &M::ACTUATOR_DAMPING,
+                drive: &drive_ref,
+            },
+            compensation: self.compensation,
         };
-        let gains = self.gains;
-        let x = LawInputs::new(*q1, *x1, self.p1, self.p2, *r);
-        step::step(&settings, &x, &mut self.p1, &mut self.p2, |x| {
-            M::control(x, &gains)
-        })
+        let x = fjcore::LawInputs {
+            q1: &q1[..],
+            x1: &x1[..],
+            p1: &self.p1[..],
+            p2: &self.p2[..],
+            q1d: &r.q1d[..],
+            q1d_dot: &r.q1d_dot[..],
+            q1d_ddot: &r.q1d_ddot[..],
+            q1d_d3: &r.q1d_d3[..],
+            q1d_d4: &r.q1d_d4[..],
+        };
+        let (mut p1, mut p2, mut history) = (self.p1, self.p2, self.history);
+        let mut scratch = [[0.0; N]; drive::SCRATCH_PER_JOINT];
+        let stepped = drive::delayed_step(
+            &settings,
+            &gains,
+            &x,
+            &mut p1,
+            &mut p2,
+            &mut TorqueHistory {
+                torques: history.as_flattened_mut(),
+            },
+            scratch.as_flattened_mut(),
+            &mut ModelLink::<M, N>(core::marker::PhantomData),
+            |x| {
+                // Every part has N entries: they are this step's arrays or
+                // the scratch cut into N.
+                let a = x.map(|v| <[f64; N]>::try_from(v).unwrap_or([f64::NAN; N]));
+                M::control(&a, &gains)
+            },
+        )?;
+        (self.p1, self.p2, self.history) = (p1, p2, history);
+        Ok(stepped)
     }
 }

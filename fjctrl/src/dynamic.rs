@@ -19,10 +19,11 @@ use core::fmt;
 use core::marker::PhantomData;
 use std::sync::OnceLock;
 
-use fjcore::{ControlOutput, Gains, JointReference, LawInputs, ReferenceSample, Scenario};
+use fjcore::{ControlOutput, Drive, Gains, JointReference, LawInputs, ReferenceSample, Scenario};
 
 use crate::arm_model::ArmModel;
 use crate::controller::Controller;
+use crate::drive::Compensation;
 use crate::reference::Sample;
 use crate::step::{StepError, StepOptions};
 
@@ -261,6 +262,20 @@ pub trait ArmController: Send + Sync {
     /// # Errors
     /// A slice without N entries.
     fn set_observer_states(&mut self, p1: &[f64], p2: &[f64]) -> Result<(), Error>;
+    /// The drive the controller assumes ([`Controller::drive`]).
+    fn drive(&self) -> Drive<&[f64]>;
+    /// Replaces the drive the controller assumes; the torques it has sent
+    /// are kept.
+    ///
+    /// # Errors
+    /// A friction field without N entries; a value out of range or a loop
+    /// delay beyond [`crate::drive::MAX_DELAY`] periods
+    /// ([`StepError::BadDrive`]).
+    fn set_drive(&mut self, drive: &Drive<&[f64]>) -> Result<(), Error>;
+    /// What a step does about the drive ([`Controller::compensation`]).
+    fn compensation(&self) -> Compensation;
+    /// Sets what a step does about the drive.
+    fn set_compensation(&mut self, compensation: Compensation);
     /// [`Controller::max_dt`].
     fn max_dt(&self) -> f64;
     /// [`Controller::reset`]: starts the observers from the first
@@ -466,6 +481,30 @@ impl<M: ArmModel<N> + Send + Sync, const N: usize> ArmController for Handle<M, N
         let (p1, p2) = (array::<N>("p1", p1)?, array::<N>("p2", p2)?);
         (self.0.p1, self.0.p2) = (p1, p2);
         Ok(())
+    }
+    fn drive(&self) -> Drive<&[f64]> {
+        self.0.drive.as_ref()
+    }
+    fn set_drive(&mut self, drive: &Drive<&[f64]>) -> Result<(), Error> {
+        let d = Drive {
+            delay: drive.delay,
+            measurement_delay: drive.measurement_delay,
+            motor_coulomb: array::<N>("drive.motor_coulomb", drive.motor_coulomb)?,
+            link_coulomb: array::<N>("drive.link_coulomb", drive.link_coulomb)?,
+            link_viscous: array::<N>("drive.link_viscous", drive.link_viscous)?,
+            friction_velocity: drive.friction_velocity,
+        };
+        if d.validate(N).is_err() || crate::drive::loop_delay(&d) > crate::drive::MAX_DELAY as f64 {
+            return Err(Error::Step(StepError::BadDrive));
+        }
+        self.0.drive = d;
+        Ok(())
+    }
+    fn compensation(&self) -> Compensation {
+        self.0.compensation
+    }
+    fn set_compensation(&mut self, compensation: Compensation) {
+        self.0.compensation = compensation;
     }
     fn max_dt(&self) -> f64 {
         self.0.max_dt()

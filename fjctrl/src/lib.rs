@@ -16,6 +16,7 @@
 
 pub mod arm_model;
 pub mod controller;
+pub mod drive;
 pub mod real;
 pub mod reference;
 pub mod step;

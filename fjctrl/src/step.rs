@@ -31,6 +31,13 @@ pub enum StepError {
     BadTorqueLimit,
     /// The law produced a non-finite torque or state derivative.
     NonFiniteOutput,
+    /// The controller's drive ([`fjcore::Drive`]) does not validate, or its
+    /// loop delay is beyond [`crate::drive::MAX_DELAY`] periods.
+    BadDrive,
+    /// The prediction over the loop delay ([`crate::drive`]) reached a
+    /// state where the model's D is not positive definite, or a
+    /// non-finite one.
+    PredictionFailed,
 }
 
 impl core::fmt::Display for StepError {
@@ -44,6 +51,12 @@ impl core::fmt::Display for StepError {
             }
             StepError::BadTorqueLimit => "a torque limit is not a finite positive number",
             StepError::NonFiniteOutput => "the control law produced a non-finite value",
+            StepError::BadDrive => {
+                "the drive's delays or friction are out of range (delays ≥ 0 and at most drive::MAX_DELAY periods, friction ≥ 0)"
+            }
+            StepError::PredictionFailed => {
+                "the prediction over the loop delay reached a state the model cannot evaluate"
+            }
         })
     }
 }

@@ -78,6 +78,9 @@ impl Law for CompiledLaw {
     fn actuator_inertia(&self) -> &[f64] {
         self.0.actuator_inertia()
     }
+    fn model_plant(&self) -> Option<std::sync::Arc<dyn Plant>> {
+        Some(std::sync::Arc::new(CompiledPlant(self.0)))
+    }
     /// The model's own controller; `None` (the law stepped by a
     /// `LawController`, to the same numbers) for gains or limits it
     /// refuses, so that the step reports them as it would.
@@ -85,6 +88,10 @@ impl Law for CompiledLaw {
         let mut ctrl = self.0.controller(Some(&settings.gains.as_ref())).ok()?;
         ctrl.set_torque_limits(settings.torque_limits.as_deref())
             .ok()?;
+        if let Some(d) = &settings.drive {
+            ctrl.set_drive(&d.as_ref()).ok()?;
+        }
+        ctrl.set_compensation(settings.compensation);
         let n = self.n();
         Some(Box::new(Compiled {
             ctrl,
@@ -176,6 +183,7 @@ pub fn model(name: &str) -> Option<SimModel> {
             reference: s.reference.to_vec(),
         },
         torque_limits: arm.torque_limits().map(<[f64]>::to_vec),
+        drive: None,
         interpreted: false,
     })
 }

@@ -5,6 +5,8 @@
 use std::fmt;
 
 use crate::Gains;
+use fjcore::Drive;
+use fjctrl::drive::{Compensation, MAX_DELAY, loop_delay};
 
 pub use fjctrl::ObserverTorque;
 
@@ -115,6 +117,17 @@ pub struct SimConfig {
     pub sensors: Sensors,
     /// Observers or finite differences (sampled mode only).
     pub velocity: VelocitySource,
+    /// The real drive between the controller and the arm
+    /// ([`fjcore::Drive`]; default: the model file's `[drive]`): its
+    /// friction acts on the plant in both modes, its delays on the
+    /// sampled-data loop. `None`: ideal.
+    pub drive: Option<Drive<Vec<f64>>>,
+    /// What the controller assumes of its drive: `None` (the default)
+    /// gives it [`SimConfig::drive`], the drive it has; `Some` another (an
+    /// ideal one: a controller that knows nothing of its drive).
+    pub controller_drive: Option<Drive<Vec<f64>>>,
+    /// What the controller's step does about its drive.
+    pub compensation: Compensation,
     /// Called with the fraction of simulated time done (0..=1), about every
     /// 1 %, the last call with 1.0 at the final output sample.
     pub progress: Option<Box<dyn FnMut(f64)>>,
@@ -135,8 +148,16 @@ impl SimConfig {
             observer_torque: ObserverTorque::Applied,
             sensors: Sensors::default(),
             velocity: VelocitySource::Observers,
+            drive: model.drive.clone(),
+            controller_drive: None,
+            compensation: Compensation::default(),
             progress: None,
         }
+    }
+
+    /// The drive the controller assumes ([`SimConfig::controller_drive`]).
+    pub fn controller_drive(&self) -> Option<&Drive<Vec<f64>>> {
+        self.controller_drive.as_ref().or(self.drive.as_ref())
     }
 }
 
@@ -153,6 +174,9 @@ impl fmt::Debug for SimConfig {
             .field("observer_torque", &self.observer_torque)
             .field("sensors", &self.sensors)
             .field("velocity", &self.velocity)
+            .field("drive", &self.drive)
+            .field("controller_drive", &self.controller_drive)
+            .field("compensation", &self.compensation)
             .field("progress", &self.progress.is_some())
             .finish()
     }
@@ -236,6 +260,27 @@ pub(crate) fn validate(model: &SimModel, cfg: &SimConfig) -> Result<(), SimError
         return bad(
             "encoder quantization and measurement noise need a sampled-data run (a rate)".into(),
         );
+    }
+    for (whose, d) in [
+        ("the plant's", &cfg.drive),
+        ("the controller's", &cfg.controller_drive),
+    ] {
+        let Some(d) = d else { continue };
+        d.validate(n)
+            .map_err(|e| SimError::BadConfig(format!("{whose} {e}")))?;
+        if !sampled && loop_delay(d) > 0.0 {
+            return bad(format!(
+                "{whose} drive has a delay: delays need a sampled-data run (a rate)"
+            ));
+        }
+    }
+    if let Some(d) = cfg.controller_drive()
+        && loop_delay(d) > MAX_DELAY as f64
+    {
+        return bad(format!(
+            "the controller's loop delay is {} periods: it compensates at most {MAX_DELAY}",
+            loop_delay(d)
+        ));
     }
     if cfg.velocity == VelocitySource::FiniteDifference {
         if !sampled {

@@ -11,11 +11,15 @@
 //! The simulator adds no observer start, saturation, ṗ2 correction or
 //! Euler update of its own: what it runs is what `fjctrl` ships.
 
+use std::sync::Arc;
+
 use crate::Gains;
+use fjcore::Drive;
+use fjctrl::drive::{self, Compensation, DelayedSettings, DriveModel, TorqueHistory};
 use fjctrl::step::{self, StepSettings};
 use fjctrl::{ObserverTorque, StepError};
 
-use super::{Inputs, Law, Output, Sample, SimModel};
+use super::{Inputs, Law, Output, Plant, Sample, SimModel};
 
 /// How the simulator sets a controller up.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,6 +32,25 @@ pub struct ControllerSettings {
     /// ([`ObserverTorque::Applied`] is what the controller ships with; the
     /// others are comparisons).
     pub observer_torque: ObserverTorque,
+    /// The drive the controller assumes ([`fjctrl::Controller::drive`]);
+    /// `None`: an ideal one (no delay, no friction).
+    pub drive: Option<Drive<Vec<f64>>>,
+    /// What a step does about the drive.
+    pub compensation: Compensation,
+}
+
+impl ControllerSettings {
+    /// `gains` with no torque limit, the shipped observer feed, an ideal
+    /// drive and the default compensation.
+    pub fn new(gains: Gains) -> Self {
+        ControllerSettings {
+            gains,
+            torque_limits: None,
+            observer_torque: ObserverTorque::Applied,
+            drive: None,
+            compensation: Compensation::default(),
+        }
+    }
 }
 
 /// A sampled-data controller with run-time joint count: observer states
@@ -108,9 +131,40 @@ pub struct LawController<'a> {
     gains: Gains,
     torque_limits: Option<Vec<f64>>,
     observer_torque: ObserverTorque,
+    drive: Drive<Vec<f64>>,
+    compensation: Compensation,
+    history: TorqueHistory<Vec<f64>>,
+    scratch: Vec<f64>,
+    link: PlantLink,
     p1: Vec<f64>,
     p2: Vec<f64>,
     inputs: Inputs,
+}
+
+/// Eq 1 of a [`Plant`] as a delayed step's prediction integrates it, with
+/// its work buffers; without a plant (a law that gives none) every
+/// prediction fails.
+struct PlantLink {
+    plant: Option<Arc<dyn Plant>>,
+    d: Vec<f64>,
+    c: Vec<f64>,
+    g: Vec<f64>,
+}
+
+impl drive::LinkDynamics for PlantLink {
+    fn link_accel(&mut self, q1: &[f64], dq1: &[f64], f: &[f64], ddq1: &mut [f64]) -> bool {
+        let Some(p) = &self.plant else {
+            return false;
+        };
+        let n = q1.len();
+        p.inertia(q1, &mut self.d);
+        p.coriolis(q1, dq1, &mut self.c);
+        p.gravity(q1, &mut self.g);
+        for i in 0..n {
+            ddq1[i] = f[i] - self.g[i] - (0..n).map(|j| self.c[i * n + j] * dq1[j]).sum::<f64>();
+        }
+        drive::cholesky_solve(&mut self.d, ddq1)
+    }
 }
 
 impl<'a> LawController<'a> {
@@ -122,6 +176,21 @@ impl<'a> LawController<'a> {
             gains: settings.gains.clone(),
             torque_limits: settings.torque_limits.clone(),
             observer_torque: settings.observer_torque,
+            drive: settings
+                .drive
+                .clone()
+                .unwrap_or_else(|| super::drive::ideal(n)),
+            compensation: settings.compensation,
+            history: TorqueHistory {
+                torques: vec![0.0; drive::MAX_DELAY * n],
+            },
+            scratch: vec![0.0; drive::SCRATCH_PER_JOINT * n],
+            link: PlantLink {
+                plant: law.model_plant(),
+                d: vec![0.0; n * n],
+                c: vec![0.0; n * n],
+                g: vec![0.0; n],
+            },
             p1: vec![0.0; n],
             p2: vec![0.0; n],
             inputs: zero_inputs(n),
@@ -139,6 +208,21 @@ impl<'a> LawController<'a> {
         x.p2.clone_from(&self.p2);
         set_reference(x, r);
     }
+}
+
+/// Every part of `x`, in [`fjcore::INPUT_NAMES`] order, to write.
+fn inputs_parts(x: &mut Inputs) -> [&mut Vec<f64>; 9] {
+    [
+        &mut x.q1,
+        &mut x.x1,
+        &mut x.p1,
+        &mut x.p2,
+        &mut x.q1d,
+        &mut x.q1d_dot,
+        &mut x.q1d_ddot,
+        &mut x.q1d_d3,
+        &mut x.q1d_d4,
+    ]
 }
 
 /// `src` copied into `dst` (same length), NaN where `src` is short.
@@ -166,6 +250,7 @@ impl SampledController for LawController<'_> {
             &mut self.p1,
             &mut self.p2,
         );
+        self.history.clear();
         Ok(())
     }
 
@@ -178,17 +263,66 @@ impl SampledController for LawController<'_> {
         u: &mut [f64],
     ) -> Result<bool, StepError> {
         self.set_inputs(q1, x1, r);
-        let settings = StepSettings {
-            dt,
-            max_dt: None,
-            torque_limits: self.torque_limits.as_deref(),
-            actuator_inertia: self.law.actuator_inertia(),
-            observer_torque: self.observer_torque,
-        };
         let (law, gains) = (self.law, &self.gains);
-        let s = step::step(&settings, &self.inputs, &mut self.p1, &mut self.p2, |x| {
-            law.control(x, gains)
-        })?;
+        let s = if drive::loop_delay(&self.drive) == 0.0 {
+            let settings = StepSettings {
+                dt,
+                max_dt: None,
+                torque_limits: self.torque_limits.as_deref(),
+                actuator_inertia: self.law.actuator_inertia(),
+                observer_torque: self.observer_torque,
+            };
+            let (d, feedforward) = (&self.drive, self.compensation.friction_feedforward);
+            step::step(&settings, &self.inputs, &mut self.p1, &mut self.p2, |x| {
+                let mut out = law.control(x, gains);
+                if feedforward {
+                    for (i, u) in out.u.iter_mut().enumerate() {
+                        let x2_hat = x.p2[i] + gains.l2[i] * x.x1[i];
+                        *u += drive::coulomb(d.motor_coulomb[i], x2_hat, d.friction_velocity);
+                    }
+                }
+                out
+            })?
+        } else {
+            let Some(plant) = law.model_plant() else {
+                return Err(StepError::PredictionFailed);
+            };
+            let drive_ref = self.drive.as_ref::<[f64]>();
+            let settings = DelayedSettings {
+                dt,
+                max_dt: None,
+                torque_limits: self.torque_limits.as_deref(),
+                model: DriveModel {
+                    stiffness: plant.stiffness(),
+                    actuator_inertia: self.law.actuator_inertia(),
+                    actuator_damping: plant.actuator_damping(),
+                    drive: &drive_ref,
+                },
+                compensation: self.compensation,
+            };
+            let x = self.inputs.as_ref::<[f64]>();
+            let mut inputs = zero_inputs(law.n());
+            let (mut p1, mut p2, mut history) =
+                (self.p1.clone(), self.p2.clone(), self.history.clone());
+            let s = drive::delayed_step(
+                &settings,
+                gains,
+                &x,
+                &mut p1,
+                &mut p2,
+                &mut history,
+                &mut self.scratch,
+                &mut self.link,
+                |x| {
+                    for (dst, src) in inputs_parts(&mut inputs).into_iter().zip(x.fields()) {
+                        dst.copy_from_slice(src.1);
+                    }
+                    law.control(&inputs, gains)
+                },
+            )?;
+            (self.p1, self.p2, self.history) = (p1, p2, history);
+            s
+        };
         for (u, a) in u.iter_mut().zip(&s.output.u) {
             *u = *a;
         }
@@ -238,9 +372,9 @@ mod tests {
             ObserverTorque::Commanded,
         ] {
             let settings = ControllerSettings {
-                gains: m.gains.clone(),
                 torque_limits: Some(vec![100.0, 50.0]),
                 observer_torque,
+                ..ControllerSettings::new(m.gains.clone())
             };
             assert!(m.law.controller(&settings).is_some());
             let mut a = for_model(&m, &settings);

@@ -5,6 +5,9 @@
 //! J ẍ1     = −B ẋ1 − K (x1 − q1) + u
 //! ```
 //!
+//! plus, with a drive ([`fjcore::Drive`]), its friction `F_link(q̇1)` in
+//! the first and `F_motor(ẋ1)` in the second.
+//!
 //! q̈1 is found with a Cholesky factorisation of D(q1); a D that is not
 //! positive definite at a reached state stops the run with
 //! [`SimError::NotPositiveDefinite`].
@@ -12,6 +15,8 @@
 use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVectorViewMut, linalg::Cholesky};
+
+use fjctrl::drive::coulomb;
 
 use super::Plant;
 use super::error::SimError;
@@ -28,6 +33,8 @@ pub(crate) struct Arm {
     dm: DMatrix<f64>,
     c: Vec<f64>,
     g: Vec<f64>,
+    /// The drive's friction, if any ([`fjcore::Drive`]).
+    friction: Option<fjcore::Drive<Vec<f64>>>,
 }
 
 impl Arm {
@@ -40,7 +47,15 @@ impl Arm {
             dm: DMatrix::zeros(n, n),
             c: vec![0.0; n * n],
             g: vec![0.0; n],
+            friction: None,
         }
+    }
+
+    /// The plant with the drive's friction on its motors and links
+    /// ([`fjcore::Drive`]; its delays are the loop's, not the plant's).
+    pub(crate) fn with_friction(mut self, drive: Option<&fjcore::Drive<Vec<f64>>>) -> Self {
+        self.friction = drive.filter(|d| !d.is_frictionless()).cloned();
+        self
     }
 
     /// n, the joints.
@@ -124,13 +139,24 @@ impl Arm {
                 - self.g[i]
                 - k[i] * (q1[i] - x1[i]);
         }
+        if let Some(d) = &self.friction {
+            for (i, a) in ddq.iter_mut().enumerate() {
+                let w = dq1[i];
+                *a -= coulomb(d.link_coulomb[i], w, d.friction_velocity) + d.link_viscous[i] * w;
+            }
+        }
         self.solve_d_in_place(t, q1, ddq)
     }
 
     /// ẍ1 of eq 2 for joint i.
     fn actuator_accel(&self, i: usize, q1: f64, x1: f64, x2: f64, u: f64) -> f64 {
         let p = &*self.plant;
-        (u - p.actuator_damping()[i] * x2 - p.stiffness()[i] * (x1 - q1)) / p.actuator_inertia()[i]
+        let friction = match &self.friction {
+            Some(d) => coulomb(d.motor_coulomb[i], x2, d.friction_velocity),
+            None => 0.0,
+        };
+        (u - p.actuator_damping()[i] * x2 - p.stiffness()[i] * (x1 - q1) - friction)
+            / p.actuator_inertia()[i]
     }
 
     /// Derivative of the plant state `[q1, q̇1, x1, x2]` (4n) under the

@@ -110,6 +110,9 @@ impl Plant for GraphPlant {
 
 struct GraphLaw {
     n: usize,
+    /// The model's own plant (never a mismatched one): what the
+    /// controller predicts with.
+    plant: Arc<dyn Plant>,
     actuator_inertia: Vec<f64>,
     control: Tape,
     slots: Slots,
@@ -131,6 +134,9 @@ impl Law for GraphLaw {
     }
     fn actuator_inertia(&self) -> &[f64] {
         &self.actuator_inertia
+    }
+    fn model_plant(&self) -> Option<Arc<dyn Plant>> {
+        Some(Arc::clone(&self.plant))
     }
 }
 
@@ -169,6 +175,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
     let plant = plant_from_pipeline(p);
     let law = GraphLaw {
         n,
+        plant: Arc::clone(&plant),
         actuator_inertia: p.law.actuator_inertia.clone(),
         control: Tape::new(g, &p.control_outputs()),
         slots,
@@ -180,6 +187,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
         gains: m.gains.clone(),
         scenario: m.scenario.clone(),
         torque_limits: m.torque_limits.clone(),
+        drive: None,
         interpreted: true,
     }
 }

@@ -28,6 +28,7 @@ pub mod compiled;
 pub mod config;
 pub mod continuous;
 pub mod controller;
+pub mod drive;
 mod dynamics;
 pub mod error;
 pub mod integrate;
@@ -111,6 +112,13 @@ pub trait Law: Send + Sync {
         let _ = settings;
         None
     }
+    /// The controller's model of the plant (its D, C, g and K, J, B), which
+    /// a controller with a delayed drive predicts with; `None` (the
+    /// default): a delayed step is refused with
+    /// `StepError::PredictionFailed`.
+    fn model_plant(&self) -> Option<Arc<dyn Plant>> {
+        None
+    }
 }
 
 /// A model ready to simulate: its plant, its law, defaults and how it is
@@ -130,6 +138,8 @@ pub struct SimModel {
     pub scenario: Scenario,
     /// The model file's `[limits] torque`, if any.
     pub torque_limits: Option<Vec<f64>>,
+    /// The model file's `[drive]`, if any.
+    pub drive: Option<fjcore::Drive<Vec<f64>>>,
     /// True when the law is interpreted from the graph rather than compiled code.
     pub interpreted: bool,
 }

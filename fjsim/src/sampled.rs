@@ -10,8 +10,10 @@
 //! written into the observer states, so the same law reads them), and the
 //! Fig. 4 comparison observer's term (which needs the true q̇1).
 
+use std::collections::VecDeque;
+
 use crate::Gains;
-use fjctrl::{ObserverTorque, StepError, step};
+use fjctrl::{StepError, step};
 
 use super::SimModel;
 use super::config::{Integrator, SimConfig, VelocitySource};
@@ -119,7 +121,19 @@ pub(crate) fn run(
         gains: g.clone(),
         torque_limits: cfg.torque_limits.clone(),
         observer_torque: cfg.observer_torque,
+        drive: cfg.controller_drive().cloned(),
+        compensation: cfg.compensation,
     };
+    // The drive's delays: u computed at t_k acts from t_k + delay; the
+    // readings at t_k are taken at t_k − measurement_delay.
+    let (delay, lag) = cfg.drive.as_ref().map_or((0.0, 0.0), |d| {
+        (d.delay * period, d.measurement_delay * period)
+    });
+    let read_time = |k: usize| (sample_time(k) - lag).max(0.0);
+    let mut pending: VecDeque<(f64, Vec<f64>)> = VecDeque::new();
+    let mut spare: Vec<Vec<f64>> = Vec::new();
+    let mut readings: VecDeque<(Vec<f64>, Vec<f64>)> = VecDeque::new();
+    let mut next_read = 0usize;
     let mut ctrl = controller::for_model(model, &settings);
     let sc = &model.scenario;
     ctrl.reset(&sc.q1, &sc.x1, &model.reference(0.0))
@@ -128,7 +142,7 @@ pub(crate) fn run(
     for v in [&sc.q1, &sc.dq1, &sc.x1, &sc.x2] {
         s.extend_from_slice(v);
     }
-    let mut arm = Arm::new(std::sync::Arc::clone(&model.plant));
+    let mut arm = Arm::new(std::sync::Arc::clone(&model.plant)).with_friction(cfg.drive.as_ref());
     let mut stepper = Stepper::new(4 * n, cfg.integrator).map_err(|e| (e, None))?;
     // The torque held over the current interval, and the observer states
     // its sample read (recorded) with the estimates formed from them.
@@ -147,7 +161,16 @@ pub(crate) fn run(
         let to = out_time(next_out);
         let is_sample = ts <= to + tol;
         let is_out = to <= ts + tol;
-        let te = if is_out { to } else { ts };
+        let mut te = if is_out { to } else { ts };
+        // A torque taking effect, or a reading taken, before that.
+        let apply = pending.front().map_or(f64::INFINITY, |p| p.0);
+        let early = apply.min(read_time(next_read));
+        let (is_sample, is_out) = if early < te - tol {
+            te = early;
+            (false, false)
+        } else {
+            (is_sample, is_out)
+        };
         if te > t {
             let u_held = &u;
             let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, u_held, dx);
@@ -156,11 +179,33 @@ pub(crate) fn run(
             r.map_err(|e| stop(e, &parts(n, &s, Some(ctrl.observer_states()))))?;
         }
         t = te;
+        while let Some((at, _)) = pending.front()
+            && *at <= te + tol
+        {
+            if let Some((_, held)) = pending.pop_front() {
+                u.copy_from_slice(&held);
+                spare.push(held);
+            }
+            stepper.restart();
+        }
+        while read_time(next_read) <= te + tol {
+            // What the controller reads: positions through the sensors.
+            let mut q = spare.pop().unwrap_or_else(|| vec![0.0; n]);
+            let mut x = spare.pop().unwrap_or_else(|| vec![0.0; n]);
+            sensors.read(&s[..n], &mut q);
+            sensors.read(&s[2 * n..3 * n], &mut x);
+            readings.push_back((q, x));
+            next_read += 1;
+        }
         if is_sample {
-            // What the controller reads: positions through the sensors, the
-            // reference at t_k = k / rate exactly.
-            sensors.read(&s[..n], &mut q_meas);
-            sensors.read(&s[2 * n..3 * n], &mut x_meas);
+            // The reading for this sample, and the reference at t_k = k / rate
+            // exactly.
+            if let Some((q, x)) = readings.pop_front() {
+                q_meas.copy_from_slice(&q);
+                x_meas.copy_from_slice(&x);
+                spare.push(q);
+                spare.push(x);
+            }
             let r = model.reference(ts);
             if cfg.velocity == VelocitySource::FiniteDifference {
                 let (p1, p2) = fd.states(&g, rate_hz, (&q_meas, &x_meas), &r);
@@ -196,7 +241,13 @@ pub(crate) fn run(
             check_finite(ts, p1)
                 .and_then(|()| check_finite(ts, p2))
                 .map_err(|e| stop(e, &[(Quantity::ObserverP1, p1), (Quantity::ObserverP2, p2)]))?;
-            u.copy_from_slice(&u_next);
+            if delay == 0.0 {
+                u.copy_from_slice(&u_next);
+            } else {
+                let mut held = spare.pop().unwrap_or_else(|| vec![0.0; n]);
+                held.copy_from_slice(&u_next);
+                pending.push_back((ts + delay, held));
+            }
             stepper.restart();
             next_sample += 1;
             tr.stats.samples += 1;
@@ -240,11 +291,7 @@ pub fn sampled_map(
             "period = {period} s in {substeps} steps: need a period > 0 and ≥ 1 step"
         )));
     }
-    let settings = ControllerSettings {
-        gains,
-        torque_limits: None,
-        observer_torque: ObserverTorque::Applied,
-    };
+    let settings = ControllerSettings::new(gains);
     let mut ctrl = controller::for_model(model, &settings);
     ctrl.set_observer_states(&state[4 * n..5 * n], &state[5 * n..6 * n]);
     let mut u = vec![0.0; n];

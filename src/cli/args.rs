@@ -234,6 +234,8 @@ pub struct SimulateArgs {
     /// Where the payload sits, m, in the tip body's frame.
     #[arg(long, value_name = "X,Y,Z", default_value = "0,0,0", value_parser = values::point)]
     pub payload_com: [f64; 3],
+    #[command(flatten)]
+    pub drive: super::drive::DriveArgs,
 }
 
 #[derive(clap::Args)]

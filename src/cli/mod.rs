@@ -3,6 +3,7 @@
 //! calling the libraries and printing what they return.
 
 pub mod args;
+pub mod drive;
 pub mod error;
 mod simulate;
 pub mod values;

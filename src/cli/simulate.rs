@@ -63,6 +63,7 @@ fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
         seed: args.seed,
     };
     cfg.velocity = args.velocity.into();
+    args.drive.apply(model, &mut cfg)?;
     let sampled = matches!(cfg.mode, Mode::Sampled { .. });
     if !sampled && (!cfg.sensors.is_exact() || cfg.velocity != VelocitySource::Observers) {
         return Err(Error::SensorsNeedRate);
@@ -124,6 +125,24 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
                 )),
             se.noise_std,
             se.seed
+        );
+    }
+    if let Some(d) = &cfg.drive {
+        let told = match cfg.controller_drive() {
+            Some(c) if c == d => match cfg.compensation.predict {
+                true => "knows it and predicts over the delay",
+                false => "knows it, no prediction",
+            },
+            _ => "assumes an ideal drive",
+        };
+        let ff = if cfg.compensation.friction_feedforward {
+            ", friction feed-forward"
+        } else {
+            ""
+        };
+        outln!(
+            "drive: {}; the controller {told}{ff}",
+            fjsim::drive::describe(d)
         );
     }
     if let Some(lim) = &cfg.torque_limits {

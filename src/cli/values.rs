@@ -56,6 +56,12 @@ pub enum ValueError {
     Bound,
     #[error("need a finite mass ≥ 0 (kg)")]
     Mass,
+    #[error("need a finite number of control periods ≥ 0")]
+    Periods,
+    #[error(
+        "expected NAME=VALUES, e.g. motor_coulomb=0.5 (every joint) or link_viscous=0.1,0.2 (one per joint)"
+    )]
+    FrictionShape,
 }
 
 fn number(s: &str) -> Result<f64, ValueError> {

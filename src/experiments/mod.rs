@@ -38,6 +38,9 @@ pub fn config_like(cfg: &SimConfig) -> SimConfig {
         observer_torque: cfg.observer_torque,
         sensors: cfg.sensors,
         velocity: cfg.velocity,
+        drive: cfg.drive.clone(),
+        controller_drive: cfg.controller_drive.clone(),
+        compensation: cfg.compensation,
         progress: None,
     }
 }
