@@ -163,6 +163,18 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
         M::control(&LawInputs::new(*q1, *x1, self.p1, self.p2, *r), &self.gains)
     }
 
+    /// The torques sent in the last [`MAX_DELAY`] steps, newest first
+    /// (row m − 1 is u_{k−m}; zero before the first steps).
+    pub fn torque_history(&self) -> &[[f64; N]; MAX_DELAY] {
+        &self.history
+    }
+
+    /// Sets the torques sent before (newest first), e.g. to linearise a
+    /// delayed loop about a given state.
+    pub fn set_torque_history(&mut self, history: [[f64; N]; MAX_DELAY]) {
+        self.history = history;
+    }
+
     /// The longest time step [`Controller::step`] accepts, s:
     /// `1 / max_i max(l1_i, l2_i + B_i/J_i)` ([`step::max_dt`]): beyond it the
     /// forward-Euler factor of the observers' own decay turns negative. A

@@ -236,7 +236,7 @@ impl DriveModel<'_> {
 /// The stretches of `[from, to)` (periods from t_k) over which one sent
 /// torque acts, with m of the torque u_{k−m} (m = 0: the one being
 /// computed), in time order. `delay` is the actuation delay in periods.
-fn for_each_stretch(delay: f64, from: f64, to: f64, mut f: impl FnMut(f64, f64, usize)) {
+pub fn for_each_stretch(delay: f64, from: f64, to: f64, mut f: impl FnMut(f64, f64, usize)) {
     let mut tau = from;
     while tau < to - 1e-12 {
         let m = (delay - tau - 1e-9).ceil().max(0.0);

@@ -272,6 +272,14 @@ pub trait ArmController: Send + Sync {
     /// delay beyond [`crate::drive::MAX_DELAY`] periods
     /// ([`StepError::BadDrive`]).
     fn set_drive(&mut self, drive: &Drive<&[f64]>) -> Result<(), Error>;
+    /// The torques sent in the last [`crate::drive::MAX_DELAY`] steps,
+    /// newest first (`MAX_DELAY · N` values, [`Controller::torque_history`]).
+    fn torque_history(&self) -> &[f64];
+    /// Sets the torques sent before (a linearisation over a delayed loop).
+    ///
+    /// # Errors
+    /// A slice without `MAX_DELAY · N` entries.
+    fn set_torque_history(&mut self, torques: &[f64]) -> Result<(), Error>;
     /// What a step does about the drive ([`Controller::compensation`]).
     fn compensation(&self) -> Compensation;
     /// Sets what a step does about the drive.
@@ -498,6 +506,23 @@ impl<M: ArmModel<N> + Send + Sync, const N: usize> ArmController for Handle<M, N
             return Err(Error::Step(StepError::BadDrive));
         }
         self.0.drive = d;
+        Ok(())
+    }
+    fn torque_history(&self) -> &[f64] {
+        self.0.torque_history().as_flattened()
+    }
+    fn set_torque_history(&mut self, torques: &[f64]) -> Result<(), Error> {
+        let expected = crate::drive::MAX_DELAY * N;
+        if torques.len() != expected {
+            return Err(Error::Length {
+                what: "torque_history",
+                found: torques.len(),
+                expected,
+            });
+        }
+        let mut h = [[0.0; N]; crate::drive::MAX_DELAY];
+        h.as_flattened_mut().copy_from_slice(torques);
+        self.0.set_torque_history(h);
         Ok(())
     }
     fn compensation(&self) -> Compensation {

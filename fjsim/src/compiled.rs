@@ -152,6 +152,13 @@ impl SampledController for Compiled {
         // other length leaves the states as they are.
         let _ = self.ctrl.set_observer_states(p1, p2);
     }
+    fn torque_history(&self) -> &[f64] {
+        self.ctrl.torque_history()
+    }
+    fn set_torque_history(&mut self, torques: &[f64]) {
+        // As set_observer_states: another length changes nothing.
+        let _ = self.ctrl.set_torque_history(torques);
+    }
     fn output(&self, q1: &[f64], x1: &[f64], r: &Sample) -> Output {
         let mut out = nan_output(self.n());
         if self

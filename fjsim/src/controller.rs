@@ -86,6 +86,12 @@ pub trait SampledController {
     /// Sets the observer states (finite-difference velocities are fed to
     /// the law this way; linearisations start from a given state).
     fn set_observer_states(&mut self, p1: &[f64], p2: &[f64]);
+    /// The torques sent in the last `fjctrl::drive::MAX_DELAY` steps,
+    /// newest first (`MAX_DELAY · n` values).
+    fn torque_history(&self) -> &[f64];
+    /// Sets the torques sent before (linearisations of a delayed loop); a
+    /// slice of another length is ignored.
+    fn set_torque_history(&mut self, torques: &[f64]);
     /// The law's outputs at the current observer states, before any limit
     /// and without stepping (to say which output of a refused step was not
     /// finite).
@@ -339,6 +345,16 @@ impl SampledController for LawController<'_> {
         }
         for (p, v) in self.p2.iter_mut().zip(p2) {
             *p = *v;
+        }
+    }
+
+    fn torque_history(&self) -> &[f64] {
+        &self.history.torques
+    }
+
+    fn set_torque_history(&mut self, torques: &[f64]) {
+        if torques.len() == self.history.torques.len() {
+            self.history.torques.copy_from_slice(torques);
         }
     }
 

@@ -54,7 +54,7 @@ pub use error::{DIVERGENCE_LIMIT, Divergence, Passed, Quantity, SimError, Stoppe
 pub use mismatch::{Mismatch, MismatchError, ScaledPlant};
 pub use rates::{lowest_stable_rate, lowest_stable_rate_in, stable_at};
 pub use run::{simulate, simulate_to_stop};
-pub use sampled::sampled_map;
+pub use sampled::{LoopSettings, sampled_map, sampled_map_with};
 pub use sensors::Sensors;
 pub use stepper::{MAX_STEPS_PER_SECOND, MIN_STEPS_PER_INTERVAL};
 pub use summary::Summary;

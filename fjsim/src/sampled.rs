@@ -17,7 +17,6 @@ use fjctrl::{StepError, step};
 
 use super::SimModel;
 use super::config::{Integrator, SimConfig, VelocitySource};
-use super::continuous::check_closed_loop_len;
 use super::controller::{self, ControllerSettings, SampledController};
 use super::dynamics::Arm;
 use super::error::{Quantity, SimError, Stop, check_finite, parts, stop};
@@ -263,6 +262,40 @@ pub(crate) fn run(
     Ok(())
 }
 
+/// What one period of [`sampled_map_with`] runs: the controller (gains,
+/// the drive it assumes, what it does about it) and the plant's loop delay.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopSettings {
+    /// The controller's settings (its torque limits are ignored: the
+    /// linearisation is of the unsaturated loop).
+    pub controller: ControllerSettings,
+    /// The delay between computing a torque and the plant feeling it, in
+    /// control periods (the drive's actuation and measurement delay
+    /// together: for the frozen-time loop only their sum matters).
+    pub plant_delay: f64,
+}
+
+impl LoopSettings {
+    /// `gains`, an ideal drive on both sides: [`sampled_map`]'s loop.
+    pub fn ideal(gains: Gains) -> Self {
+        LoopSettings {
+            controller: ControllerSettings::new(gains),
+            plant_delay: 0.0,
+        }
+    }
+
+    /// Torques the loop's state holds: the ones sent that the plant or the
+    /// controller still needs, `ceil` of the larger loop delay.
+    pub fn held_torques(&self) -> usize {
+        let ctrl = self
+            .controller
+            .drive
+            .as_ref()
+            .map_or(0.0, fjctrl::drive::loop_delay);
+        (self.plant_delay.max(ctrl) - 1e-9).ceil().max(0.0) as usize
+    }
+}
+
 /// One period of the sampled-data loop: from `state` = `[q1, q̇1, x1, x2,
 /// p1, p2]` (6n) at the sample time `t`, the model's controller reads exact
 /// samples and advances p1, p2 (forward Euler), u is held over
@@ -284,16 +317,68 @@ pub fn sampled_map(
     state: &[f64],
     out: &mut [f64],
 ) -> Result<(), SimError> {
+    sampled_map_with(
+        model,
+        &LoopSettings::ideal(gains),
+        t,
+        period,
+        substeps,
+        state,
+        out,
+    )
+}
+
+/// [`sampled_map`] over a delayed loop: `state` is `[q1, q̇1, x1, x2, p1,
+/// p2, u_{k−1}, …, u_{k−H}]` ((6 + H) n, H = [`LoopSettings::held_torques`]):
+/// the controller steps with those torques as the ones it sent before, the
+/// plant feels `u_{k−m}` where the delay puts it (u_k itself from
+/// `plant_delay` periods on), and `out` gets the state one period later
+/// with u_k at the head of the torques.
+///
+/// # Errors
+/// As [`sampled_map`]; a loop delay beyond `fjctrl::drive::MAX_DELAY`.
+pub fn sampled_map_with(
+    model: &SimModel,
+    settings: &LoopSettings,
+    t: f64,
+    period: f64,
+    substeps: usize,
+    state: &[f64],
+    out: &mut [f64],
+) -> Result<(), SimError> {
     let n = model.plant.n();
-    check_closed_loop_len(model, state, out)?;
+    let held = settings.held_torques();
+    let len = (6 + held) * n;
+    if state.len() != len || out.len() != len {
+        return Err(SimError::BadConfig(format!(
+            "the loop's state has {} and out {} entries, need (6 + {held}) · {n} = {len}",
+            state.len(),
+            out.len()
+        )));
+    }
+    if held > fjctrl::drive::MAX_DELAY {
+        return Err(SimError::BadConfig(format!(
+            "a loop delay of {held} periods: at most {}",
+            fjctrl::drive::MAX_DELAY
+        )));
+    }
     if !(period.is_finite() && period > 0.0) || substeps == 0 {
         return Err(SimError::BadConfig(format!(
             "period = {period} s in {substeps} steps: need a period > 0 and ≥ 1 step"
         )));
     }
-    let settings = ControllerSettings::new(gains);
-    let mut ctrl = controller::for_model(model, &settings);
+    let controller = ControllerSettings {
+        torque_limits: None,
+        ..settings.controller.clone()
+    };
+    let mut ctrl = controller::for_model(model, &controller);
     ctrl.set_observer_states(&state[4 * n..5 * n], &state[5 * n..6 * n]);
+    let sent = &state[6 * n..];
+    if held > 0 {
+        let mut history = vec![0.0; fjctrl::drive::MAX_DELAY * n];
+        history[..held * n].copy_from_slice(sent);
+        ctrl.set_torque_history(&history);
+    }
     let mut u = vec![0.0; n];
     ctrl.step(
         period,
@@ -312,11 +397,25 @@ pub fn sampled_map(
     )?;
     let mut arm = Arm::new(std::sync::Arc::clone(&model.plant));
     let mut tt = t;
-    let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, &u, dx);
-    stepper.integrate(&mut rhs, &mut tt, &mut plant, t + period)?;
+    let mut result = Ok(());
+    fjctrl::drive::for_each_stretch(settings.plant_delay, 0.0, 1.0, |a, b, m| {
+        if result.is_err() {
+            return;
+        }
+        let torque = if m == 0 { &u[..] } else { &sent[(m - 1) * n..m * n] };
+        let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, torque, dx);
+        tt = t + a * period;
+        result = stepper.integrate(&mut rhs, &mut tt, &mut plant, t + b * period);
+        stepper.restart();
+    });
+    result?;
     out[..4 * n].copy_from_slice(&plant);
     let (p1, p2) = ctrl.observer_states();
     out[4 * n..5 * n].copy_from_slice(p1);
     out[5 * n..6 * n].copy_from_slice(p2);
+    if held > 0 {
+        out[6 * n..7 * n].copy_from_slice(&u);
+        out[7 * n..].copy_from_slice(&sent[..(held - 1) * n]);
+    }
     Ok(())
 }

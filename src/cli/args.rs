@@ -79,6 +79,14 @@ pub struct CheckArgs {
     /// Controller rate (Hz) of the sampled-data linearisation, or `none`.
     #[arg(long, value_name = "HZ|none", default_value = "1000", value_parser = values::check_rate)]
     pub rate: CheckRate,
+    /// The loop delay the controller is told, control periods (replaces the model
+    /// file's `[drive]` delays): its delay margin is reported beside the one of a
+    /// controller told nothing.
+    #[arg(long, value_name = "PERIODS", value_parser = super::drive::periods)]
+    pub delay: Option<f64>,
+    /// Skip the delay margins (they linearise the sampled loop once per delay tried).
+    #[arg(long)]
+    pub no_delay_margin: bool,
 }
 
 #[derive(clap::Args)]

@@ -90,7 +90,7 @@ impl DriveArgs {
 }
 
 /// `--delay`: a finite number of periods ≥ 0.
-fn periods(s: &str) -> Result<f64, ValueError> {
+pub fn periods(s: &str) -> Result<f64, ValueError> {
     let v: f64 = s
         .trim()
         .parse()

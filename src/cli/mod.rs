@@ -89,9 +89,25 @@ fn check(args: CheckArgs) -> Result<(), Error> {
         seed: args.seed,
         times: args.times,
         rate_hz: args.rate.0,
+        delay_margin: !args.no_delay_margin,
         ..fjsim::check::CheckOptions::default()
     };
-    let report = fjsim::check::check(&p, &gains, &options)?;
+    let n = p.model.n;
+    let drive = match args.delay {
+        Some(d) => fjsim::drive::with_settings(
+            None,
+            n,
+            &[fjsim::drive::DriveSetting::Delay(d)],
+        )?,
+        None => None,
+    };
+    let report = fjsim::check::check_with_drive(
+        &p,
+        &gains,
+        &options,
+        drive.as_ref(),
+        fjctrl::drive::Compensation::default(),
+    )?;
     out!("{report}");
     Ok(())
 }

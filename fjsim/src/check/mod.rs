@@ -59,6 +59,7 @@ use crate::Gains;
 use fjgen::generate::Pipeline;
 
 use crate::{SimError, interpreted};
+use fjctrl::drive::Compensation;
 
 pub use bounds::{Bound, Bounds, alpha_jacobians};
 pub use certificate::{Certificate, Condition};
@@ -67,8 +68,8 @@ pub use linearise::{
     operating_point,
 };
 pub use sampled::{
-    SAMPLED_RK4_STEP, SampledLinearisation, SampledTime, linearise_sampled, sampled_radius,
-    sampled_time,
+    DelayMargin, SAMPLED_RK4_STEP, SampledLinearisation, SampledTime, delay_margin,
+    linearise_sampled, sampled_radius, sampled_radius_with, sampled_time,
 };
 pub use sensitivity::{GainSensitivity, Sensitivities, sensitivities};
 
@@ -91,6 +92,8 @@ pub struct CheckOptions {
     /// Controller rate (Hz) of the sampled-data linearisation; `None`
     /// skips it. Default 1 kHz, the rate a robot runs at.
     pub rate_hz: Option<f64>,
+    /// Find the delay margins at `rate_hz` ([`delay_margin`]).
+    pub delay_margin: bool,
 }
 
 impl Default for CheckOptions {
@@ -101,6 +104,7 @@ impl Default for CheckOptions {
             times: 21,
             refine: 3,
             rate_hz: Some(1000.0),
+            delay_margin: true,
         }
     }
 }
@@ -228,6 +232,10 @@ pub struct Report {
     pub sampled: Option<SampledLinearisation>,
     /// Which way to move the gains, when a loop is not stable.
     pub sensitivities: Option<Sensitivities>,
+    /// The delay margins at `options.rate_hz` (with
+    /// `options.delay_margin`): first of a controller told nothing of its
+    /// drive, then, when the drive has a loop delay, of one compensating it.
+    pub delay_margins: Vec<DelayMargin>,
 }
 
 /// The gains written in the model file.
@@ -242,6 +250,21 @@ pub fn model_gains(p: &Pipeline) -> Gains {
 /// and positive, a bad rate) or a model the analysis cannot evaluate
 /// ([`CheckError`]).
 pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Report, CheckError> {
+    check_with_drive(p, gains, options, None, Compensation::default())
+}
+
+/// [`check`] with the drive the controller assumes (its loop delay gives the
+/// second delay margin) and what it does about it.
+///
+/// # Errors
+/// As [`check`].
+pub fn check_with_drive(
+    p: &Pipeline,
+    gains: &Gains,
+    options: &CheckOptions,
+    drive: Option<&fjcore::Drive<Vec<f64>>>,
+    compensation: Compensation,
+) -> Result<Report, CheckError> {
     if options.samples < 4 {
         return Err(CheckError::Samples(options.samples));
     }
@@ -285,6 +308,27 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
         )?),
         false => None,
     };
+    let mut delay_margins = Vec::new();
+    if let (Some(rate), true) = (options.rate_hz, options.delay_margin) {
+        delay_margins.push(delay_margin(
+            &model,
+            gains,
+            None,
+            compensation,
+            rate,
+            options.times,
+        )?);
+        if let Some(d) = drive.filter(|d| fjctrl::drive::loop_delay(*d) > 0.0) {
+            delay_margins.push(delay_margin(
+                &model,
+                gains,
+                Some(d),
+                compensation,
+                rate,
+                options.times,
+            )?);
+        }
+    }
     Ok(Report {
         model: p.model.name.clone(),
         n: p.model.n,
@@ -295,6 +339,7 @@ pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Repo
         linearisation,
         sampled,
         sensitivities,
+        delay_margins,
     })
 }
 

@@ -200,6 +200,9 @@ impl fmt::Display for Report {
                 )?,
             }
         }
+        for m in &self.delay_margins {
+            write_delay_margin(f, m)?;
+        }
         if let Some(sens) = &self.sensitivities {
             write_sensitivities(f, sens, &self.gains)?;
             let rate = self
@@ -213,6 +216,50 @@ impl fmt::Display for Report {
             )?;
         }
         Ok(())
+    }
+}
+
+/// One delay margin: what the controller compensates, the largest delay
+/// that keeps the loop stable, in periods and seconds.
+fn write_delay_margin(f: &mut fmt::Formatter<'_>, m: &super::DelayMargin) -> fmt::Result {
+    let who = if m.compensated > 0.0 {
+        format!(
+            "controller told a loop delay of {} periods (observers fed the acting torque, law at the predicted state)",
+            g4(m.compensated)
+        )
+    } else {
+        "controller told nothing of its drive".to_string()
+    };
+    writeln!(
+        f,
+        "
+delay margin at {} Hz, {who}: the sampled loop with the plant's loop delay (actuation plus measurement, held torques in the state) linearised at the same times:",
+        g4(m.rate_hz)
+    )?;
+    let scan: Vec<String> = m
+        .scan
+        .iter()
+        .map(|(d, r)| format!("{}: {:.6}", g4(*d), r))
+        .collect();
+    writeln!(f, "  largest spectral radius by delay (periods): {}", scan.join(", "))?;
+    match (m.periods, m.seconds()) {
+        (Some(p), Some(s)) if m.beyond_scan => writeln!(
+            f,
+            "  delay margin: at least {} periods ({:.4e} s): still stable at the end of the scan",
+            g4(p),
+            s
+        ),
+        (Some(p), Some(s)) => writeln!(
+            f,
+            "  delay margin: {} periods ({:.4e} s): stable up to it, unstable beyond (to 0.01 periods)",
+            g4(p),
+            s
+        ),
+        _ => writeln!(
+            f,
+            "  delay margin: none: unstable already at a loop delay of {} periods",
+            g4(m.compensated)
+        ),
     }
 }
 
