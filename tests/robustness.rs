@@ -162,6 +162,7 @@ fn encoders(velocity: VelocitySource, noise_std: f64, seed: u64) -> Trajectory {
         c.mode = Mode::Sampled { rate_hz: 1000.0 };
         c.sensors = Sensors {
             encoder_counts: Some(131_072.0),
+            motor_encoder_counts: None,
             noise_std,
             seed,
         };

@@ -245,10 +245,13 @@ pub(crate) fn validate(model: &SimModel, cfg: &SimConfig) -> Result<(), SimError
     }
     let sampled = matches!(cfg.mode, Mode::Sampled { .. });
     let se = &cfg.sensors;
-    if let Some(c) = se.encoder_counts
-        && !(c.is_finite() && c >= 1.0)
+    for c in [se.encoder_counts, se.motor_encoder_counts]
+        .into_iter()
+        .flatten()
     {
-        return bad(format!("encoder counts per revolution = {c}: need ≥ 1"));
+        if !(c.is_finite() && c >= 1.0) {
+            return bad(format!("encoder counts per revolution = {c}: need ≥ 1"));
+        }
     }
     if !(se.noise_std.is_finite() && se.noise_std >= 0.0) {
         return bad(format!(

@@ -192,7 +192,7 @@ pub(crate) fn run(
             let mut q = spare.pop().unwrap_or_else(|| vec![0.0; n]);
             let mut x = spare.pop().unwrap_or_else(|| vec![0.0; n]);
             sensors.read(&s[..n], &mut q);
-            sensors.read(&s[2 * n..3 * n], &mut x);
+            sensors.read_motor(&s[2 * n..3 * n], &mut x);
             readings.push_back((q, x));
             next_read += 1;
         }
@@ -402,7 +402,11 @@ pub fn sampled_map_with(
         if result.is_err() {
             return;
         }
-        let torque = if m == 0 { &u[..] } else { &sent[(m - 1) * n..m * n] };
+        let torque = if m == 0 {
+            &u[..]
+        } else {
+            &sent[(m - 1) * n..m * n]
+        };
         let mut rhs = |t: f64, x: &[f64], dx: &mut [f64]| arm.rhs(t, x, torque, dx);
         tt = t + a * period;
         result = stepper.integrate(&mut rhs, &mut tt, &mut plant, t + b * period);

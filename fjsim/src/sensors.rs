@@ -8,6 +8,10 @@ pub struct Sensors {
     /// Encoder resolution on both q1 and x1, counts per revolution: a
     /// reading is the nearest multiple of 2π / counts. `None`: exact.
     pub encoder_counts: Option<f64>,
+    /// The motor encoder's resolution on x1 when it differs from the link's
+    /// (it sits before the gearbox: counts per motor revolution times the
+    /// gear ratio, per revolution of x1); `None`: `encoder_counts`.
+    pub motor_encoder_counts: Option<f64>,
     /// Standard deviation of additive Gaussian noise on every position
     /// reading (after quantization), rad; 0: none.
     pub noise_std: f64,
@@ -19,13 +23,16 @@ pub struct Sensors {
 impl Sensors {
     /// True when the controller reads exact positions.
     pub fn is_exact(&self) -> bool {
-        self.encoder_counts.is_none() && self.noise_std == 0.0
+        self.encoder_counts.is_none()
+            && self.motor_encoder_counts.is_none()
+            && self.noise_std == 0.0
     }
 }
 
 /// [`Sensors`] with its noise generator.
 pub(crate) struct SensorModel {
     step: Option<f64>,
+    motor_step: Option<f64>,
     noise: Option<rand_distr::Normal<f64>>,
     rng: rand_chacha::ChaCha8Rng,
 }
@@ -35,6 +42,10 @@ impl SensorModel {
         use rand::SeedableRng;
         SensorModel {
             step: s.encoder_counts.map(|c| std::f64::consts::TAU / c),
+            motor_step: s
+                .motor_encoder_counts
+                .or(s.encoder_counts)
+                .map(|c| std::f64::consts::TAU / c),
             // validate() has checked noise_std is finite and ≥ 0.
             noise: (s.noise_std > 0.0)
                 .then(|| rand_distr::Normal::new(0.0, s.noise_std).ok())
@@ -43,11 +54,20 @@ impl SensorModel {
         }
     }
 
-    /// The readings of the exact positions `y` into `out`.
+    /// The link encoders' readings of the exact positions `y` into `out`.
     pub(crate) fn read(&mut self, y: &[f64], out: &mut [f64]) {
+        self.read_with(self.step, y, out);
+    }
+
+    /// The motor encoders' readings of the exact x1 `y` into `out`.
+    pub(crate) fn read_motor(&mut self, y: &[f64], out: &mut [f64]) {
+        self.read_with(self.motor_step, y, out);
+    }
+
+    fn read_with(&mut self, step: Option<f64>, y: &[f64], out: &mut [f64]) {
         use rand_distr::Distribution;
         for (o, &v) in out.iter_mut().zip(y) {
-            let q = match self.step {
+            let q = match step {
                 Some(d) => (v / d).round() * d,
                 None => v,
             };

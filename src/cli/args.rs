@@ -222,6 +222,11 @@ pub struct SimulateArgs {
     /// needs --rate.
     #[arg(long, value_name = "COUNTS", value_parser = values::encoder_counts)]
     pub encoder_counts: Option<f64>,
+    /// The motor encoders' resolution on x1, counts per revolution of x1: the motor's
+    /// counts per revolution times the gear ratio, e.g. `2^17*100` (default: --encoder-counts).
+    /// Needs --rate.
+    #[arg(long, value_name = "COUNTS", value_parser = values::encoder_counts)]
+    pub motor_encoder_counts: Option<f64>,
     /// Additive Gaussian noise on each position reading, standard deviation in rad; needs --rate.
     #[arg(long, default_value_t = 0.0, value_name = "STD", value_parser = values::std_dev)]
     pub noise: f64,

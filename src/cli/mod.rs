@@ -94,11 +94,7 @@ fn check(args: CheckArgs) -> Result<(), Error> {
     };
     let n = p.model.n;
     let drive = match args.delay {
-        Some(d) => fjsim::drive::with_settings(
-            None,
-            n,
-            &[fjsim::drive::DriveSetting::Delay(d)],
-        )?,
+        Some(d) => fjsim::drive::with_settings(None, n, &[fjsim::drive::DriveSetting::Delay(d)])?,
         None => None,
     };
     let report = fjsim::check::check_with_drive(

@@ -59,6 +59,7 @@ fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
     cfg.observer_torque = args.observer_torque.into();
     cfg.sensors = Sensors {
         encoder_counts: args.encoder_counts,
+        motor_encoder_counts: args.motor_encoder_counts,
         noise_std: args.noise,
         seed: args.seed,
     };
@@ -118,11 +119,18 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     if !se.is_exact() {
         outln!(
             "sensors: {}, noise σ = {} rad (seed {})",
-            se.encoder_counts
-                .map_or("exact positions".to_string(), |c| format!(
+            match (se.encoder_counts, se.motor_encoder_counts) {
+                (None, None) => "exact positions".to_string(),
+                (Some(c), None) => format!(
                     "{c} counts/rev encoders on q1 and x1 (step {:.3e} rad)",
                     std::f64::consts::TAU / c
-                )),
+                ),
+                (c, Some(m)) => format!(
+                    "{} on q1, {m} counts/rev of x1 on the motor (step {:.3e} rad)",
+                    c.map_or("exact".to_string(), |c| format!("{c} counts/rev")),
+                    std::f64::consts::TAU / m
+                ),
+            },
             se.noise_std,
             se.seed
         );

@@ -125,13 +125,17 @@ pub fn check_rate(s: &str) -> Result<CheckRate, ValueError> {
     }
 }
 
-/// Encoder resolution, counts per revolution: `131072` or `2^17`, ≥ 1.
+/// Encoder resolution, counts per revolution: `131072`, `2^17` or a
+/// product such as `2^17*100` (a motor encoder behind a 100:1 gear), ≥ 1.
 pub fn encoder_counts(s: &str) -> Result<f64, ValueError> {
-    let t = s.trim();
-    let v = match t.split_once('^') {
-        Some((b, e)) => number(b)?.powf(number(e)?),
-        None => t.parse().map_err(|_| ValueError::Counts)?,
-    };
+    let mut v = 1.0;
+    for factor in s.split('*') {
+        let t = factor.trim();
+        v *= match t.split_once('^') {
+            Some((b, e)) => number(b)?.powf(number(e)?),
+            None => t.parse::<f64>().map_err(|_| ValueError::Counts)?,
+        };
+    }
     if !(v.is_finite() && v >= 1.0) {
         return Err(ValueError::CountsRange);
     }
@@ -528,6 +532,7 @@ mod tests {
     fn numbers_with_rules() {
         assert_eq!(encoder_counts("2^17"), Ok(131072.0));
         assert_eq!(encoder_counts(" 4096 "), Ok(4096.0));
+        assert_eq!(encoder_counts("2^17*100"), Ok(13_107_200.0));
         assert_eq!(encoder_counts("0"), Err(ValueError::CountsRange));
         assert_eq!(
             encoder_counts("2^x"),

@@ -241,7 +241,11 @@ delay margin at {} Hz, {who}: the sampled loop with the plant's loop delay (actu
         .iter()
         .map(|(d, r)| format!("{}: {:.6}", g4(*d), r))
         .collect();
-    writeln!(f, "  largest spectral radius by delay (periods): {}", scan.join(", "))?;
+    writeln!(
+        f,
+        "  largest spectral radius by delay (periods): {}",
+        scan.join(", ")
+    )?;
     match (m.periods, m.seconds()) {
         (Some(p), Some(s)) if m.beyond_scan => writeln!(
             f,
