@@ -56,7 +56,7 @@ pub enum RunError {
 pub const CORNERS: usize = 32;
 
 /// What to sweep.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SweepConfig {
     /// Random runs after the corners.
     pub random_runs: usize,
@@ -71,6 +71,11 @@ pub struct SweepConfig {
     /// A run whose second-half max |e1| exceeds this (rad) counts as
     /// not tracking (it is still reported).
     pub tracking_bound: f64,
+    /// The real drive of every run (`SimConfig::drive`; its delays need a
+    /// sampled-data mode); `None`: the model's `[drive]`, if any.
+    pub drive: Option<fjcore::Drive<Vec<f64>>>,
+    /// What the controller does about the drive, which it is told.
+    pub compensation: fjctrl::drive::Compensation,
 }
 
 impl Default for SweepConfig {
@@ -82,6 +87,8 @@ impl Default for SweepConfig {
             mode: Mode::Continuous,
             duration: None,
             tracking_bound: 0.05,
+            drive: None,
+            compensation: fjctrl::drive::Compensation::default(),
         }
     }
 }
@@ -166,6 +173,10 @@ where
                     let m = m.with_mismatch(mismatch);
                     let mut cfg = SimConfig::new(&m);
                     cfg.mode = config.mode;
+                    if config.drive.is_some() {
+                        cfg.drive.clone_from(&config.drive);
+                    }
+                    cfg.compensation = config.compensation;
                     if let Some(d) = config.duration {
                         cfg.duration = d;
                     }

@@ -134,6 +134,8 @@ pub struct TuneArgs {
     /// Interpret the model from its file even if it is compiled in.
     #[arg(long)]
     pub interpret: bool,
+    #[command(flatten)]
+    pub drive: super::drive::DriveArgs,
 }
 
 #[derive(clap::Args)]
@@ -283,6 +285,8 @@ pub struct MismatchArgs {
     /// Interpret the model from its file even if it is compiled in.
     #[arg(long)]
     pub interpret: bool,
+    #[command(flatten)]
+    pub drive: super::drive::DriveArgs,
 }
 
 #[cfg(test)]

@@ -74,6 +74,24 @@ impl DriveArgs {
         s
     }
 
+    /// The model file's drive changed by the options.
+    pub fn drive(&self, model: &SimModel) -> Result<Option<fjcore::Drive<Vec<f64>>>, Error> {
+        let base = if self.ideal_drive {
+            None
+        } else {
+            model.drive.as_ref()
+        };
+        with_settings(base, model.plant.n(), &self.settings()).map_err(Error::Sim)
+    }
+
+    /// What the controller does about its drive, when it is told it.
+    pub fn compensation(&self) -> fjctrl::drive::Compensation {
+        fjctrl::drive::Compensation {
+            predict: self.compensation == CompensationArg::Predict,
+            friction_feedforward: self.friction_feedforward,
+        }
+    }
+
     /// Sets `cfg`'s drive (the model file's, changed by the options) and
     /// what its controller does about it.
     pub fn apply(&self, model: &SimModel, cfg: &mut SimConfig) -> Result<(), Error> {

@@ -122,6 +122,8 @@ fn mismatch(args: MismatchArgs) -> Result<(), Error> {
             .map_or(Mode::Continuous, |rate_hz| Mode::Sampled { rate_hz }),
         duration: args.duration,
         tracking_bound: args.bound,
+        drive: args.drive.drive(&sim_model(&args.model, args.interpret)?)?,
+        compensation: args.drive.compensation(),
     };
     let start = Instant::now();
     let make = || {
@@ -158,8 +160,14 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
         budget: args.budget.map(std::time::Duration::from_secs_f64),
         margin: args.margin,
         fallback: !args.no_fallback,
+        drive: args.drive.drive(&model)?,
+        compensation: args.drive.compensation(),
         ..fjsim::tune::TuneOptions::default()
     };
+    let delay = options
+        .drive
+        .as_ref()
+        .map_or(0.0, fjctrl::drive::loop_delay);
     let bar = indicatif::ProgressBar::new(options.evaluations as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -187,7 +195,7 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
             Some(r) => {
                 if let (Some(b), Some(v)) = (&r.best, &r.verification) {
                     let comment = format!(
-                        "fj tune --rate {} --mismatch {} --seed {} --evaluations {}: sampled radius {:.6}, σ = {:.3} 1/s",
+                        "fj tune --rate {} --delay {delay} --mismatch {} --seed {} --evaluations {}: tuned for a loop delay of {delay} periods; sampled radius {:.6}, σ = {:.3} 1/s",
                         r.rate_hz,
                         options.mismatch,
                         options.seed,

@@ -69,7 +69,8 @@ pub use linearise::{
 };
 pub use sampled::{
     DelayMargin, SAMPLED_RK4_STEP, SampledLinearisation, SampledTime, delay_margin,
-    linearise_sampled, sampled_radius, sampled_radius_with, sampled_time,
+    linearise_sampled, linearise_sampled_with, sampled_radius, sampled_radius_with, sampled_time,
+    sampled_time_with,
 };
 pub use sensitivity::{GainSensitivity, Sensitivities, sensitivities};
 

@@ -100,6 +100,19 @@ pub fn linearise_sampled(
     rate_hz: f64,
     times: usize,
 ) -> Result<SampledLinearisation, CheckError> {
+    linearise_sampled_with(model, &LoopSettings::ideal(gains.clone()), rate_hz, times)
+}
+
+/// [`linearise_sampled`] of a delayed loop ([`LoopSettings`]).
+///
+/// # Errors
+/// As [`linearise_sampled`].
+pub fn linearise_sampled_with(
+    model: &SimModel,
+    settings: &LoopSettings,
+    rate_hz: f64,
+    times: usize,
+) -> Result<SampledLinearisation, CheckError> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(CheckError::Rate(rate_hz));
     }
@@ -116,7 +129,7 @@ pub fn linearise_sampled(
         } else {
             duration * k as f64 / (times - 1) as f64
         };
-        out.push(sampled_time(model, gains, t, period, substeps)?);
+        out.push(sampled_time_with(model, settings, t, period, substeps)?);
     }
     Ok(SampledLinearisation {
         rate_hz,
@@ -138,8 +151,28 @@ pub fn sampled_time(
     period: f64,
     substeps: usize,
 ) -> Result<SampledTime, CheckError> {
-    let radius = sampled_radius(model, gains, t, period, substeps, JACOBIAN_STEP)?;
-    let fine = sampled_radius(model, gains, t, period, substeps, JACOBIAN_STEP / 10.0)?;
+    sampled_time_with(
+        model,
+        &LoopSettings::ideal(gains.clone()),
+        t,
+        period,
+        substeps,
+    )
+}
+
+/// [`sampled_time`] of a delayed loop ([`LoopSettings`]).
+///
+/// # Errors
+/// As [`sampled_time`].
+pub fn sampled_time_with(
+    model: &SimModel,
+    settings: &LoopSettings,
+    t: f64,
+    period: f64,
+    substeps: usize,
+) -> Result<SampledTime, CheckError> {
+    let radius = sampled_radius_with(model, settings, t, period, substeps, JACOBIAN_STEP)?;
+    let fine = sampled_radius_with(model, settings, t, period, substeps, JACOBIAN_STEP / 10.0)?;
     Ok(SampledTime {
         t,
         radius,

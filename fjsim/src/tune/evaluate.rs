@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use super::TuneOptions;
-use crate::check::{CheckError, max_re_at, sampled_radius};
+use crate::check::{CheckError, max_re_at, sampled_radius_with};
 use crate::check::{JACOBIAN_STEP, SAMPLED_RK4_STEP};
 use crate::sweep::{CORNERS, draw};
 use crate::{Gains, Mismatch, Mode, SimConfig, SimModel, Summary, simulate};
@@ -158,6 +158,10 @@ pub struct Judge<'a> {
     pub margin: f64,
     /// Simulated seconds per run.
     pub run_duration: f64,
+    /// The drive designed for, and what the controller does about it.
+    pub drive: Option<fjcore::Drive<Vec<f64>>>,
+    /// What the controller does about the drive.
+    pub compensation: fjctrl::drive::Compensation,
 }
 
 /// `a` is worse than `than` (larger, or not a number: a NaN radius or mode
@@ -207,11 +211,25 @@ impl<'a> Judge<'a> {
             torque_cap: None,
             margin: options.margin,
             run_duration: run_duration.min(model.scenario.duration),
+            drive: options.drive.clone(),
+            compensation: options.compensation,
         }
     }
 
     fn period(&self) -> f64 {
         1.0 / self.rate_hz
+    }
+
+    /// The loop a sampled linearisation runs ([`super::TuneOptions::loop_settings`]).
+    fn loop_settings(&self, gains: &Gains) -> crate::LoopSettings {
+        crate::LoopSettings {
+            controller: crate::ControllerSettings {
+                drive: self.drive.clone(),
+                compensation: self.compensation,
+                ..crate::ControllerSettings::new(gains.clone())
+            },
+            plant_delay: self.drive.as_ref().map_or(0.0, fjctrl::drive::loop_delay),
+        }
     }
 
     /// Deficit of a radius against a required decay rate, in units of the
@@ -241,8 +259,16 @@ impl<'a> Judge<'a> {
         let radii: Vec<Result<(f64, f64), CheckError>> = times
             .par_iter()
             .map(|&t| {
-                sampled_radius(model, gains, t, self.period(), self.substeps, JACOBIAN_STEP)
-                    .map(|r| (r, t))
+                let settings = self.loop_settings(gains);
+                sampled_radius_with(
+                    model,
+                    &settings,
+                    t,
+                    self.period(),
+                    self.substeps,
+                    JACOBIAN_STEP,
+                )
+                .map(|r| (r, t))
             })
             .collect();
         let mut worst = (0.0, 0.0);
@@ -287,7 +313,8 @@ impl<'a> Judge<'a> {
             .par_iter()
             .map(|&(c, t)| {
                 let m = &self.corners[c].1;
-                sampled_radius(m, gains, t, self.period(), self.substeps, JACOBIAN_STEP)
+                let settings = self.loop_settings(gains);
+                sampled_radius_with(m, &settings, t, self.period(), self.substeps, JACOBIAN_STEP)
                     .map(|r| (r, c))
             })
             .collect();
@@ -312,6 +339,9 @@ impl<'a> Judge<'a> {
         cfg.gains = gains.clone();
         cfg.duration = duration;
         cfg.torque_limits = self.torque_limits.clone();
+        cfg.drive = self.drive.clone();
+        cfg.controller_drive = None;
+        cfg.compensation = self.compensation;
         match simulate(model, &mut cfg) {
             Ok(tr) => {
                 let late_from = tr.t.last().copied().unwrap_or(0.0) * 0.75;

@@ -39,7 +39,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::check::{CheckError, Linearisation, SampledLinearisation, Verdict};
-use crate::check::{linearise, linearise_sampled};
+use crate::check::{linearise, linearise_sampled_with};
 use crate::{Gains, SimModel};
 pub use evaluate::{Evaluation, Judge, RunCheck};
 pub use guess::{TimeScales, first_guess};
@@ -69,6 +69,28 @@ pub struct TuneOptions {
     pub run_duration: f64,
     /// Try faster rates when none works at `rate_hz`.
     pub fallback: bool,
+    /// The drive to design for ([`fjcore::Drive`]; default: the model
+    /// file's `[drive]`, set by the caller): every sampled loop is
+    /// linearised with its loop delay in the state, and every run has its
+    /// delays and friction. `None`: an ideal drive.
+    pub drive: Option<fjcore::Drive<Vec<f64>>>,
+    /// What the controller does about the drive (it is told `drive`).
+    pub compensation: fjctrl::drive::Compensation,
+}
+
+impl TuneOptions {
+    /// The loop the sampled linearisations run: the controller told
+    /// `drive`, the plant delayed by it.
+    pub fn loop_settings(&self, gains: &Gains) -> crate::LoopSettings {
+        crate::LoopSettings {
+            controller: crate::ControllerSettings {
+                drive: self.drive.clone(),
+                compensation: self.compensation,
+                ..crate::ControllerSettings::new(gains.clone())
+            },
+            plant_delay: self.drive.as_ref().map_or(0.0, fjctrl::drive::loop_delay),
+        }
+    }
 }
 
 impl Default for TuneOptions {
@@ -84,6 +106,8 @@ impl Default for TuneOptions {
             margin: 1.0,
             run_duration: 2.0,
             fallback: true,
+            drive: None,
+            compensation: fjctrl::drive::Compensation::default(),
         }
     }
 }
@@ -426,7 +450,13 @@ pub fn verify(
     gains: &Gains,
     options: &TuneOptions,
 ) -> Option<Verification> {
-    let sampled = linearise_sampled(model, gains, options.rate_hz, VERIFY_TIMES).ok()?;
+    let sampled = linearise_sampled_with(
+        model,
+        &options.loop_settings(gains),
+        options.rate_hz,
+        VERIFY_TIMES,
+    )
+    .ok()?;
     let continuous = linearise(model, gains, VERIFY_TIMES).ok()?;
     let all: Vec<usize> = (0..judge.corners.len()).collect();
     let times = evaluate::spaced(model.scenario.duration, VERIFY_CORNER_TIMES);
