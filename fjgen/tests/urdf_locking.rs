@@ -413,3 +413,28 @@ fn limits_come_from_the_urdf_unless_the_file_gives_them() {
         "{report}"
     );
 }
+
+#[test]
+fn a_urdf_model_carries_its_drive_table() {
+    let u = urdf("", LIMIT, "revolute");
+    let m = load("drive_none", &u, &model_text("", "", 0.0)).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.drive, None);
+    let m = load(
+        "drive_urdf",
+        &u,
+        &model_text(
+            "",
+            "[drive]\ndelay = 1.0\nmotor_coulomb = 0.5\nlink_viscous = [0.02]",
+            0.0,
+        ),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let d = m.drive.as_ref().expect("the file's [drive]");
+    assert_eq!(d.delay, 1.0);
+    assert_eq!(d.motor_coulomb, [0.5]);
+    assert_eq!(d.link_coulomb, [0.0]);
+    assert_eq!(d.link_viscous, [0.02]);
+    assert_eq!(d.friction_velocity, fjcore::DEFAULT_FRICTION_VELOCITY);
+    // The URDF's limits are still taken beside it.
+    assert_eq!(m.torque_limits.as_deref(), Some(&[20.0][..]));
+}

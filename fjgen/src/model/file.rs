@@ -40,6 +40,9 @@ pub struct RawModel {
     pub presets: Option<Spanned<std::collections::BTreeMap<String, Spanned<RawGains>>>>,
     #[serde(default)]
     pub limits: Option<Spanned<RawLimits>>,
+    /// `[drive]`: what the real drive adds (delays, friction).
+    #[serde(default)]
+    pub drive: Option<Spanned<RawDrive>>,
     pub scenario: Spanned<RawScenario>,
     #[serde(default)]
     pub options: Option<Spanned<RawOptions>>,
@@ -265,6 +268,87 @@ pub struct RawLimits {
     pub upper: Option<RawVector>,
     #[serde(default)]
     pub torque: Option<RawVector>,
+}
+
+/// `[drive]`: what the real drive adds to the plant (see
+/// [`fjcore::Drive`]). Every key is optional; every number may be a
+/// constant expression.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [drive] table")]
+pub struct RawDrive {
+    #[serde(default)]
+    pub delay: Option<Spanned<RawEntry>>,
+    #[serde(default)]
+    pub measurement_delay: Option<Spanned<RawEntry>>,
+    #[serde(default)]
+    pub motor_coulomb: Option<Spanned<RawJointValues>>,
+    #[serde(default)]
+    pub link_coulomb: Option<Spanned<RawJointValues>>,
+    #[serde(default)]
+    pub link_viscous: Option<Spanned<RawJointValues>>,
+    #[serde(default)]
+    pub friction_velocity: Option<Spanned<RawEntry>>,
+}
+
+impl RawDrive {
+    /// The per-joint fields by name ([`fjcore::DRIVE_FRICTION_NAMES`]).
+    pub fn friction_fields(&self) -> [(&'static str, Option<&Spanned<RawJointValues>>); 3] {
+        let [m, lc, lv] = fjcore::DRIVE_FRICTION_NAMES;
+        [
+            (m, self.motor_coulomb.as_ref()),
+            (lc, self.link_coulomb.as_ref()),
+            (lv, self.link_viscous.as_ref()),
+        ]
+    }
+}
+
+/// A per-joint constant as written: one entry (the same on every joint)
+/// or an array with one entry per joint; entries are numbers or constant
+/// expressions.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RawJointValues {
+    One(RawEntry),
+    PerJoint(Vec<Spanned<RawEntry>>),
+}
+
+impl<'de> Deserialize<'de> for RawJointValues {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawJointValues;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(
+                    "a number or expression (every joint) or an array of them (one per joint)",
+                )
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawJointValues, E> {
+                Ok(RawJointValues::One(RawEntry::Text(v.to_owned())))
+            }
+            fn visit_string<E: de::Error>(self, v: String) -> Result<RawJointValues, E> {
+                Ok(RawJointValues::One(RawEntry::Text(v)))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawJointValues, E> {
+                Ok(RawJointValues::One(RawEntry::Number(v as f64)))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawJointValues, E> {
+                Ok(RawJointValues::One(RawEntry::Number(v as f64)))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawJointValues, E> {
+                Ok(RawJointValues::One(RawEntry::Number(v)))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<RawJointValues, A::Error> {
+                let mut out = Vec::new();
+                while let Some(v) = seq.next_element::<Spanned<RawEntry>>()? {
+                    out.push(v);
+                }
+                Ok(RawJointValues::PerJoint(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[scenario]`: the default simulation. Every number may be a constant

@@ -113,6 +113,90 @@ fn gains_are_one_number_or_one_per_joint() {
     );
 }
 
+/// The two-link file with `table` (a `[drive]` table) before `[scenario]`.
+fn two_link_with_drive(table: &str) -> String {
+    two_link_with("[scenario]", &format!("{table}\n\n[scenario]"))
+}
+
+#[test]
+fn drive_table_is_optional_and_fills_defaults() {
+    let two = parse_str("models/two_link.toml", TWO_LINK).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(two.drive, None, "no [drive] table: the ideal drive");
+
+    let text = two_link_with_drive(
+        "[drive]\ndelay = 1.5\nmeasurement_delay = \"a3/a3\"\nmotor_coulomb = 0.5\n\
+         link_coulomb = [0.25, \"a3\"]\nfriction_velocity = 2e-3",
+    );
+    let two = parse_str("models/two_link.toml", &text).unwrap_or_else(|e| panic!("{e}"));
+    let d = two.drive.expect("a [drive] table");
+    assert_eq!(
+        d,
+        fjcore::Drive {
+            delay: 1.5,
+            measurement_delay: 1.0,
+            motor_coulomb: vec![0.5, 0.5],
+            link_coulomb: vec![0.25, 0.16],
+            link_viscous: vec![0.0, 0.0],
+            friction_velocity: 2e-3,
+        },
+        "one number means every joint; what is left out is 0"
+    );
+
+    let empty = parse_str("models/two_link.toml", &two_link_with_drive("[drive]"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        empty.drive,
+        Some(fjcore::Drive::<[f64; 2]>::IDEAL.map(|v| v.to_vec()))
+    );
+}
+
+#[test]
+fn drive_values_are_checked_where_written() {
+    let cases: [(&str, &str, &str); 6] = [
+        (
+            "link_viscous = [0.1, -2.0]",
+            "-2.0",
+            "joint 2: link viscous friction -2 is negative",
+        ),
+        (
+            "motor_coulomb = \"-a3\"",
+            "\"-a3\"",
+            "motor Coulomb friction -0.16 is negative",
+        ),
+        (
+            "link_coulomb = [0.1, 0.1, 0.1]",
+            "[0.1, 0.1, 0.1]",
+            "`drive.link_coulomb` has 3 entries, expected 2",
+        ),
+        (
+            "measurement_delay = -0.5",
+            "-0.5",
+            "`drive.measurement_delay` must not be negative",
+        ),
+        (
+            "friction_velocity = \"1/0\"",
+            "1/0",
+            "the constant `1/0` overflows to infinity",
+        ),
+        ("delay = nan", "nan", "`drive.delay` is not a finite number"),
+    ];
+    for (line, at, message) in cases {
+        let text = two_link_with_drive(&format!("[drive]\n{line}"));
+        let errs = errors(&text);
+        let e = only(&errs);
+        assert!(e.message.contains(message), "{line}: {e}");
+        let drive = text.find("[drive]").expect("the table");
+        let (l, c) = pos_of(&text[drive..], at);
+        let table_line = pos_of(&text, "[drive]").0;
+        assert_eq!(e.location(), (table_line + l - 1, c), "{line}: {e}");
+    }
+    let text = two_link_with_drive("[drive]\nmotor_viscous = 0.1");
+    let errs = errors(&text);
+    let e = only(&errs);
+    assert_eq!(e.message, "unknown field `motor_viscous`");
+    assert_eq!(e.location(), pos_of(&text, "motor_viscous"));
+}
+
 #[test]
 fn presets_are_gain_sets_checked_like_gains() {
     let two = parse_str("models/two_link.toml", TWO_LINK).unwrap_or_else(|e| panic!("{e}"));

@@ -185,6 +185,10 @@ pub struct Model {
     pub torque_limits: Option<Vec<f64>>,
     /// Where `limits` and `torque_limits` came from.
     pub limits_origin: LimitsOrigin,
+    /// `[drive]`: the real drive's delays and friction, every value
+    /// checked (one friction value per joint); `None` when the file has no
+    /// `[drive]` table (the plant of eqs 1–2, as `Drive::IDEAL`).
+    pub drive: Option<fjcore::Drive<Vec<f64>>>,
     pub scenario: Scenario,
     /// Generator choices (`[options]`).
     pub options: ModelOptions,

@@ -19,6 +19,7 @@ const TABLE_FIELDS: &[&[&str]] = &[
         "gains",
         "presets",
         "limits",
+        "drive",
         "scenario",
     ],
     &[
@@ -31,6 +32,14 @@ const TABLE_FIELDS: &[&[&str]] = &[
     ],
     &fjcore::GAIN_NAMES,
     &["lower", "upper"],
+    &[
+        "delay",
+        "measurement_delay",
+        "motor_coulomb",
+        "link_coulomb",
+        "link_viscous",
+        "friction_velocity",
+    ],
     &["duration", "q1", "dq1", "x1", "x2", "reference"],
     &[
         "kind",

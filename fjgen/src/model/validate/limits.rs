@@ -12,7 +12,7 @@ use super::{Params, Scope, Validator};
 impl Validator<'_> {
     /// Constant entries (numbers or expressions of parameters) with their
     /// values; n entries.
-    fn constant_vector(
+    pub(super) fn constant_vector(
         &mut self,
         raw: &RawVector,
         field: &str,

@@ -1,10 +1,11 @@
 //! File-level validation: from the serde view of the file ([`file::RawModel`])
 //! to a [`Model`], collecting every error found on the way. This module
 //! assembles the model and checks its top-level tables; its children check
-//! names, parameters, expression entries, matrix and vector shapes, limits
-//! and the scenario. The `[dynamics.chain]` and `[dynamics.urdf]` tables
+//! names, parameters, expression entries, matrix and vector shapes, limits,
+//! the drive and the scenario. The `[dynamics.chain]` and `[dynamics.urdf]` tables
 //! are read in [`super::dh`] and [`super::urdf`].
 
+mod drive;
 mod entries;
 mod limits;
 mod names;
@@ -238,6 +239,10 @@ impl Validator<'_> {
             limits,
             torque_limits,
         );
+        let drive = match raw.drive.as_ref() {
+            Some(d) => self.drive(d, &params, n_sym, n).map(Some),
+            None => Some(None),
+        };
         let scenario = self.scenario(
             raw.scenario.get_ref(),
             n,
@@ -286,6 +291,7 @@ impl Validator<'_> {
             limits,
             torque_limits,
             limits_origin,
+            drive: drive?,
             scenario: scenario?,
             options: options?,
             spans,
