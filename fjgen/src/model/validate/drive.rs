@@ -27,7 +27,7 @@ fn found(x: f64, number: bool) -> String {
 impl Validator<'_> {
     /// `[drive]`: delays finite and ≥ 0 (control periods), friction finite
     /// and ≥ 0 with one value per joint, `friction_velocity` finite and
-    /// > 0; what the file leaves out is 0 (`friction_velocity`:
+    /// positive; what the file leaves out is 0 (`friction_velocity`:
     /// [`fjcore::DEFAULT_FRICTION_VELOCITY`]). `None` if a value is bad
     /// (reported) or the joint count is.
     pub(super) fn drive(
