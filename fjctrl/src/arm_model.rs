@@ -24,6 +24,11 @@ pub trait ArmModel<const N: usize> {
     /// Actuator torque limits (|u_i| ≤ limit_i), if the model file's
     /// `[limits] torque` gives them; the default of [`crate::Controller::torque_limits`].
     const TORQUE_LIMITS: Option<[f64; N]>;
+    /// What the real drive adds to the plant of eqs 1–2 (actuation and
+    /// measurement delays in control periods, motor and link friction on
+    /// the link side of the gearbox), if the model file's `[drive]` table
+    /// gives it; `None` for the ideal drive ([`fjcore::Drive::IDEAL`]).
+    const DRIVE: Option<fjcore::Drive<[f64; N]>>;
     /// The model file's default scenario.
     const SCENARIO: Scenario<N>;
     /// Whether [`ArmModel::alpha1_partials`] and [`ArmModel::alpha2_partials`]
@@ -139,6 +144,7 @@ macro_rules! impl_arm_model {
             const ACTUATOR_DAMPING: [f64; N] = ACTUATOR_DAMPING;
             const LIMITS: Option<[(f64, f64); N]> = LIMITS;
             const TORQUE_LIMITS: Option<[f64; N]> = TORQUE_LIMITS;
+            const DRIVE: Option<fjcore::Drive<[f64; N]>> = DRIVE;
             const SCENARIO: $crate::Scenario<N> = SCENARIO;
             const EXPLICIT_PARTIALS: bool = EXPLICIT_PARTIALS;
             #[inline]

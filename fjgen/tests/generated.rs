@@ -83,3 +83,48 @@ fn control_path_forms_no_jacobian() {
         ops("control")
     );
 }
+
+/// A `[drive]` table becomes `DRIVE = Some(..)` with every value written
+/// out (one friction entry per joint); without one, `DRIVE = None`.
+#[test]
+fn drive_table_is_emitted_as_the_drive_const() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/one_link.toml");
+    let text = std::fs::read_to_string(&path).expect("one_link.toml");
+    assert!(!text.contains("[drive]"), "the shipped model has no drive");
+    let without = generate("one_link");
+    assert!(
+        without.contains("pub const DRIVE: Option<fjcore::Drive<[f64; N]>> = None;"),
+        "{without}"
+    );
+    let text = text.replacen(
+        "[scenario]",
+        "[drive]\ndelay = 1.0\nmotor_coulomb = 0.5\nlink_viscous = [\"pi/4\"]\n\n[scenario]",
+        1,
+    );
+    let emit = || {
+        let mut p = fjgen::generate::Pipeline::from_str("models/one_link.toml", &text)
+            .unwrap_or_else(|e| panic!("{e}"));
+        p.emit(&Options::default())
+            .unwrap_or_else(|e| panic!("{e}"))
+            .code
+    };
+    let code = emit();
+    assert_eq!(code, emit(), "deterministic");
+    let at = code.find("pub const DRIVE").expect("DRIVE");
+    let item = &code[at..at + code[at..].find(";\n").expect("end of item")];
+    let compact: String = item.chars().filter(|c| !c.is_whitespace()).collect();
+    assert_eq!(
+        compact,
+        "pubconstDRIVE:Option<fjcore::Drive<[f64;N]>>=Some(fjcore::Drive{delay:1.0,\
+         measurement_delay:0.0,motor_coulomb:[0.5],link_coulomb:[0.0],\
+         link_viscous:[core::f64::consts::FRAC_PI_4],friction_velocity:0.001,})",
+        "{item}"
+    );
+    // Everything else is as without the table.
+    let strip = |c: &str| {
+        let at = c.find("/// The real drive's").expect("DRIVE's doc");
+        let end = at + c[at..].find(";\n").expect("end") + 2;
+        format!("{}{}", &c[..at], &c[end..])
+    };
+    assert_eq!(strip(&code), strip(&without));
+}

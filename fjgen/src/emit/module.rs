@@ -308,7 +308,7 @@ fn named_constants(model: &Model, law: &Law) -> NamedConstants {
 }
 
 /// Names of the module's own items, which a parameter constant must not take.
-const MODULE_ITEMS: [&str; 15] = [
+const MODULE_ITEMS: [&str; 16] = [
     "N",
     "EXPLICIT_PARTIALS",
     "NAME",
@@ -321,6 +321,7 @@ const MODULE_ITEMS: [&str; 15] = [
     "DEFAULT_GAINS",
     "LIMITS",
     "TORQUE_LIMITS",
+    "DRIVE",
     "SCENARIO",
     "T",
     "Model",
@@ -454,6 +455,29 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
         None => quote!(None),
     };
     let torque_allow = allow_near(std::mem::take(&mut near));
+    let drive = match &model.drive {
+        Some(d) => {
+            let [delay, measurement_delay, friction_velocity] =
+                [d.delay, d.measurement_delay, d.friction_velocity].map(|x| value(x, &mut near));
+            let friction: Vec<TokenStream> = d
+                .friction_fields()
+                .iter()
+                .map(|(name, v)| {
+                    let name = format_ident!("{}", name);
+                    let lits = v.iter().map(|x| value(*x, &mut near));
+                    quote!(#name: [#(#lits),*])
+                })
+                .collect();
+            quote!(Some(fjcore::Drive {
+                delay: #delay,
+                measurement_delay: #measurement_delay,
+                #(#friction,)*
+                friction_velocity: #friction_velocity,
+            }))
+        }
+        None => quote!(None),
+    };
+    let drive_allow = allow_near(std::mem::take(&mut near));
     let s = &model.scenario;
     let refs: Vec<TokenStream> = s
         .reference
@@ -531,6 +555,10 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
         /// Actuator torque limits (|u_i| ≤ limit_i, N·m), if the model gives them.
         #torque_allow
         pub const TORQUE_LIMITS: Option<[f64; N]> = #torque_limits;
+        /// The real drive's delays (control periods) and friction (N·m,
+        /// N·m·s/rad, link side), if the model file has a `[drive]` table.
+        #drive_allow
+        pub const DRIVE: Option<fjcore::Drive<[f64; N]>> = #drive;
         /// The model file's default scenario.
         #scenario_allow
         pub const SCENARIO: Scenario<N> = Scenario {
