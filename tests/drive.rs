@@ -135,3 +135,56 @@ fn panda_compensates_a_delay_and_its_friction() {
     let ff = at_1khz(&m, &friction, CompensationMode::Predict, true).unwrap();
     assert!(peak(&ff) < 5e-6, "{}", peak(&ff));
 }
+
+/// `fj check` gives the delay margin of every shipped gain set and preset.
+/// Measured at 1 kHz (`fj check <model> --delay 1`, 21 times; here 3, the
+/// same figures to 0.01 period), untold / told one period:
+///
+/// | model | gains | untold | told 1 period |
+/// |---|---|---|---|
+/// | one_link | shipped | 7.17 | ≥ 8 |
+/// | two_link | shipped | 0.70 | 4.48 |
+/// | planar3 | shipped | 1.09 | 4.05 |
+/// | panda | shipped | 0.80 | 1.81 |
+///
+/// A preset that is unstable at 1 kHz without delay (the Panda's `paper`)
+/// has no margin, which the check says rather than inventing one.
+#[test]
+fn every_shipped_gain_set_has_a_delay_margin() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    for name in fjsim::compiled::names() {
+        let m = shipped(name);
+        let file = fjgen::model::load(&root.join(format!("{name}.toml"))).unwrap();
+        let mut sets = vec![("shipped".to_string(), m.gains.clone())];
+        sets.extend(file.presets.iter().cloned());
+        for (set, gains) in sets {
+            let untold =
+                delay_margin(&m, &gains, None, Compensation::default(), 1000.0, 3).unwrap();
+            eprintln!(
+                "{name} {set}: untold {:?} (beyond the scan: {})",
+                untold.periods, untold.beyond_scan
+            );
+            if set == "shipped" {
+                let p = untold.periods.expect("shipped gains work at 1 kHz");
+                assert!(p > 0.5, "{name}: {p}");
+                let d = with_settings(None, m.plant.n(), &delay(1.0)).unwrap();
+                let told = delay_margin(&m, &gains, d.as_ref(), Compensation::default(), 1000.0, 3)
+                    .unwrap();
+                let told = told.periods.expect("told its delay, the loop holds it");
+                assert!(told > 1.5, "{name}: told {told}");
+            }
+            // The margin is where the scan turned: stable at it, unstable
+            // past it (or still stable at the scan's end).
+            if let Some(p) = untold.periods {
+                let stable_at = untold.scan.iter().filter(|(d, _)| *d <= p);
+                assert!(stable_at.clone().all(|(_, r)| *r < 1.0), "{name} {set}");
+                assert!(
+                    untold.beyond_scan || untold.scan.iter().any(|(d, r)| *d > p && *r >= 1.0),
+                    "{name} {set}"
+                );
+            } else {
+                assert!(untold.scan[0].1 >= 1.0);
+            }
+        }
+    }
+}

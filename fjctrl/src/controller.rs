@@ -115,7 +115,10 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
             p1: [0.0; N],
             p2: [0.0; N],
             torque_limits: M::TORQUE_LIMITS,
-            drive: fjcore::Drive::IDEAL,
+            drive: match M::DRIVE {
+                Some(d) => d,
+                None => fjcore::Drive::IDEAL,
+            },
             compensation: Compensation::default(),
             history: [[0.0; N]; MAX_DELAY],
             model: core::marker::PhantomData,

@@ -25,15 +25,21 @@
 //! 3. clamps u to the torque limits and records it.
 //! 4. advances the observers over T by forward Euler **with the torque that
 //!    acts on the measured interval** `[s, s + T)` (its average where the
-//!    torque changes inside it) instead of the one just computed:
-//!    `ṗ1 = −l1 r̂1 + l1 λ1 e1` (eq 11) and
-//!    `ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹(u_acting − F_motor(x̂2)) + v`
-//!    (eq 24), with v as the law gave it where it was evaluated and, as on
-//!    a clipped joint of an undelayed step, left out where the limit clips.
+//!    torque changes inside it) instead of the one just computed: the
+//!    plain observers `ṗ1 = −l1 r̂1 + l1 λ1 e1` (eq 11) and
+//!    `ṗ2 = J⁻¹K(q1 − x1) − (J⁻¹B + l2) x̂2 + J⁻¹(u_acting − F_motor(x̂2))`
+//!    (eq 24 without v, whose error obeys `x̃̇2 = −(l2 + J⁻¹B) x̃2` whatever
+//!    the torque, as on a clipped joint). v cancels terms of the torque
+//!    computed now, which a delayed torque no longer cancels. Measured at
+//!    1 kHz told one period (`fj check <model> --delay 1 --times 3`):
+//!    without v the loop stays stable up to a plant delay of 4.48 periods
+//!    on two_link, 4.05 on planar3 and 1.81 on the Panda; keeping v (as
+//!    the law gave it at the predicted state) it does only up to 1.11,
+//!    2.20 and 1.61, for tracking at the told delay that is a few 1e-6 rad
+//!    better (one_link 4.4e-6 against 7.0e-6 rad). The margin for a delay
+//!    that is not quite what the controller was told matters more.
 //!    The reference the observers read is the one at s ([`extrapolate`]
-//!    by −measurement_delay). Measured (`fj simulate --rate 1000 --delay
-//!    1`): keeping v, second-half max |e1| is 4.4e-6 rad on one_link and
-//!    4.5e-6 on planar3 against 7.0e-6 and 5.5e-6 with v left out.
+//!    by −measurement_delay).
 //!
 //! With `L = 0` a step is [`crate::step::step`], unchanged, plus the
 //! optional feed-forward.
@@ -47,7 +53,7 @@ use crate::step::{self, StepError, Stepped};
 pub const MAX_DELAY: usize = 8;
 
 /// Per-joint scratch a [`delayed_step`] needs, in f64 per joint.
-pub const SCRATCH_PER_JOINT: usize = 45;
+pub const SCRATCH_PER_JOINT: usize = 44;
 
 /// What a step does about its drive.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,12 +65,16 @@ pub struct Compensation {
 }
 
 impl Default for Compensation {
-    /// Prediction on, feed-forward off (what each buys:
+    /// Both on: each only acts on what the controller's drive says (a
+    /// loop delay to predict over, a motor friction to add), and each is
+    /// what keeps the Panda's shipped gains tracking under it (one period
+    /// of delay: 4.2e-1 rad without prediction, 2.4e-6 with; 0.5 N·m motor
+    /// Coulomb: 3.0e-4 rad without the feed-forward, 1.9e-6 with;
     /// `docs/control-law.md`, "Real drives").
     fn default() -> Self {
         Compensation {
             predict: true,
-            friction_feedforward: false,
+            friction_feedforward: true,
         }
     }
 }
@@ -353,14 +363,13 @@ where
 
     // Scratch: the reference at s and at the effect (5n each), the state
     // (4n), the law's inputs (4n), the predicted state and RK4's work
-    // (4n + 20n + n), the averaged torque (n), the commanded torque (n).
+    // (4n + 20n + n), the averaged torque (n).
     let (r_obs, rest) = scratch.split_at_mut(5 * n);
     let (r_eff, rest) = rest.split_at_mut(5 * n);
     let (y, rest) = rest.split_at_mut(4 * n);
     let (inputs, rest) = rest.split_at_mut(4 * n);
     let (work, rest) = rest.split_at_mut(25 * n);
-    let (acting, rest) = rest.split_at_mut(n);
-    let commanded = &mut rest[..n];
+    let acting = &mut rest[..n];
     let (r_obs, r_eff) = (split5(r_obs, n), split5(r_eff, n));
     let mut r_obs = ReferenceSample::from_array(r_obs);
     let mut r_eff = ReferenceSample::from_array(r_eff);
@@ -450,7 +459,6 @@ where
             *u += s.model.motor_friction(i, x2);
         }
     }
-    commanded.copy_from_slice(out.u.as_ref());
     let clipped = step::saturate(out.u.as_mut(), s.torque_limits);
 
     // 4. The observers over [s, s + T) with the torque acting on it.
@@ -473,15 +481,8 @@ where
             s.model.actuator_damping[i],
         );
         p1_dot[i] = -g.l1[i] * r1 + g.l1[i] * g.lambda1[i] * e1;
-        // v as the law gave it, on a joint the limit left alone.
-        let v = if commanded[i] == out.u.as_ref()[i] {
-            out.v.as_ref()[i]
-        } else {
-            0.0
-        };
         p2_dot[i] = (k * (x.q1[i] - x.x1[i]) - s.model.motor_friction(i, x2) + acting[i]) / j
-            - (b / j + g.l2[i]) * x2
-            + v;
+            - (b / j + g.l2[i]) * x2;
     }
     if !p1_dot.iter().chain(p2_dot.iter()).all(|v| v.is_finite()) {
         return Err(StepError::NonFiniteOutput);

@@ -181,6 +181,8 @@ pub trait Arm: Sync + Send {
     fn position_limits(&self) -> Option<&'static [(f64, f64)]>;
     /// The model file's `[limits] torque`, if any.
     fn torque_limits(&self) -> Option<&'static [f64]>;
+    /// The model file's `[drive]` ([`ArmModel::DRIVE`]), if any.
+    fn drive(&self) -> Option<Drive<&'static [f64]>>;
     /// The model file's gains.
     fn default_gains(&self) -> Gains<&'static [f64]>;
     /// The model file's scenario.
@@ -370,6 +372,10 @@ impl<M: ArmModel<N> + Send + Sync + 'static, const N: usize> Arm for Ops<M, N> {
             Some(l) => Some(l),
             None => None,
         }
+    }
+    fn drive(&self) -> Option<Drive<&'static [f64]>> {
+        let d: &'static Option<Drive<[f64; N]>> = &M::DRIVE;
+        d.as_ref().map(|d| d.as_ref())
     }
     fn default_gains(&self) -> Gains<&'static [f64]> {
         let g: &'static Gains<[f64; N]> = &M::DEFAULT_GAINS;

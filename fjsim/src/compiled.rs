@@ -190,7 +190,7 @@ pub fn model(name: &str) -> Option<SimModel> {
             reference: s.reference.to_vec(),
         },
         torque_limits: arm.torque_limits().map(<[f64]>::to_vec),
-        drive: None,
+        drive: arm.drive().map(|d| d.map(<[f64]>::to_vec)),
         interpreted: false,
     })
 }

@@ -187,7 +187,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
         gains: m.gains.clone(),
         scenario: m.scenario.clone(),
         torque_limits: m.torque_limits.clone(),
-        drive: None,
+        drive: m.drive.clone(),
         interpreted: true,
     }
 }

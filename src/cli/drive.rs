@@ -32,10 +32,10 @@ pub struct DriveArgs {
     /// without prediction) or `none` (it assumes an ideal drive).
     #[arg(long, value_enum, default_value_t = CompensationArg::Predict)]
     pub compensation: CompensationArg,
-    /// The controller adds the drive's motor Coulomb friction at its motor-velocity
-    /// estimate to u.
+    /// The controller does not add the drive's motor Coulomb friction at its
+    /// motor-velocity estimate to u (it does by default).
     #[arg(long)]
-    pub friction_feedforward: bool,
+    pub no_friction_feedforward: bool,
 }
 
 /// `--compensation` ([`CompensationMode`]).
@@ -88,7 +88,7 @@ impl DriveArgs {
     pub fn compensation(&self) -> fjctrl::drive::Compensation {
         fjctrl::drive::Compensation {
             predict: self.compensation == CompensationArg::Predict,
-            friction_feedforward: self.friction_feedforward,
+            friction_feedforward: !self.no_friction_feedforward,
         }
     }
 
@@ -102,7 +102,12 @@ impl DriveArgs {
             model.drive.as_ref()
         };
         cfg.drive = with_settings(base, n, &self.settings()).map_err(Error::Sim)?;
-        set_compensation(cfg, n, self.compensation.into(), self.friction_feedforward);
+        set_compensation(
+            cfg,
+            n,
+            self.compensation.into(),
+            !self.no_friction_feedforward,
+        );
         Ok(())
     }
 }

@@ -143,7 +143,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
             },
             _ => "assumes an ideal drive",
         };
-        let ff = if cfg.compensation.friction_feedforward {
+        let ff = if cfg.compensation.friction_feedforward && !d.is_frictionless() {
             ", friction feed-forward"
         } else {
             ""
