@@ -115,6 +115,79 @@ pub fn set_compensation(cfg: &mut SimConfig, n: usize, mode: CompensationMode, f
     };
 }
 
+/// What a drive's friction costs a gain set: the scenario simulated at a
+/// rate with the drive as it is and with its friction taken out (delays
+/// kept), the controller told the drive.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrictionCost {
+    /// Rate, Hz.
+    pub rate_hz: f64,
+    /// Second-half max |e1_i| per joint without friction, rad.
+    pub without: Vec<f64>,
+    /// The same with the drive's friction.
+    pub with: Vec<f64>,
+    /// Whether the controller added its friction feed-forward.
+    pub feedforward: bool,
+}
+
+impl std::fmt::Display for FrictionCost {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let peak = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        writeln!(
+            f,
+            "friction, simulated at {} Hz over the scenario (controller told the drive, feed-forward {}):",
+            self.rate_hz,
+            if self.feedforward { "on" } else { "off" }
+        )?;
+        writeln!(f, "  {:>8} {:>14} {:>14}", "joint", "without", "with")?;
+        for (i, (a, b)) in self.without.iter().zip(&self.with).enumerate() {
+            writeln!(f, "  {:>8} {a:>14.4e} {b:>14.4e}", i + 1)?;
+        }
+        write!(
+            f,
+            "  second-half max |e1_i|: {:.4e} rad without friction, {:.4e} rad with",
+            peak(&self.without),
+            peak(&self.with)
+        )
+    }
+}
+
+/// The [`FrictionCost`] of `drive` for `gains` at `rate_hz`.
+///
+/// # Errors
+/// A run that cannot be simulated or diverges.
+pub fn friction_cost(
+    model: &super::SimModel,
+    gains: &super::Gains,
+    drive: &Drive<Vec<f64>>,
+    rate_hz: f64,
+    compensation: Compensation,
+) -> Result<FrictionCost, SimError> {
+    let n = model.plant.n();
+    let run = |d: Drive<Vec<f64>>| -> Result<Vec<f64>, SimError> {
+        let mut cfg = SimConfig::new(model);
+        cfg.mode = super::Mode::Sampled { rate_hz };
+        cfg.gains = gains.clone();
+        cfg.drive = Some(d);
+        cfg.controller_drive = None;
+        cfg.compensation = compensation;
+        let tr = super::simulate(model, &mut cfg)?;
+        Ok(super::Summary::of(&tr).max_e1_second_half_joint)
+    };
+    let frictionless = Drive {
+        motor_coulomb: vec![0.0; n],
+        link_coulomb: vec![0.0; n],
+        link_viscous: vec![0.0; n],
+        ..drive.clone()
+    };
+    Ok(FrictionCost {
+        rate_hz,
+        without: run(frictionless)?,
+        with: run(drive.clone())?,
+        feedforward: compensation.friction_feedforward,
+    })
+}
+
 /// One line on a drive: its delays and friction.
 pub fn describe(d: &Drive<Vec<f64>>) -> String {
     let mut parts = vec![format!(

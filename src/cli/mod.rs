@@ -93,18 +93,25 @@ fn check(args: CheckArgs) -> Result<(), Error> {
         ..fjsim::check::CheckOptions::default()
     };
     let n = p.model.n;
-    let drive = match args.delay {
-        Some(d) => fjsim::drive::with_settings(None, n, &[fjsim::drive::DriveSetting::Delay(d)])?,
-        None => None,
+    let delays = match args.delay {
+        Some(d) => vec![
+            fjsim::drive::DriveSetting::Delay(d),
+            fjsim::drive::DriveSetting::MeasurementDelay(0.0),
+        ],
+        None => Vec::new(),
     };
-    let report = fjsim::check::check_with_drive(
-        &p,
-        &gains,
-        &options,
-        drive.as_ref(),
-        fjctrl::drive::Compensation::default(),
-    )?;
+    let drive = fjsim::drive::with_settings(p.model.drive.as_ref(), n, &delays)?;
+    let compensation = fjctrl::drive::Compensation::default();
+    let report =
+        fjsim::check::check_with_drive(&p, &gains, &options, drive.as_ref(), compensation)?;
     out!("{report}");
+    if let (Some(d), Some(rate_hz)) = (drive.as_ref(), options.rate_hz)
+        && !d.is_frictionless()
+    {
+        let model = sim_model(&args.model, false)?;
+        let cost = fjsim::drive::friction_cost(&model, &gains, d, rate_hz, compensation)?;
+        outln!("\n{cost}");
+    }
     Ok(())
 }
 

@@ -244,14 +244,21 @@ pub fn model_gains(p: &Pipeline) -> Gains {
     p.model.gains.clone()
 }
 
-/// Runs the whole analysis for `gains` on a built pipeline.
+/// Runs the whole analysis for `gains` on a built pipeline, the controller
+/// told the model file's `[drive]`.
 ///
 /// # Errors
 /// A bad request (too few samples or times, a gain that is not finite
 /// and positive, a bad rate) or a model the analysis cannot evaluate
 /// ([`CheckError`]).
 pub fn check(p: &Pipeline, gains: &Gains, options: &CheckOptions) -> Result<Report, CheckError> {
-    check_with_drive(p, gains, options, None, Compensation::default())
+    check_with_drive(
+        p,
+        gains,
+        options,
+        p.model.drive.as_ref(),
+        Compensation::default(),
+    )
 }
 
 /// [`check`] with the drive the controller assumes (its loop delay gives the
