@@ -104,9 +104,9 @@ mod tests {
     #[test]
     fn noise_has_the_asked_spread() {
         let mut s = SensorModel::new(Sensors {
-            encoder_counts: None,
             noise_std: 1e-3,
             seed: 5,
+            ..Sensors::default()
         });
         let y = vec![0.25; 20_000];
         let mut out = vec![0.0; y.len()];

@@ -297,7 +297,6 @@ mod tests {
             r1_tilde: rows(&|_| 0.0),
             x2_tilde: rows(&|_| 0.0),
             stats: Default::default(),
-            drive: None,
             interpreted: false,
         }
     }
