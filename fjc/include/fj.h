@@ -51,6 +51,13 @@
 #define FJ_REFERENCE_DERIVATIVES 5
 
 /**
+ * The longest delay a drive may have, in control periods: a controller's
+ * delay + measurement_delay ([`fj_controller_set_drive`]), a plant's
+ * delay ([`fj_plant_set_drive`]). `fjctrl::drive::MAX_DELAY`.
+ */
+#define FJ_MAX_DELAY 8
+
+/**
  * [`fj_model_constant`]: K, the joint stiffness (N values).
  */
 #define FJ_CONST_STIFFNESS 0
@@ -178,6 +185,20 @@ typedef enum FjStatus {
    * A panic was caught at the boundary: a bug in fjc; report it.
    */
   FJ_STATUS_PANIC = 15,
+  /**
+   * A drive's value is out of its range ([`fj_controller_set_drive`],
+   * [`fj_plant_set_drive`]): a delay or friction value negative or not
+   * finite, a `friction_velocity` not finite > 0, or a delay (for the
+   * controller, delay + measurement_delay) beyond `FJ_MAX_DELAY`
+   * periods. Also a step refused because the controller's drive is so.
+   */
+  FJ_STATUS_BAD_DRIVE = 16,
+  /**
+   * The controller's prediction over its loop delay reached a state
+   * where the model's D(q1) is not positive definite, or a non-finite
+   * one ([`fj_controller_step`] with prediction on).
+   */
+  FJ_STATUS_PREDICTION_FAILED = 17,
 } FjStatus;
 
 /**
@@ -413,6 +434,92 @@ enum FjStatus fj_controller_observers(const struct FjController *controller,
 enum FjStatus fj_controller_max_dt(const struct FjController *controller, double *out);
 
 /**
+ * Tells the controller the drive between its torque and the arm
+ * (`fjcore::Drive`, `fjctrl::Controller::drive`): the actuation `delay`
+ * (control periods, whole plus a fraction: the torque computed at t_k
+ * acts from t_k + delay·T), the `measurement_delay` (periods: the
+ * readings at t_k are the arm's at t_k − measurement_delay·T), the
+ * Coulomb friction of each motor and link joint and the viscous friction
+ * of each link joint (`motor_coulomb`, `link_coulomb`, N·m;
+ * `link_viscous`, N·m·s/rad; N = `n` doubles each, every value finite and
+ * ≥ 0; a NULL array is all zeros) and `friction_velocity` (rad/s, finite
+ * > 0, e.g. 1e-3), over which the Coulomb terms `c·tanh(w /
+ * friction_velocity)` are regularised.
+ *
+ * With a loop delay (delay + measurement_delay > 0, at most
+ * `FJ_MAX_DELAY` periods) each [`fj_controller_step`] feeds the observers
+ * the torque that acts on the measured interval and, as
+ * [`fj_controller_set_compensation`] says, evaluates the law at the state
+ * predicted one loop delay ahead and adds the motor friction's
+ * feed-forward; the dt of those steps is the control period T the delays
+ * are counted in. A new controller's drive is ideal (all zeros,
+ * friction_velocity 1e-3). The observers and the torques sent are kept.
+ * Out-of-range values are `FJ_STATUS_BAD_DRIVE` and change nothing.
+ * Allocates: call it when configuring, not in the loop.
+ *
+ * # Safety
+ * `controller` is NULL or a live handle; each friction array NULL or
+ * readable for `n` doubles.
+ */
+enum FjStatus fj_controller_set_drive(struct FjController *controller,
+                                      double delay,
+                                      double measurement_delay,
+                                      const double *motor_coulomb,
+                                      const double *link_coulomb,
+                                      const double *link_viscous,
+                                      size_t n,
+                                      double friction_velocity);
+
+/**
+ * The drive the controller assumes ([`fj_controller_set_drive`]): writes
+ * the delays to `*delay` and `*measurement_delay` (periods), the friction
+ * to `motor_coulomb`, `link_coulomb`, `link_viscous` (`n` = N doubles
+ * each) and the regularisation velocity to `*friction_velocity`; a NULL
+ * output is skipped.
+ *
+ * # Safety
+ * `controller` is NULL or a live handle; each scalar output NULL or
+ * writable; each array NULL or writable for `n` doubles, no two
+ * overlapping.
+ */
+enum FjStatus fj_controller_drive(const struct FjController *controller,
+                                  double *delay,
+                                  double *measurement_delay,
+                                  double *motor_coulomb,
+                                  double *link_coulomb,
+                                  double *link_viscous,
+                                  size_t n,
+                                  double *friction_velocity);
+
+/**
+ * What each step does about the drive ([`fj_controller_set_drive`]):
+ * `predict` evaluates the law at the state predicted one loop delay
+ * ahead (the default, true), `friction_feedforward` adds the drive's
+ * motor Coulomb friction at the motor-velocity estimate to u (default
+ * false). With an ideal drive neither changes a step but the
+ * feed-forward of a drive with friction and no delay. Cannot fail but for
+ * a bad handle.
+ *
+ * # Safety
+ * `controller` is NULL or a live handle.
+ */
+enum FjStatus fj_controller_set_compensation(struct FjController *controller,
+                                             bool predict,
+                                             bool friction_feedforward);
+
+/**
+ * What each step does about the drive ([`fj_controller_set_compensation`]):
+ * writes it to `*predict` and `*friction_feedforward`.
+ *
+ * # Safety
+ * `controller` is NULL or a live handle; `predict` and
+ * `friction_feedforward` NULL or writable.
+ */
+enum FjStatus fj_controller_compensation(const struct FjController *controller,
+                                         bool *predict,
+                                         bool *friction_feedforward);
+
+/**
  * Makes a plant of `model` at its scenario's initial state (link and
  * motor positions and velocities) and writes the handle to `*out`.
  *
@@ -458,8 +565,12 @@ enum FjStatus fj_plant_set_state(struct FjPlant *plant,
                                  size_t n);
 
 /**
- * Advances the plant by `dt` s with the torque `u` (N doubles) held, in
- * `substeps` RK4 steps of dt/substeps. On error the state is unchanged.
+ * Advances the plant by `dt` s with the torque `u` (N doubles) given at
+ * the step's start, in `substeps` RK4 steps of dt/substeps. With an ideal
+ * drive (the default) u is held over the step; with a delay
+ * ([`fj_plant_set_drive`]) the step applies the torques given before
+ * where the delay puts them. On error the state is unchanged, and so are
+ * the torques given. Allocates nothing.
  *
  * # Safety
  * `plant` is NULL or a live handle; `u` NULL or readable for `n` doubles.
@@ -469,6 +580,37 @@ enum FjStatus fj_plant_step(struct FjPlant *plant,
                             uint32_t substeps,
                             const double *u,
                             size_t n);
+
+/**
+ * Gives the plant a real drive (`fjcore::Drive`): its friction joins eqs
+ * 1–2 — `motor_coulomb`, `link_coulomb` (N·m) and `link_viscous`
+ * (N·m·s/rad), N = `n` doubles each, every value finite and ≥ 0, NULL for
+ * all zeros; the Coulomb terms `c·tanh(w / friction_velocity)` with
+ * `friction_velocity` finite > 0 (rad/s, e.g. 1e-3) — and its actuation
+ * `delay`, in steps of the caller's loop (finite, ≥ 0, at most
+ * `FJ_MAX_DELAY`; whole plus a fraction): the torque given to the
+ * [`fj_plant_step`] that starts at t_k acts from t_k + delay·dt, over the
+ * first fraction of a step the older torque and then the newer, and zero
+ * torque before the first steps. A delay counts in steps of the dt the
+ * loop passes to [`fj_plant_step`], so keep dt fixed.
+ *
+ * The measurement delay is not the plant's: a loop that reads
+ * [`fj_plant_state`] late models it. The state and the torques given are
+ * kept; all zeros is the ideal drive a plant starts with. Out-of-range
+ * values are `FJ_STATUS_BAD_DRIVE` and change nothing. Allocates: call it
+ * when configuring, not in the loop.
+ *
+ * # Safety
+ * `plant` is NULL or a live handle; each friction array NULL or readable
+ * for `n` doubles.
+ */
+enum FjStatus fj_plant_set_drive(struct FjPlant *plant,
+                                 double delay,
+                                 const double *motor_coulomb,
+                                 const double *link_coulomb,
+                                 const double *link_viscous,
+                                 size_t n,
+                                 double friction_velocity);
 
 #ifdef __cplusplus
 }  // extern "C"

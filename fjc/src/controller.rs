@@ -2,15 +2,17 @@
 //! [`fjctrl::dynamic::ArmController`] (observers p1, p2, gains, torque
 //! limits) and whether it has been reset since it was made.
 
+use fjctrl::drive::{Compensation, MAX_DELAY, loop_delay};
 use fjctrl::dynamic::ArmController;
 
 use crate::FJ_GAIN_COUNT;
 use crate::model::{FjModel, known_model};
 use crate::slices::{
-    copy, free_handle, gains_of, input, output, overlaps, reference_of, write_gains,
+    copy, drive_of, free_handle, gains_of, input, optional_output, output, overlaps, reference_of,
+    write_gains,
 };
 use crate::status::{
-    Failure, FjStatus, bad_pointer, dynamic_failure, guard, length, set_last_error,
+    Failure, FjStatus, bad_pointer, drive_failure, dynamic_failure, guard, length, set_last_error,
 };
 
 /// A controller of one model: observers p1, p2, gains, torque limits.
@@ -397,6 +399,205 @@ pub unsafe extern "C" fn fj_controller_max_dt(
         // SAFETY: writable for one double by contract.
         let out = unsafe { output(out, 1, c"the output pointer is NULL or misaligned")? };
         out[0] = c.inner.max_dt();
+        Ok(())
+    })
+}
+
+/// Tells the controller the drive between its torque and the arm
+/// (`fjcore::Drive`, `fjctrl::Controller::drive`): the actuation `delay`
+/// (control periods, whole plus a fraction: the torque computed at t_k
+/// acts from t_k + delay·T), the `measurement_delay` (periods: the
+/// readings at t_k are the arm's at t_k − measurement_delay·T), the
+/// Coulomb friction of each motor and link joint and the viscous friction
+/// of each link joint (`motor_coulomb`, `link_coulomb`, N·m;
+/// `link_viscous`, N·m·s/rad; N = `n` doubles each, every value finite and
+/// ≥ 0; a NULL array is all zeros) and `friction_velocity` (rad/s, finite
+/// > 0, e.g. 1e-3), over which the Coulomb terms `c·tanh(w /
+/// friction_velocity)` are regularised.
+///
+/// With a loop delay (delay + measurement_delay > 0, at most
+/// `FJ_MAX_DELAY` periods) each [`fj_controller_step`] feeds the observers
+/// the torque that acts on the measured interval and, as
+/// [`fj_controller_set_compensation`] says, evaluates the law at the state
+/// predicted one loop delay ahead and adds the motor friction's
+/// feed-forward; the dt of those steps is the control period T the delays
+/// are counted in. A new controller's drive is ideal (all zeros,
+/// friction_velocity 1e-3). The observers and the torques sent are kept.
+/// Out-of-range values are `FJ_STATUS_BAD_DRIVE` and change nothing.
+/// Allocates: call it when configuring, not in the loop.
+///
+/// # Safety
+/// `controller` is NULL or a live handle; each friction array NULL or
+/// readable for `n` doubles.
+#[unsafe(no_mangle)]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn fj_controller_set_drive(
+    controller: *mut FjController,
+    delay: f64,
+    measurement_delay: f64,
+    motor_coulomb: *const f64,
+    link_coulomb: *const f64,
+    link_viscous: *const f64,
+    n: usize,
+    friction_velocity: f64,
+) -> FjStatus {
+    guard(|| {
+        // SAFETY: NULL or a live, exclusively used handle by contract.
+        let c = unsafe { self::controller(controller)? };
+        if n != c.joints() {
+            return Err(length(c"n is not the controller's joint count"));
+        }
+        // SAFETY: each friction array NULL or readable for `n` doubles by
+        // contract.
+        let d = unsafe {
+            drive_of(
+                (delay, measurement_delay),
+                [motor_coulomb, link_coulomb, link_viscous],
+                n,
+                friction_velocity,
+            )?
+        };
+        d.validate(n).map_err(drive_failure)?;
+        if loop_delay(&d) > MAX_DELAY as f64 {
+            return Err(Failure::new(
+                FjStatus::BadDrive,
+                c"delay + measurement_delay is beyond FJ_MAX_DELAY periods",
+            ));
+        }
+        c.inner.set_drive(&d.as_ref()).map_err(dynamic_failure)
+    })
+}
+
+/// The drive the controller assumes ([`fj_controller_set_drive`]): writes
+/// the delays to `*delay` and `*measurement_delay` (periods), the friction
+/// to `motor_coulomb`, `link_coulomb`, `link_viscous` (`n` = N doubles
+/// each) and the regularisation velocity to `*friction_velocity`; a NULL
+/// output is skipped.
+///
+/// # Safety
+/// `controller` is NULL or a live handle; each scalar output NULL or
+/// writable; each array NULL or writable for `n` doubles, no two
+/// overlapping.
+#[unsafe(no_mangle)]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn fj_controller_drive(
+    controller: *const FjController,
+    delay: *mut f64,
+    measurement_delay: *mut f64,
+    motor_coulomb: *mut f64,
+    link_coulomb: *mut f64,
+    link_viscous: *mut f64,
+    n: usize,
+    friction_velocity: *mut f64,
+) -> FjStatus {
+    guard(|| {
+        // SAFETY: NULL or a live handle by contract.
+        let c = unsafe { controller_ref(controller)? };
+        if n != c.joints() {
+            return Err(length(c"n is not the controller's joint count"));
+        }
+        let arrays = [motor_coulomb, link_coulomb, link_viscous];
+        for (i, a) in arrays.iter().enumerate() {
+            for b in &arrays[i + 1..] {
+                if overlaps(*a, n, *b, n) {
+                    return Err(bad_pointer(c"two of the friction arrays overlap"));
+                }
+            }
+        }
+        // SAFETY: each non-null output writable for its length by contract;
+        // the arrays overlap no other (checked above).
+        let (delay, measurement_delay, friction_velocity, mc, lc, lv) = unsafe {
+            (
+                optional_output(delay, 1, c"delay is misaligned")?,
+                optional_output(measurement_delay, 1, c"measurement_delay is misaligned")?,
+                optional_output(friction_velocity, 1, c"friction_velocity is misaligned")?,
+                optional_output(motor_coulomb, n, c"motor_coulomb is misaligned")?,
+                optional_output(link_coulomb, n, c"link_coulomb is misaligned")?,
+                optional_output(link_viscous, n, c"link_viscous is misaligned")?,
+            )
+        };
+        let d = c.inner.drive();
+        let scalars = [
+            (delay, core::slice::from_ref(&d.delay)),
+            (
+                measurement_delay,
+                core::slice::from_ref(&d.measurement_delay),
+            ),
+            (
+                friction_velocity,
+                core::slice::from_ref(&d.friction_velocity),
+            ),
+        ];
+        let fields = [
+            (mc, d.motor_coulomb),
+            (lc, d.link_coulomb),
+            (lv, d.link_viscous),
+        ];
+        for (out, v) in scalars.into_iter().chain(fields) {
+            // A NULL output (empty here) is skipped.
+            if !out.is_empty() {
+                copy(out, v)?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// What each step does about the drive ([`fj_controller_set_drive`]):
+/// `predict` evaluates the law at the state predicted one loop delay
+/// ahead (the default, true), `friction_feedforward` adds the drive's
+/// motor Coulomb friction at the motor-velocity estimate to u (default
+/// false). With an ideal drive neither changes a step but the
+/// feed-forward of a drive with friction and no delay. Cannot fail but for
+/// a bad handle.
+///
+/// # Safety
+/// `controller` is NULL or a live handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fj_controller_set_compensation(
+    controller: *mut FjController,
+    predict: bool,
+    friction_feedforward: bool,
+) -> FjStatus {
+    guard(|| {
+        // SAFETY: NULL or a live, exclusively used handle by contract.
+        let c = unsafe { self::controller(controller)? };
+        c.inner.set_compensation(Compensation {
+            predict,
+            friction_feedforward,
+        });
+        Ok(())
+    })
+}
+
+/// What each step does about the drive ([`fj_controller_set_compensation`]):
+/// writes it to `*predict` and `*friction_feedforward`.
+///
+/// # Safety
+/// `controller` is NULL or a live handle; `predict` and
+/// `friction_feedforward` NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fj_controller_compensation(
+    controller: *const FjController,
+    predict: *mut bool,
+    friction_feedforward: *mut bool,
+) -> FjStatus {
+    guard(|| {
+        // SAFETY: NULL or a live handle by contract.
+        let c = unsafe { controller_ref(controller)? };
+        for p in [predict, friction_feedforward] {
+            if p.is_null() || !p.is_aligned() {
+                return Err(bad_pointer(
+                    c"predict or friction_feedforward is NULL or misaligned",
+                ));
+            }
+        }
+        let k = c.inner.compensation();
+        // SAFETY: non-null and aligned (checked above), writable by contract.
+        unsafe {
+            predict.write(k.predict);
+            friction_feedforward.write(k.friction_feedforward);
+        }
         Ok(())
     })
 }

@@ -19,9 +19,13 @@
 //!   and advances the observers p1, p2 by dt (`fjctrl::Controller::step`:
 //!   the law of eq 28, observers eqs 10–11 and 23–24, forward Euler, zero-
 //!   order hold). Gains and torque limits can be read and changed.
+//!   [`fj_controller_set_drive`] tells it a real drive's delays and
+//!   friction, [`fj_controller_set_compensation`] what it does about them
+//!   (prediction over the loop delay, friction feed-forward).
 //! - **Plants**: [`fj_plant_create`] and [`fj_plant_step`], the model's own
 //!   flexible-joint dynamics (eqs 1–2) as fjsim integrates them (RK4, the
-//!   torque held over the step), to close a loop in a test.
+//!   torque held over the step), to close a loop in a test;
+//!   [`fj_plant_set_drive`] adds a drive's friction and actuation delay.
 //!
 //! Layouts: per-joint arrays have N entries; gains are `6·N` doubles,
 //! `gains[k·N + i]` is gain k (`FJ_GAIN_*`: λ1, kd, l1, k1, k2, l2) of
@@ -89,6 +93,13 @@ pub const FJ_GAIN_COUNT: u32 = 6;
 /// Reference values per joint (q1d and its first four time derivatives):
 /// a reference sample has `FJ_REFERENCE_DERIVATIVES * N` doubles.
 pub const FJ_REFERENCE_DERIVATIVES: u32 = 5;
+
+/// The longest delay a drive may have, in control periods: a controller's
+/// delay + measurement_delay ([`fj_controller_set_drive`]), a plant's
+/// delay ([`fj_plant_set_drive`]). `fjctrl::drive::MAX_DELAY`.
+pub const FJ_MAX_DELAY: u32 = 8;
+
+const _: () = assert!(FJ_MAX_DELAY as usize == fjctrl::drive::MAX_DELAY);
 
 /// [`fj_model_constant`]: K, the joint stiffness (N values).
 pub const FJ_CONST_STIFFNESS: u32 = 0;

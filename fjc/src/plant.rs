@@ -1,13 +1,15 @@
 //! Plants behind the opaque handle: fjsim's flexible-joint arm (eqs 1–2)
 //! of a compiled-in model, advanced by RK4 with the torque held
 //! ([`fjsim::stepped::SteppedPlant`]), so that a C or C++ caller can close
-//! the loop around its controller without a simulator of its own.
+//! the loop around its controller without a simulator of its own; with a
+//! real drive ([`fj_plant_set_drive`]) its friction and actuation delay.
 
+use fjctrl::drive::MAX_DELAY;
 use fjsim::stepped::{PlantError, SteppedPlant};
 
 use crate::model::{FjModel, known_model};
-use crate::slices::{copy, free_handle, input, optional_output, overlaps};
-use crate::status::{Failure, FjStatus, bad_pointer, guard, length};
+use crate::slices::{copy, drive_of, free_handle, input, optional_output, overlaps};
+use crate::status::{Failure, FjStatus, bad_pointer, drive_failure, guard, length};
 
 /// A simulated flexible-joint arm of one model (eqs 1–2), for tests.
 /// Made by [`fj_plant_create`], freed by [`fj_plant_destroy`].
@@ -34,6 +36,10 @@ fn plant_failure(e: PlantError) -> Failure {
         PlantError::NotPositiveDefinite | PlantError::Diverged => Failure::new(
             FjStatus::PlantFailed,
             c"the plant's state left the finite numbers or D(q1) is not positive definite",
+        ),
+        PlantError::BadDrive { .. } => Failure::new(
+            FjStatus::BadDrive,
+            c"the plant's drive is out of range (delay finite, >= 0 and at most FJ_MAX_DELAY periods, friction finite >= 0, friction_velocity finite > 0)",
         ),
     }
 }
@@ -172,8 +178,12 @@ pub unsafe extern "C" fn fj_plant_set_state(
     })
 }
 
-/// Advances the plant by `dt` s with the torque `u` (N doubles) held, in
-/// `substeps` RK4 steps of dt/substeps. On error the state is unchanged.
+/// Advances the plant by `dt` s with the torque `u` (N doubles) given at
+/// the step's start, in `substeps` RK4 steps of dt/substeps. With an ideal
+/// drive (the default) u is held over the step; with a delay
+/// ([`fj_plant_set_drive`]) the step applies the torques given before
+/// where the delay puts them. On error the state is unchanged, and so are
+/// the torques given. Allocates nothing.
 ///
 /// # Safety
 /// `plant` is NULL or a live handle; `u` NULL or readable for `n` doubles.
@@ -196,5 +206,63 @@ pub unsafe extern "C" fn fj_plant_step(
         p.inner
             .step(dt, substeps as usize, u)
             .map_err(plant_failure)
+    })
+}
+
+/// Gives the plant a real drive (`fjcore::Drive`): its friction joins eqs
+/// 1–2 — `motor_coulomb`, `link_coulomb` (N·m) and `link_viscous`
+/// (N·m·s/rad), N = `n` doubles each, every value finite and ≥ 0, NULL for
+/// all zeros; the Coulomb terms `c·tanh(w / friction_velocity)` with
+/// `friction_velocity` finite > 0 (rad/s, e.g. 1e-3) — and its actuation
+/// `delay`, in steps of the caller's loop (finite, ≥ 0, at most
+/// `FJ_MAX_DELAY`; whole plus a fraction): the torque given to the
+/// [`fj_plant_step`] that starts at t_k acts from t_k + delay·dt, over the
+/// first fraction of a step the older torque and then the newer, and zero
+/// torque before the first steps. A delay counts in steps of the dt the
+/// loop passes to [`fj_plant_step`], so keep dt fixed.
+///
+/// The measurement delay is not the plant's: a loop that reads
+/// [`fj_plant_state`] late models it. The state and the torques given are
+/// kept; all zeros is the ideal drive a plant starts with. Out-of-range
+/// values are `FJ_STATUS_BAD_DRIVE` and change nothing. Allocates: call it
+/// when configuring, not in the loop.
+///
+/// # Safety
+/// `plant` is NULL or a live handle; each friction array NULL or readable
+/// for `n` doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fj_plant_set_drive(
+    plant: *mut FjPlant,
+    delay: f64,
+    motor_coulomb: *const f64,
+    link_coulomb: *const f64,
+    link_viscous: *const f64,
+    n: usize,
+    friction_velocity: f64,
+) -> FjStatus {
+    guard(|| {
+        // SAFETY: NULL or a live, exclusively used handle by contract.
+        let p = unsafe { self::plant(plant)? };
+        if n != p.inner.n() {
+            return Err(length(c"n is not the plant's joint count"));
+        }
+        // SAFETY: each friction array NULL or readable for `n` doubles by
+        // contract.
+        let d = unsafe {
+            drive_of(
+                (delay, 0.0),
+                [motor_coulomb, link_coulomb, link_viscous],
+                n,
+                friction_velocity,
+            )?
+        };
+        d.validate(n).map_err(drive_failure)?;
+        if d.delay > MAX_DELAY as f64 {
+            return Err(Failure::new(
+                FjStatus::BadDrive,
+                c"the plant's delay is beyond FJ_MAX_DELAY steps",
+            ));
+        }
+        p.inner.set_drive(Some(&d)).map_err(plant_failure)
     })
 }

@@ -5,7 +5,7 @@
 use core::ffi::CStr;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-use fjcore::{Gains, ReferenceSample};
+use fjcore::{Drive, Gains, ReferenceSample};
 
 use crate::status::{Failure, bad_pointer, length};
 
@@ -26,6 +26,54 @@ pub(crate) unsafe fn input<'a>(
     // doubles and not written meanwhile by this function's contract; `len`
     // is at most 6·N for a compiled model, far below isize::MAX bytes.
     Ok(unsafe { core::slice::from_raw_parts(ptr, len) })
+}
+
+/// [`input`], or `None` for NULL (an input the caller leaves out).
+///
+/// # Safety
+/// As [`input`].
+pub(crate) unsafe fn optional_input<'a>(
+    ptr: *const f64,
+    len: usize,
+    what: &'static CStr,
+) -> Result<Option<&'a [f64]>, Failure> {
+    if ptr.is_null() {
+        return Ok(None);
+    }
+    // SAFETY: non-null; the rest is the caller's contract, as for `input`.
+    unsafe { input(ptr, len, what) }.map(Some)
+}
+
+/// A drive from the C caller's values: its delays, the three per-joint
+/// friction arrays of `n` doubles (`motor_coulomb`, `link_coulomb`,
+/// `link_viscous`; NULL: zeros) and the regularisation velocity. Copied,
+/// not yet checked ([`fjcore::Drive::validate`]).
+///
+/// # Safety
+/// Each friction pointer is NULL or readable for `n` doubles.
+pub(crate) unsafe fn drive_of(
+    (delay, measurement_delay): (f64, f64),
+    [motor_coulomb, link_coulomb, link_viscous]: [*const f64; 3],
+    n: usize,
+    friction_velocity: f64,
+) -> Result<Drive<Vec<f64>>, Failure> {
+    // SAFETY: each NULL or readable for `n` doubles by contract.
+    let (mc, lc, lv) = unsafe {
+        (
+            optional_input(motor_coulomb, n, c"motor_coulomb is misaligned")?,
+            optional_input(link_coulomb, n, c"link_coulomb is misaligned")?,
+            optional_input(link_viscous, n, c"link_viscous is misaligned")?,
+        )
+    };
+    let values = |v: Option<&[f64]>| v.map_or_else(|| vec![0.0; n], <[f64]>::to_vec);
+    Ok(Drive {
+        delay,
+        measurement_delay,
+        motor_coulomb: values(mc),
+        link_coulomb: values(lc),
+        link_viscous: values(lv),
+        friction_velocity,
+    })
 }
 
 /// `ptr` as a slice of `len` doubles to write.

@@ -6,13 +6,15 @@ use core::ffi::{CStr, c_char, c_int};
 use std::cell::Cell;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
+use fjcore::DriveError;
 use fjctrl::StepError;
 use fjctrl::dynamic;
 
 // In scope for the documentation's links.
 #[cfg(doc)]
 use crate::{
-    fj_controller_max_dt, fj_controller_reset, fj_controller_step, fj_model_at, fj_plant_step,
+    fj_controller_max_dt, fj_controller_reset, fj_controller_set_drive, fj_controller_step,
+    fj_model_at, fj_plant_set_drive, fj_plant_step,
 };
 
 /// The result of a call. `FJ_STATUS_OK` is 0; every other value is an
@@ -56,6 +58,16 @@ pub enum FjStatus {
     PlantFailed = 14,
     /// A panic was caught at the boundary: a bug in fjc; report it.
     Panic = 15,
+    /// A drive's value is out of its range ([`fj_controller_set_drive`],
+    /// [`fj_plant_set_drive`]): a delay or friction value negative or not
+    /// finite, a `friction_velocity` not finite > 0, or a delay (for the
+    /// controller, delay + measurement_delay) beyond `FJ_MAX_DELAY`
+    /// periods. Also a step refused because the controller's drive is so.
+    BadDrive = 16,
+    /// The controller's prediction over its loop delay reached a state
+    /// where the model's D(q1) is not positive definite, or a non-finite
+    /// one ([`fj_controller_step`] with prediction on).
+    PredictionFailed = 17,
 }
 
 /// A refused call: its status and the message [`fj_last_error`] gives.
@@ -139,7 +151,39 @@ pub(crate) fn step_failure(e: StepError) -> Failure {
             FjStatus::NonFiniteOutput,
             c"the control law produced a NaN or infinite value",
         ),
+        StepError::BadDrive => Failure::new(
+            FjStatus::BadDrive,
+            c"the drive is out of range: delays finite >= 0 with delay + measurement_delay at most FJ_MAX_DELAY periods, friction finite >= 0, friction_velocity finite > 0",
+        ),
+        StepError::PredictionFailed => Failure::new(
+            FjStatus::PredictionFailed,
+            c"the prediction over the loop delay reached a state where D(q1) is not positive definite or not finite",
+        ),
     }
+}
+
+/// The status and message of a drive that does not validate
+/// ([`fjcore::Drive::validate`]), naming the field.
+pub(crate) fn drive_failure(e: DriveError) -> Failure {
+    let message = match e {
+        DriveError::Length { .. } => {
+            return length(c"a friction array's length is not the model's joint count");
+        }
+        DriveError::Value { field, .. } => match field {
+            "delay" => c"the drive's delay is NaN, infinite or negative: need a finite number of periods >= 0",
+            "measurement_delay" => {
+                c"the drive's measurement_delay is NaN, infinite or negative: need a finite number of periods >= 0"
+            }
+            "friction_velocity" => {
+                c"the drive's friction_velocity is not a finite number > 0 (rad/s)"
+            }
+            "motor_coulomb" => c"a motor_coulomb value is NaN, infinite or negative",
+            "link_coulomb" => c"a link_coulomb value is NaN, infinite or negative",
+            "link_viscous" => c"a link_viscous value is NaN, infinite or negative",
+            _ => c"a drive value is out of range",
+        },
+    };
+    Failure::new(FjStatus::BadDrive, message)
 }
 
 /// The status and message of a call [`fjctrl::dynamic`] refused. The
@@ -180,6 +224,8 @@ pub extern "C" fn fj_status_message(status: c_int) -> *const c_char {
         13 => c"an argument is out of range",
         14 => c"the plant's state is no longer finite",
         15 => c"internal error: a panic was caught",
+        16 => c"a drive value (delay or friction) is out of range",
+        17 => c"the prediction over the loop delay failed",
         _ => c"unknown status",
     };
     text.as_ptr()

@@ -633,6 +633,61 @@ fn step_allocates_nothing() {
                 assert_eq!(s, FjStatus::Ok);
                 assert_eq!(fj_plant_step(p, dt, 2, u.as_ptr(), n), FjStatus::Ok);
             }
+            assert_eq!(
+                allocations() - before,
+                0,
+                "model {i}: allocations in the ideal loop"
+            );
+            // With a real drive on both sides (a delay of one and a half
+            // periods, friction, prediction and feed-forward on): still
+            // nothing.
+            let coulomb = vec![0.2; n];
+            assert_eq!(
+                fj_plant_set_drive(p, 1.5, coulomb.as_ptr(), null(), coulomb.as_ptr(), n, 1e-3),
+                FjStatus::Ok
+            );
+            assert_eq!(
+                fj_controller_set_drive(
+                    c,
+                    1.5,
+                    0.0,
+                    coulomb.as_ptr(),
+                    null(),
+                    coulomb.as_ptr(),
+                    n,
+                    1e-3
+                ),
+                FjStatus::Ok
+            );
+            assert_eq!(fj_controller_set_compensation(c, true, true), FjStatus::Ok);
+            let before = allocations();
+            for k in 500..700 {
+                let t = k as f64 * dt;
+                let read = fj_plant_state(
+                    p,
+                    q1.as_mut_ptr(),
+                    null_mut(),
+                    x1.as_mut_ptr(),
+                    null_mut(),
+                    n,
+                );
+                assert_eq!(read, FjStatus::Ok);
+                assert_eq!(
+                    fj_model_reference(m, t, r.as_mut_ptr(), 5 * n),
+                    FjStatus::Ok
+                );
+                let s = fj_controller_step(
+                    c,
+                    dt,
+                    q1.as_ptr(),
+                    x1.as_ptr(),
+                    r.as_ptr(),
+                    u.as_mut_ptr(),
+                    n,
+                );
+                assert_eq!(s, FjStatus::Ok, "{}", last_error());
+                assert_eq!(fj_plant_step(p, dt, 2, u.as_ptr(), n), FjStatus::Ok);
+            }
             // An error path allocates nothing either (static messages).
             let s = fj_controller_step(
                 c,
@@ -720,4 +775,326 @@ fn plant_refuses_bad_input_and_keeps_its_state() {
             fj_plant_destroy(p);
         }
     }
+}
+
+/// The controller's drive as `fj_controller_drive` reads it back: the
+/// delays, the friction (3·n) and the regularisation velocity.
+fn drive_of(c: *const FjController, n: usize) -> (f64, f64, Vec<f64>, f64) {
+    let (mut delay, mut meas, mut velocity) = (0.0, 0.0, 0.0);
+    let mut friction = vec![0.0; 3 * n];
+    let f = friction.as_mut_ptr();
+    // SAFETY: a live handle and buffers of the lengths given.
+    let s = unsafe {
+        fj_controller_drive(
+            c,
+            &mut delay,
+            &mut meas,
+            f,
+            f.add(n),
+            f.add(2 * n),
+            n,
+            &mut velocity,
+        )
+    };
+    assert_eq!(s, FjStatus::Ok, "{}", last_error());
+    (delay, meas, friction, velocity)
+}
+
+#[test]
+fn bad_drives_give_their_status_and_change_nothing() {
+    for i in 0..fj_model_count() {
+        let m = fj_model_at(i);
+        let n = fj_model_joints(m);
+        let (mut c, mut p) = (null_mut(), null_mut());
+        // SAFETY (every call below): live handles and buffers of the
+        // lengths given; NULLs, wrong lengths and bad values on purpose.
+        unsafe {
+            assert_eq!(fj_controller_create(m, null(), 0, &mut c), FjStatus::Ok);
+            assert_eq!(fj_plant_create(m, &mut p), FjStatus::Ok);
+            // A new controller's drive is ideal, its compensation the default.
+            assert_eq!(drive_of(c, n), (0.0, 0.0, vec![0.0; 3 * n], 1e-3));
+            let (mut predict, mut feedforward) = (false, true);
+            assert_eq!(
+                fj_controller_compensation(c, &mut predict, &mut feedforward),
+                FjStatus::Ok
+            );
+            assert!(predict && !feedforward);
+
+            let coulomb: Vec<f64> = (0..n).map(|j| 0.1 * (j + 1) as f64).collect();
+            let viscous = vec![0.05; n];
+            let s = fj_controller_set_drive(
+                c,
+                1.5,
+                0.5,
+                coulomb.as_ptr(),
+                null(),
+                viscous.as_ptr(),
+                n,
+                2e-3,
+            );
+            assert_eq!(s, FjStatus::Ok, "{}", last_error());
+            let set = drive_of(c, n);
+            assert_eq!(
+                set,
+                (
+                    1.5,
+                    0.5,
+                    [&coulomb[..], &vec![0.0; n], &viscous].concat(),
+                    2e-3
+                )
+            );
+            let before = snapshot(c, n);
+            let negative = vec![-0.1; n];
+            let nan = vec![f64::NAN; n];
+            let bad: [(f64, f64, *const f64, *const f64, f64, &str); 9] = [
+                (f64::NAN, 0.0, null(), null(), 1e-3, "delay"),
+                (-1.0, 0.0, null(), null(), 1e-3, "delay"),
+                (
+                    0.0,
+                    f64::INFINITY,
+                    null(),
+                    null(),
+                    1e-3,
+                    "measurement_delay",
+                ),
+                (9.0, 0.0, null(), null(), 1e-3, "FJ_MAX_DELAY"),
+                (4.0, 4.5, null(), null(), 1e-3, "FJ_MAX_DELAY"),
+                (1.0, 0.0, negative.as_ptr(), null(), 1e-3, "motor_coulomb"),
+                (1.0, 0.0, null(), nan.as_ptr(), 1e-3, "link_coulomb"),
+                (1.0, 0.0, null(), null(), 0.0, "friction_velocity"),
+                (1.0, 0.0, null(), null(), f64::NAN, "friction_velocity"),
+            ];
+            for (delay, meas, mc, lc, fv, what) in bad {
+                let s = fj_controller_set_drive(c, delay, meas, mc, lc, null(), n, fv);
+                assert_eq!(s, FjStatus::BadDrive, "{what}");
+                assert!(last_error().contains(what), "{what}: {}", last_error());
+                assert_eq!(drive_of(c, n), set, "{what}");
+            }
+            let s = fj_controller_set_drive(c, 1.0, 0.0, null(), null(), null(), n + 1, 1e-3);
+            assert_eq!(s, FjStatus::Length);
+            let s = fj_controller_set_drive(null_mut(), 1.0, 0.0, null(), null(), null(), n, 1e-3);
+            assert_eq!(s, FjStatus::BadPointer);
+            let misaligned = (coulomb.as_ptr() as *const u8).add(1) as *const f64;
+            let s = fj_controller_set_drive(c, 1.0, 0.0, misaligned, null(), null(), n, 1e-3);
+            assert_eq!(s, FjStatus::BadPointer);
+            assert_eq!(drive_of(c, n), set);
+            assert_eq!(snapshot(c, n), before);
+            // Reading back: NULL outputs are skipped, overlapping ones refused.
+            let mut buffer = vec![0.0; n];
+            let b = buffer.as_mut_ptr();
+            let s = fj_controller_drive(c, null_mut(), null_mut(), b, b, null_mut(), n, null_mut());
+            assert_eq!(s, FjStatus::BadPointer);
+            let s = fj_controller_drive(
+                c,
+                null_mut(),
+                null_mut(),
+                null_mut(),
+                null_mut(),
+                b,
+                n,
+                null_mut(),
+            );
+            assert_eq!(s, FjStatus::Ok);
+            assert_eq!(buffer, viscous);
+            assert_eq!(
+                fj_controller_drive(
+                    c,
+                    null_mut(),
+                    null_mut(),
+                    b,
+                    null_mut(),
+                    null_mut(),
+                    n + 1,
+                    null_mut()
+                ),
+                FjStatus::Length
+            );
+            assert_eq!(fj_controller_set_compensation(c, false, true), FjStatus::Ok);
+            assert_eq!(
+                fj_controller_compensation(c, &mut predict, &mut feedforward),
+                FjStatus::Ok
+            );
+            assert!(!predict && feedforward);
+            assert_eq!(
+                fj_controller_compensation(c, null_mut(), &mut feedforward),
+                FjStatus::BadPointer
+            );
+            assert_eq!(
+                fj_controller_set_compensation(null_mut(), true, true),
+                FjStatus::BadPointer
+            );
+
+            // The plant: the same checks, its delay at most FJ_MAX_DELAY.
+            let state = |p| {
+                let mut s = vec![0.0; 4 * n];
+                let b = s.as_mut_ptr();
+                assert_eq!(
+                    fj_plant_state(p, b, b.add(n), b.add(2 * n), b.add(3 * n), n),
+                    FjStatus::Ok
+                );
+                s
+            };
+            let start = state(p);
+            for (delay, mc, fv) in [
+                (f64::NAN, null(), 1e-3),
+                (-0.5, null(), 1e-3),
+                (f64::from(FJ_MAX_DELAY) + 0.5, null(), 1e-3),
+                (1.0, negative.as_ptr(), 1e-3),
+                (1.0, null(), -1.0),
+            ] {
+                let s = fj_plant_set_drive(p, delay, mc, null(), null(), n, fv);
+                assert_eq!(s, FjStatus::BadDrive, "delay {delay}");
+                assert!(!last_error().is_empty());
+            }
+            assert_eq!(
+                fj_plant_set_drive(p, 1.0, null(), null(), null(), n + 1, 1e-3),
+                FjStatus::Length
+            );
+            assert_eq!(
+                fj_plant_set_drive(null_mut(), 1.0, null(), null(), null(), n, 1e-3),
+                FjStatus::BadPointer
+            );
+            assert_eq!(state(p), start);
+            // Still an ideal plant: a step under u moves it as it did before.
+            let u = vec![0.1; n];
+            let mut ideal = null_mut();
+            assert_eq!(fj_plant_create(m, &mut ideal), FjStatus::Ok);
+            assert_eq!(fj_plant_step(p, 1e-3, 2, u.as_ptr(), n), FjStatus::Ok);
+            assert_eq!(fj_plant_step(ideal, 1e-3, 2, u.as_ptr(), n), FjStatus::Ok);
+            assert_eq!(state(p), state(ideal));
+            assert_eq!(
+                fj_plant_set_drive(
+                    p,
+                    f64::from(FJ_MAX_DELAY),
+                    coulomb.as_ptr(),
+                    null(),
+                    null(),
+                    n,
+                    1e-3
+                ),
+                FjStatus::Ok
+            );
+            for status in [FjStatus::BadDrive, FjStatus::PredictionFailed] {
+                let text = CStr::from_ptr(fj_status_message(status as i32));
+                assert_ne!(text.to_str(), Ok("unknown status"));
+            }
+            fj_plant_destroy(ideal);
+            fj_plant_destroy(p);
+            fj_controller_destroy(c);
+        }
+    }
+}
+
+/// What the controller of a [`closed_loop`] is told of the drive.
+#[derive(Clone, Copy, Debug)]
+enum Told {
+    /// Nothing: an ideal drive.
+    Nothing,
+    /// The plant's delay, with prediction on or off.
+    Delay { predict: bool },
+}
+
+/// Max over the run's second half of |e1| (the norm over joints, as
+/// fjsim's summary), for `model`'s scenario over `duration` s at `rate`
+/// Hz: the plant has an actuation delay of `delay` periods, the controller
+/// is `told`. `None` when the plant or the controller fails.
+fn closed_loop(model: &str, rate: f64, duration: f64, delay: f64, told: Told) -> Option<f64> {
+    let m = find(model);
+    let n = fj_model_joints(m);
+    let (mut c, mut p) = (null_mut(), null_mut());
+    let dt = 1.0 / rate;
+    let steps = (duration * rate).round() as usize;
+    let (mut q1, mut x1, mut r, mut u) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; 5 * n], vec![0.0; n]);
+    let mut worst: f64 = 0.0;
+    // SAFETY (every call below): live handles and buffers of the lengths
+    // given.
+    unsafe {
+        assert_eq!(fj_controller_create(m, null(), 0, &mut c), FjStatus::Ok);
+        assert_eq!(fj_plant_create(m, &mut p), FjStatus::Ok);
+        let s = fj_plant_set_drive(p, delay, null(), null(), null(), n, 1e-3);
+        assert_eq!(s, FjStatus::Ok);
+        if let Told::Delay { predict } = told {
+            let s = fj_controller_set_drive(c, delay, 0.0, null(), null(), null(), n, 1e-3);
+            assert_eq!(s, FjStatus::Ok);
+            assert_eq!(
+                fj_controller_set_compensation(c, predict, false),
+                FjStatus::Ok
+            );
+        }
+        let mut ok = true;
+        for k in 0..=steps {
+            let t = k as f64 * dt;
+            let read = fj_plant_state(
+                p,
+                q1.as_mut_ptr(),
+                null_mut(),
+                x1.as_mut_ptr(),
+                null_mut(),
+                n,
+            );
+            assert_eq!(read, FjStatus::Ok);
+            assert_eq!(
+                fj_model_reference(m, t, r.as_mut_ptr(), 5 * n),
+                FjStatus::Ok
+            );
+            if t >= duration / 2.0 {
+                let e: f64 = (0..n).map(|j| (q1[j] - r[j]).powi(2)).sum::<f64>().sqrt();
+                worst = worst.max(e);
+            }
+            if k == 0 {
+                let s = fj_controller_reset(c, q1.as_ptr(), x1.as_ptr(), r.as_ptr(), n);
+                assert_eq!(s, FjStatus::Ok);
+            }
+            if k == steps {
+                break;
+            }
+            let s = fj_controller_step(
+                c,
+                dt,
+                q1.as_ptr(),
+                x1.as_ptr(),
+                r.as_ptr(),
+                u.as_mut_ptr(),
+                n,
+            );
+            if s != FjStatus::Ok || fj_plant_step(p, dt, 10, u.as_ptr(), n) != FjStatus::Ok {
+                ok = false;
+                break;
+            }
+        }
+        fj_plant_destroy(p);
+        fj_controller_destroy(c);
+        ok.then_some(worst)
+    }
+}
+
+/// A one-period actuation delay at 1 kHz, the plant's and the loop's
+/// (`fj_plant_set_drive`): the Panda's controller told nothing of it
+/// oscillates (fjsim: 0.42 rad over the second half), one told of it that
+/// predicts over it tracks as well as without a delay; two_link's diverges
+/// told nothing and tracks predicting.
+#[test]
+fn a_controller_that_predicts_over_the_plants_delay_tracks() {
+    let nothing = closed_loop("panda", 1000.0, 10.0, 1.0, Told::Nothing);
+    let observer = closed_loop("panda", 1000.0, 10.0, 1.0, Told::Delay { predict: false });
+    let predict = closed_loop("panda", 1000.0, 10.0, 1.0, Told::Delay { predict: true });
+    let ideal = closed_loop("panda", 1000.0, 10.0, 0.0, Told::Nothing);
+    eprintln!(
+        "panda, 1 kHz, delay 1: told nothing {nothing:?}, no prediction {observer:?}, \
+         predicting {predict:?}; no delay {ideal:?}"
+    );
+    assert!(nothing.is_some_and(|e| e > 0.1), "{nothing:?}");
+    assert!(observer.is_some_and(|e| e > 0.1), "{observer:?}");
+    let (predict, ideal) = (predict.expect("tracks"), ideal.expect("tracks"));
+    assert!(
+        predict < 2e-5 && predict < 3.0 * ideal,
+        "{predict} against {ideal}"
+    );
+
+    let nothing = closed_loop("two_link", 1000.0, 10.0, 1.0, Told::Nothing);
+    let predict = closed_loop("two_link", 1000.0, 10.0, 1.0, Told::Delay { predict: true });
+    eprintln!("two_link, 1 kHz, delay 1: told nothing {nothing:?}, predicting {predict:?}");
+    assert_eq!(nothing, None, "two_link told nothing of the delay diverges");
+    assert!(predict.is_some_and(|e| e < 1e-5), "{predict:?}");
 }
