@@ -3,7 +3,8 @@
  * with a compatible signature, and every compiled-in model works from C.
  * For each model: constants, a controller from the default gains, reset
  * from the scenario start, 100 steps at the dt the model allows, the
- * errors of bad input with the state unchanged, and a plant step. */
+ * errors of bad input with the state unchanged, a plant step, and a drive
+ * (delay and friction) given to both and a few delayed steps. */
 #include "fj.h"
 
 #include <math.h>
@@ -105,6 +106,33 @@ static void check_model(const FjModel *m) {
     CHECK(fj_controller_set_torque_limits(c, k, n) == FJ_STATUS_BAD_TORQUE_LIMIT);
     CHECK(fj_controller_set_torque_limits(c, NULL, 0) == FJ_STATUS_OK);
     CHECK(fj_controller_torque_limits(c, k, n, &has) == FJ_STATUS_OK && !has);
+
+    /* A drive: the controller told a one-period delay and motor friction,
+     * the plant given them; bad values refused; a few delayed steps. */
+    double d_delay = -1.0, d_meas = -1.0, d_fv = 0.0;
+    bool predict = false, feedforward = false;
+    for (size_t i = 0; i < n; i++) {
+        x2[i] = 0.1;
+    }
+    CHECK(fj_controller_set_drive(c, 1.0, 0.0, x2, NULL, NULL, n, 1e-3) == FJ_STATUS_OK);
+    CHECK(fj_controller_drive(c, &d_delay, &d_meas, dq1, NULL, NULL, n, &d_fv) == FJ_STATUS_OK);
+    CHECK(d_delay == 1.0 && d_meas == 0.0 && d_fv == 1e-3 && dq1[0] == 0.1);
+    CHECK(fj_controller_set_drive(c, NAN, 0.0, NULL, NULL, NULL, n, 1e-3) == FJ_STATUS_BAD_DRIVE);
+    CHECK(fj_controller_set_drive(c, FJ_MAX_DELAY + 1.0, 0.0, NULL, NULL, NULL, n, 1e-3) ==
+          FJ_STATUS_BAD_DRIVE);
+    CHECK(strcmp(fj_status_message(FJ_STATUS_BAD_DRIVE), "unknown status") != 0);
+    CHECK(fj_controller_set_compensation(c, true, true) == FJ_STATUS_OK);
+    CHECK(fj_controller_compensation(c, &predict, &feedforward) == FJ_STATUS_OK && predict &&
+          feedforward);
+    CHECK(fj_plant_set_drive(plant, 1.0, x2, NULL, NULL, n, 1e-3) == FJ_STATUS_OK);
+    CHECK(fj_plant_set_drive(plant, -1.0, NULL, NULL, NULL, n, 1e-3) == FJ_STATUS_BAD_DRIVE);
+    for (int i = 0; i < 10; i++) {
+        CHECK(fj_plant_state(plant, q1, NULL, x1, NULL, n) == FJ_STATUS_OK);
+        CHECK(fj_model_reference(m, (100 + i) * dt, ref, FJ_REFERENCE_DERIVATIVES * n) ==
+              FJ_STATUS_OK);
+        CHECK(fj_controller_step(c, dt, q1, x1, ref, u, n) == FJ_STATUS_OK);
+        CHECK(fj_plant_step(plant, dt, 10, u, n) == FJ_STATUS_OK);
+    }
 
     fj_plant_destroy(plant);
     fj_controller_destroy(c);
