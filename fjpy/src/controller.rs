@@ -13,9 +13,12 @@ use pyo3::types::{PyDict, PyList};
 
 use fjcore::{GAIN_NAMES, Gains};
 use fjctrl::StepError;
+use fjctrl::drive::{Compensation, MAX_DELAY, loop_delay};
 use fjctrl::dynamic::{self, Arm, ArmController, Error};
+use fjsim::drive::{CompensationMode, with_settings};
 
 use crate::convert::{self, Reference};
+use crate::drive;
 
 /// A refused call as the `ValueError` Python sees, saying which call
 /// refused what.
@@ -41,12 +44,17 @@ pub fn unknown_model(name: &str) -> PyErr {
 /// The paper's position-only backstepping controller of one compiled
 /// model, stepped at a fixed rate (zero-order hold on the torque).
 ///
-/// `Controller(model, gains=None)`: `model` is a name from `fj.models()`;
-/// `gains` a dict `{name: value}` overriding some or all of the model
-/// file's gains (names lambda1, kd, l1, k1, k2, l2; a number for every
-/// joint or one value per joint). The torque limits start as the model
-/// file's `[limits] torque` (`torque_limits` changes them; None removes
-/// them). Call `reset(q1, x1)` with the first measurement, then
+/// `Controller(model, gains=None, *, delay=0.0, measurement_delay=0.0,
+/// friction=None, compensation="predict", friction_feedforward=False)`:
+/// `model` is a name from `fj.models()`; `gains` a dict `{name: value}`
+/// overriding some or all of the model file's gains (names lambda1, kd,
+/// l1, k1, k2, l2; a number for every joint or one value per joint). The
+/// torque limits start as the model file's `[limits] torque`
+/// (`torque_limits` changes them; None removes them). The drive it assumes
+/// between its torque and the arm starts ideal; `delay`,
+/// `measurement_delay` and `friction` set it as `set_drive` does, and
+/// `compensation` and `friction_feedforward` what a step does about it.
+/// Call `reset(q1, x1)` with the first measurement, then
 /// `u = step(dt, q1, x1)` once per sample.
 #[pyclass(name = "Controller", module = "fj")]
 pub struct PyController {
@@ -84,6 +92,32 @@ impl PyController {
         self.ctrl.gains().map(<[f64]>::to_vec)
     }
 
+    /// Replaces the drive the controller assumes: an ideal one changed by
+    /// the keyword arguments (`drive::settings`).
+    fn replace_drive(
+        &mut self,
+        delay: f64,
+        measurement_delay: f64,
+        friction: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let n = self.arm.joints();
+        let settings = drive::settings(Some(delay), Some(measurement_delay), friction, n)?;
+        let d = with_settings(None, n, &settings)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?
+            .unwrap_or_else(|| fjsim::drive::ideal(n));
+        if loop_delay(&d) > MAX_DELAY as f64 {
+            return Err(PyValueError::new_err(format!(
+                "delay + measurement_delay = {} periods: the controller compensates at most \
+                 {MAX_DELAY}",
+                loop_delay(&d)
+            )));
+        }
+        let max_dt = self.ctrl.max_dt();
+        self.ctrl
+            .set_drive(&d.as_ref())
+            .map_err(|e| refused("set_drive", e, max_dt))
+    }
+
     /// Replaces the gains (checked by `convert::gains` already).
     fn replace_gains(&mut self, g: &Gains<Vec<f64>>) -> PyResult<()> {
         let max_dt = self.ctrl.max_dt();
@@ -96,8 +130,19 @@ impl PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    #[pyo3(signature = (model, gains = None))]
-    fn new(model: &str, gains: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    #[pyo3(signature = (
+        model, gains = None, *, delay = 0.0, measurement_delay = 0.0, friction = None,
+        compensation = "predict", friction_feedforward = false,
+    ))]
+    fn new(
+        model: &str,
+        gains: Option<&Bound<'_, PyAny>>,
+        delay: f64,
+        measurement_delay: f64,
+        friction: Option<&Bound<'_, PyAny>>,
+        compensation: &str,
+        friction_feedforward: bool,
+    ) -> PyResult<Self> {
         let arm = dynamic::arm(model).ok_or_else(|| unknown_model(model))?;
         let ctrl = arm
             .controller(None)
@@ -108,7 +153,93 @@ impl PyController {
             let g = convert::gains(g, arm.joints(), &defaults)?;
             c.replace_gains(&g)?;
         }
+        c.set_compensation(compensation)?;
+        c.set_friction_feedforward(friction_feedforward);
+        if delay != 0.0 || measurement_delay != 0.0 || friction.is_some_and(|f| !f.is_none()) {
+            c.replace_drive(delay, measurement_delay, friction)?;
+        }
         Ok(c)
+    }
+
+    /// Tells the controller the drive between its torque and the arm,
+    /// replacing the one it had: `delay` (control periods, whole plus a
+    /// fraction: the torque computed at a sample acts `delay` periods
+    /// later), `measurement_delay` (periods: the readings at a sample are
+    /// the arm's that many periods before; with `delay` at most 8 in all)
+    /// and `friction`, a dict of `motor_coulomb`, `link_coulomb` (N·m),
+    /// `link_viscous` (N·m·s/rad) — a number for every joint or one value
+    /// per joint, each ≥ 0; absent ones are 0 — and `friction_velocity`
+    /// (rad/s, > 0; default 1e-3), over which the Coulomb terms are
+    /// regularised. With a loop delay each `step` feeds the observers the
+    /// torque acting on the measured interval and, with
+    /// `compensation == "predict"`, evaluates the law at the state
+    /// predicted one loop delay ahead; the delays count periods of the
+    /// `dt` given to `step`. The observers and the torques sent are kept.
+    /// Raises ValueError naming a bad argument (nothing changes).
+    #[pyo3(signature = (delay = 0.0, measurement_delay = 0.0, friction = None))]
+    fn set_drive(
+        &mut self,
+        delay: f64,
+        measurement_delay: f64,
+        friction: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        self.replace_drive(delay, measurement_delay, friction)
+    }
+
+    /// The drive the controller assumes (`set_drive`): a dict with
+    /// `delay`, `measurement_delay` (periods), `motor_coulomb`,
+    /// `link_coulomb`, `link_viscous` (arrays, one value per joint) and
+    /// `friction_velocity` (rad/s).
+    #[getter]
+    fn drive<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        drive::dict(py, &self.ctrl.drive())
+    }
+
+    /// What a step does about a delayed drive: "predict" (the law
+    /// evaluated at the state predicted one loop delay ahead; the default)
+    /// or "observer" (observers fed the torque acting, no prediction). A
+    /// controller that knows nothing of its drive ("none" in
+    /// `fj.simulate`) is one whose drive is ideal: `set_drive()`.
+    #[getter]
+    fn get_compensation(&self) -> &'static str {
+        if self.ctrl.compensation().predict {
+            "predict"
+        } else {
+            "observer"
+        }
+    }
+
+    #[setter]
+    fn set_compensation(&mut self, value: &str) -> PyResult<()> {
+        let predict = match drive::compensation_mode(value)? {
+            CompensationMode::Predict => true,
+            CompensationMode::Observer => false,
+            CompensationMode::None => {
+                return Err(PyValueError::new_err(
+                    "compensation \"none\": a controller that assumes an ideal drive is one \
+                     told none: call set_drive() (no delay, no friction) instead",
+                ));
+            }
+        };
+        let k = self.ctrl.compensation();
+        self.ctrl.set_compensation(Compensation { predict, ..k });
+        Ok(())
+    }
+
+    /// Whether a step adds the drive's motor Coulomb friction at the
+    /// motor-velocity estimate to u (default False).
+    #[getter]
+    fn get_friction_feedforward(&self) -> bool {
+        self.ctrl.compensation().friction_feedforward
+    }
+
+    #[setter]
+    fn set_friction_feedforward(&mut self, value: bool) {
+        let k = self.ctrl.compensation();
+        self.ctrl.set_compensation(Compensation {
+            friction_feedforward: value,
+            ..k
+        });
     }
 
     /// The model's name.

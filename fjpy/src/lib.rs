@@ -9,8 +9,13 @@
 //!   returning the torque as a numpy array — with the gains and torque
 //!   limits as numpy arrays, the model's constants (K, J, B, limits,
 //!   scenario) and its dynamics D(q1), C(q1, q̇1), g(q1).
+//!   `set_drive(delay, measurement_delay, friction)` tells it a real
+//!   drive's delays and friction, `compensation` and
+//!   `friction_feedforward` what it does about them.
 //! - `fj.simulate(model, rate=None, duration=None, …)`: the model's
-//!   scenario by `fjsim`, returned as numpy arrays.
+//!   scenario by `fjsim`, returned as numpy arrays; `delay=`,
+//!   `friction=`, `compensation=` put a real drive in the loop as `fj
+//!   simulate --delay --friction --compensation` do.
 //!
 //! Every bad input (NaN, a wrong length, dt ≤ 0, an unknown model or gain)
 //! raises `ValueError` with a message naming the argument; nothing here
@@ -20,6 +25,7 @@ use pyo3::prelude::*;
 
 mod controller;
 mod convert;
+mod drive;
 mod simulate;
 
 pyo3::create_exception!(

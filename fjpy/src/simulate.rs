@@ -13,11 +13,12 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use fjsim::drive::{CompensationMode, DriveSetting, set_compensation, with_settings};
 use fjsim::{Integrator, Mode, SimConfig, SimError, Summary, Trajectory, compiled};
 
 use crate::SimulationError;
 use crate::controller::unknown_model;
-use crate::convert;
+use crate::{convert, drive};
 
 /// What a run needs, read from the Python arguments (all `Send`: the run
 /// happens without the GIL).
@@ -30,6 +31,12 @@ struct Run {
     gains: Option<fjcore::Gains<Vec<f64>>>,
     /// `None`: the model's limits; `Some(None)`: no limits.
     torque_limits: Option<Option<Vec<f64>>>,
+    /// The changes to the model file's drive (`delay`, `friction`, …).
+    drive: Vec<DriveSetting>,
+    /// Start from an ideal drive instead of the model file's.
+    ideal_drive: bool,
+    compensation: CompensationMode,
+    friction_feedforward: bool,
 }
 
 /// How a run ended, without the GIL.
@@ -58,6 +65,18 @@ fn run(r: Run) -> Outcome {
     if let Some(l) = r.torque_limits {
         cfg.torque_limits = l;
     }
+    // The drive as `fj simulate`'s options set it (src/cli/drive.rs).
+    let n = model.plant.n();
+    let base = if r.ideal_drive {
+        None
+    } else {
+        model.drive.as_ref()
+    };
+    cfg.drive = match with_settings(base, n, &r.drive) {
+        Ok(d) => d,
+        Err(e) => return Outcome::Refused(e.to_string()),
+    };
+    set_compensation(&mut cfg, n, r.compensation, r.friction_feedforward);
     match fjsim::simulate_to_stop(&model, &mut cfg) {
         Ok(tr) => Outcome::Done(Box::new(tr)),
         Err(stop) => match stop.error {
@@ -93,6 +112,23 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
 /// joint). `integrator`: "dp" (adaptive Dormand–Prince, `rtol`, `atol`) or
 /// "rk4" (fixed steps of at most `dt` s).
 ///
+/// A real drive between the controller and the arm, on top of the model
+/// file's `[drive]` (`ideal_drive=True`: on top of an ideal one), as `fj
+/// simulate`'s options set it: `delay` (control periods, whole plus a
+/// fraction: the torque computed at t_k acts from t_k + delay/rate) and
+/// `measurement_delay` (periods: the readings at t_k are the arm's at t_k
+/// − measurement_delay/rate; both need a `rate`, and together at most 8
+/// periods), `friction` a dict of `motor_coulomb`, `link_coulomb` (N·m),
+/// `link_viscous` (N·m·s/rad) — a number for every joint or one value per
+/// joint, each ≥ 0 — and `friction_velocity` (rad/s, > 0; default 1e-3),
+/// over which the Coulomb terms `c·tanh(w / friction_velocity)` are
+/// regularised. What the controller does about it, `compensation`:
+/// "predict" (it knows the drive: observers fed the torque acting, the law
+/// evaluated at the state predicted one loop delay ahead; the default),
+/// "observer" (the same without prediction) or "none" (it assumes an ideal
+/// drive); `friction_feedforward=True` adds the drive's motor Coulomb
+/// friction at the motor-velocity estimate to u.
+///
 /// Raises ValueError for an unknown model or a bad argument, and
 /// fj.SimulationError (a RuntimeError) when the run diverges or the
 /// integrator fails.
@@ -100,7 +136,8 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
 #[pyo3(signature = (
     model, rate = None, duration = None, gains = None, limit_torque = true,
     torque_limits = None, output_step = 0.01, integrator = "dp", rtol = 1e-8,
-    atol = 1e-10, dt = 1e-4,
+    atol = 1e-10, dt = 1e-4, delay = None, measurement_delay = None, friction = None,
+    ideal_drive = false, compensation = "predict", friction_feedforward = false,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
@@ -116,6 +153,12 @@ pub fn simulate<'py>(
     rtol: f64,
     atol: f64,
     dt: f64,
+    delay: Option<f64>,
+    measurement_delay: Option<f64>,
+    friction: Option<&Bound<'py, PyAny>>,
+    ideal_drive: bool,
+    compensation: &str,
+    friction_feedforward: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let arm = fjctrl::dynamic::arm(model).ok_or_else(|| unknown_model(model))?;
     let n = arm.joints();
@@ -145,6 +188,8 @@ pub fn simulate<'py>(
     } else {
         Some(None)
     };
+    let drive = drive::settings(delay, measurement_delay, friction, n)?;
+    let compensation = drive::compensation_mode(compensation)?;
     let job = Run {
         model: model.to_owned(),
         rate,
@@ -153,6 +198,10 @@ pub fn simulate<'py>(
         integrator,
         gains,
         torque_limits,
+        drive,
+        ideal_drive,
+        compensation,
+        friction_feedforward,
     };
     let outcome = py
         .detach(|| catch_unwind(AssertUnwindSafe(|| run(job))))
