@@ -7,7 +7,7 @@
 //! J ẍ1     = −B ẋ1 − K (x1 − q1) + u
 //! ```
 //!
-//! with the [`Plant`](crate::Plant)'s D, C, g and K, J, B, the torque u held over the
+//! with the [`Plant`]'s D, C, g and K, J, B, the torque u held over the
 //! period (zero-order hold) and the period cut into equal classical RK4
 //! steps ([`rk4_step`]). The state is `[q1, q̇1, x1, x2]` (x2 = ẋ1), the
 //! layout the sampled loop integrates.
