@@ -495,8 +495,8 @@ enum FjStatus fj_controller_drive(const struct FjController *controller,
  * What each step does about the drive ([`fj_controller_set_drive`]):
  * `predict` evaluates the law at the state predicted one loop delay
  * ahead (the default, true), `friction_feedforward` adds the drive's
- * motor Coulomb friction at the motor-velocity estimate to u (default
- * false). With an ideal drive neither changes a step but the
+ * motor Coulomb friction at the motor-velocity estimate to u (the
+ * default, true). With an ideal drive neither changes a step but the
  * feed-forward of a drive with friction and no delay. Cannot fail but for
  * a bad handle.
  *

@@ -813,12 +813,12 @@ fn bad_drives_give_their_status_and_change_nothing() {
             assert_eq!(fj_plant_create(m, &mut p), FjStatus::Ok);
             // A new controller's drive is ideal, its compensation the default.
             assert_eq!(drive_of(c, n), (0.0, 0.0, vec![0.0; 3 * n], 1e-3));
-            let (mut predict, mut feedforward) = (false, true);
+            let (mut predict, mut feedforward) = (false, false);
             assert_eq!(
                 fj_controller_compensation(c, &mut predict, &mut feedforward),
                 FjStatus::Ok
             );
-            assert!(predict && !feedforward);
+            assert!(predict && feedforward);
 
             let coulomb: Vec<f64> = (0..n).map(|j| 0.1 * (j + 1) as f64).collect();
             let viscous = vec![0.05; n];

@@ -45,13 +45,14 @@ pub fn unknown_model(name: &str) -> PyErr {
 /// model, stepped at a fixed rate (zero-order hold on the torque).
 ///
 /// `Controller(model, gains=None, *, delay=0.0, measurement_delay=0.0,
-/// friction=None, compensation="predict", friction_feedforward=False)`:
+/// friction=None, compensation="predict", friction_feedforward=True)`:
 /// `model` is a name from `fj.models()`; `gains` a dict `{name: value}`
 /// overriding some or all of the model file's gains (names lambda1, kd,
 /// l1, k1, k2, l2; a number for every joint or one value per joint). The
 /// torque limits start as the model file's `[limits] torque`
 /// (`torque_limits` changes them; None removes them). The drive it assumes
-/// between its torque and the arm starts ideal; `delay`,
+/// between its torque and the arm starts as the model file's `[drive]`
+/// (ideal without one); `delay`,
 /// `measurement_delay` and `friction` set it as `set_drive` does, and
 /// `compensation` and `friction_feedforward` what a step does about it.
 /// Call `reset(q1, x1)` with the first measurement, then
@@ -132,7 +133,7 @@ impl PyController {
     #[new]
     #[pyo3(signature = (
         model, gains = None, *, delay = 0.0, measurement_delay = 0.0, friction = None,
-        compensation = "predict", friction_feedforward = false,
+        compensation = "predict", friction_feedforward = true,
     ))]
     fn new(
         model: &str,

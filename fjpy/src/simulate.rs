@@ -126,8 +126,8 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
 /// "predict" (it knows the drive: observers fed the torque acting, the law
 /// evaluated at the state predicted one loop delay ahead; the default),
 /// "observer" (the same without prediction) or "none" (it assumes an ideal
-/// drive); `friction_feedforward=True` adds the drive's motor Coulomb
-/// friction at the motor-velocity estimate to u.
+/// drive); `friction_feedforward` (default True) adds the drive's motor
+/// Coulomb friction at the motor-velocity estimate to u.
 ///
 /// Raises ValueError for an unknown model or a bad argument, and
 /// fj.SimulationError (a RuntimeError) when the run diverges or the
@@ -137,7 +137,7 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
     model, rate = None, duration = None, gains = None, limit_torque = true,
     torque_limits = None, output_step = 0.01, integrator = "dp", rtol = 1e-8,
     atol = 1e-10, dt = 1e-4, delay = None, measurement_delay = None, friction = None,
-    ideal_drive = false, compensation = "predict", friction_feedforward = false,
+    ideal_drive = false, compensation = "predict", friction_feedforward = true,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(

@@ -38,11 +38,12 @@ def test_predicting_over_the_delay_tracks(panda_delayed):
 
 
 def test_friction_feedforward_cancels_the_motor_coulomb_friction():
-    # Measured in Rust: 3.0e-4 rad without the feed-forward, 1.9e-6 with.
-    without = fj.simulate("panda", rate=1000, friction={"motor_coulomb": 0.5})
-    with_ff = fj.simulate(
-        "panda", rate=1000, friction={"motor_coulomb": 0.5}, friction_feedforward=True
+    # Measured (second-half max |e1| over the joints' norm): 5.6e-4 rad
+    # without the feed-forward, 4.7e-6 with.
+    without = fj.simulate(
+        "panda", rate=1000, friction={"motor_coulomb": 0.5}, friction_feedforward=False
     )
+    with_ff = fj.simulate("panda", rate=1000, friction={"motor_coulomb": 0.5})
     a, b = second_half(without), second_half(with_ff)
     assert b < a / 10, (a, b)
     assert 1e-5 < a < 3e-3, a
@@ -93,7 +94,7 @@ def test_a_controller_is_told_its_drive():
     d = c.drive
     assert (d["delay"], d["measurement_delay"], d["friction_velocity"]) == (0.0, 0.0, 1e-3)
     np.testing.assert_array_equal(d["motor_coulomb"], [0.0, 0.0])
-    assert c.compensation == "predict" and c.friction_feedforward is False
+    assert c.compensation == "predict" and c.friction_feedforward is True
 
     c.set_drive(delay=1.5, measurement_delay=0.5, friction={"motor_coulomb": 0.3, "link_viscous": [0.1, 0.2]})
     d = c.drive
@@ -102,8 +103,8 @@ def test_a_controller_is_told_its_drive():
     np.testing.assert_array_equal(d["link_coulomb"], [0.0, 0.0])
     np.testing.assert_array_equal(d["link_viscous"], [0.1, 0.2])
     c.compensation = "observer"
-    c.friction_feedforward = True
-    assert c.compensation == "observer" and c.friction_feedforward is True
+    c.friction_feedforward = False
+    assert c.compensation == "observer" and c.friction_feedforward is False
 
     k = fj.Controller(
         "two_link", delay=1.0, friction={"motor_coulomb": 0.3}, compensation="observer",
