@@ -30,6 +30,7 @@ fn options() -> CheckOptions {
         times: 5,
         refine: 2,
         rate_hz: None,
+        delay_margin: false,
     }
 }
 

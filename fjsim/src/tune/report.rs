@@ -349,6 +349,18 @@ impl fmt::Display for TuneReport {
                 .map_or("none".to_string(), |l| format!("{l:?} N·m")),
             o.seed
         )?;
+        if let Some(d) = &o.drive {
+            writeln!(
+                f,
+                "designed for the drive: {} (the controller told it{})",
+                crate::drive::describe(d),
+                if o.compensation.predict {
+                    ", predicting over the delay"
+                } else {
+                    ", not predicting"
+                }
+            )?;
+        }
         let evaluations: usize = std::iter::once(&self.requested)
             .chain(&self.fallbacks)
             .map(|r| r.evaluations)
