@@ -251,7 +251,7 @@ impl DriveModel<'_> {
 pub fn for_each_stretch(delay: f64, from: f64, to: f64, mut f: impl FnMut(f64, f64, usize)) {
     let mut tau = from;
     while tau < to - 1e-12 {
-        let m = (delay - tau - 1e-9).ceil().max(0.0);
+        let m = libm::ceil(delay - tau - 1e-9).max(0.0);
         let end = (delay - m + 1.0).min(to);
         f(tau, end, m as usize);
         tau = end;
