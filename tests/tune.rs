@@ -175,4 +175,17 @@ fn a_six_joint_dh_arm_gets_1khz_gains() {
     let gains = &report.requested.best.as_ref().unwrap().gains;
     let e = second_half_error(&model, gains, 1000.0);
     assert!(e < 1e-3, "second-half max |e1| = {e:e} rad\n{report}");
+    // The same gains with one period of actuation delay, the controller
+    // told it and predicting over it (`fj simulate six_r.toml --rate 1000
+    // --delay 1` with these gains, measured: 2.5e-5 rad; 1.6e-5 without the
+    // delay). Its spring mode at joint 6 is 987 Hz: the prediction takes
+    // RK4 steps that advance it by at most 0.5 rad, 13 per period.
+    let mut cfg = SimConfig::new(&model);
+    cfg.mode = Mode::Sampled { rate_hz: 1000.0 };
+    cfg.gains = gains.clone();
+    cfg.drive =
+        fjsim::drive::with_settings(None, 6, &[fjsim::drive::DriveSetting::Delay(1.0)]).unwrap();
+    let tr = simulate(&model, &mut cfg).expect("the delayed loop simulates");
+    let delayed = Summary::of(&tr).max_e1_second_half;
+    assert!(delayed < 1e-3, "with one period of delay: {delayed:e} rad");
 }

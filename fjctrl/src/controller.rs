@@ -85,6 +85,16 @@ impl<M: ArmModel<N>, const N: usize> drive::LinkDynamics for ModelLink<M, N> {
         ddq1.copy_from_slice(&b);
         ok
     }
+    fn inertia_diagonal(&mut self, q1: &[f64], diag: &mut [f64]) -> bool {
+        let Ok(q) = <[f64; N]>::try_from(q1) else {
+            return false;
+        };
+        let d = M::inertia(&q);
+        for (i, out) in diag.iter_mut().enumerate().take(N) {
+            *out = d[i][i];
+        }
+        true
+    }
 }
 
 // By hand: `M` is only a marker, so no `M: Clone`/`M: PartialEq` bound.

@@ -13,8 +13,10 @@
 //! 1. **predicts** (optional, [`Compensation::predict`]): the estimated
 //!    state `(q1, q̂̇1, x1, x̂2)` at s is integrated over the L periods to
 //!    the instant the new torque takes effect, `t_k + delay·T`, by RK4 on
-//!    the model's eqs 1–2 (with the drive's friction), one step per
-//!    stretch of constant torque, under the torques already sent
+//!    the model's eqs 1–2 (with the drive's friction), in steps that
+//!    advance the fastest spring mode by at most [`PREDICTION_STEP_PHASE`]
+//!    (at most [`MAX_PREDICTION_STEPS`] per period), under the torques
+//!    already sent
 //!    ([`TorqueHistory`]); the reference is taken to that instant by its
 //!    Taylor series ([`extrapolate`]). The law is evaluated there.
 //!    Without prediction the law reads the readings and the reference as
@@ -152,6 +154,43 @@ pub trait LinkDynamics {
     /// q̈1 = D(q1)⁻¹ (f − C(q1, q̇1) q̇1 − g(q1)) into `ddq1`. False when D is
     /// not positive definite at q1.
     fn link_accel(&mut self, q1: &[f64], dq1: &[f64], f: &[f64], ddq1: &mut [f64]) -> bool;
+    /// The diagonal of D(q1) into `diag` (what sets the fastest link-side
+    /// spring mode √(K_i / D_ii)). False when it cannot be evaluated.
+    fn inertia_diagonal(&mut self, q1: &[f64], diag: &mut [f64]) -> bool;
+}
+
+/// The phase, rad, one prediction step may advance the fastest spring mode
+/// by: RK4 is accurate to about 1e-3 of the mode's amplitude there (and
+/// unstable beyond 2.8).
+pub const PREDICTION_STEP_PHASE: f64 = 0.5;
+
+/// The most RK4 steps a prediction takes per control period.
+pub const MAX_PREDICTION_STEPS: usize = 32;
+
+/// RK4 steps per control period of `dt` s for a prediction from `q1`: the
+/// fastest spring mode `ω = max_i √(K_i / min(J_i, D_ii(q1)))` advanced by
+/// at most [`PREDICTION_STEP_PHASE`] per step, between 1 and
+/// [`MAX_PREDICTION_STEPS`]. `diag` is scratch of n.
+fn prediction_steps<A: LinkDynamics>(
+    model: &DriveModel<'_>,
+    link: &mut A,
+    q1: &[f64],
+    dt: f64,
+    diag: &mut [f64],
+) -> Option<usize> {
+    if !link.inertia_diagonal(q1, diag) {
+        return None;
+    }
+    let mut omega2 = 0.0f64;
+    for (i, d) in diag.iter().enumerate() {
+        let m = d.min(model.actuator_inertia[i]);
+        if !(m.is_finite() && m > 0.0) {
+            return None;
+        }
+        omega2 = omega2.max(model.stiffness[i] / m);
+    }
+    let steps = libm::ceil(dt * libm::sqrt(omega2) / PREDICTION_STEP_PHASE);
+    Some((steps as usize).clamp(1, MAX_PREDICTION_STEPS))
 }
 
 /// Solves `a x = b` in place (`b` becomes x) for a symmetric positive
@@ -400,6 +439,9 @@ where
     if s.compensation.predict && lag > 0.0 {
         let (yp, rest) = work.split_at_mut(4 * n);
         yp.copy_from_slice(y);
+        let Some(per_period) = prediction_steps(&s.model, link, x.q1, dt, acting) else {
+            return Err(StepError::PredictionFailed);
+        };
         let mut ok = true;
         for_each_stretch(delay, -meas, delay, |a, b, m| {
             let u = if m == 0 {
@@ -408,7 +450,11 @@ where
                 Some(history.sent(m, n))
             };
             if let Some(u) = u {
-                ok &= rk4(&s.model, link, yp, u, (b - a) * dt, rest);
+                let steps = (libm::ceil((b - a) * per_period as f64) as usize).max(1);
+                let h = (b - a) * dt / steps as f64;
+                for _ in 0..steps {
+                    ok &= rk4(&s.model, link, yp, u, h, rest);
+                }
             }
         });
         if !ok || !yp.iter().all(|v| v.is_finite()) {

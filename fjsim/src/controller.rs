@@ -171,6 +171,17 @@ impl drive::LinkDynamics for PlantLink {
         }
         drive::cholesky_solve(&mut self.d, ddq1)
     }
+    fn inertia_diagonal(&mut self, q1: &[f64], diag: &mut [f64]) -> bool {
+        let Some(p) = &self.plant else {
+            return false;
+        };
+        let n = q1.len();
+        p.inertia(q1, &mut self.d);
+        for (i, out) in diag.iter_mut().enumerate().take(n) {
+            *out = self.d[i * n + i];
+        }
+        true
+    }
 }
 
 impl<'a> LawController<'a> {
