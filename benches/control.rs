@@ -88,6 +88,33 @@ fn dynamic_bench<M: ArmModel<N>, const N: usize>(
     group.finish();
 }
 
+/// `Controller::step` at 1 kHz on the same points (observer states set
+/// from each point, so every iteration does the same work): with the ideal
+/// drive (`step_ideal`) and told one period of actuation delay, predicting
+/// over it (`step_delay1`, `fjctrl::drive`).
+fn step_bench<M: ArmModel<N>, const N: usize>(c: &mut Criterion, pts: &[LawInputs<f64, N>]) {
+    let mask = pts.len() - 1;
+    for (group, delay) in [("step_ideal", 0.0), ("step_delay1", 1.0)] {
+        let mut ctrl = fjctrl::Controller::<M, N>::with_default_gains();
+        ctrl.torque_limits = None;
+        ctrl.drive.delay = delay;
+        let mut g = c.benchmark_group(group);
+        g.bench_function(M::NAME, |b| {
+            let mut i = 0usize;
+            b.iter(|| {
+                i = (i + 1) & mask;
+                let x = black_box(&pts[i]);
+                (ctrl.p1, ctrl.p2) = (x.p1, x.p2);
+                let r = fjctrl::ReferenceSample::from_array([
+                    x.q1d, x.q1d_dot, x.q1d_ddot, x.q1d_d3, x.q1d_d4,
+                ]);
+                ctrl.step(1e-3, &x.q1, &x.x1, &r).map_or(f64::NAN, |u| u[0])
+            })
+        });
+        g.finish();
+    }
+}
+
 fn bench_arm<M: ArmModel<N>, H: common::HandDynamics<N>, const N: usize>(
     c: &mut Criterion,
     hand: &H,
@@ -110,6 +137,7 @@ fn bench_arm<M: ArmModel<N>, H: common::HandDynamics<N>, const N: usize>(
         M::control_unfused(x, black_box(&gains))
     });
     dynamic_bench::<M, N>(c, &pts, &gains);
+    step_bench::<M, N>(c, &pts);
     if M::EXPLICIT_PARTIALS {
         law_bench(c, "explicit", M::NAME, &pts, |x| {
             explicit::<M, N>(x, black_box(&gains)).expect("the model emits its partials")
@@ -196,6 +224,18 @@ fn print_table(dir: &Path, since: SystemTime) {
             ratio(f, e),
             ratio(f, n),
             ratio(u, n)
+        );
+    }
+    println!(
+        "\nController::step (medians, this run): ideal drive, and told one period of delay (predicting)\n\n| model | ideal | delay 1 | delay 1 / ideal |\n|---|---|---|---|"
+    );
+    for name in fjctrl::models::MODEL_NAMES {
+        let [a, b] = ["step_ideal", "step_delay1"].map(|v| median_ns(dir, v, name, since));
+        println!(
+            "| {name} | {} | {} | {} |",
+            fmt_ns(a),
+            fmt_ns(b),
+            ratio(b, a)
         );
     }
 }

@@ -66,34 +66,36 @@ pub struct Controller<M: ArmModel<N>, const N: usize> {
     model: core::marker::PhantomData<M>,
 }
 
-/// Eq 1 of the arm `M`, as a delayed step's prediction integrates it.
-struct ModelLink<M, const N: usize>(core::marker::PhantomData<M>);
+/// Eq 1 of the arm `M`, as a delayed step's prediction integrates it: D's
+/// Cholesky factor and `h = C q̇1 + g` at the prediction's start.
+struct ModelLink<M, const N: usize> {
+    factor: [[f64; N]; N],
+    h: [f64; N],
+    model: core::marker::PhantomData<M>,
+}
 
 impl<M: ArmModel<N>, const N: usize> drive::LinkDynamics for ModelLink<M, N> {
-    fn link_accel(&mut self, q1: &[f64], dq1: &[f64], f: &[f64], ddq1: &mut [f64]) -> bool {
+    fn freeze(&mut self, q1: &[f64], dq1: &[f64], diag: &mut [f64]) -> bool {
         let (Ok(q), Ok(w)) = (<[f64; N]>::try_from(q1), <[f64; N]>::try_from(dq1)) else {
             return false;
         };
-        let mut d = M::inertia(&q);
+        self.factor = M::inertia(&q);
         let c = M::coriolis(&q, &w);
         let g = M::gravity(&q);
-        let mut b = [0.0; N];
         for i in 0..N {
-            b[i] = f[i] - g[i] - (0..N).map(|j| c[i][j] * w[j]).sum::<f64>();
+            self.h[i] = g[i] + (0..N).map(|j| c[i][j] * w[j]).sum::<f64>();
+            if let Some(d) = diag.get_mut(i) {
+                *d = self.factor[i][i];
+            }
         }
-        let ok = drive::cholesky_solve(d.as_flattened_mut(), &mut b);
-        ddq1.copy_from_slice(&b);
-        ok
+        self.h.iter().all(|v| v.is_finite())
+            && drive::cholesky_factor(self.factor.as_flattened_mut(), N)
     }
-    fn inertia_diagonal(&mut self, q1: &[f64], diag: &mut [f64]) -> bool {
-        let Ok(q) = <[f64; N]>::try_from(q1) else {
-            return false;
-        };
-        let d = M::inertia(&q);
-        for (i, out) in diag.iter_mut().enumerate().take(N) {
-            *out = d[i][i];
+    fn frozen_accel(&self, f: &[f64], ddq1: &mut [f64]) {
+        for ((a, f), h) in ddq1.iter_mut().zip(f).zip(&self.h) {
+            *a = f - h;
         }
-        true
+        drive::cholesky_apply(self.factor.as_flattened(), ddq1);
     }
 }
 
@@ -303,7 +305,11 @@ impl<M: ArmModel<N>, const N: usize> Controller<M, N> {
                 torques: history.as_flattened_mut(),
             },
             scratch.as_flattened_mut(),
-            &mut ModelLink::<M, N>(core::marker::PhantomData),
+            &mut ModelLink::<M, N> {
+                factor: [[0.0; N]; N],
+                h: [0.0; N],
+                model: core::marker::PhantomData,
+            },
             |x| {
                 // Every part has N entries: they are this step's arrays or
                 // the scratch cut into N.

@@ -149,55 +149,25 @@ pub fn extrapolate<V: AsRef<[f64]>, W: AsMut<[f64]>>(
 }
 
 /// The link dynamics a prediction integrates: the controller's model of
-/// eq 1.
+/// eq 1, with what changes slowly over a loop delay held at its start.
+/// Over a few milliseconds D(q1), C(q1, q̇1) q̇1 and g(q1) barely move
+/// while the spring force K (q1 − x1) (the fast part, which the
+/// prediction steps resolve) does; holding them is what keeps a prediction
+/// to one evaluation of the model and one factorisation of D, however many
+/// steps it takes.
 pub trait LinkDynamics {
-    /// q̈1 = D(q1)⁻¹ (f − C(q1, q̇1) q̇1 − g(q1)) into `ddq1`. False when D is
-    /// not positive definite at q1.
-    fn link_accel(&mut self, q1: &[f64], dq1: &[f64], f: &[f64], ddq1: &mut [f64]) -> bool;
-    /// The diagonal of D(q1) into `diag` (what sets the fastest link-side
-    /// spring mode √(K_i / D_ii)). False when it cannot be evaluated.
-    fn inertia_diagonal(&mut self, q1: &[f64], diag: &mut [f64]) -> bool;
+    /// Evaluates the model at (q1, q̇1) and keeps the Cholesky factor of
+    /// D(q1) and `h = C(q1, q̇1) q̇1 + g(q1)`; D's diagonal goes to `diag`.
+    /// False when D is not positive definite or a value is not finite.
+    fn freeze(&mut self, q1: &[f64], dq1: &[f64], diag: &mut [f64]) -> bool;
+    /// `q̈1 = D⁻¹ (f − h)` with the kept D and h, into `ddq1`.
+    fn frozen_accel(&self, f: &[f64], ddq1: &mut [f64]);
 }
 
-/// The phase, rad, one prediction step may advance the fastest spring mode
-/// by: RK4 is accurate to about 1e-3 of the mode's amplitude there (and
-/// unstable beyond 2.8).
-pub const PREDICTION_STEP_PHASE: f64 = 0.5;
-
-/// The most RK4 steps a prediction takes per control period.
-pub const MAX_PREDICTION_STEPS: usize = 32;
-
-/// RK4 steps per control period of `dt` s for a prediction from `q1`: the
-/// fastest spring mode `ω = max_i √(K_i / min(J_i, D_ii(q1)))` advanced by
-/// at most [`PREDICTION_STEP_PHASE`] per step, between 1 and
-/// [`MAX_PREDICTION_STEPS`]. `diag` is scratch of n.
-fn prediction_steps<A: LinkDynamics>(
-    model: &DriveModel<'_>,
-    link: &mut A,
-    q1: &[f64],
-    dt: f64,
-    diag: &mut [f64],
-) -> Option<usize> {
-    if !link.inertia_diagonal(q1, diag) {
-        return None;
-    }
-    let mut omega2 = 0.0f64;
-    for (i, d) in diag.iter().enumerate() {
-        let m = d.min(model.actuator_inertia[i]);
-        if !(m.is_finite() && m > 0.0) {
-            return None;
-        }
-        omega2 = omega2.max(model.stiffness[i] / m);
-    }
-    let steps = libm::ceil(dt * libm::sqrt(omega2) / PREDICTION_STEP_PHASE);
-    Some((steps as usize).clamp(1, MAX_PREDICTION_STEPS))
-}
-
-/// Solves `a x = b` in place (`b` becomes x) for a symmetric positive
-/// definite n×n `a` (row-major, overwritten by its Cholesky factor). False
-/// when a diagonal of the factor is not a positive number.
-pub fn cholesky_solve(a: &mut [f64], b: &mut [f64]) -> bool {
-    let n = b.len();
+/// Factorises a symmetric positive definite n×n `a` (row-major) in place:
+/// its lower triangle becomes the Cholesky factor L (the upper is left as
+/// it was). False when a diagonal of L is not a positive number.
+pub fn cholesky_factor(a: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let mut d = a[j * n + j];
         for k in 0..j {
@@ -216,21 +186,52 @@ pub fn cholesky_solve(a: &mut [f64], b: &mut [f64]) -> bool {
             a[i * n + j] = s / l;
         }
     }
+    true
+}
+
+/// Solves `L Lᵀ x = b` in place (`b` becomes x) with the factor L that
+/// [`cholesky_factor`] left in the lower triangle of `l`.
+pub fn cholesky_apply(l: &[f64], b: &mut [f64]) {
+    let n = b.len();
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
-            s -= a[i * n + k] * b[k];
+            s -= l[i * n + k] * b[k];
         }
-        b[i] = s / a[i * n + i];
+        b[i] = s / l[i * n + i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
-            s -= a[k * n + i] * b[k];
+            s -= l[k * n + i] * b[k];
         }
-        b[i] = s / a[i * n + i];
+        b[i] = s / l[i * n + i];
     }
-    true
+}
+
+/// The phase, rad, one prediction step may advance the fastest spring mode
+/// by: RK4 is accurate to about 1e-3 of the mode's amplitude there (and
+/// unstable beyond 2.8).
+pub const PREDICTION_STEP_PHASE: f64 = 0.5;
+
+/// The most RK4 steps a prediction takes per control period.
+pub const MAX_PREDICTION_STEPS: usize = 32;
+
+/// RK4 steps per control period of `dt` s for a prediction from `q1`: the
+/// fastest spring mode `ω = max_i √(K_i / min(J_i, D_ii(q1)))` advanced by
+/// at most [`PREDICTION_STEP_PHASE`] per step, between 1 and
+/// [`MAX_PREDICTION_STEPS`]; `diag` is D(q1)'s diagonal.
+fn prediction_steps(model: &DriveModel<'_>, dt: f64, diag: &[f64]) -> Option<usize> {
+    let mut omega2 = 0.0f64;
+    for (i, d) in diag.iter().enumerate() {
+        let m = d.min(model.actuator_inertia[i]);
+        if !(m.is_finite() && m > 0.0) {
+            return None;
+        }
+        omega2 = omega2.max(model.stiffness[i] / m);
+    }
+    let steps = libm::ceil(dt * libm::sqrt(omega2) / PREDICTION_STEP_PHASE);
+    Some((steps as usize).clamp(1, MAX_PREDICTION_STEPS))
 }
 
 /// The diagonal actuator model and the drive a step assumes.
@@ -280,7 +281,8 @@ impl DriveModel<'_> {
         dy[..n].copy_from_slice(dq1);
         dy[2 * n..3 * n].copy_from_slice(x2);
         let (_, rest) = dy.split_at_mut(n);
-        link.link_accel(q1, dq1, f, &mut rest[..n])
+        link.frozen_accel(f, &mut rest[..n]);
+        true
     }
 }
 
@@ -439,7 +441,10 @@ where
     if s.compensation.predict && lag > 0.0 {
         let (yp, rest) = work.split_at_mut(4 * n);
         yp.copy_from_slice(y);
-        let Some(per_period) = prediction_steps(&s.model, link, x.q1, dt, acting) else {
+        if !link.freeze(&y[..n], &y[n..2 * n], acting) {
+            return Err(StepError::PredictionFailed);
+        }
+        let Some(per_period) = prediction_steps(&s.model, dt, acting) else {
             return Err(StepError::PredictionFailed);
         };
         let mut ok = true;

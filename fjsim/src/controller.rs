@@ -147,9 +147,9 @@ pub struct LawController<'a> {
     inputs: Inputs,
 }
 
-/// Eq 1 of a [`Plant`] as a delayed step's prediction integrates it, with
-/// its work buffers; without a plant (a law that gives none) every
-/// prediction fails.
+/// Eq 1 of a [`Plant`] as a delayed step's prediction integrates it: D's
+/// factor (in `d`) and `h = C q̇1 + g` (in `g`) at the prediction's start;
+/// without a plant (a law that gives none) every prediction fails.
 struct PlantLink {
     plant: Option<Arc<dyn Plant>>,
     d: Vec<f64>,
@@ -158,7 +158,7 @@ struct PlantLink {
 }
 
 impl drive::LinkDynamics for PlantLink {
-    fn link_accel(&mut self, q1: &[f64], dq1: &[f64], f: &[f64], ddq1: &mut [f64]) -> bool {
+    fn freeze(&mut self, q1: &[f64], dq1: &[f64], diag: &mut [f64]) -> bool {
         let Some(p) = &self.plant else {
             return false;
         };
@@ -167,20 +167,18 @@ impl drive::LinkDynamics for PlantLink {
         p.coriolis(q1, dq1, &mut self.c);
         p.gravity(q1, &mut self.g);
         for i in 0..n {
-            ddq1[i] = f[i] - self.g[i] - (0..n).map(|j| self.c[i * n + j] * dq1[j]).sum::<f64>();
+            self.g[i] += (0..n).map(|j| self.c[i * n + j] * dq1[j]).sum::<f64>();
+            if let Some(d) = diag.get_mut(i) {
+                *d = self.d[i * n + i];
+            }
         }
-        drive::cholesky_solve(&mut self.d, ddq1)
+        self.g.iter().all(|v| v.is_finite()) && drive::cholesky_factor(&mut self.d, n)
     }
-    fn inertia_diagonal(&mut self, q1: &[f64], diag: &mut [f64]) -> bool {
-        let Some(p) = &self.plant else {
-            return false;
-        };
-        let n = q1.len();
-        p.inertia(q1, &mut self.d);
-        for (i, out) in diag.iter_mut().enumerate().take(n) {
-            *out = self.d[i * n + i];
+    fn frozen_accel(&self, f: &[f64], ddq1: &mut [f64]) {
+        for ((a, f), h) in ddq1.iter_mut().zip(f).zip(&self.g) {
+            *a = f - h;
         }
-        true
+        drive::cholesky_apply(&self.d, ddq1);
     }
 }
 
