@@ -68,7 +68,7 @@ fn the_delay_margin_agrees_with_simulation_on_both_sides() {
 /// Told its one-period delay, the controller predicts over it: two_link's
 /// linearised loop is stable for plant delays 1 to 4.48 periods (measured
 /// by `fj check two_link --delay 1`), and in simulation one period of delay
-/// that diverges untold tracks to 2e-7 rad (measured 1.6e-7).
+/// that diverges untold tracks (second-half max |e1| measured 1.8e-6 rad).
 #[test]
 fn a_controller_told_its_delay_holds_it() {
     let m = shipped("two_link");
