@@ -281,6 +281,21 @@ fn filled_scaffold_checks_simulates_and_compiles() {
     );
 }
 
+/// Copies every `.rs` file under `from` to the same place under `to`,
+/// folders (a module's submodules) included.
+fn copy_sources(from: &std::path::Path, to: &std::path::Path) {
+    for entry in std::fs::read_dir(from).unwrap() {
+        let path = entry.unwrap().path();
+        let dest = to.join(path.file_name().unwrap());
+        if path.is_dir() {
+            std::fs::create_dir_all(&dest).unwrap();
+            copy_sources(&path, &dest);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            std::fs::copy(&path, dest).unwrap();
+        }
+    }
+}
+
 /// Builds `fjctrl`'s sources with `code` as `models::arm` in a scratch crate
 /// and runs a `main` that prints g(q), D(q) row by row, the torque limits
 /// and the first torque of the scenario, one number a line.
@@ -289,12 +304,7 @@ fn compile_and_run(code: &str, q: &[f64; 7]) -> Vec<f64> {
     let src = dir.join("src");
     std::fs::create_dir_all(&src).unwrap();
     let fjctrl = workspace().join("fjctrl/src");
-    for entry in std::fs::read_dir(&fjctrl).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "rs") {
-            std::fs::copy(&path, src.join(path.file_name().unwrap())).unwrap();
-        }
-    }
+    copy_sources(&fjctrl, &src);
     let lib = std::fs::read_to_string(fjctrl.join("lib.rs")).unwrap();
     let models = "include!(concat!(env!(\"OUT_DIR\"), \"/models.rs\"));";
     assert!(
