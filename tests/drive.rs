@@ -152,7 +152,8 @@ fn panda_compensates_a_delay_and_its_friction() {
 #[test]
 fn every_shipped_gain_set_has_a_delay_margin() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
-    for name in fjsim::compiled::names() {
+    // The shipped arms only: a model file a user adds need not work at 1 kHz.
+    for name in ["one_link", "two_link", "planar3", "panda"] {
         let m = shipped(name);
         let file = fjgen::model::load(&root.join(format!("{name}.toml"))).unwrap();
         let mut sets = vec![("shipped".to_string(), m.gains.clone())];
