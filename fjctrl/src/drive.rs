@@ -379,19 +379,7 @@ where
 {
     let n = x.q1.len();
     let dt = s.dt;
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(StepError::BadTimeStep);
-    }
-    if let Some(max_dt) = s.max_dt
-        && (dt > max_dt || max_dt.is_nan())
-    {
-        return Err(StepError::TimeStepTooLarge);
-    }
-    if let Some(lim) = s.torque_limits
-        && !lim.iter().all(|l| l.is_finite() && *l > 0.0)
-    {
-        return Err(StepError::BadTorqueLimit);
-    }
+    step::check_step(dt, s.max_dt, s.torque_limits)?;
     let drive = s.model.drive;
     let lag = loop_delay(drive);
     if drive.validate(n).is_err() || lag > MAX_DELAY as f64 || scratch.len() < SCRATCH_PER_JOINT * n

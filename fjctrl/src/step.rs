@@ -297,6 +297,26 @@ pub fn check_inputs<X: AsRef<[f64]>>(x: &LawInputs<X>) -> Result<(), StepError> 
     Ok(())
 }
 
+/// Checks a step's period against its bound and its torque limits:
+/// [`StepError::BadTimeStep`], [`StepError::TimeStepTooLarge`] (also for a
+/// NaN bound), then [`StepError::BadTorqueLimit`].
+pub fn check_step(dt: f64, max_dt: Option<f64>, limits: Option<&[f64]>) -> Result<(), StepError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(StepError::BadTimeStep);
+    }
+    if let Some(max_dt) = max_dt
+        && (dt > max_dt || max_dt.is_nan())
+    {
+        return Err(StepError::TimeStepTooLarge);
+    }
+    if let Some(lim) = limits
+        && !lim.iter().all(|l| l.is_finite() && *l > 0.0)
+    {
+        return Err(StepError::BadTorqueLimit);
+    }
+    Ok(())
+}
+
 /// The fixed parts of a [`step`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepSettings<'a> {
@@ -339,19 +359,7 @@ where
     L: FnOnce(&LawInputs<X>) -> ControlOutput<V>,
 {
     let dt = s.dt;
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(StepError::BadTimeStep);
-    }
-    if let Some(max_dt) = s.max_dt
-        && (dt > max_dt || max_dt.is_nan())
-    {
-        return Err(StepError::TimeStepTooLarge);
-    }
-    if let Some(lim) = s.torque_limits
-        && !lim.iter().all(|l| l.is_finite() && *l > 0.0)
-    {
-        return Err(StepError::BadTorqueLimit);
-    }
+    check_step(dt, s.max_dt, s.torque_limits)?;
     check_inputs(x)?;
     let mut out = law(x);
     if !all_finite(out.u.as_ref())

@@ -284,6 +284,23 @@ impl LoopSettings {
         }
     }
 
+    /// The controller told `drive` (compensating it as `compensation` says)
+    /// over a plant with that drive's loop delay.
+    pub fn told(
+        gains: &Gains,
+        drive: Option<&fjcore::Drive<Vec<f64>>>,
+        compensation: fjctrl::drive::Compensation,
+    ) -> Self {
+        LoopSettings {
+            controller: ControllerSettings {
+                drive: drive.cloned(),
+                compensation,
+                ..ControllerSettings::new(gains.clone())
+            },
+            plant_delay: drive.map_or(0.0, fjctrl::drive::loop_delay),
+        }
+    }
+
     /// Torques the loop's state holds: the ones sent that the plant or the
     /// controller still needs, `ceil` of the larger loop delay.
     pub fn held_torques(&self) -> usize {

@@ -222,14 +222,7 @@ impl<'a> Judge<'a> {
 
     /// The loop a sampled linearisation runs ([`super::TuneOptions::loop_settings`]).
     fn loop_settings(&self, gains: &Gains) -> crate::LoopSettings {
-        crate::LoopSettings {
-            controller: crate::ControllerSettings {
-                drive: self.drive.clone(),
-                compensation: self.compensation,
-                ..crate::ControllerSettings::new(gains.clone())
-            },
-            plant_delay: self.drive.as_ref().map_or(0.0, fjctrl::drive::loop_delay),
-        }
+        crate::LoopSettings::told(gains, self.drive.as_ref(), self.compensation)
     }
 
     /// Deficit of a radius against a required decay rate, in units of the

@@ -82,14 +82,7 @@ impl TuneOptions {
     /// The loop the sampled linearisations run: the controller told
     /// `drive`, the plant delayed by it.
     pub fn loop_settings(&self, gains: &Gains) -> crate::LoopSettings {
-        crate::LoopSettings {
-            controller: crate::ControllerSettings {
-                drive: self.drive.clone(),
-                compensation: self.compensation,
-                ..crate::ControllerSettings::new(gains.clone())
-            },
-            plant_delay: self.drive.as_ref().map_or(0.0, fjctrl::drive::loop_delay),
-        }
+        crate::LoopSettings::told(gains, self.drive.as_ref(), self.compensation)
     }
 }
 
