@@ -511,191 +511,33 @@ fn a_broken_model_fails_the_build_with_its_message() {
 
 // ------------------------------------------------------------- large arms
 
-/// One DH row with its link: (a, alpha, d, mass, com, (Ixx, Iyy, Izz)).
-type DhLink<'a> = (f64, &'a str, f64, f64, [f64; 3], [f64; 3]);
+/// The large arms, user-style model files kept beside the tests (never in
+/// `models/`): a UR5-like six-joint standard-DH arm and an iiwa-like
+/// seven-joint modified-DH arm, both with default options.
+const LARGE_ARMS: [&str; 2] = ["six_dh", "seven_dh"];
 
-/// A model file for an `n`-joint arm from a DH table, with default options
-/// (no `[options]` table), one row per link in the convention named.
-fn dh_arm(name: &str, convention: &str, rows: &[DhLink<'_>], stiffness: f64) -> String {
-    let n = rows.len();
-    let list = |v: &dyn Fn(usize) -> String| (0..n).map(v).collect::<Vec<_>>().join(", ");
-    let links: String = rows
-        .iter()
-        .map(|(a, alpha, d, m, c, i)| {
-            format!(
-                "  {{ a = {a:?}, alpha = \"{alpha}\", d = {d:?}, mass = {m:?}, \
-                 com = [{:?}, {:?}, {:?}],\n    inertia = {{ xx = {:?}, yy = {:?}, zz = {:?} }} }},\n",
-                c[0], c[1], c[2], i[0], i[1], i[2]
-            )
-        })
-        .collect();
-    // Softer, lighter drives towards the tip.
-    let k = list(&|i| format!("{:?}", stiffness / (1.0 + i as f64)));
-    let j = list(&|i| format!("{:?}", 0.5 / (1.0 + i as f64)));
-    let b = list(&|i| format!("{:?}", 2.0 / (1.0 + i as f64)));
-    let q0 = list(&|i| format!("{:?}", 0.1 * i as f64));
-    let refs = list(&|i| {
-        format!(
-            "{{ kind = \"sinusoid\", amplitude = 0.2, omega = 1.0, offset = {:?} }}",
-            0.1 * i as f64
-        )
-    });
-    format!(
-        "# A {n}-joint arm written as a {convention} DH table, default options.\n\
-         name = \"{name}\"\n\
-         joints = {n}\n\n\
-         [dynamics]\n\
-         stiffness = [{k}]\n\
-         actuator_inertia = [{j}]\n\
-         actuator_damping = [{b}]\n\n\
-         [dynamics.chain]\n\
-         convention = \"{convention}\"\n\
-         gravity = [0.0, 0.0, -9.81]\n\
-         links = [\n{links}]\n\n\
-         [gains]\n\
-         lambda1 = 5.0\nkd = 5.0\nl1 = 60.0\nk1 = 60.0\nk2 = 40.0\nl2 = 60.0\n\n\
-         [scenario]\n\
-         duration = 2.0\n\
-         q1 = [{q0}]\n\
-         x1 = [{q0}]\n\
-         reference = [{refs}]\n"
-    )
-}
-
-/// A UR5-like arm: the UR5's standard DH table and link masses, centres of
-/// mass and inertias of slender links (ours, not Universal Robots' data).
-fn six_joint_arm() -> String {
-    dh_arm(
-        "six_dh",
-        "standard",
-        &[
-            (
-                0.0,
-                "pi/2",
-                0.089159,
-                3.7,
-                [0.0, -0.02561, 0.00193],
-                [0.0103, 0.0103, 0.00666],
-            ),
-            (
-                -0.425,
-                "0",
-                0.0,
-                8.393,
-                [0.2125, 0.0, 0.11336],
-                [0.0151, 0.1338, 0.1338],
-            ),
-            (
-                -0.39225,
-                "0",
-                0.0,
-                2.275,
-                [0.15, 0.0, 0.0265],
-                [0.004, 0.0312, 0.0312],
-            ),
-            (
-                0.0,
-                "pi/2",
-                0.10915,
-                1.219,
-                [0.0, -0.0018, 0.01634],
-                [0.0026, 0.0026, 0.0022],
-            ),
-            (
-                0.0,
-                "-pi/2",
-                0.09465,
-                1.219,
-                [0.0, 0.0018, 0.01634],
-                [0.0026, 0.0026, 0.0022],
-            ),
-            (
-                0.0,
-                "0",
-                0.0823,
-                0.1879,
-                [0.0, 0.0, -0.001159],
-                [0.0001, 0.0001, 0.00013],
-            ),
-        ],
-        4000.0,
-    )
-}
-
-/// A seven-joint arm shaped like a KUKA LBR iiwa (modified DH: the offsets
-/// 0.36, 0.42, 0.4, 0.126 m along alternating ±90° twists), with masses of
-/// its class and rod-like inertias (ours).
-fn seven_joint_arm() -> String {
-    dh_arm(
-        "seven_dh",
-        "modified",
-        &[
-            (0.0, "0", 0.36, 4.0, [0.0, -0.03, -0.07], [0.02, 0.02, 0.01]),
-            (
-                0.0,
-                "-pi/2",
-                0.0,
-                4.0,
-                [0.0, 0.06, 0.03],
-                [0.02, 0.01, 0.02],
-            ),
-            (
-                0.0,
-                "pi/2",
-                0.42,
-                3.0,
-                [0.0, 0.03, -0.06],
-                [0.015, 0.015, 0.008],
-            ),
-            (
-                0.0,
-                "pi/2",
-                0.0,
-                2.7,
-                [0.0, 0.07, 0.03],
-                [0.012, 0.006, 0.012],
-            ),
-            (
-                0.0,
-                "-pi/2",
-                0.4,
-                1.7,
-                [0.0, 0.02, -0.1],
-                [0.01, 0.01, 0.004],
-            ),
-            (
-                0.0,
-                "-pi/2",
-                0.0,
-                1.8,
-                [0.0, 0.0, 0.0],
-                [0.005, 0.004, 0.005],
-            ),
-            (
-                0.0,
-                "pi/2",
-                0.126,
-                0.3,
-                [0.0, 0.0, 0.02],
-                [0.0003, 0.0003, 0.0004],
-            ),
-        ],
-        3000.0,
-    )
+fn large_arm(name: &str) -> String {
+    let path = workspace()
+        .join("tests/large_arms")
+        .join(format!("{name}.toml"));
+    fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
 }
 
 /// The promise of issue "any arm, as it comes": a six- and a seven-joint
 /// arm dropped into `models/` with default options, and `cargo build
 /// --release` and the whole test suite pass on them. Slow (a release build
-/// and the test suite of a scratch workspace), so ignored by default;
-/// `.ci/run` runs it.
+/// and the test suite of a scratch workspace), so ignored by default. CI
+/// makes the same promise more cheaply: `.ci/run` copies both files into its
+/// clean clone's `models/` before it builds and runs the suite once, and
+/// checks the same per-model test lines.
 #[test]
-#[ignore = "slow: builds and tests a scratch workspace with a six- and a seven-joint arm; .ci/run runs it"]
+#[ignore = "slow: builds and tests a scratch workspace with a six- and a seven-joint arm"]
 fn six_and_seven_joint_arms_build_and_pass_the_suite() {
     let _turn = take_turn();
     let root = scratch_workspace("large_arms", None);
-    fs::write(root.join("models/six_dh.toml"), six_joint_arm()).expect("write six_dh");
-    fs::write(root.join("models/seven_dh.toml"), seven_joint_arm()).expect("write seven_dh");
+    for name in LARGE_ARMS {
+        fs::write(root.join(format!("models/{name}.toml")), large_arm(name)).expect("write arm");
+    }
 
     let started = std::time::Instant::now();
     let out = cargo(&root, &["build", "--release", "--workspace"]);
@@ -734,7 +576,7 @@ fn six_and_seven_joint_arms_build_and_pass_the_suite() {
         started.elapsed()
     );
     // The per-model checks really ran on the new arms.
-    for model in ["six_dh", "seven_dh"] {
+    for model in LARGE_ARMS {
         for test in [
             "fast_path_equals_contract_formulas",
             "partials_equal_num_dual_derivatives",
