@@ -97,6 +97,17 @@ fn too_slow_a_rate_gets_a_plain_no_a_cause_and_a_rate_that_works() {
         text.contains("fastest link-side mode is joint 3's"),
         "{text}"
     );
+    // Each joint alone was tried at 30 Hz too, and the report says how far
+    // each got (measured: joints 1 and 2 alone have gains, joint 3, the
+    // 6.5 Hz link, reaches radius 0.9682 against the 0.9672 asked).
+    let stage = report
+        .requested
+        .joints
+        .as_ref()
+        .expect("the joint stage ran");
+    assert_eq!(stage.joints.len(), 3);
+    assert!(text.contains("joint by joint at 30 Hz"), "{text}");
+    assert!(text.contains("  joint 3 (link mode 6.5 Hz): "), "{text}");
     let working = report.working().expect("a faster rate works");
     assert!(working.rate_hz > 30.0);
     assert!(
@@ -188,4 +199,86 @@ fn a_six_joint_dh_arm_gets_1khz_gains() {
     let tr = simulate(&model, &mut cfg).expect("the delayed loop simulates");
     let delayed = Summary::of(&tr).max_e1_second_half;
     assert!(delayed < 1e-3, "with one period of delay: {delayed:e} rad");
+}
+
+fn six_dh() -> SimModel {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/large_arms/six_dh.toml");
+    fjsim::interpreted::from_file(std::path::Path::new(path)).unwrap()
+}
+
+/// UR5-like torque limits, N·m.
+const UR5_LIMITS: [f64; 6] = [150.0, 150.0, 150.0, 28.0, 28.0, 28.0];
+
+/// Is 1 kHz out of reach for a UR5-like arm's wrist, or out of the
+/// search's reach? The search's: the wrist of `tests/large_arms/six_dh.toml`
+/// alone (D = 1.3e-4 kg·m², K = 667 N·m/rad, a 360 Hz link mode, 2.8
+/// samples per period at 1 kHz) under a 28 N·m limit: the search around the
+/// pattern finds nothing, and the joint-by-joint stage's global samples do.
+/// Run by `.ci/run` in release.
+#[test]
+#[ignore = "a minute in the graph evaluator; .ci/run runs it in release"]
+fn a_ur5_like_wrist_gets_1khz_gains_joint_by_joint() {
+    let arm = six_dh();
+    let scales = fjsim::tune::TimeScales::of(&arm);
+    let wrist = fjsim::tune::joints::joint_model(&arm, &scales, 5).unwrap();
+    let options = TuneOptions {
+        torque_limits: Some(vec![UR5_LIMITS[5]]),
+        fallback: false,
+        ..TuneOptions::default()
+    };
+    let report = tune(
+        &wrist,
+        &arm.gains.joint(5).map(|g| g.map(|v| vec![v])).unwrap(),
+        &options,
+        &quiet,
+    )
+    .unwrap();
+    assert!(report.requested.works(), "{report}");
+    let stage = report
+        .requested
+        .joints
+        .as_ref()
+        .expect("the pattern's search alone found nothing, so the joint stage ran");
+    assert!(stage.joints[0].link_mode_hz > 350.0, "{report}");
+    assert!(stage.joints[0].feasible(), "{report}");
+    assert!(
+        report.to_string().contains("joint by joint at 1000 Hz"),
+        "{report}"
+    );
+    // The printed gains track when simulated on their own, under the limit.
+    let gains = &report.requested.best.as_ref().unwrap().gains;
+    let mut cfg = SimConfig::new(&wrist);
+    cfg.mode = Mode::Sampled { rate_hz: 1000.0 };
+    cfg.gains = gains.clone();
+    cfg.torque_limits = Some(vec![UR5_LIMITS[5]]);
+    let tr = simulate(&wrist, &mut cfg).expect("the tuned gains simulate");
+    let e = Summary::of(&tr).max_e1_second_half;
+    assert!(e < 1e-4, "second-half max |e1| = {e:e} rad\n{report}");
+}
+
+/// The whole UR5-like arm under UR5-like limits at 1 kHz: the joint stage
+/// gives gains the whole arm's search then improves (measured: σ = 12.6
+/// 1/s, all 32 corner runs hold; the same as `fj tune
+/// tests/large_arms/six_dh.toml --torque-limit 150,150,150,28,28,28`).
+/// About five minutes in release, so not in `.ci/run`: run it by hand.
+#[test]
+#[ignore = "about five minutes in release; run by hand"]
+fn a_ur5_like_arm_gets_1khz_gains_joint_by_joint() {
+    let model = six_dh();
+    let options = TuneOptions {
+        torque_limits: Some(UR5_LIMITS.to_vec()),
+        fallback: false,
+        ..TuneOptions::default()
+    };
+    let report = tune(&model, &model.gains, &options, &quiet).unwrap();
+    assert!(report.requested.works(), "{report}");
+    assert!(report.requested.joints.is_some(), "{report}");
+    let gains = &report.requested.best.as_ref().unwrap().gains;
+    let mut cfg = SimConfig::new(&model);
+    cfg.mode = Mode::Sampled { rate_hz: 1000.0 };
+    cfg.gains = gains.clone();
+    cfg.torque_limits = Some(UR5_LIMITS.to_vec());
+    let tr = simulate(&model, &mut cfg).expect("the tuned gains simulate");
+    let e = Summary::of(&tr).max_e1_second_half;
+    assert!(e < 1e-4, "second-half max |e1| = {e:e} rad\n{report}");
 }

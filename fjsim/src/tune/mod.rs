@@ -19,7 +19,10 @@
 //! Among those it maximises σ = min(−rate · ln ρ, −max Re λ), the slowest
 //! decay rate of the linearised loops, with the peak torque (against the
 //! limits) as tie-breaker ([`search`]). The search starts from the better of
-//! the given gains and a structured first guess ([`guess`]). The gains it
+//! the given gains and a structured first guess ([`guess`]); when nothing
+//! it finds at the requested rate works, each joint is tuned alone and the
+//! whole arm searched again from the joints' gains together ([`joints`]),
+//! and a faster rate's working gains are one more start. The gains it
 //! prints are rounded to three significant digits and then checked again in
 //! full ([`verify`]): 21 linearisation times, the corners at 5 times, the
 //! whole scenario simulated nominally and at every corner. When nothing
@@ -30,6 +33,7 @@
 
 pub mod evaluate;
 pub mod guess;
+pub mod joints;
 pub mod report;
 pub mod search;
 pub mod write;
@@ -198,6 +202,15 @@ pub struct RateResult {
     pub evaluations: usize,
     /// The wall-clock budget cut the search.
     pub stopped_by_time: bool,
+    /// The joint-by-joint stage, run when the search around the pattern
+    /// found nothing that works ([`joints`]); its one-joint evaluations are
+    /// not in `evaluations`.
+    pub joints: Option<joints::JointStage>,
+    /// Why the joint-by-joint stage could not run, if it could not.
+    pub joints_error: Option<String>,
+    /// The faster rate whose working gains this rate's search restarted
+    /// from, when that restart is what worked.
+    pub restarted_from_hz: Option<f64>,
 }
 
 impl RateResult {
@@ -318,7 +331,9 @@ pub fn tune(
         }
     };
     let caps = torque_cap.as_deref();
-    let requested = at_rate(model, start, &guess, options, caps, deadline, progress);
+    let mut requested = at_rate(
+        model, start, &guess, &scales, options, caps, deadline, progress, true,
+    );
     let mut fallbacks = Vec::new();
     if !requested.works() && options.fallback {
         for f in FALLBACK_FACTORS {
@@ -331,11 +346,35 @@ pub fn tune(
             let g = first_guess(&scales, o.rate_hz);
             // Start from the requested rate's best pattern and the guess.
             let from = requested.best.as_ref().map_or(start, |b| &b.gains);
-            let r = at_rate(model, from, &g, &o, caps, deadline, progress);
+            let r = at_rate(
+                model, from, &g, &scales, &o, caps, deadline, progress, false,
+            );
             let works = r.works();
             fallbacks.push(r);
             if works {
                 break;
+            }
+        }
+        // A faster rate's working gains are one more start at the requested
+        // rate: the search around them may reach what it did not reach
+        // from the pattern.
+        let faster = fallbacks.last().filter(|r| r.works());
+        if let Some((hz, gains)) =
+            faster.and_then(|r| Some((r.rate_hz, r.best.as_ref()?.gains.clone())))
+            && deadline.is_none_or(|d| Instant::now() < d)
+        {
+            let judge = judge_at(model, options, caps);
+            let again = search_from(model, &judge, gains, options, deadline, progress);
+            if again.works() {
+                let (evaluations, joints) = (requested.evaluations, requested.joints.take());
+                requested = RateResult {
+                    evaluations: evaluations + again.evaluations,
+                    joints,
+                    restarted_from_hz: Some(hz),
+                    ..again
+                };
+            } else {
+                requested.evaluations += again.evaluations;
             }
         }
     }
@@ -352,19 +391,34 @@ pub fn tune(
     })
 }
 
+/// The judge of the search at `options.rate_hz`.
+fn judge_at<'a>(
+    model: &'a SimModel,
+    options: &TuneOptions,
+    torque_cap: Option<&[f64]>,
+) -> Judge<'a> {
+    let mut judge = Judge::new(model, options, options.times, options.run_duration);
+    judge.torque_cap = torque_cap.map(<[f64]>::to_vec);
+    judge
+}
+
 /// The search and verification at one rate, from the better of `start`
-/// and `guess`.
+/// and `guess`; when nothing found there works, the joint-by-joint stage
+/// ([`joints`]) and a second search from the gains it assembles, when
+/// `joint_stage` (at the requested rate, not at the faster ones).
+#[allow(clippy::too_many_arguments)]
 fn at_rate(
     model: &SimModel,
     start: &Gains,
     guess: &Gains,
+    scales: &TimeScales,
     options: &TuneOptions,
     torque_cap: Option<&[f64]>,
     deadline: Option<Instant>,
     progress: &(dyn Fn(Progress) + Sync),
+    joint_stage: bool,
 ) -> RateResult {
-    let mut judge = Judge::new(model, options, options.times, options.run_duration);
-    judge.torque_cap = torque_cap.map(<[f64]>::to_vec);
+    let judge = judge_at(model, options, torque_cap);
     let limits = options.torque_limits.as_deref();
     let cost = |g: &Gains| judge.evaluate(g, &[], &[]).cost(options.rate_hz, limits);
     let base = if cost(guess) <= cost(start) {
@@ -372,14 +426,59 @@ fn at_rate(
     } else {
         start.clone()
     };
+    let first = search_from(model, &judge, base, options, deadline, progress);
+    if first.works() || !joint_stage || deadline.is_some_and(|d| Instant::now() >= d) {
+        return first;
+    }
+    let stage = match joints::tune_joints(model, scales, options, torque_cap, deadline) {
+        Ok(stage) => stage,
+        Err(e) => {
+            return RateResult {
+                joints_error: Some(e),
+                ..first
+            };
+        }
+    };
+    let Some(assembled) = stage.assembled.clone() else {
+        return RateResult {
+            joints: Some(stage),
+            ..first
+        };
+    };
+    let second = search_from(model, &judge, assembled, options, deadline, progress);
+    let best_cost = |r: &RateResult| r.best.as_ref().map_or(f64::INFINITY, |b| b.cost);
+    let evaluations = first.evaluations + second.evaluations;
+    let stopped_by_time = first.stopped_by_time || second.stopped_by_time;
+    let better = if second.works() || (!first.works() && best_cost(&second) < best_cost(&first)) {
+        second
+    } else {
+        first
+    };
+    RateResult {
+        evaluations,
+        stopped_by_time,
+        joints: Some(stage),
+        ..better
+    }
+}
+
+/// The search from `base` and the verification of what it finds: a
+/// verification that fails at a corner the search did not look at sends
+/// the search back with that corner checked, up to twice.
+fn search_from(
+    model: &SimModel,
+    judge: &Judge<'_>,
+    base: Gains,
+    options: &TuneOptions,
+    deadline: Option<Instant>,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> RateResult {
     let mut active = Vec::new();
     let mut run_corners: Vec<usize> = Vec::new();
     let mut evaluations = 0;
     let mut stopped_by_time = false;
     let mut best: Option<Candidate> = None;
     let mut verification = None;
-    // A verification that fails at a corner the search did not look at
-    // sends the search back with that corner checked, up to twice.
     for round in 0..ROUNDS {
         let budget = match round {
             0 => options.evaluations,
@@ -387,7 +486,7 @@ fn at_rate(
         };
         let from = best.as_ref().map_or(&base, |b| &b.gains).clone();
         let corners = (active.clone(), run_corners.clone());
-        let s = search::Search::new(&judge, from, budget, deadline, corners, progress);
+        let s = search::Search::new(judge, from, budget, deadline, corners, progress);
         let outcome = s.run(&[0.0; search::DIMENSIONS], options.seed + round);
         evaluations += outcome.evaluations;
         stopped_by_time |= outcome.stopped_by_time;
@@ -402,7 +501,7 @@ fn at_rate(
             }
             break;
         }
-        let v = verify(model, &judge, &b.gains, options);
+        let v = verify(model, judge, &b.gains, options);
         let (radius_failing, runs_failing): (Vec<usize>, Vec<usize>) = match &v {
             Some(v) if !v.works() => (
                 v.corner
@@ -432,6 +531,9 @@ fn at_rate(
         verification,
         evaluations,
         stopped_by_time,
+        joints: None,
+        joints_error: None,
+        restarted_from_hz: None,
     }
 }
 

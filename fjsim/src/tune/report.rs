@@ -245,7 +245,7 @@ fn write_verification(f: &mut fmt::Formatter<'_>, v: &Verification, r: &TuneRepo
 }
 
 /// The first constraint group a gain set fails, in words.
-fn failed_group(e: &Evaluation, rate_hz: f64, margin: f64) -> String {
+fn failed_group(e: &Evaluation, rate_hz: f64, margin: f64, spread: f64) -> String {
     if let Some(err) = &e.error {
         return format!("the analysis failed: {err}");
     }
@@ -294,18 +294,103 @@ fn failed_group(e: &Evaluation, rate_hz: f64, margin: f64) -> String {
             );
         }
     }
-    "the search found it feasible; its full check (below) is not".into()
+    if let Some((c, run)) = e.corner_runs.iter().find(|(_, r)| !r.holds()) {
+        return format!(
+            "the scenario does not hold at a mismatch corner ({}): {}",
+            factors(*c, spread),
+            run.error.clone().unwrap_or_else(|| format!(
+                "last-quarter max |e1_i| = {:.3e} rad, torque clipped at {:.1} % of the samples",
+                run.late_e1(),
+                100.0 * run.saturated_fraction()
+            ))
+        );
+    }
+    if e.failed_group == Some(3) {
+        return "the simulated scenario asks more peak torque than the starting gains (no torque limits given)".into();
+    }
+    "the search found it feasible; its full check is not".into()
+}
+
+/// The joint-by-joint stage of `at`, if it ran: what each joint alone gave,
+/// and where the gains the rate reports came from.
+fn write_joints(
+    f: &mut fmt::Formatter<'_>,
+    at: &RateResult,
+    margin: f64,
+    spread: f64,
+) -> fmt::Result {
+    if let Some(e) = &at.joints_error {
+        writeln!(f, "joint by joint at {} Hz: could not run: {e}", at.rate_hz)?;
+    }
+    if let Some(hz) = at.restarted_from_hz {
+        writeln!(
+            f,
+            "found at {} Hz by searching again from the gains that work at {hz} Hz",
+            at.rate_hz
+        )?;
+    }
+    let Some(stage) = &at.joints else {
+        return Ok(());
+    };
+    writeln!(
+        f,
+        "joint by joint at {} Hz (the search around the pattern found nothing that works): \
+         each joint alone as a one-joint arm (lightest D_ii, its K, J, B, no gravity), \
+         {} seeded samples and Nelder–Mead:",
+        at.rate_hz,
+        stage.evaluations()
+    )?;
+    for j in &stage.joints {
+        let head = format!(
+            "  joint {} (link mode {:.1} Hz):",
+            j.joint + 1,
+            j.link_mode_hz
+        );
+        match &j.best {
+            Some(b) if b.evaluation.feasible() => {
+                let g: Vec<String> = GAIN_NAMES
+                    .iter()
+                    .filter_map(|n| Some(format!("{n} {}", b.gains.get(n)?.first()?)))
+                    .collect();
+                writeln!(
+                    f,
+                    "{head} σ = {:.3} 1/s with {}",
+                    b.evaluation.sigma,
+                    g.join(", ")
+                )?;
+            }
+            Some(b) => writeln!(
+                f,
+                "{head} none alone; closest: {}",
+                failed_group(&b.evaluation, at.rate_hz, margin, spread)
+            )?,
+            None => writeln!(f, "{head} nothing evaluated")?,
+        }
+    }
+    if stage.assembled.is_some() {
+        writeln!(
+            f,
+            "  the whole arm was searched again from these gains together"
+        )?;
+    }
+    Ok(())
 }
 
 fn write_cause(f: &mut fmt::Formatter<'_>, r: &TuneReport, at: &RateResult) -> fmt::Result {
     let s: &TimeScales = &r.scales;
     let (j, hz) = s.fastest_link_mode();
     if let Some(b) = &at.best {
-        writeln!(
-            f,
-            "  closest gain set: {}",
-            failed_group(&b.evaluation, at.rate_hz, r.options.margin)
-        )?;
+        let why = if b.evaluation.feasible() && at.verification.is_none() {
+            "the search found it feasible; its full check could not be evaluated".to_string()
+        } else {
+            failed_group(
+                &b.evaluation,
+                at.rate_hz,
+                r.options.margin,
+                r.options.mismatch,
+            )
+        };
+        writeln!(f, "  closest gain set: {why}")?;
     }
     writeln!(
         f,
@@ -385,6 +470,7 @@ impl fmt::Display for TuneReport {
             &self.requested.verification,
             &self.requested.best,
         ) {
+            write_joints(f, &self.requested, o.margin, o.mismatch)?;
             return write_found(f, self, o.rate_hz, v, b);
         }
         writeln!(
@@ -394,6 +480,7 @@ impl fmt::Display for TuneReport {
         )?;
         writeln!(f, "cause:")?;
         write_cause(f, self, &self.requested)?;
+        write_joints(f, &self.requested, o.margin, o.mismatch)?;
         if let Some(v) = &self.requested.verification {
             writeln!(f)?;
             writeln!(f, "the search's best gain set, checked in full:")?;
@@ -417,6 +504,7 @@ impl fmt::Display for TuneReport {
                     tried.join(", "),
                     w.rate_hz
                 )?;
+                write_joints(f, w, o.margin, o.mismatch)?;
                 write_found(f, self, w.rate_hz, v, b)
             }
             None if self.fallbacks.is_empty() => writeln!(f, "(faster rates not tried)"),
@@ -428,6 +516,7 @@ impl fmt::Display for TuneReport {
                 )?;
                 if let Some(r) = self.fallbacks.last() {
                     write_cause(f, self, r)?;
+                    write_joints(f, r, o.margin, o.mismatch)?;
                 }
                 Ok(())
             }
