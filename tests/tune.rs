@@ -260,9 +260,10 @@ fn a_ur5_like_wrist_gets_1khz_gains_joint_by_joint() {
 /// gives gains the whole arm's search then improves (measured: σ = 12.6
 /// 1/s, all 32 corner runs hold; the same as `fj tune
 /// tests/large_arms/six_dh.toml --torque-limit 150,150,150,28,28,28`).
-/// About five minutes in release, so not in `.ci/run`: run it by hand.
+/// About four minutes in release (217 s), so not in `.ci/run`: run it by
+/// hand.
 #[test]
-#[ignore = "about five minutes in release; run by hand"]
+#[ignore = "about four minutes in release; run by hand"]
 fn a_ur5_like_arm_gets_1khz_gains_joint_by_joint() {
     let model = six_dh();
     let options = TuneOptions {
