@@ -20,6 +20,7 @@ pub mod drive;
 pub mod real;
 pub mod reference;
 pub mod step;
+pub mod waypoints;
 
 pub use arm_model::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS, ArmModel};
 pub use controller::{ControlOutput, Controller, Gains, LawInputs, Scenario, saturate};

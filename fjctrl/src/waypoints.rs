@@ -1,0 +1,309 @@
+//! Waypoint trajectories: a reference through a planner's points, continuous
+//! to the fourth derivative.
+//!
+//! The law differentiates q1d up to q1d⁽⁴⁾ (eq 9 to eq 28), so a reference
+//! whose third or fourth derivative jumps (piecewise linear, cubic, quintic)
+//! turns every knot into a torque spike. [`Waypoints`] passes through
+//! times `t_k` and positions `q_k` (and velocities and accelerations where
+//! given) with one polynomial of degree 9 per segment, fixed by the
+//! position and its first four derivatives at both ends. Neighbouring
+//! segments share those five values at their common knot, so the whole
+//! trajectory is continuous to the fourth derivative (C⁴).
+//!
+//! At each knot, per joint:
+//! - the position is the waypoint's;
+//! - the velocity and acceleration are the waypoint's when given; else, at
+//!   the first and last knot, zero (the arm starts and ends at rest); else
+//!   those of the parabola through the knot and its two neighbours:
+//!   `v_k = (h_k m_(k−1) + h_(k−1) m_k) / (h_(k−1) + h_k)` and
+//!   `a_k = 2 (m_k − m_(k−1)) / (h_(k−1) + h_k)`, with `h` the segment
+//!   lengths and `m` the segment slopes;
+//! - jerk and snap are zero.
+//!
+//! So the trajectory reproduces a quadratic motion exactly, and between
+//! knots it may overshoot where the waypoints turn sharply (a parabola's
+//! derivatives, not a shape-preserving estimate). Before the first knot it
+//! holds the first position, after the last the last position, both with
+//! zero derivatives: continuous there when the end velocities and
+//! accelerations are zero, as they are unless given.
+//!
+//! The waypoints are the caller's slices: nothing is copied or allocated,
+//! construction checks them once, and [`Waypoints::sample`] is a binary
+//! search and one polynomial per joint, usable in `#![no_std]` builds and
+//! at 1 kHz. Time scaling to velocity or acceleration limits is not done
+//! here: the times are the caller's.
+
+use crate::reference::ReferenceSample;
+
+/// Coefficients of the degree-9 segment on `τ ∈ [0, 1]` above the Taylor
+/// part of its start: `c_(5+i) = Σ_j INV[i][j] r_j`, where `r_j` is the
+/// end's j-th derivative (in τ) minus the Taylor part's. The inverse of
+/// `M[j][i] = (5+i)! / (5+i−j)!`, the j-th derivative of `τ^(5+i)` at 1.
+const INV: [[f64; 5]; 5] = [
+    [126.0, -56.0, 10.5, -1.0, 1.0 / 24.0],
+    [-420.0, 196.0, -38.5, 23.0 / 6.0, -1.0 / 6.0],
+    [540.0, -260.0, 53.0, -5.5, 0.25],
+    [-315.0, 155.0, -32.5, 3.5, -1.0 / 6.0],
+    [70.0, -35.0, 7.5, -5.0 / 6.0, 1.0 / 24.0],
+];
+
+/// Why waypoints are refused.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WaypointError {
+    /// Fewer than two waypoints.
+    TooFew {
+        /// Waypoints given.
+        found: usize,
+    },
+    /// `velocities` or `accelerations` has another length than `times`, or
+    /// `positions` has.
+    Length {
+        /// `"positions"`, `"velocities"` or `"accelerations"`.
+        field: &'static str,
+        /// Entries found.
+        found: usize,
+        /// Entries expected (one per time).
+        expected: usize,
+    },
+    /// A value is NaN or infinite.
+    NotFinite {
+        /// `"times"`, `"positions"`, `"velocities"` or `"accelerations"`.
+        field: &'static str,
+        /// Waypoint index, 0-based.
+        index: usize,
+    },
+    /// `times[index]` is not after `times[index − 1]` (unsorted, or a
+    /// segment of zero length).
+    NotIncreasing {
+        /// Waypoint index, 0-based.
+        index: usize,
+    },
+}
+
+impl core::fmt::Display for WaypointError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            WaypointError::TooFew { found } => {
+                write!(f, "a trajectory needs at least 2 waypoints, found {found}")
+            }
+            WaypointError::Length {
+                field,
+                found,
+                expected,
+            } => write!(
+                f,
+                "{field} has {found} entries, expected {expected} (one per waypoint time)"
+            ),
+            WaypointError::NotFinite { field, index } => {
+                write!(f, "waypoint {index}: {field} is not a finite number")
+            }
+            WaypointError::NotIncreasing { index } => write!(
+                f,
+                "waypoint {index}: its time is not after waypoint {}'s (times must increase strictly)",
+                index - 1
+            ),
+        }
+    }
+}
+
+/// A C⁴ trajectory through waypoints (see the module docs), over the
+/// caller's slices.
+#[derive(Clone, Copy, Debug)]
+pub struct Waypoints<'a, const N: usize> {
+    times: &'a [f64],
+    positions: &'a [[f64; N]],
+    velocities: Option<&'a [[f64; N]]>,
+    accelerations: Option<&'a [[f64; N]]>,
+}
+
+impl<'a, const N: usize> Waypoints<'a, N> {
+    /// The trajectory through `positions[k]` at `times[k]`, with the
+    /// velocities and accelerations where given (one entry per time each).
+    ///
+    /// # Errors
+    /// Fewer than two waypoints, slices of different lengths, a value that
+    /// is not finite, or times that do not increase strictly.
+    pub fn new(
+        times: &'a [f64],
+        positions: &'a [[f64; N]],
+        velocities: Option<&'a [[f64; N]]>,
+        accelerations: Option<&'a [[f64; N]]>,
+    ) -> Result<Self, WaypointError> {
+        let n = times.len();
+        if n < 2 {
+            return Err(WaypointError::TooFew { found: n });
+        }
+        let fields = [
+            ("positions", Some(positions)),
+            ("velocities", velocities),
+            ("accelerations", accelerations),
+        ];
+        for (field, values) in fields {
+            let Some(values) = values else { continue };
+            if values.len() != n {
+                return Err(WaypointError::Length {
+                    field,
+                    found: values.len(),
+                    expected: n,
+                });
+            }
+            if let Some(index) = values.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
+                return Err(WaypointError::NotFinite { field, index });
+            }
+        }
+        if let Some(index) = times.iter().position(|t| !t.is_finite()) {
+            return Err(WaypointError::NotFinite {
+                field: "times",
+                index,
+            });
+        }
+        if let Some(index) = (1..n).find(|&k| times[k] <= times[k - 1]) {
+            return Err(WaypointError::NotIncreasing { index });
+        }
+        Ok(Waypoints {
+            times,
+            positions,
+            velocities,
+            accelerations,
+        })
+    }
+
+    /// The first waypoint's time, s.
+    pub fn start(&self) -> f64 {
+        self.times[0]
+    }
+
+    /// The last waypoint's time, s.
+    pub fn end(&self) -> f64 {
+        self.times[self.times.len() - 1]
+    }
+
+    /// Waypoints.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Never: a trajectory has at least two waypoints.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The reference and its four derivatives at `t`.
+    pub fn sample(&self, t: f64) -> ReferenceSample<[f64; N]> {
+        let mut out = ReferenceSample {
+            q1d: [0.0; N],
+            q1d_dot: [0.0; N],
+            q1d_ddot: [0.0; N],
+            q1d_d3: [0.0; N],
+            q1d_d4: [0.0; N],
+        };
+        let last = self.times.len() - 1;
+        // Outside the waypoints (and for a NaN time): the end held at rest.
+        if t.is_nan() || t < self.times[0] {
+            out.q1d = self.positions[0];
+            return out;
+        }
+        if t >= self.times[last] {
+            out.q1d = self.positions[last];
+            return out;
+        }
+        // The segment [t_k, t_(k+1)) holding t: t_0 ≤ t < t_last here.
+        let k = self.times.partition_point(|&tk| tk <= t) - 1;
+        let (t0, t1) = (self.times[k], self.times[k + 1]);
+        let h = t1 - t0;
+        let tau = (t - t0) / h;
+        for j in 0..N {
+            let start = self.knot(k, j);
+            let end = self.knot(k + 1, j);
+            let c = segment(&start, &end, h);
+            let d = evaluate(&c, tau);
+            out.q1d[j] = d[0];
+            out.q1d_dot[j] = d[1] / h;
+            out.q1d_ddot[j] = d[2] / (h * h);
+            out.q1d_d3[j] = d[3] / (h * h * h);
+            out.q1d_d4[j] = d[4] / (h * h * h * h);
+        }
+        out
+    }
+
+    /// Position and derivatives 1..4 of joint `j` at knot `k` (see the
+    /// module docs).
+    fn knot(&self, k: usize, j: usize) -> [f64; 5] {
+        let last = self.times.len() - 1;
+        let q = self.positions[k][j];
+        let given = |s: Option<&[[f64; N]]>| s.map(|s| s[k][j]);
+        let (v, a) = if k == 0 || k == last {
+            (
+                given(self.velocities).unwrap_or(0.0),
+                given(self.accelerations).unwrap_or(0.0),
+            )
+        } else {
+            let h0 = self.times[k] - self.times[k - 1];
+            let h1 = self.times[k + 1] - self.times[k];
+            let m0 = (q - self.positions[k - 1][j]) / h0;
+            let m1 = (self.positions[k + 1][j] - q) / h1;
+            (
+                given(self.velocities).unwrap_or((h1 * m0 + h0 * m1) / (h0 + h1)),
+                given(self.accelerations).unwrap_or(2.0 * (m1 - m0) / (h0 + h1)),
+            )
+        };
+        [q, v, a, 0.0, 0.0]
+    }
+}
+
+/// The ten coefficients (ascending powers of τ) of the degree-9 polynomial
+/// on `τ ∈ [0, 1]` with the time derivatives 0..4 `start` at τ = 0 and
+/// `end` at τ = 1, over a segment `h` seconds long.
+fn segment(start: &[f64; 5], end: &[f64; 5], h: f64) -> [f64; 10] {
+    let mut c = [0.0; 10];
+    // Derivative j in τ is derivative j in t times h^j.
+    let mut scale = 1.0;
+    let mut factorial = 1.0;
+    for k in 0..5 {
+        if k > 0 {
+            factorial *= k as f64;
+        }
+        c[k] = start[k] * scale / factorial;
+        scale *= h;
+    }
+    // What the end asks beyond the Taylor part: r_j = end_j h^j − T^(j)(1).
+    let mut r = [0.0; 5];
+    let mut scale = 1.0;
+    for (j, rj) in r.iter_mut().enumerate() {
+        let mut taylor = 0.0;
+        for (k, ck) in c.iter().enumerate().take(5).skip(j) {
+            taylor += ck * falling(k, j);
+        }
+        *rj = end[j] * scale - taylor;
+        scale *= h;
+    }
+    for (i, row) in INV.iter().enumerate() {
+        c[5 + i] = row.iter().zip(&r).map(|(m, r)| m * r).sum();
+    }
+    c
+}
+
+/// `k! / (k − j)!` (0 when j > k).
+fn falling(k: usize, j: usize) -> f64 {
+    if j > k {
+        return 0.0;
+    }
+    ((k - j + 1)..=k).fold(1.0, |p, i| p * i as f64)
+}
+
+/// The polynomial with coefficients `c` and its derivatives 1..4 at `x`.
+fn evaluate(c: &[f64; 10], x: f64) -> [f64; 5] {
+    let mut d = [0.0; 5];
+    for (j, dj) in d.iter_mut().enumerate() {
+        // Horner on the j-th derivative's coefficients c_k k!/(k−j)!.
+        let mut acc = 0.0;
+        for k in (j..10).rev() {
+            acc = acc * x + c[k] * falling(k, j);
+        }
+        *dj = acc;
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests;
