@@ -435,6 +435,7 @@ fn toy(stiffness: f64, law: f64, dq1: f64) -> SimModel {
         },
         torque_limits: None,
         drive: None,
+        waypoints: None,
         interpreted: false,
     }
 }

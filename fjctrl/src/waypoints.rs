@@ -107,13 +107,10 @@ impl core::fmt::Display for WaypointError {
 }
 
 /// A C⁴ trajectory through waypoints (see the module docs), over the
-/// caller's slices.
+/// caller's slices, for `N` joints known at compile time.
 #[derive(Clone, Copy, Debug)]
 pub struct Waypoints<'a, const N: usize> {
-    times: &'a [f64],
-    positions: &'a [[f64; N]],
-    velocities: Option<&'a [[f64; N]]>,
-    accelerations: Option<&'a [[f64; N]]>,
+    slices: WaypointSlices<'a>,
 }
 
 impl<'a, const N: usize> Waypoints<'a, N> {
@@ -129,9 +126,100 @@ impl<'a, const N: usize> Waypoints<'a, N> {
         velocities: Option<&'a [[f64; N]]>,
         accelerations: Option<&'a [[f64; N]]>,
     ) -> Result<Self, WaypointError> {
-        let n = times.len();
-        if n < 2 {
-            return Err(WaypointError::TooFew { found: n });
+        for (field, values) in [
+            ("positions", Some(positions)),
+            ("velocities", velocities),
+            ("accelerations", accelerations),
+        ] {
+            if let Some(v) = values
+                && v.len() != times.len()
+                && times.len() >= 2
+            {
+                return Err(WaypointError::Length {
+                    field,
+                    found: v.len(),
+                    expected: times.len(),
+                });
+            }
+        }
+        let slices = WaypointSlices::new(
+            N,
+            times,
+            positions.as_flattened(),
+            velocities.map(<[[f64; N]]>::as_flattened),
+            accelerations.map(<[[f64; N]]>::as_flattened),
+        )?;
+        Ok(Waypoints { slices })
+    }
+
+    /// The first waypoint's time, s.
+    pub fn start(&self) -> f64 {
+        self.slices.start()
+    }
+
+    /// The last waypoint's time, s.
+    pub fn end(&self) -> f64 {
+        self.slices.end()
+    }
+
+    /// Waypoints.
+    pub fn len(&self) -> usize {
+        self.slices.len()
+    }
+
+    /// Never: a trajectory has at least two waypoints.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The reference and its four derivatives at `t`.
+    pub fn sample(&self, t: f64) -> ReferenceSample<[f64; N]> {
+        let mut out = ReferenceSample {
+            q1d: [0.0; N],
+            q1d_dot: [0.0; N],
+            q1d_ddot: [0.0; N],
+            q1d_d3: [0.0; N],
+            q1d_d4: [0.0; N],
+        };
+        for j in 0..N {
+            let d = self.slices.sample_joint(t, j);
+            out.q1d[j] = d[0];
+            out.q1d_dot[j] = d[1];
+            out.q1d_ddot[j] = d[2];
+            out.q1d_d3[j] = d[3];
+            out.q1d_d4[j] = d[4];
+        }
+        out
+    }
+}
+
+/// The same trajectory for `n` joints known at run time, over flat slices:
+/// waypoint k's value of joint j at `k·n + j`.
+#[derive(Clone, Copy, Debug)]
+pub struct WaypointSlices<'a> {
+    n: usize,
+    times: &'a [f64],
+    positions: &'a [f64],
+    velocities: Option<&'a [f64]>,
+    accelerations: Option<&'a [f64]>,
+}
+
+impl<'a> WaypointSlices<'a> {
+    /// The trajectory of `n` joints through `positions[k·n..(k+1)·n]` at
+    /// `times[k]`, with the velocities and accelerations where given.
+    ///
+    /// # Errors
+    /// As [`Waypoints::new`]; a length error counts flat entries.
+    pub fn new(
+        n: usize,
+        times: &'a [f64],
+        positions: &'a [f64],
+        velocities: Option<&'a [f64]>,
+        accelerations: Option<&'a [f64]>,
+    ) -> Result<Self, WaypointError> {
+        let count = times.len();
+        if count < 2 {
+            return Err(WaypointError::TooFew { found: count });
         }
         let fields = [
             ("positions", Some(positions)),
@@ -140,15 +228,18 @@ impl<'a, const N: usize> Waypoints<'a, N> {
         ];
         for (field, values) in fields {
             let Some(values) = values else { continue };
-            if values.len() != n {
+            if values.len() != count * n {
                 return Err(WaypointError::Length {
                     field,
                     found: values.len(),
-                    expected: n,
+                    expected: count * n,
                 });
             }
-            if let Some(index) = values.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
-                return Err(WaypointError::NotFinite { field, index });
+            if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+                return Err(WaypointError::NotFinite {
+                    field,
+                    index: i / n.max(1),
+                });
             }
         }
         if let Some(index) = times.iter().position(|t| !t.is_finite()) {
@@ -157,15 +248,21 @@ impl<'a, const N: usize> Waypoints<'a, N> {
                 index,
             });
         }
-        if let Some(index) = (1..n).find(|&k| times[k] <= times[k - 1]) {
+        if let Some(index) = (1..count).find(|&k| times[k] <= times[k - 1]) {
             return Err(WaypointError::NotIncreasing { index });
         }
-        Ok(Waypoints {
+        Ok(WaypointSlices {
+            n,
             times,
             positions,
             velocities,
             accelerations,
         })
+    }
+
+    /// Joints.
+    pub fn joints(&self) -> usize {
+        self.n
     }
 
     /// The first waypoint's time, s.
@@ -188,50 +285,42 @@ impl<'a, const N: usize> Waypoints<'a, N> {
         false
     }
 
-    /// The reference and its four derivatives at `t`.
-    pub fn sample(&self, t: f64) -> ReferenceSample<[f64; N]> {
-        let mut out = ReferenceSample {
-            q1d: [0.0; N],
-            q1d_dot: [0.0; N],
-            q1d_ddot: [0.0; N],
-            q1d_d3: [0.0; N],
-            q1d_d4: [0.0; N],
-        };
+    /// Joint `j`'s reference and its four derivatives at `t` (zeros for a
+    /// joint past `n`).
+    pub fn sample_joint(&self, t: f64, j: usize) -> [f64; 5] {
         let last = self.times.len() - 1;
+        if j >= self.n {
+            return [0.0; 5];
+        }
         // Outside the waypoints (and for a NaN time): the end held at rest.
         if t.is_nan() || t < self.times[0] {
-            out.q1d = self.positions[0];
-            return out;
+            return [self.positions[j], 0.0, 0.0, 0.0, 0.0];
         }
         if t >= self.times[last] {
-            out.q1d = self.positions[last];
-            return out;
+            return [self.positions[last * self.n + j], 0.0, 0.0, 0.0, 0.0];
         }
         // The segment [t_k, t_(k+1)) holding t: t_0 ≤ t < t_last here.
         let k = self.times.partition_point(|&tk| tk <= t) - 1;
         let (t0, t1) = (self.times[k], self.times[k + 1]);
         let h = t1 - t0;
-        let tau = (t - t0) / h;
-        for j in 0..N {
-            let start = self.knot(k, j);
-            let end = self.knot(k + 1, j);
-            let c = segment(&start, &end, h);
-            let d = evaluate(&c, tau);
-            out.q1d[j] = d[0];
-            out.q1d_dot[j] = d[1] / h;
-            out.q1d_ddot[j] = d[2] / (h * h);
-            out.q1d_d3[j] = d[3] / (h * h * h);
-            out.q1d_d4[j] = d[4] / (h * h * h * h);
-        }
-        out
+        let c = segment(&self.knot(k, j), &self.knot(k + 1, j), h);
+        let d = evaluate(&c, (t - t0) / h);
+        [
+            d[0],
+            d[1] / h,
+            d[2] / (h * h),
+            d[3] / (h * h * h),
+            d[4] / (h * h * h * h),
+        ]
     }
 
     /// Position and derivatives 1..4 of joint `j` at knot `k` (see the
     /// module docs).
     fn knot(&self, k: usize, j: usize) -> [f64; 5] {
-        let last = self.times.len() - 1;
-        let q = self.positions[k][j];
-        let given = |s: Option<&[[f64; N]]>| s.map(|s| s[k][j]);
+        let (n, last) = (self.n, self.times.len() - 1);
+        let at = |s: &[f64], k: usize| s[k * n + j];
+        let q = at(self.positions, k);
+        let given = |s: Option<&[f64]>| s.map(|s| at(s, k));
         let (v, a) = if k == 0 || k == last {
             (
                 given(self.velocities).unwrap_or(0.0),
@@ -240,8 +329,8 @@ impl<'a, const N: usize> Waypoints<'a, N> {
         } else {
             let h0 = self.times[k] - self.times[k - 1];
             let h1 = self.times[k + 1] - self.times[k];
-            let m0 = (q - self.positions[k - 1][j]) / h0;
-            let m1 = (self.positions[k + 1][j] - q) / h1;
+            let m0 = (q - at(self.positions, k - 1)) / h0;
+            let m1 = (at(self.positions, k + 1) - q) / h1;
             (
                 given(self.velocities).unwrap_or((h1 * m0 + h0 * m1) / (h0 + h1)),
                 given(self.accelerations).unwrap_or(2.0 * (m1 - m0) / (h0 + h1)),

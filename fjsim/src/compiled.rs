@@ -191,6 +191,7 @@ pub fn model(name: &str) -> Option<SimModel> {
         },
         torque_limits: arm.torque_limits().map(<[f64]>::to_vec),
         drive: arm.drive().map(|d| d.map(<[f64]>::to_vec)),
+        waypoints: None,
         interpreted: false,
     })
 }

@@ -188,6 +188,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
         scenario: m.scenario.clone(),
         torque_limits: m.torque_limits.clone(),
         drive: m.drive.clone(),
+        waypoints: None,
         interpreted: true,
     }
 }

@@ -46,6 +46,7 @@ pub mod sweep;
 pub mod trajectory;
 #[cfg(feature = "tune")]
 pub mod tune;
+pub mod waypoints;
 
 pub use config::{Integrator, Mode, ObserverKind, ObserverTorque, SimConfig, VelocitySource};
 pub use continuous::closed_loop_derivative;
@@ -140,6 +141,9 @@ pub struct SimModel {
     pub torque_limits: Option<Vec<f64>>,
     /// The model file's `[drive]`, if any.
     pub drive: Option<fjcore::Drive<Vec<f64>>>,
+    /// A reference through waypoints that replaces the scenario's
+    /// per-joint shapes, if set (`fj simulate --trajectory`).
+    pub waypoints: Option<Arc<waypoints::WaypointReference>>,
     /// True when the law is interpreted from the graph rather than compiled code.
     pub interpreted: bool,
 }
@@ -147,7 +151,11 @@ pub struct SimModel {
 impl SimModel {
     /// The scenario's reference and its four derivatives at `t`.
     pub fn reference(&self, t: f64) -> Sample {
-        let mut out = Sample::default().map(|_: Vec<f64>| vec![0.0; self.scenario.reference.len()]);
+        let n = self
+            .waypoints
+            .as_ref()
+            .map_or(self.scenario.reference.len(), |w| w.joints());
+        let mut out = Sample::default().map(|_: Vec<f64>| vec![0.0; n]);
         self.reference_into(t, &mut out);
         out
     }
@@ -155,6 +163,12 @@ impl SimModel {
     /// [`SimModel::reference`] into `out` (joints past its length are left
     /// out), without allocating.
     pub fn reference_into(&self, t: f64, out: &mut Sample) {
+        if let Some(w) = self.waypoints.as_ref().and_then(|w| w.slices()) {
+            for j in 0..w.joints().min(out.q1d.len()) {
+                out.set_joint(j, fjcore::ReferenceSample::from_array(w.sample_joint(t, j)));
+            }
+            return;
+        }
         for (i, r) in self.scenario.reference.iter().enumerate() {
             out.set_joint(i, r.sample(t));
         }

@@ -125,6 +125,11 @@ pub fn joint_model(arm: &SimModel, scales: &TimeScales, i: usize) -> Result<SimM
         x2: pick(&s.x2),
         reference: s.reference.get(i).cloned().into_iter().collect(),
     };
+    m.waypoints = arm
+        .waypoints
+        .as_ref()
+        .and_then(|w| w.joint(i))
+        .map(std::sync::Arc::new);
     m.torque_limits = arm.torque_limits.as_deref().map(pick);
     m.drive = arm.drive.clone().map(|d| d.map(|v| pick(&v)));
     Ok(m)

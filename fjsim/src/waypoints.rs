@@ -1,0 +1,136 @@
+//! A model's reference from waypoints instead of its scenario's per-joint
+//! shapes: the run-time-n, owned form of [`fjctrl::waypoints`], which every
+//! loop, check and tune of the simulator samples through
+//! [`crate::SimModel::reference_into`].
+
+use fjctrl::waypoints::{WaypointError, WaypointSlices};
+
+/// Waypoints of `n` joints, owned: waypoint k's value of joint j at
+/// `k·n + j`. Checked once by [`WaypointReference::new`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct WaypointReference {
+    n: usize,
+    times: Vec<f64>,
+    positions: Vec<f64>,
+    velocities: Option<Vec<f64>>,
+    accelerations: Option<Vec<f64>>,
+}
+
+impl WaypointReference {
+    /// The C⁴ trajectory of `n` joints through the waypoints (see
+    /// [`fjctrl::waypoints`]).
+    ///
+    /// # Errors
+    /// The waypoints are refused ([`WaypointError`]).
+    pub fn new(
+        n: usize,
+        times: Vec<f64>,
+        positions: Vec<f64>,
+        velocities: Option<Vec<f64>>,
+        accelerations: Option<Vec<f64>>,
+    ) -> Result<Self, WaypointError> {
+        WaypointSlices::new(
+            n,
+            &times,
+            &positions,
+            velocities.as_deref(),
+            accelerations.as_deref(),
+        )?;
+        Ok(WaypointReference {
+            n,
+            times,
+            positions,
+            velocities,
+            accelerations,
+        })
+    }
+
+    /// The trajectory over this data (checked when it was made, so always
+    /// `Some`).
+    pub fn slices(&self) -> Option<WaypointSlices<'_>> {
+        WaypointSlices::new(
+            self.n,
+            &self.times,
+            &self.positions,
+            self.velocities.as_deref(),
+            self.accelerations.as_deref(),
+        )
+        .ok()
+    }
+
+    /// Joints.
+    pub fn joints(&self) -> usize {
+        self.n
+    }
+
+    /// Waypoint times, s.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// Joint `j` alone, as a one-joint trajectory (`None` past the last
+    /// joint).
+    pub fn joint(&self, j: usize) -> Option<WaypointReference> {
+        if j >= self.n {
+            return None;
+        }
+        let column = |v: &[f64]| {
+            v.iter()
+                .skip(j)
+                .step_by(self.n)
+                .copied()
+                .collect::<Vec<f64>>()
+        };
+        WaypointReference::new(
+            1,
+            self.times.clone(),
+            column(&self.positions),
+            self.velocities.as_deref().map(column),
+            self.accelerations.as_deref().map(column),
+        )
+        .ok()
+    }
+
+    /// Positions of waypoint `k`.
+    pub fn positions(&self, k: usize) -> &[f64] {
+        self.positions
+            .get(k * self.n..(k + 1) * self.n)
+            .unwrap_or(&[])
+    }
+}
+
+/// Seconds a waypoint run goes on after the last waypoint, holding it.
+pub const HOLD_AFTER: f64 = 1.0;
+
+impl crate::SimModel {
+    /// This model tracking `w` instead of its scenario's reference: the run
+    /// starts at rest on the first waypoint, the springs preloaded against
+    /// gravity there (`x1 = q1 + K⁻¹ g(q1)`), and lasts until
+    /// [`HOLD_AFTER`] seconds after the last waypoint.
+    ///
+    /// # Errors
+    /// `w` has another number of joints than the model.
+    pub fn with_waypoints(mut self, w: WaypointReference) -> Result<crate::SimModel, String> {
+        let n = self.plant.n();
+        if w.joints() != n {
+            return Err(format!(
+                "the trajectory has {} joints, the model {} has {n}",
+                w.joints(),
+                self.name
+            ));
+        }
+        let q1 = w.positions(0).to_vec();
+        let mut g = vec![0.0; n];
+        self.plant.gravity(&q1, &mut g);
+        let k = self.plant.stiffness();
+        let x1 = (0..n).map(|i| q1[i] + g[i] / k[i]).collect();
+        let end = w.times().last().copied().unwrap_or(0.0);
+        self.scenario.duration = end + HOLD_AFTER;
+        self.scenario.q1 = q1;
+        self.scenario.x1 = x1;
+        self.scenario.dq1 = vec![0.0; n];
+        self.scenario.x2 = vec![0.0; n];
+        self.waypoints = Some(std::sync::Arc::new(w));
+        Ok(self)
+    }
+}
