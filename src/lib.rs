@@ -11,3 +11,4 @@ pub mod lookup;
 pub mod plot;
 pub mod report;
 pub mod scaffold;
+pub mod trajectory_file;

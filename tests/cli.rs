@@ -419,7 +419,7 @@ fn a_diverging_run_writes_what_it_has_and_says_what_diverged() {
         assert!(stderr.contains(needle), "no `{needle}` in:\n{stderr}");
     }
     assert!(
-        stdout.contains("stopped early; 13 samples recorded over 0.120 s"),
+        stdout.contains("stopped early; 13 output samples recorded over 0.120 s"),
         "{stdout}"
     );
     // The CSV and figures up to the divergence.
@@ -479,5 +479,48 @@ fn gain_presets_by_name() {
     assert!(
         err.contains("its file has no [presets.NAME] table"),
         "{err}"
+    );
+}
+
+/// `fj simulate --trajectory FILE`: a planner's CSV of waypoints drives the
+/// run (the two-link arm at 1 kHz, positions only, irregular times), and a
+/// broken file is refused with file:line:col and nothing run.
+#[test]
+fn simulate_tracks_a_waypoint_csv_and_refuses_a_broken_one() {
+    let dir = out_dir("trajectory");
+    let good = dir.join("moves.csv");
+    std::fs::write(
+        &good,
+        "# from a planner\nt,q_0,q_1\n0.0,0.2,-0.3\n0.7,0.5,-0.1\n1.1,0.4,0.3\n2.0,-0.1,0.2\n2.6,0.0,0.0\n",
+    )
+    .unwrap();
+    let g = good.to_str().unwrap();
+    let (ok, stdout, stderr) = fj(&["simulate", "two_link", "--rate", "1000", "--trajectory", g]);
+    assert!(ok, "{stdout}\n{stderr}");
+    assert!(stdout.contains("reference: 5 waypoints from"), "{stdout}");
+    assert!(
+        stdout.contains("over 3.600 s"),
+        "ends 1 s after the last waypoint:\n{stdout}"
+    );
+    let second_half: f64 = stdout
+        .lines()
+        .find(|l| l.starts_with("max |e1|, second half"))
+        .and_then(|l| l.split_whitespace().nth(4))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no second-half line:\n{stdout}"));
+    assert!(second_half < 1e-3, "{second_half:e} rad\n{stdout}");
+
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "t,q_0,q_1\n0.0,0.2,-0.3\n0.0,0.5,-0.1\n").unwrap();
+    let b = bad.to_str().unwrap();
+    let (ok, stdout, stderr) = fj(&["simulate", "two_link", "--trajectory", b]);
+    assert!(!ok, "{stdout}");
+    let want = format!("{b}:3:1: time 0.0 is not after the previous row's (0.0, line 2)");
+    assert!(stderr.contains(&want), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let (ok, _, stderr) = fj(&["simulate", "panda", "--trajectory", b]);
+    assert!(
+        !ok && stderr.contains(":1:1: 3 columns, expected 8"),
+        "{stderr}"
     );
 }

@@ -6,12 +6,10 @@ use fj::lookup::sim_model;
 use fjsim::waypoints::WaypointReference;
 use fjsim::{Mode, SimConfig, SimModel, Summary, simulate};
 
-/// The Panda's ready pose (its scenario's start).
-const READY: [f64; 7] = [0.0, -0.7854, 0.0, -2.3562, 0.0, 1.5708, 0.7854];
-
-/// 20 waypoints around the ready pose, ±0.3 rad per joint, at irregular
-/// times 0.5 to 0.9 s apart (fixed numbers, as a planner would write them).
-fn planner_waypoints() -> (Vec<f64>, Vec<f64>) {
+/// 20 waypoints around `ready` (the Panda's scenario start, its ready
+/// pose), ±0.3 rad per joint, at irregular times 0.5 to 0.9 s apart (fixed
+/// numbers, as a planner would write them).
+fn planner_waypoints(ready: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let gaps = [
         0.6, 0.8, 0.5, 0.9, 0.7, 0.55, 0.85, 0.6, 0.75, 0.5, 0.9, 0.65, 0.8, 0.55, 0.7, 0.6, 0.85,
         0.5, 0.75,
@@ -22,7 +20,7 @@ fn planner_waypoints() -> (Vec<f64>, Vec<f64>) {
     }
     let mut positions = Vec::new();
     for k in 0..times.len() {
-        for (j, ready) in READY.iter().enumerate() {
+        for (j, ready) in ready.iter().enumerate() {
             // A different, bounded wiggle per joint; the first waypoint is
             // the ready pose itself.
             let phase = (k * (j + 2)) as f64 * 0.9 + j as f64;
@@ -33,19 +31,21 @@ fn planner_waypoints() -> (Vec<f64>, Vec<f64>) {
     (times, positions)
 }
 
+fn panda() -> SimModel {
+    sim_model("panda", false).expect("the Panda is compiled in")
+}
+
 fn panda_on_waypoints() -> SimModel {
-    let (times, positions) = planner_waypoints();
+    let panda = panda();
+    let (times, positions) = planner_waypoints(&panda.scenario.q1);
     let w = WaypointReference::new(7, times, positions, None, None).expect("valid waypoints");
-    sim_model("panda", false)
-        .expect("the Panda is compiled in")
-        .with_waypoints(w)
-        .expect("seven joints")
+    panda.with_waypoints(w).expect("seven joints")
 }
 
 #[test]
 fn twenty_panda_waypoints_are_tracked_at_1khz_under_frankas_limits() {
     let model = panda_on_waypoints();
-    let end = *planner_waypoints().0.last().unwrap();
+    let end = *planner_waypoints(&panda().scenario.q1).0.last().unwrap();
     assert_eq!(model.scenario.duration, end + fjsim::waypoints::HOLD_AFTER);
     let mut cfg = SimConfig::new(&model);
     cfg.mode = Mode::Sampled { rate_hz: 1000.0 };
@@ -82,7 +82,7 @@ fn twenty_panda_waypoints_are_tracked_at_1khz_under_frankas_limits() {
 #[test]
 fn the_reference_is_continuous_to_the_fourth_derivative_at_every_knot() {
     let model = panda_on_waypoints();
-    let (times, _) = planner_waypoints();
+    let (times, _) = planner_waypoints(&panda().scenario.q1);
     let parts = |t: f64| model.reference(t).to_array();
     for &t in &times {
         let jump = |eps: f64| -> Vec<f64> {

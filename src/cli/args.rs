@@ -174,9 +174,16 @@ pub struct SimulateArgs {
     /// Write `<model>.csv` and the figures (PNG) into this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Simulated time in seconds (default: the model's scenario).
+    /// Simulated time in seconds (default: the model's scenario, or with
+    /// `--trajectory` until 1 s after its last waypoint).
     #[arg(long, value_parser = values::seconds)]
     pub duration: Option<f64>,
+    /// Track a planner's trajectory instead of the scenario's reference: a
+    /// CSV file of waypoints, `t,q_0,…,q_(n−1)` per row (a header line and
+    /// `#` comments allowed), made continuous to the fourth derivative. The
+    /// run starts at rest on the first waypoint.
+    #[arg(long, value_name = "FILE")]
+    pub trajectory: Option<PathBuf>,
     /// Time between output samples, s.
     #[arg(long, default_value_t = 0.01, value_parser = values::seconds)]
     pub output_step: f64,

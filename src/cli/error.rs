@@ -78,6 +78,9 @@ pub enum Error {
     /// `--torque-limit` does not have one value per joint of the model.
     #[error(transparent)]
     TorqueLimits(#[from] TorqueLimitCount),
+    /// A `--trajectory` file is wrong (file:line:col).
+    #[error(transparent)]
+    Trajectory(#[from] fj::trajectory_file::TrajectoryFileError),
     /// A sensor option or `--velocity fd` without `--rate`.
     #[error(
         "--encoder-counts, --noise and --velocity fd model a sampled-data controller: give --rate too"

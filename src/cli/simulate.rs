@@ -83,6 +83,26 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
         model = with_payload(model, &model_path(&args.model), payload)?;
         outln!("plant carries {payload}; the controller does not know");
     }
+    if let Some(path) = &args.trajectory {
+        let w = fj::trajectory_file::read_csv(path, model.plant.n())?;
+        let (count, start, end) = (
+            w.times().len(),
+            w.times()[0],
+            w.times()[w.times().len() - 1],
+        );
+        model = model.with_waypoints(w).map_err(|message| {
+            fj::trajectory_file::TrajectoryFileError::File {
+                file: path.display().to_string(),
+                message,
+            }
+        })?;
+        outln!(
+            "reference: {count} waypoints from {} ({start} s to {end} s), continuous to q1d⁽⁴⁾; \
+             the run starts at rest on the first and holds the last for {} s",
+            path.display(),
+            fjsim::waypoints::HOLD_AFTER
+        );
+    }
     let model = model.with_mismatch(mismatch);
     let how = if model.interpreted {
         "interpreted from the model file through the generator's graph (slower than compiled code)"
@@ -190,11 +210,11 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     let t_end = tr.t.last().copied().unwrap_or(0.0);
     if stopped {
         outln!(
-            "{mode}: stopped early; {} samples recorded over {t_end:.3} s",
+            "{mode}: stopped early; {} output samples recorded over {t_end:.3} s",
             tr.len()
         );
     } else {
-        outln!("{mode}, {} samples over {t_end:.3} s", tr.len());
+        outln!("{mode}, {} output samples over {t_end:.3} s", tr.len());
         out!("{}", Summary::of(tr).table());
     }
     if tr.stats.saturated > 0 {
