@@ -151,10 +151,12 @@ pub struct SimModel {
 impl SimModel {
     /// The scenario's reference and its four derivatives at `t`.
     pub fn reference(&self, t: f64) -> Sample {
+        // With waypoints: one entry per joint of the plant, whatever the
+        // waypoints hold (`with_waypoints` makes the two agree).
         let n = self
             .waypoints
             .as_ref()
-            .map_or(self.scenario.reference.len(), |w| w.joints());
+            .map_or(self.scenario.reference.len(), |_| self.plant.n());
         let mut out = Sample::default().map(|_: Vec<f64>| vec![0.0; n]);
         self.reference_into(t, &mut out);
         out
