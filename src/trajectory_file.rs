@@ -74,7 +74,8 @@ pub fn parse_csv(
         col,
         message,
     };
-    let (mut times, mut positions, mut lines) = (Vec::new(), Vec::new(), Vec::new());
+    // Per data row: its line and its time as written, for the messages.
+    let (mut times, mut positions, mut rows) = (Vec::new(), Vec::new(), Vec::new());
     let mut first = true;
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
@@ -124,19 +125,20 @@ pub fn parse_csv(
                 positions.push(value);
             }
         }
-        lines.push(line);
+        rows.push((line, fields[0].1));
     }
     WaypointReference::new(n, times, positions, None, None).map_err(|e| match e {
-        WaypointError::NotIncreasing { index } => at(
-            lines[index],
-            1,
-            format!(
-                "time {} is not after the previous row's ({}, line {}): times must increase strictly",
-                text.lines().nth(lines[index] - 1).and_then(|l| l.split(',').next()).unwrap_or("").trim(),
-                text.lines().nth(lines[index - 1] - 1).and_then(|l| l.split(',').next()).unwrap_or("").trim(),
-                lines[index - 1]
-            ),
-        ),
+        WaypointError::NotIncreasing { index } => {
+            let ((line, time), (before_line, before)) = (rows[index], rows[index - 1]);
+            at(
+                line,
+                1,
+                format!(
+                    "time {time} is not after the previous row's ({before}, line {before_line}): \
+                     times must increase strictly"
+                ),
+            )
+        }
         other => TrajectoryFileError::File {
             file: file.to_string(),
             message: other.to_string(),

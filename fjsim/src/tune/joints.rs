@@ -25,10 +25,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Uniform};
 use rayon::prelude::*;
 
+use super::TuneOptions;
 use super::evaluate::{Evaluation, Judge};
 use super::guess::{TimeScales, first_guess};
 use super::search::{self, Candidate, Progress};
-use super::{TuneOptions, round3};
 use crate::{Gains, SimModel};
 use fjcore::GAIN_NAMES;
 
@@ -178,7 +178,12 @@ fn tune_joint(
     let model = joint_model(arm, scales, i)?;
     let mut o = options.clone();
     o.torque_limits = options.torque_limits.as_ref().map(|l| vec![l[i]]);
-    o.drive = model.drive.clone();
+    // The drive tune designs for (the caller's, which may replace the model
+    // file's), joint i of it.
+    o.drive = options
+        .drive
+        .clone()
+        .map(|d| d.map(|v| vec![v.get(i).copied().unwrap_or(0.0)]));
     let mut judge = Judge::new(&model, &o, o.times, o.run_duration);
     judge.torque_cap = torque_cap.map(|c| vec![c[i]]);
     let limits = o.torque_limits.as_deref();
@@ -201,7 +206,7 @@ fn tune_joint(
             if late() {
                 return None;
             }
-            let g = factors_on(&guess, theta);
+            let g = search::scaled(&guess, theta.iter().copied());
             let e = judge.evaluate(&g, &[], &[]);
             Some((e.cost(o.rate_hz, limits), g, e))
         })
@@ -257,7 +262,7 @@ fn tune_joint(
     }
     // Rounded as the search's results are, and judged again so.
     let best = best.map(|mut b| {
-        b.gains = b.gains.map(|v| v.into_iter().map(round3).collect());
+        b.gains = super::rounded(&b.gains);
         b.evaluation = judge.evaluate(&b.gains, &all, &[]);
         b.cost = b.evaluation.cost(o.rate_hz, limits);
         b
@@ -268,18 +273,6 @@ fn tune_joint(
         best,
         evaluations,
     })
-}
-
-/// `guess` with each gain scaled by `e^θ` (θ in [`GAIN_NAMES`] order).
-fn factors_on(guess: &Gains, theta: &[f64; search::DIMENSIONS]) -> Gains {
-    let mut g = guess.clone();
-    for (name, th) in GAIN_NAMES.iter().zip(theta) {
-        g.get_mut(name)
-            .into_iter()
-            .flatten()
-            .for_each(|v| *v *= th.exp());
-    }
-    g
 }
 
 #[cfg(test)]

@@ -266,7 +266,7 @@ pub fn round3(v: f64) -> f64 {
     (v * scale).round() / scale
 }
 
-fn rounded(g: &Gains) -> Gains {
+pub(crate) fn rounded(g: &Gains) -> Gains {
     g.clone().map(|v| v.into_iter().map(round3).collect())
 }
 

@@ -93,11 +93,19 @@ pub struct Search<'a> {
     state: Mutex<State>,
 }
 
-/// The gains at `theta`: `base_g,i · e^θ_g`.
+/// The gains at `theta`: `base_g,i · e^θ_g`, each θ within ±[`THETA_BOUND`].
 pub fn gains_at(base: &Gains, theta: &[f64]) -> Gains {
+    scaled(
+        base,
+        theta.iter().map(|th| th.clamp(-THETA_BOUND, THETA_BOUND)),
+    )
+}
+
+/// `base` with gain g (in [`GAIN_NAMES`] order) scaled by `e^θ_g`, θ as given.
+pub fn scaled(base: &Gains, theta: impl IntoIterator<Item = f64>) -> Gains {
     let mut g = base.clone();
     for (name, th) in GAIN_NAMES.iter().zip(theta) {
-        let f = th.clamp(-THETA_BOUND, THETA_BOUND).exp();
+        let f = th.exp();
         g.get_mut(name).into_iter().flatten().for_each(|v| *v *= f);
     }
     g
