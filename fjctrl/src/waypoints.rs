@@ -343,7 +343,7 @@ impl<'a> WaypointSlices<'a> {
 /// The ten coefficients (ascending powers of τ) of the degree-9 polynomial
 /// on `τ ∈ [0, 1]` with the time derivatives 0..4 `start` at τ = 0 and
 /// `end` at τ = 1, over a segment `h` seconds long.
-fn segment(start: &[f64; 5], end: &[f64; 5], h: f64) -> [f64; 10] {
+pub(crate) fn segment(start: &[f64; 5], end: &[f64; 5], h: f64) -> [f64; 10] {
     let mut c = [0.0; 10];
     // Derivative j in τ is derivative j in t times h^j.
     let mut scale = 1.0;
@@ -381,7 +381,7 @@ fn falling(k: usize, j: usize) -> f64 {
 }
 
 /// The polynomial with coefficients `c` and its derivatives 1..4 at `x`.
-fn evaluate(c: &[f64; 10], x: f64) -> [f64; 5] {
+pub(crate) fn evaluate(c: &[f64; 10], x: f64) -> [f64; 5] {
     let mut d = [0.0; 5];
     for (j, dj) in d.iter_mut().enumerate() {
         // Horner on the j-th derivative's coefficients c_k k!/(k−j)!.
