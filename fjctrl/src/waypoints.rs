@@ -30,10 +30,15 @@
 //! The waypoints are the caller's slices: nothing is copied or allocated,
 //! construction checks them once, and [`Waypoints::sample`] is a binary
 //! search and one polynomial per joint, usable in `#![no_std]` builds and
-//! at 1 kHz. Time scaling to velocity or acceleration limits is not done
-//! here: the times are the caller's.
+//! at 1 kHz. Where the planner gives no times, or times the arm cannot
+//! follow, [`timing::time_scale`] picks them from per-joint velocity,
+//! acceleration and jerk limits.
 
 use crate::reference::ReferenceSample;
+
+pub mod timing;
+
+pub use timing::{MotionLimits, time_scale};
 
 /// Coefficients of the degree-9 segment on `τ ∈ [0, 1]` above the Taylor
 /// part of its start: `c_(5+i) = Σ_j INV[i][j] r_j`, where `r_j` is the
@@ -78,6 +83,13 @@ pub enum WaypointError {
         /// Waypoint index, 0-based.
         index: usize,
     },
+    /// A time-scaling limit is not finite and positive.
+    BadLimit {
+        /// Joint index, 0-based.
+        joint: usize,
+        /// `"velocity"`, `"acceleration"` or `"jerk"`.
+        field: &'static str,
+    },
 }
 
 impl core::fmt::Display for WaypointError {
@@ -100,7 +112,11 @@ impl core::fmt::Display for WaypointError {
             WaypointError::NotIncreasing { index } => write!(
                 f,
                 "waypoint {index}: its time is not after waypoint {}'s (times must increase strictly)",
-                index - 1
+                index.saturating_sub(1)
+            ),
+            WaypointError::BadLimit { joint, field } => write!(
+                f,
+                "joint {joint}: the {field} limit must be a finite number above 0"
             ),
         }
     }
