@@ -1,4 +1,5 @@
-//! A planner's trajectory from a CSV file: one waypoint per row, `t` then
+//! A planner's trajectory from a file: a ROS JointTrajectory as JSON
+//! ([`ros`], for a `.json` file) or CSV. CSV has one waypoint per row, `t` then
 //! one position per joint (`t,q_0,…,q_(n−1)`), comma separated. Blank lines
 //! and lines starting with `#` are skipped; the first other line may be a
 //! header (its first field is not a number). Positions only: velocities
@@ -44,7 +45,33 @@ pub enum TrajectoryFileError {
     },
 }
 
-/// Reads the trajectory of an `n`-joint arm from `path`.
+mod ros;
+
+pub use ros::parse_json;
+
+/// Reads the trajectory of an `n`-joint arm from `path`: a ROS
+/// JointTrajectory ([`parse_json`]) when the name ends in `.json`, else CSV
+/// ([`parse_csv`]).
+///
+/// # Errors
+/// The file cannot be read, or its content is refused (see the parsers).
+pub fn read(path: &Path, n: usize) -> Result<WaypointReference, TrajectoryFileError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| TrajectoryFileError::Read {
+        file: file.clone(),
+        source,
+    })?;
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
+        parse_json(&file, &text, n)
+    } else {
+        parse_csv(&file, &text, n)
+    }
+}
+
+/// Reads the CSV trajectory of an `n`-joint arm from `path`.
 ///
 /// # Errors
 /// The file cannot be read, a row has another number of columns than

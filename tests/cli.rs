@@ -524,3 +524,84 @@ fn simulate_tracks_a_waypoint_csv_and_refuses_a_broken_one() {
         "{stderr}"
     );
 }
+
+#[test]
+fn simulate_reads_a_ros_joint_trajectory_and_retimes_it_to_the_models_limits() {
+    let dir = out_dir("ros_trajectory");
+    let point = |q: [f64; 7], sec: u32, nanosec: u32| {
+        format!(
+            r#"{{"positions": {q:?}, "velocities": [], "accelerations": [], "effort": [],
+                "time_from_start": {{"sec": {sec}, "nanosec": {nanosec}}}}}"#
+        )
+    };
+    let ready = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    let mut bent = ready;
+    bent[0] += 0.8;
+    bent[3] += 0.6;
+    // 0.4 s for 0.8 rad: faster than Franka's velocity limit allows.
+    let json = format!(
+        r#"{{"joint_names": ["j1","j2","j3","j4","j5","j6","j7"], "points": [{}, {}, {}]}}"#,
+        point(ready, 0, 0),
+        point(bent, 0, 400_000_000),
+        point(ready, 1, 0)
+    );
+    let file = dir.join("moves.json");
+    std::fs::write(&file, json).unwrap();
+    let f = file.to_str().unwrap();
+    let (ok, stdout, stderr) = fj(&[
+        "simulate",
+        "panda",
+        "--rate",
+        "1000",
+        "--trajectory",
+        f,
+        "--retime",
+    ]);
+    assert!(ok, "{stdout}\n{stderr}");
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("retimed to the model's velocity"))
+        .unwrap_or_else(|| panic!("no retime line:\n{stdout}"));
+    // The planner's 1 s is too fast (limit ratio above 1), so the retimed
+    // path takes longer.
+    let numbers: Vec<f64> = line
+        .split([' ', ';', ')'])
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let [new, old, ratio, ..] = numbers[..] else {
+        panic!("{line}")
+    };
+    assert!(old == 1.0 && new > 1.0, "{line}");
+    let second_half: f64 = stdout
+        .lines()
+        .find(|l| l.starts_with("max |e1|, second half"))
+        .and_then(|l| l.split_whitespace().nth(4))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no second-half line:\n{stdout}"));
+    assert!(second_half < 1e-4, "{second_half:e} rad\n{stdout}");
+    assert!(ratio > 1.0, "{line}");
+
+    let (ok, _, stderr) = fj(&["simulate", "two_link", "--trajectory", f, "--retime"]);
+    assert!(
+        !ok && stderr.contains("joint_names has 7 names, expected 2"),
+        "{stderr}"
+    );
+    let two = dir.join("two.json");
+    std::fs::write(
+        &two,
+        r#"{"points": [{"positions": [0, 0], "time_from_start": 0},
+                       {"positions": [0.3, 0.1], "time_from_start": 2}]}"#,
+    )
+    .unwrap();
+    let (ok, _, stderr) = fj(&[
+        "simulate",
+        "two_link",
+        "--trajectory",
+        two.to_str().unwrap(),
+        "--retime",
+    ]);
+    assert!(
+        !ok && stderr.contains("model `two_link` has no motion limits for --retime"),
+        "{stderr}"
+    );
+}

@@ -3,7 +3,7 @@
 //! loop, check and tune of the simulator samples through
 //! [`crate::SimModel::reference_into`].
 
-use fjctrl::waypoints::{WaypointError, WaypointSlices};
+use fjctrl::waypoints::{MotionLimits, WaypointError, WaypointSlices};
 
 /// Waypoints of `n` joints, owned: waypoint k's value of joint j at
 /// `k·n + j`. Checked once by [`WaypointReference::new`].
@@ -43,6 +43,20 @@ impl WaypointReference {
             velocities,
             accelerations,
         })
+    }
+
+    /// The same path with times picked from per-joint motion limits
+    /// ([`fjctrl::waypoints::time_scale`]), starting at this one's first
+    /// time. Positions only: given knot velocities and accelerations are
+    /// dropped, as they belong to the old timing.
+    ///
+    /// # Errors
+    /// `limits` has not one entry per joint, or an entry is not finite and
+    /// positive.
+    pub fn retimed(&self, limits: &[MotionLimits]) -> Result<Self, WaypointError> {
+        let mut times = vec![0.0; self.times.len()];
+        fjctrl::waypoints::time_scale(self.n, self.times[0], &self.positions, limits, &mut times)?;
+        WaypointReference::new(self.n, times, self.positions.clone(), None, None)
     }
 
     /// The trajectory over this data (checked when it was made, so always

@@ -179,11 +179,18 @@ pub struct SimulateArgs {
     #[arg(long, value_parser = values::seconds)]
     pub duration: Option<f64>,
     /// Track a planner's trajectory instead of the scenario's reference: a
+    /// ROS JointTrajectory as JSON (`FILE.json`: `points` with `positions`,
+    /// optional `velocities`, `accelerations`, and `time_from_start`) or a
     /// CSV file of waypoints, `t,q_0,…,q_(n−1)` per row (a header line and
     /// `#` comments allowed), made continuous to the fourth derivative. The
     /// run starts at rest on the first waypoint.
     #[arg(long, value_name = "FILE")]
     pub trajectory: Option<PathBuf>,
+    /// Pick the trajectory's waypoint times from the model's `[limits]
+    /// velocity`, `acceleration` and `jerk` (near time-optimal for its C⁴
+    /// segments), keeping its positions and first time.
+    #[arg(long, requires = "trajectory")]
+    pub retime: bool,
     /// Time between output samples, s.
     #[arg(long, default_value_t = 0.01, value_parser = values::seconds)]
     pub output_step: f64,

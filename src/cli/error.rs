@@ -60,6 +60,14 @@ pub enum Error {
         model: String,
         available: Vec<String>,
     },
+    /// `--retime` on a model without motion limits.
+    #[error(
+        "model `{model}` has no motion limits for --retime: add `velocity`, `acceleration` and `jerk` (one value per joint) to its [limits]"
+    )]
+    NoMotionLimits { model: String },
+    /// Time scaling refused the limits or the path.
+    #[error("--retime: {0}")]
+    Retime(String),
     /// `fj tune` refused an option.
     #[error(transparent)]
     Tune(#[from] fjsim::tune::TuneError),

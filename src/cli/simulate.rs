@@ -84,7 +84,10 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
         outln!("plant carries {payload}; the controller does not know");
     }
     if let Some(path) = &args.trajectory {
-        let w = fj::trajectory_file::read_csv(path, model.plant.n())?;
+        let mut w = fj::trajectory_file::read(path, model.plant.n())?;
+        if args.retime {
+            w = retimed(&args.model, w)?;
+        }
         let (count, start, end) = (
             w.times().len(),
             w.times()[0],
@@ -314,4 +317,40 @@ fn check_hint(args: &SimulateArgs, cfg: &SimConfig, mismatched: bool) -> String 
     }
     hint.push('.');
     hint
+}
+
+/// The trajectory `w` with its times picked from the model file's
+/// `[limits] velocity`, `acceleration` and `jerk`.
+fn retimed(
+    model: &str,
+    w: fjsim::waypoints::WaypointReference,
+) -> Result<fjsim::waypoints::WaypointReference, Error> {
+    let file = model_path(model);
+    let m = fjgen::model::load(&file).map_err(fjgen::generate::Error::from)?;
+    let Some(l) = m.motion_limits else {
+        return Err(Error::NoMotionLimits {
+            model: model.to_owned(),
+        });
+    };
+    let limits: Vec<fjctrl::waypoints::MotionLimits> = (0..l.velocity.len())
+        .map(|i| fjctrl::waypoints::MotionLimits {
+            velocity: l.velocity[i],
+            acceleration: l.acceleration[i],
+            jerk: l.jerk[i],
+        })
+        .collect();
+    let before = w.slices().map_or(f64::NAN, |s| s.limit_ratio(&limits));
+    let retimed = w
+        .retimed(&limits)
+        .map_err(|e| Error::Retime(e.to_string()))?;
+    let span = |w: &fjsim::waypoints::WaypointReference| {
+        w.times().last().copied().unwrap_or(0.0) - w.times()[0]
+    };
+    outln!(
+        "retimed to the model's velocity, acceleration and jerk limits: {:.3} s instead of {:.3} s \
+         (the file's timing has limit ratio {before:.3}; above 1 it is faster than the limits allow)",
+        span(&retimed),
+        span(&w),
+    );
+    Ok(retimed)
 }

@@ -257,8 +257,10 @@ impl<'de> Deserialize<'de> for RawGain {
     }
 }
 
-/// `[limits]`: joint position limits (`lower` and `upper`, together) and
-/// actuator torque limits (`torque`, symmetric: |u_i| ≤ torque_i).
+/// `[limits]`: joint position limits (`lower` and `upper`, together),
+/// actuator torque limits (`torque`, symmetric: |u_i| ≤ torque_i) and
+/// motion limits for time scaling (`velocity`, `acceleration`, `jerk`,
+/// together).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, expecting = "a [limits] table")]
 pub struct RawLimits {
@@ -268,6 +270,12 @@ pub struct RawLimits {
     pub upper: Option<RawVector>,
     #[serde(default)]
     pub torque: Option<RawVector>,
+    #[serde(default)]
+    pub velocity: Option<RawVector>,
+    #[serde(default)]
+    pub acceleration: Option<RawVector>,
+    #[serde(default)]
+    pub jerk: Option<RawVector>,
 }
 
 /// `[drive]`: what the real drive adds to the plant (see

@@ -71,6 +71,18 @@ pub struct Limits {
     pub upper: Vec<f64>,
 }
 
+/// Per-joint motion limits that time scaling keeps a trajectory within
+/// (`[limits] velocity`, `acceleration`, `jerk`; each entry > 0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionLimits {
+    /// |q̇_i| bound, rad/s.
+    pub velocity: Vec<f64>,
+    /// |q̈_i| bound, rad/s².
+    pub acceleration: Vec<f64>,
+    /// |q_i⁽³⁾| bound, rad/s³.
+    pub jerk: Vec<f64>,
+}
+
 /// Where a kind of limit came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LimitSource {
@@ -185,6 +197,9 @@ pub struct Model {
     pub torque_limits: Option<Vec<f64>>,
     /// Where `limits` and `torque_limits` came from.
     pub limits_origin: LimitsOrigin,
+    /// `[limits] velocity`, `acceleration` and `jerk`, when the file gives
+    /// them (all three together).
+    pub motion_limits: Option<MotionLimits>,
     /// `[drive]`: the real drive's delays and friction, every value
     /// checked (one friction value per joint); `None` when the file has no
     /// `[drive]` table (the plant of eqs 1–2, as `Drive::IDEAL`).

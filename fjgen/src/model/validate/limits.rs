@@ -6,7 +6,7 @@ use toml::Spanned;
 use super::super::chain::Chain;
 use super::super::diag::SecondaryLabel;
 use super::super::file::{self, RawLimits, RawVector};
-use super::super::{LimitSource, Limits, LimitsOrigin};
+use super::super::{LimitSource, Limits, LimitsOrigin, MotionLimits};
 use super::{Params, Scope, Validator};
 
 impl Validator<'_> {
@@ -44,22 +44,28 @@ impl Validator<'_> {
     }
 
     /// `[limits]`: position limits (lower and upper together, lower <
-    /// upper) and torque limits (finite, > 0).
+    /// upper), torque limits (finite, > 0) and motion limits (velocity,
+    /// acceleration and jerk together, each finite, > 0).
     pub(super) fn limits(
         &mut self,
         table: &Spanned<file::RawLimits>,
         params: &Params,
         n_sym: usize,
         n: Option<usize>,
-    ) -> (Option<Limits>, Option<Vec<f64>>) {
+    ) -> (Option<Limits>, Option<Vec<f64>>, Option<MotionLimits>) {
         let l = table.get_ref();
-        if l.lower.is_none() && l.upper.is_none() && l.torque.is_none() {
+        let motion = [&l.velocity, &l.acceleration, &l.jerk];
+        if l.lower.is_none()
+            && l.upper.is_none()
+            && l.torque.is_none()
+            && motion.iter().all(|m| m.is_none())
+        {
             self.err(
                 table.span(),
-                "`[limits]` gives neither position limits nor torque limits",
-                "expected `lower` and `upper`, or `torque`, or all three",
+                "`[limits]` gives no limits",
+                "expected `lower` and `upper`, `torque`, or `velocity`, `acceleration` and `jerk`",
             );
-            return (None, None);
+            return (None, None, None);
         }
         let position = match (&l.lower, &l.upper) {
             (Some(lower_raw), Some(upper_raw)) => {
@@ -107,21 +113,88 @@ impl Validator<'_> {
             (None, None) => None,
         };
         let torque = l.torque.as_ref().and_then(|raw| {
-            let values = self.constant_vector(raw, "limits.torque", params, n_sym, n)?;
-            let mut ok = true;
-            for (i, t) in values.iter().enumerate() {
-                if *t <= 0.0 {
-                    ok = false;
-                    self.err(
-                        raw.get_ref()[i].span(),
-                        format!("joint {}: torque limit {t} is not positive", i + 1),
-                        "expected a limit > 0 (N·m; the torque is clamped to ±limit)",
-                    );
-                }
-            }
-            ok.then_some(values)
+            self.positive_vector(
+                raw,
+                "torque",
+                "N·m; the torque is clamped to ±limit",
+                params,
+                n_sym,
+                n,
+            )
         });
-        (position, torque)
+        let motion = self.motion_limits(l, params, n_sym, n);
+        (position, torque, motion)
+    }
+
+    /// `[limits] velocity`, `acceleration` and `jerk`: all three or none.
+    fn motion_limits(
+        &mut self,
+        l: &RawLimits,
+        params: &Params,
+        n_sym: usize,
+        n: Option<usize>,
+    ) -> Option<MotionLimits> {
+        let keys = [
+            ("velocity", &l.velocity, "rad/s"),
+            ("acceleration", &l.acceleration, "rad/s²"),
+            ("jerk", &l.jerk, "rad/s³"),
+        ];
+        let given: Vec<&str> = keys
+            .iter()
+            .filter(|(_, raw, _)| raw.is_some())
+            .map(|(key, _, _)| *key)
+            .collect();
+        if given.is_empty() {
+            return None;
+        }
+        if given.len() < keys.len() {
+            let missing: Vec<String> = keys
+                .iter()
+                .filter(|(_, raw, _)| raw.is_none())
+                .map(|(key, _, _)| format!("`{key}`"))
+                .collect();
+            let (key, raw, _) = keys.iter().find(|(_, raw, _)| raw.is_some())?;
+            self.err(
+                raw.as_ref()?.span(),
+                format!("`limits.{key}` is given without {}", missing.join(" and ")),
+                "time scaling needs velocity, acceleration and jerk limits together",
+            );
+            return None;
+        }
+        let mut values = keys.iter().map(|(key, raw, unit)| {
+            self.positive_vector(raw.as_ref()?, key, unit, params, n_sym, n)
+        });
+        let (velocity, acceleration, jerk) = (values.next()??, values.next()??, values.next()??);
+        Some(MotionLimits {
+            velocity,
+            acceleration,
+            jerk,
+        })
+    }
+
+    /// `limits.KEY`: n constant entries, each > 0.
+    fn positive_vector(
+        &mut self,
+        raw: &RawVector,
+        key: &str,
+        unit: &str,
+        params: &Params,
+        n_sym: usize,
+        n: Option<usize>,
+    ) -> Option<Vec<f64>> {
+        let values = self.constant_vector(raw, &format!("limits.{key}"), params, n_sym, n)?;
+        let mut ok = true;
+        for (i, t) in values.iter().enumerate() {
+            if *t <= 0.0 {
+                ok = false;
+                self.err(
+                    raw.get_ref()[i].span(),
+                    format!("joint {}: {key} limit {t} is not positive", i + 1),
+                    format!("expected a limit > 0 ({unit})"),
+                );
+            }
+        }
+        ok.then_some(values)
     }
 
     /// The model's limits with the URDF's where the file gives none: the

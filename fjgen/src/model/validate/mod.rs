@@ -228,9 +228,9 @@ impl Validator<'_> {
                 _ => presets = None,
             }
         }
-        let (limits, torque_limits) = match raw.limits.as_ref() {
+        let (limits, torque_limits, motion_limits) = match raw.limits.as_ref() {
             Some(l) => self.limits(l, &params, n_sym, n),
-            None => (None, None),
+            None => (None, None, None),
         };
         // Limits the file does not give come from a URDF's <limit>s.
         let (limits, torque_limits, limits_origin) = Validator::limits_with_urdf(
@@ -291,6 +291,7 @@ impl Validator<'_> {
             limits,
             torque_limits,
             limits_origin,
+            motion_limits,
             drive: drive?,
             scenario: scenario?,
             options: options?,
