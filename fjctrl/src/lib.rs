@@ -19,6 +19,7 @@ pub mod controller;
 pub mod drive;
 pub mod real;
 pub mod reference;
+pub mod reference_filter;
 pub mod step;
 pub mod waypoints;
 

@@ -1,0 +1,384 @@
+//! Planning for a set-point: the check of a candidate segment, the search
+//! for its duration, and the via point and move when no duration fits (see
+//! the parent module's docs).
+
+use super::{
+    BISECTION_STEPS, CHECK_INTERVALS, FilterError, FilterTiming, JointFilterState, VIA_STEPS,
+    sample,
+};
+use crate::waypoints::{evaluate, segment};
+
+/// Doublings of the candidate duration at most: `log2(MAX_DURATION_RATIO)
+/// + 1`.
+const MAX_DOUBLINGS: usize = 21;
+
+/// The shortest remaining time of the running piece, as a fraction of
+/// `min_duration`, that a via point keeps as the segment's duration: over
+/// a much shorter one, rounding in the coefficients would be amplified
+/// into large derivatives.
+const VIA_MIN_REMAINING: f64 = 1.0 / 16.0;
+
+/// The via segment's durations, in units of the running piece's remaining
+/// time: 1 keeps that piece's timing (so fraction 0 is the piece itself);
+/// 2 lets the segment carry the motion farther before it stops, which a
+/// target running away faster than the limits allow needs.
+const VIA_FACTORS: [f64; 2] = [1.0, 2.0];
+
+/// The peaks of |velocity|, |acceleration| and |jerk| of the segment from
+/// rest to rest over distance 1 in time 1: `630/256`, `1215/(49 √7)` and
+/// `315/4` (at τ = 1/2, `1/2 ± 1/(2√7)` and 1/2).
+const REST_TO_REST_PEAKS: [f64; 3] = [2.460_937_5, 9.371_976_218_494_103, 78.75];
+
+/// `Σ_k |c_k| k!/(k − 4)!` of the move from rest to rest over distance 1:
+/// a bound on every partial sum when [`evaluate`] computes its snap.
+const MOVE_SNAP_SUM: f64 = 1.4e6;
+
+/// What a set-point is planned into.
+struct Chosen {
+    /// The segment's duration, s.
+    duration: f64,
+    /// How far the segment's end lies from where the running piece stops
+    /// to the target (1: the target itself).
+    fraction: f64,
+    /// The move from the via point to the target, s (0: none).
+    move_duration: f64,
+    /// The check's peak ratio of segment and move.
+    peak_ratio: f64,
+}
+
+impl Chosen {
+    /// From the set-point to the hold at the target, s.
+    fn arrival(&self) -> f64 {
+        self.duration + self.move_duration
+    }
+}
+
+/// Re-plans `joints` for the set-point `(t, target)` (see
+/// [`super::ReferenceFilter::set_point`]); leaves everything as it was on
+/// an error.
+pub(super) fn plan(
+    timing: &mut FilterTiming,
+    joints: &mut [JointFilterState],
+    t: f64,
+    target: &[f64],
+) -> Result<(), FilterError> {
+    if !t.is_finite() {
+        return Err(FilterError::TimeNotFinite);
+    }
+    if t < timing.start {
+        return Err(FilterError::TimeBackwards {
+            time: t,
+            last: timing.start,
+        });
+    }
+    if target.len() != joints.len() {
+        return Err(FilterError::Length {
+            field: "target",
+            found: target.len(),
+            expected: joints.len(),
+        });
+    }
+    if let Some(joint) = target.iter().position(|q| !q.is_finite()) {
+        return Err(FilterError::NotFinite {
+            field: "target",
+            joint,
+        });
+    }
+    let chosen = Problem {
+        timing,
+        joints,
+        t,
+        target,
+    }
+    .choose()?;
+    // Each joint's start and via point are read from the old state, so the
+    // shared timing changes last.
+    for (joint, &q) in joints.iter_mut().zip(target) {
+        let start = sample(timing, joint, t);
+        let via = end_position(timing, joint, t, q, chosen.fraction);
+        joint.coefficients = segment(&start, &rest(via), chosen.duration);
+        joint.via = via;
+        joint.target = q;
+    }
+    *timing = FilterTiming {
+        start: t,
+        duration: chosen.duration,
+        move_duration: chosen.move_duration,
+        peak_ratio: chosen.peak_ratio,
+        within_limits: chosen.peak_ratio <= 1.0,
+        ..*timing
+    };
+    Ok(())
+}
+
+/// `q` at rest.
+fn rest(q: f64) -> [f64; 5] {
+    [q, 0.0, 0.0, 0.0, 0.0]
+}
+
+/// Whether `t` falls in the segment (not the move or the hold after it),
+/// as [`sample`] decides it.
+fn in_segment(timing: &FilterTiming, t: f64) -> bool {
+    (t - timing.start) / timing.duration < 1.0
+}
+
+/// The time the piece running at `t` (segment or move) still has, s (≤ 0
+/// when the target is held).
+fn remaining(timing: &FilterTiming, t: f64) -> f64 {
+    if in_segment(timing, t) {
+        timing.start + timing.duration - t
+    } else {
+        timing.start + timing.duration + timing.move_duration - t
+    }
+}
+
+/// The end of a new segment for joint target `q`: `fraction` of the way
+/// from where the piece running at `t` stops at rest to `q`.
+fn end_position(
+    timing: &FilterTiming,
+    joint: &JointFilterState,
+    t: f64,
+    q: f64,
+    fraction: f64,
+) -> f64 {
+    if fraction >= 1.0 {
+        return q;
+    }
+    let stop = if in_segment(timing, t) {
+        joint.via
+    } else {
+        joint.target
+    };
+    stop + fraction * (q - stop)
+}
+
+/// A set-point against the filter's current state.
+struct Problem<'p> {
+    timing: &'p FilterTiming,
+    joints: &'p [JointFilterState],
+    t: f64,
+    target: &'p [f64],
+}
+
+impl Problem<'_> {
+    /// The check of the segment of `duration` to `fraction` of the way to
+    /// the target: the largest of |q̇1d|/velocity, |q̈1d|/acceleration and
+    /// |q1d⁽³⁾|/jerk over all joints, bounded between the check's points
+    /// (see the module docs). Returns as soon as it exceeds `stop_above`;
+    /// Err(joint) when that joint's segment is not finite.
+    fn check(&self, duration: f64, fraction: f64, stop_above: f64) -> Result<f64, usize> {
+        let h = duration / CHECK_INTERVALS as f64;
+        let mut peak: f64 = 0.0;
+        for (j, (joint, &q)) in self.joints.iter().zip(self.target).enumerate() {
+            let start = sample(self.timing, joint, self.t);
+            let end = end_position(self.timing, joint, self.t, q, fraction);
+            let c = segment(&start, &rest(end), duration);
+            let l = joint.limits;
+            let limits = [l.velocity, l.acceleration, l.jerk];
+            let mut before = super::to_time(evaluate(&c, 0.0), duration);
+            for i in 1..=CHECK_INTERVALS {
+                let tau = i as f64 / CHECK_INTERVALS as f64;
+                let after = super::to_time(evaluate(&c, tau), duration);
+                for (k, limit) in limits.iter().enumerate() {
+                    let (f0, d0) = (before[k + 1], before[k + 2]);
+                    let (f1, d1) = (after[k + 1], after[k + 2]);
+                    let ratio = interval_bound(f0, d0, f1, d1, h) / limit;
+                    // Infinite or NaN: a segment that overflowed.
+                    if !ratio.is_finite() {
+                        return Err(j);
+                    }
+                    peak = peak.max(ratio);
+                }
+                if peak > stop_above {
+                    return Ok(peak);
+                }
+                before = after;
+            }
+        }
+        Ok(peak)
+    }
+
+    /// The plan for the set-point: the shortest duration in range whose
+    /// segment to the target passes, else a via point and a move, else the
+    /// candidate with the smallest excess.
+    fn choose(&self) -> Result<Chosen, FilterError> {
+        let (min, max) = (self.timing.min_duration, self.timing.max_duration);
+        let remaining = remaining(self.timing, self.t);
+        let mut best: Option<(f64, f64)> = None;
+        let mut overflow = 0;
+        let mut failed: Option<f64> = None;
+        let mut passed = None;
+        let mut candidate = min;
+        'doubling: for _ in 0..MAX_DOUBLINGS {
+            // The running piece's remaining time, when it lies between the
+            // last candidate and this one.
+            let extra =
+                remaining > min && remaining < candidate && remaining > failed.unwrap_or(0.0);
+            for d in extra
+                .then_some(remaining)
+                .into_iter()
+                .chain(core::iter::once(candidate))
+            {
+                match self.check(d, 1.0, f64::INFINITY) {
+                    Err(j) => overflow = j,
+                    Ok(r) => {
+                        if best.is_none_or(|(_, b)| r < b) {
+                            best = Some((d, r));
+                        }
+                        if r <= 1.0 {
+                            passed = Some((d, r));
+                            break 'doubling;
+                        }
+                    }
+                }
+                failed = Some(d);
+            }
+            if candidate >= max {
+                break;
+            }
+            candidate = (2.0 * candidate).min(max);
+        }
+        if let Some((mut hi, mut ratio)) = passed {
+            if let Some(mut lo) = failed {
+                for _ in 0..BISECTION_STEPS {
+                    let mid = libm::sqrt(lo * hi);
+                    match self.check(mid, 1.0, 1.0) {
+                        Ok(r) if r <= 1.0 => (hi, ratio) = (mid, r),
+                        _ => lo = mid,
+                    }
+                }
+            }
+            return Ok(Chosen {
+                duration: hi,
+                fraction: 1.0,
+                move_duration: 0.0,
+                peak_ratio: ratio,
+            });
+        }
+        if let Some(chosen) = self.via(remaining) {
+            return Ok(chosen);
+        }
+        match best {
+            Some((duration, peak_ratio)) => Ok(Chosen {
+                duration,
+                fraction: 1.0,
+                move_duration: 0.0,
+                peak_ratio,
+            }),
+            None => Err(FilterError::Overflow { joint: overflow }),
+        }
+    }
+
+    /// The plan through a via point when no segment to the target passes:
+    /// over the running piece's `remaining` time and over twice that, the
+    /// via point farthest towards the target that passes, and the move from
+    /// it; of the two, the one that arrives first. None when the piece is
+    /// nearly over or neither has a via point that passes.
+    fn via(&self, remaining: f64) -> Option<Chosen> {
+        if remaining.is_nan() || remaining < VIA_MIN_REMAINING * self.timing.min_duration {
+            return None;
+        }
+        let mut best: Option<Chosen> = None;
+        for (k, factor) in VIA_FACTORS.into_iter().enumerate() {
+            let duration = remaining * factor;
+            if duration > self.timing.max_duration {
+                continue;
+            }
+            let Some(c) = self.via_over(duration, k == 0) else {
+                continue;
+            };
+            if best.as_ref().is_none_or(|b| c.arrival() < b.arrival()) {
+                best = Some(c);
+            }
+        }
+        best
+    }
+
+    /// The segment of `duration` to the via point farthest towards the
+    /// target that passes, and the move from it. `rest_of_running`: the
+    /// duration is the running piece's remaining time, so fraction 0 is the
+    /// rest of that piece, as good as its own check (which a check on
+    /// points of its own may put a little above 1, the tangent bound being
+    /// pessimistic).
+    fn via_over(&self, duration: f64, rest_of_running: bool) -> Option<Chosen> {
+        let mut ratio = if rest_of_running && self.timing.within_limits {
+            self.timing.peak_ratio
+        } else {
+            match self.check(duration, 0.0, 1.0) {
+                Ok(r) if r <= 1.0 => r,
+                _ => return None,
+            }
+        };
+        // Each derivative is affine in the fraction, so the fractions that
+        // pass are one interval from 0: bisection finds its end.
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..VIA_STEPS {
+            let mid = 0.5 * (lo + hi);
+            match self.check(duration, mid, 1.0) {
+                Ok(r) if r <= 1.0 => (lo, ratio) = (mid, r),
+                _ => hi = mid,
+            }
+        }
+        let (move_duration, move_ratio) = self.move_from_via(lo)?;
+        Some(Chosen {
+            duration,
+            fraction: lo,
+            move_duration,
+            peak_ratio: ratio.max(move_ratio),
+        })
+    }
+
+    /// The shortest move in range from rest at the via points `fraction` of
+    /// the way to the target, and its peak ratio (closed form: the move
+    /// from rest to rest scales [`REST_TO_REST_PEAKS`]); None when a
+    /// derivative of the move could overflow.
+    fn move_from_via(&self, fraction: f64) -> Option<(f64, f64)> {
+        let peaks = REST_TO_REST_PEAKS;
+        let distance = |joint: &JointFilterState, q: f64| {
+            libm::fabs(q - end_position(self.timing, joint, self.t, q, fraction))
+        };
+        let mut shortest: f64 = 0.0;
+        for (joint, &q) in self.joints.iter().zip(self.target) {
+            let (d, l) = (distance(joint, q), joint.limits);
+            shortest = shortest
+                .max(peaks[0] * d / l.velocity)
+                .max(libm::sqrt(peaks[1] * d / l.acceleration))
+                .max(libm::cbrt(peaks[2] * d / l.jerk));
+        }
+        if shortest == 0.0 {
+            return Some((0.0, 0.0));
+        }
+        // A hair longer, so that rounding leaves every ratio at most 1.
+        let (min, max) = (self.timing.min_duration, self.timing.max_duration);
+        let duration = (shortest * (1.0 + 1e-12)).max(min).min(max);
+        let inv = 1.0 / duration;
+        let mut ratio: f64 = 0.0;
+        for (joint, &q) in self.joints.iter().zip(self.target) {
+            let (d, l) = (distance(joint, q), joint.limits);
+            // Horner's partial sums for the move's snap stay below
+            // MOVE_SNAP_SUM · d, then scaled by 1/T⁴.
+            let scale = inv.max(1.0);
+            if !(MOVE_SNAP_SUM * d * scale * scale * scale * scale).is_finite() {
+                return None;
+            }
+            ratio = ratio
+                .max(peaks[0] * d * inv / l.velocity)
+                .max(peaks[1] * d * inv * inv / l.acceleration)
+                .max(peaks[2] * d * inv * inv * inv / l.jerk);
+        }
+        Some((duration, ratio))
+    }
+}
+
+/// A bound on |f| over an interval `h` long with values `f0`, `f1` at its
+/// ends and derivatives `d0`, `d1` there: the larger end and, where the
+/// derivative changes sign inside, the value where the tangents at the
+/// ends meet (above a smooth peak, which is concave there).
+fn interval_bound(f0: f64, d0: f64, f1: f64, d1: f64, h: f64) -> f64 {
+    let mut m = libm::fabs(f0).max(libm::fabs(f1));
+    if (d0 > 0.0 && d1 < 0.0) || (d0 < 0.0 && d1 > 0.0) {
+        let x = ((f1 - f0 - d1 * h) / (d0 - d1)).max(0.0).min(h);
+        m = m.max(libm::fabs(f0 + d0 * x));
+    }
+    m
+}
