@@ -598,3 +598,12 @@ fn to_time(mut d: [f64; 5], h: f64) -> [f64; 5] {
 
 #[cfg(test)]
 mod tests;
+
+impl JointFilterState {
+    /// This joint's reference and its four derivatives at `t` under the
+    /// filter's shared `timing`: what [`ReferenceFilterSlices::sample_joint`]
+    /// returns, from state that is only read (e.g. a recorded copy).
+    pub fn sample(&self, timing: &FilterTiming, t: f64) -> [f64; 5] {
+        sample(timing, self, t)
+    }
+}

@@ -38,7 +38,7 @@ use crate::reference::ReferenceSample;
 
 pub mod timing;
 
-pub use timing::{MotionLimits, time_scale};
+pub use timing::{JointLimits, time_scale};
 
 /// Coefficients of the degree-9 segment on `τ ∈ [0, 1]` above the Taylor
 /// part of its start: `c_(5+i) = Σ_j INV[i][j] r_j`, where `r_j` is the

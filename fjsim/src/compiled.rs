@@ -192,6 +192,7 @@ pub fn model(name: &str) -> Option<SimModel> {
         torque_limits: arm.torque_limits().map(<[f64]>::to_vec),
         drive: arm.drive().map(|d| d.map(<[f64]>::to_vec)),
         waypoints: None,
+        set_points: None,
         interpreted: false,
     })
 }

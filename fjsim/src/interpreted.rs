@@ -189,6 +189,7 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
         torque_limits: m.torque_limits.clone(),
         drive: m.drive.clone(),
         waypoints: None,
+        set_points: None,
         interpreted: true,
     }
 }

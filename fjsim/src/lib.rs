@@ -39,6 +39,7 @@ pub mod rates;
 pub mod run;
 pub mod sampled;
 mod sensors;
+pub mod setpoints;
 pub mod stepped;
 mod stepper;
 pub mod summary;
@@ -144,6 +145,10 @@ pub struct SimModel {
     /// A reference through waypoints that replaces the scenario's
     /// per-joint shapes, if set (`fj simulate --trajectory`).
     pub waypoints: Option<Arc<waypoints::WaypointReference>>,
+    /// A reference from streamed set-points through the reference filter
+    /// that replaces the scenario's shapes, if set (set only with
+    /// `waypoints` unset; [`SimModel::with_set_points`]).
+    pub set_points: Option<Arc<setpoints::SetPointReference>>,
     /// True when the law is interpreted from the graph rather than compiled code.
     pub interpreted: bool,
 }
@@ -153,10 +158,11 @@ impl SimModel {
     pub fn reference(&self, t: f64) -> Sample {
         // With waypoints: one entry per joint of the plant, whatever the
         // waypoints hold (`with_waypoints` makes the two agree).
-        let n = self
-            .waypoints
-            .as_ref()
-            .map_or(self.scenario.reference.len(), |_| self.plant.n());
+        let n = if self.waypoints.is_some() || self.set_points.is_some() {
+            self.plant.n()
+        } else {
+            self.scenario.reference.len()
+        };
         let mut out = Sample::default().map(|_: Vec<f64>| vec![0.0; n]);
         self.reference_into(t, &mut out);
         out
@@ -165,6 +171,12 @@ impl SimModel {
     /// [`SimModel::reference`] into `out` (joints past its length are left
     /// out), without allocating.
     pub fn reference_into(&self, t: f64, out: &mut Sample) {
+        if let Some(r) = self.set_points.as_ref() {
+            for j in 0..r.joints().min(out.q1d.len()) {
+                out.set_joint(j, fjcore::ReferenceSample::from_array(r.sample_joint(t, j)));
+            }
+            return;
+        }
         if let Some(w) = self.waypoints.as_ref().and_then(|w| w.slices()) {
             for j in 0..w.joints().min(out.q1d.len()) {
                 out.set_joint(j, fjcore::ReferenceSample::from_array(w.sample_joint(t, j)));

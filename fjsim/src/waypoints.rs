@@ -3,7 +3,7 @@
 //! loop, check and tune of the simulator samples through
 //! [`crate::SimModel::reference_into`].
 
-use fjctrl::waypoints::{MotionLimits, WaypointError, WaypointSlices};
+use fjctrl::waypoints::{JointLimits, WaypointError, WaypointSlices};
 
 /// Waypoints of `n` joints, owned: waypoint k's value of joint j at
 /// `k·n + j`. Checked once by [`WaypointReference::new`].
@@ -53,7 +53,7 @@ impl WaypointReference {
     /// # Errors
     /// `limits` has not one entry per joint, or an entry is not finite and
     /// positive.
-    pub fn retimed(&self, limits: &[MotionLimits]) -> Result<Self, WaypointError> {
+    pub fn retimed(&self, limits: &[JointLimits]) -> Result<Self, WaypointError> {
         let mut times = vec![0.0; self.times.len()];
         fjctrl::waypoints::time_scale(self.n, self.times[0], &self.positions, limits, &mut times)?;
         WaypointReference::new(self.n, times, self.positions.clone(), None, None)
@@ -145,6 +145,7 @@ impl crate::SimModel {
         self.scenario.dq1 = vec![0.0; n];
         self.scenario.x2 = vec![0.0; n];
         self.waypoints = Some(std::sync::Arc::new(w));
+        self.set_points = None;
         Ok(self)
     }
 }

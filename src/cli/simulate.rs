@@ -332,8 +332,8 @@ fn retimed(
             model: model.to_owned(),
         });
     };
-    let limits: Vec<fjctrl::waypoints::MotionLimits> = (0..l.velocity.len())
-        .map(|i| fjctrl::waypoints::MotionLimits {
+    let limits: Vec<fjctrl::waypoints::JointLimits> = (0..l.velocity.len())
+        .map(|i| fjctrl::waypoints::JointLimits {
             velocity: l.velocity[i],
             acceleration: l.acceleration[i],
             jerk: l.jerk[i],

@@ -41,30 +41,9 @@ pub const SWEEPS: usize = 12;
 /// this much time, so times increase strictly.
 pub const MIN_SEGMENT: f64 = 1e-3;
 
-/// A joint's bounds for time scaling, all finite and positive.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MotionLimits {
-    /// |q̇| bound, rad/s.
-    pub velocity: f64,
-    /// |q̈| bound, rad/s².
-    pub acceleration: f64,
-    /// |q⁽³⁾| bound, rad/s³.
-    pub jerk: f64,
-}
-
-impl MotionLimits {
-    /// The field that is not finite and positive, if any.
-    fn invalid_field(&self) -> Option<&'static str> {
-        [
-            ("velocity", self.velocity),
-            ("acceleration", self.acceleration),
-            ("jerk", self.jerk),
-        ]
-        .into_iter()
-        .find(|(_, x)| !(x.is_finite() && *x > 0.0))
-        .map(|(field, _)| field)
-    }
-}
+/// A joint's bounds (velocity, acceleration, jerk): one type for time
+/// scaling and for the set-point filter.
+pub use crate::reference_filter::JointLimits;
 
 /// Fills `times` (one entry per waypoint, `times[0] = start`) for the path
 /// of `n` joints through `positions` (`positions[k·n + j]`), so that the
@@ -79,7 +58,7 @@ pub fn time_scale(
     n: usize,
     start: f64,
     positions: &[f64],
-    limits: &[MotionLimits],
+    limits: &[JointLimits],
     times: &mut [f64],
 ) -> Result<(), WaypointError> {
     let count = times.len();
@@ -93,12 +72,11 @@ pub fn time_scale(
             expected: n,
         });
     }
-    if let Some((joint, field)) = limits
-        .iter()
-        .enumerate()
-        .find_map(|(j, l)| l.invalid_field().map(|f| (j, f)))
-    {
-        return Err(WaypointError::BadLimit { joint, field });
+    for (j, l) in limits.iter().enumerate() {
+        if let Err(crate::reference_filter::FilterError::Limit { joint, field, .. }) = l.validate(j)
+        {
+            return Err(WaypointError::BadLimit { joint, field });
+        }
     }
     if !start.is_finite() {
         return Err(WaypointError::NotFinite {
@@ -138,7 +116,7 @@ impl WaypointSlices<'_> {
     /// or less when it respects `limits` (one per joint) at every checked
     /// point; `r` above 1 when every time must be stretched by `r` about
     /// the start for it to. NaN when `limits` has not one entry per joint.
-    pub fn limit_ratio(&self, limits: &[MotionLimits]) -> f64 {
+    pub fn limit_ratio(&self, limits: &[JointLimits]) -> f64 {
         if limits.len() != self.n {
             return f64::NAN;
         }
@@ -156,7 +134,7 @@ fn shift_from(times: &mut [f64], from: usize, dt: f64) {
 }
 
 /// The rest-to-rest duration of segment `k − 1 → k` (module docs, step 1).
-fn rest_to_rest(n: usize, positions: &[f64], limits: &[MotionLimits], k: usize) -> f64 {
+fn rest_to_rest(n: usize, positions: &[f64], limits: &[JointLimits], k: usize) -> f64 {
     let mut h = MIN_SEGMENT;
     for (j, l) in limits.iter().enumerate().take(n) {
         let (Some(a), Some(b)) = (positions.get((k - 1) * n + j), positions.get(k * n + j)) else {
@@ -177,7 +155,7 @@ fn segment_ratio(
     n: usize,
     times: &[f64],
     positions: &[f64],
-    limits: &[MotionLimits],
+    limits: &[JointLimits],
     k: usize,
 ) -> f64 {
     match WaypointSlices::new(n, times, positions, None, None) {
@@ -187,7 +165,7 @@ fn segment_ratio(
 }
 
 /// Segment `k`'s limit ratio on trajectory `w`.
-fn ratio_on(w: &WaypointSlices<'_>, limits: &[MotionLimits], k: usize) -> f64 {
+fn ratio_on(w: &WaypointSlices<'_>, limits: &[JointLimits], k: usize) -> f64 {
     let (t0, t1) = (w.times[k], w.times[k + 1]);
     let mut r: f64 = 0.0;
     for i in 0..=GRID {

@@ -130,6 +130,11 @@ pub fn joint_model(arm: &SimModel, scales: &TimeScales, i: usize) -> Result<SimM
         .as_ref()
         .and_then(|w| w.joint(i))
         .map(std::sync::Arc::new);
+    m.set_points = arm
+        .set_points
+        .as_ref()
+        .and_then(|r| r.joint(i))
+        .map(std::sync::Arc::new);
     m.torque_limits = arm.torque_limits.as_deref().map(pick);
     m.drive = arm.drive.clone().map(|d| d.map(|v| pick(&v)));
     Ok(m)

@@ -2,11 +2,11 @@ use super::*;
 
 /// Franka's published per-joint limits for the Panda: velocity (rad/s),
 /// acceleration (rad/s²) and jerk (rad/s³).
-fn panda_limits() -> [MotionLimits; 7] {
+fn panda_limits() -> [JointLimits; 7] {
     let v = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61];
     let a = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0];
     let j = [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0];
-    core::array::from_fn(|i| MotionLimits {
+    core::array::from_fn(|i| JointLimits {
         velocity: v[i],
         acceleration: a[i],
         jerk: j[i],
@@ -38,7 +38,7 @@ fn panda_path() -> [f64; 20 * 7] {
 }
 
 /// The trajectory's largest limit ratio on a grid `fine` times [`GRID`].
-fn fine_ratio(w: &WaypointSlices<'_>, limits: &[MotionLimits], fine: usize) -> f64 {
+fn fine_ratio(w: &WaypointSlices<'_>, limits: &[JointLimits], fine: usize) -> f64 {
     let mut r: f64 = 0.0;
     let points = GRID * fine;
     for k in 0..w.len() - 1 {
@@ -61,7 +61,7 @@ fn fine_ratio(w: &WaypointSlices<'_>, limits: &[MotionLimits], fine: usize) -> f
 fn one_joint_rest_to_rest_takes_the_profiles_own_time() {
     // Two waypoints: the segment is the degree-9 rest-to-rest profile, so
     // the shortest duration is the largest of the three peak formulas.
-    let limits = [MotionLimits {
+    let limits = [JointLimits {
         velocity: 1.0,
         acceleration: 4.0,
         jerk: 40.0,
@@ -119,7 +119,7 @@ fn stretching_times_divides_the_ratio() {
 
 #[test]
 fn bad_limits_and_paths_are_refused() {
-    let good = MotionLimits {
+    let good = JointLimits {
         velocity: 1.0,
         acceleration: 1.0,
         jerk: 1.0,
@@ -128,20 +128,20 @@ fn bad_limits_and_paths_are_refused() {
     let positions = [0.0, 1.0, 2.0];
     for (bad, field) in [
         (
-            MotionLimits {
+            JointLimits {
                 velocity: 0.0,
                 ..good
             },
             "velocity",
         ),
         (
-            MotionLimits {
+            JointLimits {
                 acceleration: f64::NAN,
                 ..good
             },
             "acceleration",
         ),
-        (MotionLimits { jerk: -1.0, ..good }, "jerk"),
+        (JointLimits { jerk: -1.0, ..good }, "jerk"),
     ] {
         assert_eq!(
             time_scale(1, 0.0, &positions, &[bad], &mut times),
