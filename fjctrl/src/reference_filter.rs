@@ -92,11 +92,14 @@
 //! joint.
 //!
 //! # Tolerances
-//! Where [`FilterTiming::within_limits`] is true the limits hold at the
-//! check's points exactly and between them, where the tangent bound is not
-//! above the curve (an inflection close to a peak), to within
-//! [`LIMIT_TOLERANCE`] (relative), the bound the tests assert on a grid 64
-//! times finer than the check's.
+//! A check passes a candidate only with every bound at most
+//! `1 − CHECK_MARGIN` (99.9 %) of its limit. The tangent bound can fall
+//! short of the curve where an inflection lies close to a peak; in the
+//! tests' 18,000 random plans the curve, sampled 64 times finer than the
+//! check, rose at most 2.4e-4 of the limit above the check's bound, a
+//! quarter of the margin. So where [`FilterTiming::within_limits`] is true
+//! the limits hold, to within [`LIMIT_TOLERANCE`] (rounding), which is what
+//! the tests assert on that finer grid and at 1 kHz.
 //!
 //! # Times
 //! Set-point times must not decrease (an equal time re-plans from the same
@@ -142,10 +145,15 @@ pub const VIA_STEPS: usize = 8;
 /// durations (one check of fraction 0 and the halvings each).
 pub const MAX_CHECKS: usize = 21 + 1 + BISECTION_STEPS + 2 * (1 + VIA_STEPS);
 
+/// The share of each limit a check keeps free: a candidate passes only
+/// with every bound at most `1 − CHECK_MARGIN` of its limit, which covers
+/// what the curve may rise above the check's bound between its points.
+pub const CHECK_MARGIN: f64 = 1e-3;
+
 /// How far (relative) velocity, acceleration or jerk may exceed its limit
-/// between the check's points when the filter reports the plan within the
-/// limits.
-pub const LIMIT_TOLERANCE: f64 = 1e-3;
+/// where the filter reports the plan within the limits: rounding (see the
+/// module docs).
+pub const LIMIT_TOLERANCE: f64 = 1e-9;
 
 /// One joint's bounds on the reference the filter makes.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -302,7 +310,7 @@ impl FilterTiming {
         self.peak_ratio
     }
 
-    /// Whether the plan passed its check (`peak_ratio ≤ 1`); false when no
+    /// Whether the plan passed its check (segment and move); false when no
     /// plan did and the filter took the one with the smallest excess.
     pub fn within_limits(&self) -> bool {
         self.within_limits

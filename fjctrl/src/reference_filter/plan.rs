@@ -3,20 +3,24 @@
 //! the parent module's docs).
 
 use super::{
-    BISECTION_STEPS, CHECK_INTERVALS, FilterError, FilterTiming, JointFilterState, VIA_STEPS,
-    sample,
+    BISECTION_STEPS, CHECK_INTERVALS, CHECK_MARGIN, FilterError, FilterTiming, JointFilterState,
+    VIA_STEPS, sample,
 };
 use crate::waypoints::{evaluate, segment};
+
+/// The largest peak ratio with which a check passes.
+const PASS: f64 = 1.0 - CHECK_MARGIN;
 
 /// Doublings of the candidate duration at most: `log2(MAX_DURATION_RATIO)
 /// + 1`.
 const MAX_DOUBLINGS: usize = 21;
 
 /// The shortest remaining time of the running piece, as a fraction of
-/// `min_duration`, that a via point keeps as the segment's duration: over
-/// a much shorter one, rounding in the coefficients would be amplified
-/// into large derivatives.
-const VIA_MIN_REMAINING: f64 = 1.0 / 16.0;
+/// `min_duration`, that a via plan keeps as the segment's duration: over a
+/// much shorter one, rounding in the coefficients would be amplified into
+/// large derivatives (at 1/64 of 50 ms, jerk noise stays near 1e-3 rad/s³
+/// per rad of position).
+const VIA_MIN_REMAINING: f64 = 1.0 / 64.0;
 
 /// The via segment's durations, in units of the running piece's remaining
 /// time: 1 keeps that piece's timing (so fraction 0 is the piece itself);
@@ -44,6 +48,8 @@ struct Chosen {
     move_duration: f64,
     /// The check's peak ratio of segment and move.
     peak_ratio: f64,
+    /// Whether segment and move passed (see [`FilterTiming::within_limits`]).
+    within_limits: bool,
 }
 
 impl Chosen {
@@ -105,7 +111,7 @@ pub(super) fn plan(
         duration: chosen.duration,
         move_duration: chosen.move_duration,
         peak_ratio: chosen.peak_ratio,
-        within_limits: chosen.peak_ratio <= 1.0,
+        within_limits: chosen.within_limits,
         ..*timing
     };
     Ok(())
@@ -225,7 +231,7 @@ impl Problem<'_> {
                         if best.is_none_or(|(_, b)| r < b) {
                             best = Some((d, r));
                         }
-                        if r <= 1.0 {
+                        if r <= PASS {
                             passed = Some((d, r));
                             break 'doubling;
                         }
@@ -242,8 +248,8 @@ impl Problem<'_> {
             if let Some(mut lo) = failed {
                 for _ in 0..BISECTION_STEPS {
                     let mid = libm::sqrt(lo * hi);
-                    match self.check(mid, 1.0, 1.0) {
-                        Ok(r) if r <= 1.0 => (hi, ratio) = (mid, r),
+                    match self.check(mid, 1.0, PASS) {
+                        Ok(r) if r <= PASS => (hi, ratio) = (mid, r),
                         _ => lo = mid,
                     }
                 }
@@ -253,6 +259,7 @@ impl Problem<'_> {
                 fraction: 1.0,
                 move_duration: 0.0,
                 peak_ratio: ratio,
+                within_limits: true,
             });
         }
         if let Some(chosen) = self.via(remaining) {
@@ -264,6 +271,7 @@ impl Problem<'_> {
                 fraction: 1.0,
                 move_duration: 0.0,
                 peak_ratio,
+                within_limits: false,
             }),
             None => Err(FilterError::Overflow { joint: overflow }),
         }
@@ -281,7 +289,13 @@ impl Problem<'_> {
         let mut best: Option<Chosen> = None;
         for (k, factor) in VIA_FACTORS.into_iter().enumerate() {
             let duration = remaining * factor;
-            if duration > self.timing.max_duration {
+            // A new shape shorter than min_duration would bring the large
+            // snap that min_duration is there to prevent; only the rest of
+            // the running piece may be shorter.
+            let new_shape = k > 0;
+            if duration > self.timing.max_duration
+                || (new_shape && duration < self.timing.min_duration)
+            {
                 continue;
             }
             let Some(c) = self.via_over(duration, k == 0) else {
@@ -304,18 +318,25 @@ impl Problem<'_> {
         let mut ratio = if rest_of_running && self.timing.within_limits {
             self.timing.peak_ratio
         } else {
-            match self.check(duration, 0.0, 1.0) {
-                Ok(r) if r <= 1.0 => r,
+            match self.check(duration, 0.0, PASS) {
+                Ok(r) if r <= PASS => r,
                 _ => return None,
             }
         };
         // Each derivative is affine in the fraction, so the fractions that
         // pass are one interval from 0: bisection finds its end.
+        // Below min_duration, only the rest of the running piece itself
+        // (fraction 0), for the same reason.
         let (mut lo, mut hi) = (0.0, 1.0);
-        for _ in 0..VIA_STEPS {
+        let steps = if duration < self.timing.min_duration {
+            0
+        } else {
+            VIA_STEPS
+        };
+        for _ in 0..steps {
             let mid = 0.5 * (lo + hi);
-            match self.check(duration, mid, 1.0) {
-                Ok(r) if r <= 1.0 => (lo, ratio) = (mid, r),
+            match self.check(duration, mid, PASS) {
+                Ok(r) if r <= PASS => (lo, ratio) = (mid, r),
                 _ => hi = mid,
             }
         }
@@ -325,6 +346,7 @@ impl Problem<'_> {
             fraction: lo,
             move_duration,
             peak_ratio: ratio.max(move_ratio),
+            within_limits: move_ratio <= 1.0,
         })
     }
 

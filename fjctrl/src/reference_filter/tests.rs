@@ -500,8 +500,8 @@ fn the_array_and_slice_forms_give_the_same_numbers() {
 }
 
 /// A target that runs away at twice joint 1's velocity limit: the filter
-/// keeps the limits with via points and still covers, on average, more
-/// than half the distance the velocity limit would allow.
+/// keeps the limits with via points and still covers, on average, 70 % of
+/// the distance joint 1's velocity limit allows (77 % measured).
 #[test]
 fn a_target_running_away_is_followed_within_the_limits() {
     let mut f = filter([0.0; 3]);
@@ -513,5 +513,34 @@ fn a_target_running_away_is_followed_within_the_limits() {
         assert!(f.within_limits());
     }
     let covered = f.sample(t).q1d[1];
-    assert!(covered > 0.55 * 1.5 * t, "{covered} rad in {t} s");
+    assert!(covered > 0.7 * 1.5 * t, "{covered} rad in {t} s");
+}
+
+/// The measurement behind the module docs' tolerances (about 40 s at the
+/// test profile, so not run by default: `cargo test -p fjctrl
+/// reference_filter -- --ignored`): 60 streams of 300 set-points, steps at
+/// none, one in 50, one in 3 and all of them. Every plan passes; on a grid
+/// 64 times finer than the check's the curve rises above the check's bound
+/// by less than half of CHECK_MARGIN (2.4e-4 measured), so the limits hold.
+#[test]
+#[ignore]
+fn many_random_streams_keep_every_limit_with_the_margin_to_spare() {
+    let (mut plans, mut worst, mut above_check) = (0, 0.0_f64, 0.0_f64);
+    for seed in 100..160u64 {
+        let steps = [0.0, 0.02, 0.3, 1.0][(seed % 4) as usize];
+        let mut f = filter([0.0; 3]);
+        for (t, target) in stream(seed, 300, steps) {
+            f.set_point(t, target).unwrap();
+            assert!(f.within_limits(), "seed {seed}, t = {t}");
+            plans += 1;
+            let w = worst_of_plan(&f);
+            worst = worst.max(w);
+            above_check = above_check.max(w - f.peak_ratio());
+        }
+    }
+    assert_eq!(plans, 18_000);
+    assert!(
+        worst <= 1.0 + LIMIT_TOLERANCE && above_check < 0.5 * CHECK_MARGIN,
+        "worst ratio {worst}, {above_check:e} above the check's bound"
+    );
 }
