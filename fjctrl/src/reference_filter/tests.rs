@@ -141,10 +141,10 @@ fn a_step_from_rest_arrives_at_rest_along_a_line_in_about_the_shortest_time() {
     // Arrived: the target exactly, at rest, and just before very nearly.
     let s = f.sample(f.arrival());
     assert_eq!(s.q1d, target);
-    for j in 0..3 {
+    for (j, q) in target.iter().enumerate() {
         assert_eq!(&parts(&s, j)[1..], &[0.0; 4]);
         let near = parts(&f.sample(f.arrival() - 1e-6), j);
-        assert!((near[0] - target[j]).abs() < 1e-12, "{near:?}");
+        assert!((near[0] - q).abs() < 1e-12, "{near:?}");
     }
     // Synchronised: every joint the same fraction of its way at all times.
     for i in 1..100 {
