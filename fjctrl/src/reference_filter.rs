@@ -84,12 +84,15 @@
 //!
 //! # Cost
 //! Per set-point at most [`MAX_CHECKS`] = 46 checks. One check costs, per
-//! joint, one segment solution and `CHECK_INTERVALS + 2 = 34` polynomial
-//! evaluations (each the value and four derivatives of a degree-9
-//! polynomial): at most 46 · 34 = 1564 evaluations and 46 solutions per
-//! joint, plus one of each to store the result. No allocation, and no loop
-//! whose length depends on the data. A sample costs one evaluation per
-//! joint.
+//! joint, one evaluation of the running plan (the start), one segment
+//! solution, and velocity, acceleration, jerk and snap at
+//! `CHECK_INTERVALS + 1 = 33` points (30 multiply-adds a point, from
+//! coefficients derived once per segment). So at most 46 segment
+//! solutions, 46 evaluations and 46 · 33 = 1518 points per joint, plus one
+//! solution and one evaluation per joint to store the result. No
+//! allocation, and no loop whose length depends on the data. A sample
+//! costs one evaluation ([`crate::waypoints`]' degree-9 polynomial with
+//! its four derivatives) per joint.
 //!
 //! # Tolerances
 //! A check passes a candidate only with every bound at most

@@ -6,7 +6,7 @@ use super::{
     BISECTION_STEPS, CHECK_INTERVALS, CHECK_MARGIN, FilterError, FilterTiming, JointFilterState,
     VIA_STEPS, sample,
 };
-use crate::waypoints::{evaluate, segment};
+use crate::waypoints::segment;
 
 /// The largest peak ratio with which a check passes.
 const PASS: f64 = 1.0 - CHECK_MARGIN;
@@ -34,7 +34,7 @@ const VIA_FACTORS: [f64; 2] = [1.0, 2.0];
 const REST_TO_REST_PEAKS: [f64; 3] = [2.460_937_5, 9.371_976_218_494_103, 78.75];
 
 /// `Σ_k |c_k| k!/(k − 4)!` of the move from rest to rest over distance 1:
-/// a bound on every partial sum when [`evaluate`] computes its snap.
+/// a bound on every partial sum when [`crate::waypoints::evaluate`] computes its snap.
 const MOVE_SNAP_SUM: f64 = 1.4e6;
 
 /// What a set-point is planned into.
@@ -178,17 +178,16 @@ impl Problem<'_> {
         for (j, (joint, &q)) in self.joints.iter().zip(self.target).enumerate() {
             let start = sample(self.timing, joint, self.t);
             let end = end_position(self.timing, joint, self.t, q, fraction);
-            let c = segment(&start, &rest(end), duration);
+            let d = Derivatives::new(&segment(&start, &rest(end), duration), duration);
             let l = joint.limits;
-            let limits = [l.velocity, l.acceleration, l.jerk];
-            let mut before = super::to_time(evaluate(&c, 0.0), duration);
+            let per_limit = [1.0 / l.velocity, 1.0 / l.acceleration, 1.0 / l.jerk];
+            let mut before = d.at(0.0);
             for i in 1..=CHECK_INTERVALS {
-                let tau = i as f64 / CHECK_INTERVALS as f64;
-                let after = super::to_time(evaluate(&c, tau), duration);
-                for (k, limit) in limits.iter().enumerate() {
-                    let (f0, d0) = (before[k + 1], before[k + 2]);
-                    let (f1, d1) = (after[k + 1], after[k + 2]);
-                    let ratio = interval_bound(f0, d0, f1, d1, h) / limit;
+                let after = d.at(i as f64 / CHECK_INTERVALS as f64);
+                for (k, per_limit) in per_limit.iter().enumerate() {
+                    let (f0, d0) = (before[k], before[k + 1]);
+                    let (f1, d1) = (after[k], after[k + 1]);
+                    let ratio = interval_bound(f0, d0, f1, d1, h) * per_limit;
                     // Infinite or NaN: a segment that overflowed.
                     if !ratio.is_finite() {
                         return Err(j);
@@ -389,6 +388,50 @@ impl Problem<'_> {
                 .max(peaks[2] * d * inv * inv * inv / l.jerk);
         }
         Some((duration, ratio))
+    }
+}
+
+/// A segment's velocity, acceleration, jerk and snap as polynomials in τ
+/// with coefficients in time units. The check evaluates these at every
+/// point of every candidate; it needs no position, and derived once per
+/// segment they cost 30 multiply-adds a point, about a third of
+/// [`crate::waypoints::evaluate`] with the scaling to time.
+struct Derivatives {
+    velocity: [f64; 9],
+    acceleration: [f64; 8],
+    jerk: [f64; 7],
+    snap: [f64; 6],
+}
+
+impl Derivatives {
+    /// From the segment's coefficients `c` on `τ ∈ [0, 1]` over `duration`.
+    fn new(c: &[f64; 10], duration: f64) -> Self {
+        /// The derivative in t of the polynomial in τ with coefficients `p`.
+        fn derive<const M: usize>(p: &[f64], inv: f64) -> [f64; M] {
+            core::array::from_fn(|k| p[k + 1] * (k + 1) as f64 * inv)
+        }
+        let inv = 1.0 / duration;
+        let velocity = derive(c, inv);
+        let acceleration = derive(&velocity, inv);
+        let jerk = derive(&acceleration, inv);
+        let snap = derive(&jerk, inv);
+        Derivatives {
+            velocity,
+            acceleration,
+            jerk,
+            snap,
+        }
+    }
+
+    /// Velocity, acceleration, jerk and snap at `τ`.
+    fn at(&self, tau: f64) -> [f64; 4] {
+        let horner = |p: &[f64]| p.iter().rev().fold(0.0, |acc, &pk| acc * tau + pk);
+        [
+            horner(&self.velocity),
+            horner(&self.acceleration),
+            horner(&self.jerk),
+            horner(&self.snap),
+        ]
     }
 }
 
