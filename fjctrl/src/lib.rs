@@ -6,7 +6,9 @@
 //! `control` function that returns u, ṗ1, ṗ2. [`Controller`] holds the
 //! observer states and steps the law at a fixed rate; [`step`] is that step
 //! over slices (observer start, saturation, forward Euler), which the
-//! simulator uses too. [`dynamic`] (with `std`) is every compiled-in arm
+//! simulator uses too. [`reference_filter`] turns a stream of set-points
+//! into a reference continuous to q1d⁽⁴⁾ within velocity, acceleration and
+//! jerk limits. [`dynamic`] (with `std`) is every compiled-in arm
 //! chosen by name at run time, over slices: what the C ABI, the Python
 //! module and the simulator reach the generated models through.
 //!

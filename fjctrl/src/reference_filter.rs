@@ -33,16 +33,18 @@
 //!   |q̇1d| ≤ velocity, |q̈1d| ≤ acceleration and |q1d⁽³⁾| ≤ jerk. The
 //!   shortest duration ([`DEFAULT_MIN_DURATION`], 50 ms, by default) is how
 //!   much the filter smooths at least: a step smaller than the limits ask
-//!   for still takes that long, which also bounds the jerk and snap of tiny,
-//!   fast set-point changes by their size over `min_duration³` and
-//!   `min_duration⁴`.
+//!   for still takes that long, which also bounds the jerk and snap of
+//!   tiny, fast set-point changes: a step `d` from rest has at most jerk
+//!   `78.75 d / min_duration³` and snap `623 d / min_duration⁴`.
 //!
 //! # When no segment to the target fits the limits
 //! From a moving state a single segment may not reach the target within
 //! the limits at any duration: the segment's shape is fixed by its ten
 //! conditions, and a longer one carries the start's acceleration, jerk and
-//! snap further before it turns back, so a target that jumps while the
-//! arm is moving fast, or away from it, often leaves no duration at all.
+//! snap further before it turns back. A target that jumps while the
+//! reference moves near its limits, or that moves farther while a step is
+//! still speeding up, often leaves no duration at all: in the tests'
+//! random streams with a step at one set-point in three, half the plans.
 //! The filter then keeps the limits by planning two pieces. The segment
 //! ends at rest at a *via* point on the line from where the running piece
 //! (segment or move) would have stopped to the new target, as far along it
@@ -115,6 +117,24 @@
 //! is plain data ([`FilterTiming`] and one [`JointFilterState`] per joint),
 //! so [`ReferenceFilterSlices`] runs the same filter over storage the caller
 //! owns for a number of joints known at run time.
+//!
+//! # Example
+//! ```
+//! use fjctrl::reference_filter::{FilterLimits, JointLimits, ReferenceFilter};
+//!
+//! let joint = JointLimits { velocity: 2.0, acceleration: 10.0, jerk: 100.0 };
+//! let mut filter = ReferenceFilter::new([0.0, 0.0], FilterLimits::new([joint; 2]))?;
+//! filter.set_point(0.0, [0.5, -0.2])?;
+//! // What the controller reads at 1 kHz between set-points.
+//! let s = filter.sample(0.1);
+//! assert!(s.q1d_dot[0] > 0.0 && s.q1d_dot[0] <= 2.0);
+//! // The next set-point re-plans from the reference at 0.12 s.
+//! let before = filter.sample(0.12);
+//! filter.set_point(0.12, [0.6, 0.0])?;
+//! assert!((filter.sample(0.12).q1d_d4[0] - before.q1d_d4[0]).abs() < 1e-9);
+//! assert!(filter.within_limits());
+//! # Ok::<(), fjctrl::reference_filter::FilterError>(())
+//! ```
 
 use crate::reference::ReferenceSample;
 use crate::waypoints::evaluate;
@@ -146,7 +166,11 @@ pub const VIA_STEPS: usize = 8;
 /// Checks per set-point at most: 21 doublings, the running piece's
 /// remaining time, the bisection, and the via point's fraction for two
 /// durations (one check of fraction 0 and the halvings each).
-pub const MAX_CHECKS: usize = 21 + 1 + BISECTION_STEPS + 2 * (1 + VIA_STEPS);
+pub const MAX_CHECKS: usize = MAX_DOUBLINGS + 1 + BISECTION_STEPS + 2 * (1 + VIA_STEPS);
+
+/// Doublings of the candidate duration at most: `log2(MAX_DURATION_RATIO)
+/// + 1`.
+const MAX_DOUBLINGS: usize = 21;
 
 /// The share of each limit a check keeps free: a candidate passes only
 /// with every bound at most `1 − CHECK_MARGIN` of its limit, which covers

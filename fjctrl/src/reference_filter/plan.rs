@@ -4,16 +4,12 @@
 
 use super::{
     BISECTION_STEPS, CHECK_INTERVALS, CHECK_MARGIN, FilterError, FilterTiming, JointFilterState,
-    VIA_STEPS, sample,
+    MAX_DOUBLINGS, VIA_STEPS, sample,
 };
 use crate::waypoints::segment;
 
 /// The largest peak ratio with which a check passes.
 const PASS: f64 = 1.0 - CHECK_MARGIN;
-
-/// Doublings of the candidate duration at most: `log2(MAX_DURATION_RATIO)
-/// + 1`.
-const MAX_DOUBLINGS: usize = 21;
 
 /// The shortest remaining time of the running piece, as a fraction of
 /// `min_duration`, that a via plan keeps as the segment's duration: over a
