@@ -544,3 +544,48 @@ fn many_random_streams_keep_every_limit_with_the_margin_to_spare() {
         "worst ratio {worst}, {above_check:e} above the check's bound"
     );
 }
+
+/// A step that reverses the target at full speed: no single segment fits,
+/// so the filter stops at a via point on the line from the first target
+/// towards the new one, and moves from there, within the limits.
+#[test]
+fn a_reversal_at_full_speed_goes_through_a_via_point() {
+    let mut f = filter([0.0; 3]);
+    f.set_point(0.0, [1.0, 0.8, 1.5]).unwrap();
+    let t = 0.5 * f.arrival();
+    let (first, target) = (f.target(), [-0.5, -0.5, -0.5]);
+    f.set_point(t, target).unwrap();
+    assert!(f.within_limits() && f.timing().move_duration() > 0.0);
+    for (j, joint) in f.joints.iter().enumerate() {
+        // On the line, the same fraction of the way for every joint.
+        let fraction = (joint.via() - first[j]) / (target[j] - first[j]);
+        let fraction_0 = (f.joints[0].via() - first[0]) / (target[0] - first[0]);
+        assert!((0.0..1.0).contains(&fraction) && (fraction - fraction_0).abs() < 1e-12);
+    }
+    let worst = worst_of_plan(&f);
+    assert!(worst <= 1.0 + LIMIT_TOLERANCE, "{worst}");
+    let held = f.sample(f.arrival());
+    assert_eq!((held.q1d, held.q1d_dot), (target, [0.0; 3]));
+}
+
+/// A step from rest that needs more than max_duration: the longest
+/// duration, reported outside the limits by the closed form's ratio (joint
+/// 1's jerk: 78.75 · 10 / (0.5³ · 60) = 105).
+#[test]
+fn a_step_longer_than_max_duration_takes_the_longest_and_says_so() {
+    let limits = FilterLimits {
+        max_duration: 0.5,
+        ..FilterLimits::new(LIMITS)
+    };
+    let mut f = ReferenceFilter::new([0.0; 3], limits).unwrap();
+    f.set_point(0.0, [10.0; 3]).unwrap();
+    assert!(!f.within_limits());
+    assert_eq!(f.timing().segment_duration(), 0.5);
+    let expected = 78.75 * 10.0 / (0.125 * 60.0);
+    assert!(
+        (f.peak_ratio() / expected - 1.0).abs() < 0.01,
+        "{}",
+        f.peak_ratio()
+    );
+    assert_eq!(f.sample(0.5).q1d, [10.0; 3]);
+}
