@@ -3,20 +3,20 @@
 //! the parent module's docs).
 
 use super::{
-    BISECTION_STEPS, CHECK_INTERVALS, FilterError, FilterTiming, JointFilterState, VIA_STEPS,
-    sample,
+    BISECTION_STEPS, CHECK_INTERVALS, CHECK_MARGIN, FilterError, FilterTiming, JointFilterState,
+    MAX_DOUBLINGS, VIA_STEPS, sample,
 };
-use crate::waypoints::{evaluate, segment};
+use crate::waypoints::segment;
 
-/// Doublings of the candidate duration at most: `log2(MAX_DURATION_RATIO)
-/// + 1`.
-const MAX_DOUBLINGS: usize = 21;
+/// The largest peak ratio with which a check passes.
+const PASS: f64 = 1.0 - CHECK_MARGIN;
 
 /// The shortest remaining time of the running piece, as a fraction of
-/// `min_duration`, that a via point keeps as the segment's duration: over
-/// a much shorter one, rounding in the coefficients would be amplified
-/// into large derivatives.
-const VIA_MIN_REMAINING: f64 = 1.0 / 16.0;
+/// `min_duration`, that a via plan keeps as the segment's duration: over a
+/// much shorter one, rounding in the coefficients would be amplified into
+/// large derivatives (at 1/64 of 50 ms, jerk noise stays near 1e-3 rad/s³
+/// per rad of position).
+const VIA_MIN_REMAINING: f64 = 1.0 / 64.0;
 
 /// The via segment's durations, in units of the running piece's remaining
 /// time: 1 keeps that piece's timing (so fraction 0 is the piece itself);
@@ -30,7 +30,7 @@ const VIA_FACTORS: [f64; 2] = [1.0, 2.0];
 const REST_TO_REST_PEAKS: [f64; 3] = [2.460_937_5, 9.371_976_218_494_103, 78.75];
 
 /// `Σ_k |c_k| k!/(k − 4)!` of the move from rest to rest over distance 1:
-/// a bound on every partial sum when [`evaluate`] computes its snap.
+/// a bound on every partial sum when [`crate::waypoints::evaluate`] computes its snap.
 const MOVE_SNAP_SUM: f64 = 1.4e6;
 
 /// What a set-point is planned into.
@@ -44,6 +44,8 @@ struct Chosen {
     move_duration: f64,
     /// The check's peak ratio of segment and move.
     peak_ratio: f64,
+    /// Whether segment and move passed (see [`FilterTiming::within_limits`]).
+    within_limits: bool,
 }
 
 impl Chosen {
@@ -105,7 +107,7 @@ pub(super) fn plan(
         duration: chosen.duration,
         move_duration: chosen.move_duration,
         peak_ratio: chosen.peak_ratio,
-        within_limits: chosen.peak_ratio <= 1.0,
+        within_limits: chosen.within_limits,
         ..*timing
     };
     Ok(())
@@ -172,17 +174,16 @@ impl Problem<'_> {
         for (j, (joint, &q)) in self.joints.iter().zip(self.target).enumerate() {
             let start = sample(self.timing, joint, self.t);
             let end = end_position(self.timing, joint, self.t, q, fraction);
-            let c = segment(&start, &rest(end), duration);
+            let d = Derivatives::new(&segment(&start, &rest(end), duration), duration);
             let l = joint.limits;
-            let limits = [l.velocity, l.acceleration, l.jerk];
-            let mut before = super::to_time(evaluate(&c, 0.0), duration);
+            let per_limit = [1.0 / l.velocity, 1.0 / l.acceleration, 1.0 / l.jerk];
+            let mut before = d.at(0.0);
             for i in 1..=CHECK_INTERVALS {
-                let tau = i as f64 / CHECK_INTERVALS as f64;
-                let after = super::to_time(evaluate(&c, tau), duration);
-                for (k, limit) in limits.iter().enumerate() {
-                    let (f0, d0) = (before[k + 1], before[k + 2]);
-                    let (f1, d1) = (after[k + 1], after[k + 2]);
-                    let ratio = interval_bound(f0, d0, f1, d1, h) / limit;
+                let after = d.at(i as f64 / CHECK_INTERVALS as f64);
+                for (k, per_limit) in per_limit.iter().enumerate() {
+                    let (f0, d0) = (before[k], before[k + 1]);
+                    let (f1, d1) = (after[k], after[k + 1]);
+                    let ratio = interval_bound(f0, d0, f1, d1, h) * per_limit;
                     // Infinite or NaN: a segment that overflowed.
                     if !ratio.is_finite() {
                         return Err(j);
@@ -225,7 +226,7 @@ impl Problem<'_> {
                         if best.is_none_or(|(_, b)| r < b) {
                             best = Some((d, r));
                         }
-                        if r <= 1.0 {
+                        if r <= PASS {
                             passed = Some((d, r));
                             break 'doubling;
                         }
@@ -242,8 +243,8 @@ impl Problem<'_> {
             if let Some(mut lo) = failed {
                 for _ in 0..BISECTION_STEPS {
                     let mid = libm::sqrt(lo * hi);
-                    match self.check(mid, 1.0, 1.0) {
-                        Ok(r) if r <= 1.0 => (hi, ratio) = (mid, r),
+                    match self.check(mid, 1.0, PASS) {
+                        Ok(r) if r <= PASS => (hi, ratio) = (mid, r),
                         _ => lo = mid,
                     }
                 }
@@ -253,6 +254,7 @@ impl Problem<'_> {
                 fraction: 1.0,
                 move_duration: 0.0,
                 peak_ratio: ratio,
+                within_limits: true,
             });
         }
         if let Some(chosen) = self.via(remaining) {
@@ -264,6 +266,7 @@ impl Problem<'_> {
                 fraction: 1.0,
                 move_duration: 0.0,
                 peak_ratio,
+                within_limits: false,
             }),
             None => Err(FilterError::Overflow { joint: overflow }),
         }
@@ -281,7 +284,13 @@ impl Problem<'_> {
         let mut best: Option<Chosen> = None;
         for (k, factor) in VIA_FACTORS.into_iter().enumerate() {
             let duration = remaining * factor;
-            if duration > self.timing.max_duration {
+            // A new shape shorter than min_duration would bring the large
+            // snap that min_duration is there to prevent; only the rest of
+            // the running piece may be shorter.
+            let new_shape = k > 0;
+            if duration > self.timing.max_duration
+                || (new_shape && duration < self.timing.min_duration)
+            {
                 continue;
             }
             let Some(c) = self.via_over(duration, k == 0) else {
@@ -304,18 +313,25 @@ impl Problem<'_> {
         let mut ratio = if rest_of_running && self.timing.within_limits {
             self.timing.peak_ratio
         } else {
-            match self.check(duration, 0.0, 1.0) {
-                Ok(r) if r <= 1.0 => r,
+            match self.check(duration, 0.0, PASS) {
+                Ok(r) if r <= PASS => r,
                 _ => return None,
             }
         };
         // Each derivative is affine in the fraction, so the fractions that
         // pass are one interval from 0: bisection finds its end.
+        // Below min_duration, only the rest of the running piece itself
+        // (fraction 0), for the same reason.
         let (mut lo, mut hi) = (0.0, 1.0);
-        for _ in 0..VIA_STEPS {
+        let steps = if duration < self.timing.min_duration {
+            0
+        } else {
+            VIA_STEPS
+        };
+        for _ in 0..steps {
             let mid = 0.5 * (lo + hi);
-            match self.check(duration, mid, 1.0) {
-                Ok(r) if r <= 1.0 => (lo, ratio) = (mid, r),
+            match self.check(duration, mid, PASS) {
+                Ok(r) if r <= PASS => (lo, ratio) = (mid, r),
                 _ => hi = mid,
             }
         }
@@ -325,6 +341,7 @@ impl Problem<'_> {
             fraction: lo,
             move_duration,
             peak_ratio: ratio.max(move_ratio),
+            within_limits: move_ratio <= 1.0,
         })
     }
 
@@ -367,6 +384,50 @@ impl Problem<'_> {
                 .max(peaks[2] * d * inv * inv * inv / l.jerk);
         }
         Some((duration, ratio))
+    }
+}
+
+/// A segment's velocity, acceleration, jerk and snap as polynomials in τ
+/// with coefficients in time units. The check evaluates these at every
+/// point of every candidate; it needs no position, and derived once per
+/// segment they cost 30 multiply-adds a point, about a third of
+/// [`crate::waypoints::evaluate`] with the scaling to time.
+struct Derivatives {
+    velocity: [f64; 9],
+    acceleration: [f64; 8],
+    jerk: [f64; 7],
+    snap: [f64; 6],
+}
+
+impl Derivatives {
+    /// From the segment's coefficients `c` on `τ ∈ [0, 1]` over `duration`.
+    fn new(c: &[f64; 10], duration: f64) -> Self {
+        /// The derivative in t of the polynomial in τ with coefficients `p`.
+        fn derive<const M: usize>(p: &[f64], inv: f64) -> [f64; M] {
+            core::array::from_fn(|k| p[k + 1] * (k + 1) as f64 * inv)
+        }
+        let inv = 1.0 / duration;
+        let velocity = derive(c, inv);
+        let acceleration = derive(&velocity, inv);
+        let jerk = derive(&acceleration, inv);
+        let snap = derive(&jerk, inv);
+        Derivatives {
+            velocity,
+            acceleration,
+            jerk,
+            snap,
+        }
+    }
+
+    /// Velocity, acceleration, jerk and snap at `τ`.
+    fn at(&self, tau: f64) -> [f64; 4] {
+        let horner = |p: &[f64]| p.iter().rev().fold(0.0, |acc, &pk| acc * tau + pk);
+        [
+            horner(&self.velocity),
+            horner(&self.acceleration),
+            horner(&self.jerk),
+            horner(&self.snap),
+        ]
     }
 }
 

@@ -141,10 +141,10 @@ fn a_step_from_rest_arrives_at_rest_along_a_line_in_about_the_shortest_time() {
     // Arrived: the target exactly, at rest, and just before very nearly.
     let s = f.sample(f.arrival());
     assert_eq!(s.q1d, target);
-    for j in 0..3 {
+    for (j, q) in target.iter().enumerate() {
         assert_eq!(&parts(&s, j)[1..], &[0.0; 4]);
         let near = parts(&f.sample(f.arrival() - 1e-6), j);
-        assert!((near[0] - target[j]).abs() < 1e-12, "{near:?}");
+        assert!((near[0] - q).abs() < 1e-12, "{near:?}");
     }
     // Synchronised: every joint the same fraction of its way at all times.
     for i in 1..100 {
@@ -500,8 +500,8 @@ fn the_array_and_slice_forms_give_the_same_numbers() {
 }
 
 /// A target that runs away at twice joint 1's velocity limit: the filter
-/// keeps the limits with via points and still covers, on average, more
-/// than half the distance the velocity limit would allow.
+/// keeps the limits with via points and still covers, on average, 70 % of
+/// the distance joint 1's velocity limit allows (77 % measured).
 #[test]
 fn a_target_running_away_is_followed_within_the_limits() {
     let mut f = filter([0.0; 3]);
@@ -513,5 +513,79 @@ fn a_target_running_away_is_followed_within_the_limits() {
         assert!(f.within_limits());
     }
     let covered = f.sample(t).q1d[1];
-    assert!(covered > 0.55 * 1.5 * t, "{covered} rad in {t} s");
+    assert!(covered > 0.7 * 1.5 * t, "{covered} rad in {t} s");
+}
+
+/// The measurement behind the module docs' tolerances (about 40 s at the
+/// test profile, so not run by default: `cargo test -p fjctrl
+/// reference_filter -- --ignored`): 60 streams of 300 set-points, steps at
+/// none, one in 50, one in 3 and all of them. Every plan passes; on a grid
+/// 64 times finer than the check's the curve rises above the check's bound
+/// by less than half of CHECK_MARGIN (2.4e-4 measured), so the limits hold.
+#[test]
+#[ignore]
+fn many_random_streams_keep_every_limit_with_the_margin_to_spare() {
+    let (mut plans, mut worst, mut above_check) = (0, 0.0_f64, 0.0_f64);
+    for seed in 100..160u64 {
+        let steps = [0.0, 0.02, 0.3, 1.0][(seed % 4) as usize];
+        let mut f = filter([0.0; 3]);
+        for (t, target) in stream(seed, 300, steps) {
+            f.set_point(t, target).unwrap();
+            assert!(f.within_limits(), "seed {seed}, t = {t}");
+            plans += 1;
+            let w = worst_of_plan(&f);
+            worst = worst.max(w);
+            above_check = above_check.max(w - f.peak_ratio());
+        }
+    }
+    assert_eq!(plans, 18_000);
+    assert!(
+        worst <= 1.0 + LIMIT_TOLERANCE && above_check < 0.5 * CHECK_MARGIN,
+        "worst ratio {worst}, {above_check:e} above the check's bound"
+    );
+}
+
+/// A step that reverses the target at full speed: no single segment fits,
+/// so the filter stops at a via point on the line from the first target
+/// towards the new one, and moves from there, within the limits.
+#[test]
+fn a_reversal_at_full_speed_goes_through_a_via_point() {
+    let mut f = filter([0.0; 3]);
+    f.set_point(0.0, [1.0, 0.8, 1.5]).unwrap();
+    let t = 0.5 * f.arrival();
+    let (first, target) = (f.target(), [-0.5, -0.5, -0.5]);
+    f.set_point(t, target).unwrap();
+    assert!(f.within_limits() && f.timing().move_duration() > 0.0);
+    for (j, joint) in f.joints.iter().enumerate() {
+        // On the line, the same fraction of the way for every joint.
+        let fraction = (joint.via() - first[j]) / (target[j] - first[j]);
+        let fraction_0 = (f.joints[0].via() - first[0]) / (target[0] - first[0]);
+        assert!((0.0..1.0).contains(&fraction) && (fraction - fraction_0).abs() < 1e-12);
+    }
+    let worst = worst_of_plan(&f);
+    assert!(worst <= 1.0 + LIMIT_TOLERANCE, "{worst}");
+    let held = f.sample(f.arrival());
+    assert_eq!((held.q1d, held.q1d_dot), (target, [0.0; 3]));
+}
+
+/// A step from rest that needs more than max_duration: the longest
+/// duration, reported outside the limits by the closed form's ratio (joint
+/// 1's jerk: 78.75 · 10 / (0.5³ · 60) = 105).
+#[test]
+fn a_step_longer_than_max_duration_takes_the_longest_and_says_so() {
+    let limits = FilterLimits {
+        max_duration: 0.5,
+        ..FilterLimits::new(LIMITS)
+    };
+    let mut f = ReferenceFilter::new([0.0; 3], limits).unwrap();
+    f.set_point(0.0, [10.0; 3]).unwrap();
+    assert!(!f.within_limits());
+    assert_eq!(f.timing().segment_duration(), 0.5);
+    let expected = 78.75 * 10.0 / (0.125 * 60.0);
+    assert!(
+        (f.peak_ratio() / expected - 1.0).abs() < 0.01,
+        "{}",
+        f.peak_ratio()
+    );
+    assert_eq!(f.sample(0.5).q1d, [10.0; 3]);
 }
