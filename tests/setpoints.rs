@@ -141,11 +141,26 @@ fn the_filtered_reference_is_c4_and_within_frankas_limits() {
                 .collect()
         };
         let (wide, narrow) = (jump(1e-6), jump(1e-7));
-        let here: Vec<f64> = parts(t).iter().flatten().map(|v| 1.0 + v.abs()).collect();
-        for ((w, n), s) in wide.iter().zip(&narrow).zip(&here) {
+        // What round-off allows: relative to the value and to the scale
+        // of that derivative on the segments (its limit; for the snap the
+        // jerk limit over the shortest segment), as a degree-9 segment is
+        // evaluated with cancellation between its terms.
+        let here = parts(t);
+        for (i, (w, n)) in wide.iter().zip(&narrow).enumerate() {
+            let (k, j) = (i / 7, i % 7);
+            let l = &limits[j];
+            let scale = [
+                0.0,
+                l.velocity,
+                l.acceleration,
+                l.jerk,
+                l.jerk / DEFAULT_MIN_DURATION,
+            ][k];
+            let floor = 1e-9 * (1.0 + here[k][j].abs() + scale);
             assert!(
-                *n <= 0.2 * w + 1e-9 * s,
-                "a jump at t = {t}: {w:e} over ±1e-6 s, {n:e} over ±1e-7 s"
+                *n <= 0.2 * w + floor,
+                "a jump at t = {t} in derivative {k} of joint {}: {w:e} over ±1e-6 s, {n:e} over ±1e-7 s",
+                j + 1
             );
         }
     }

@@ -436,6 +436,7 @@ fn toy(stiffness: f64, law: f64, dq1: f64) -> SimModel {
         torque_limits: None,
         drive: None,
         waypoints: None,
+        set_points: None,
         interpreted: false,
     }
 }
