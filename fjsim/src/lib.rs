@@ -31,6 +31,7 @@ pub mod controller;
 pub mod drive;
 mod dynamics;
 pub mod error;
+pub mod feasibility;
 pub mod integrate;
 pub mod interpreted;
 pub mod mismatch;

@@ -91,6 +91,33 @@ impl WaypointReference {
         .ok()
     }
 
+    /// The same path `c` times slower: waypoint k at `t_0 + c (t_k − t_0)`,
+    /// given velocities divided by c and accelerations by c². The knot
+    /// rule of [`fjctrl::waypoints`] scales the same way, so the result is
+    /// exactly `q(t_0 + (t − t_0) / c)` of this trajectory.
+    ///
+    /// # Errors
+    /// `c` is not a finite number > 0, or the scaled times no longer
+    /// increase (a `c` so small that two times round to one).
+    pub fn time_scaled(&self, c: f64) -> Result<WaypointReference, WaypointError> {
+        if !(c.is_finite() && c > 0.0) {
+            return Err(WaypointError::NotFinite {
+                field: "times",
+                index: 0,
+            });
+        }
+        let t0 = self.times[0];
+        let scale =
+            |v: &Option<Vec<f64>>, by: f64| v.as_ref().map(|v| v.iter().map(|x| x / by).collect());
+        WaypointReference::new(
+            self.n,
+            self.times.iter().map(|t| t0 + c * (t - t0)).collect(),
+            self.positions.clone(),
+            scale(&self.velocities, c),
+            scale(&self.accelerations, c * c),
+        )
+    }
+
     /// Positions of waypoint `k`.
     pub fn positions(&self, k: usize) -> &[f64] {
         self.positions
