@@ -46,11 +46,7 @@ pub fn model_path(model: &str) -> PathBuf {
 /// `interpret` is off), otherwise interpreted from its file through the
 /// generator's graph.
 pub fn sim_model(model: &str, interpret: bool) -> Result<SimModel, LookupError> {
-    if !interpret
-        && !model.ends_with(".toml")
-        && !Path::new(model).exists()
-        && let Some(m) = compiled::model(model)
-    {
+    if !interpret && let Some(m) = compiled_model(model) {
         return Ok(m);
     }
     let path = model_path(model);
@@ -60,4 +56,13 @@ pub fn sim_model(model: &str, interpret: bool) -> Result<SimModel, LookupError> 
         });
     }
     Ok(interpreted::from_file(&path)?)
+}
+
+/// The compiled model `model` names, if it names one (a name, not a path
+/// to a file).
+pub fn compiled_model(model: &str) -> Option<SimModel> {
+    if model.ends_with(".toml") || Path::new(model).exists() {
+        return None;
+    }
+    compiled::model(model)
 }

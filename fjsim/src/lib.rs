@@ -1,7 +1,8 @@
 //! fjsim — the simulator of fj: a flexible-joint arm (eqs 1–2) under its
 //! generated controller, in continuous time or as a sampled-data loop;
 //! sensors, mismatch and sweeps; the gain analysis of `fj check`
-//! ([`check`]) and, with the `tune` feature, the gain search of `fj tune`
+//! ([`check`]), its trajectory check against the arm's limits
+//! ([`feasibility`]) and, with the `tune` feature, the gain search of `fj tune`
 //! ([`tune`]). A library only: no command line, plotting or progress bar
 //! (a search reports its progress through a callback).
 //!

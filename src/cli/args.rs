@@ -87,6 +87,13 @@ pub struct CheckArgs {
     /// Skip the delay margins (they linearise the sampled loop once per delay tried).
     #[arg(long)]
     pub no_delay_margin: bool,
+    /// Then check a planner's trajectory (a CSV of waypoints, as `fj simulate --trajectory`
+    /// reads): the motor torque that follows it exactly (inverse dynamics of eqs 1–2) at
+    /// every period of --rate (1 kHz with `none`) and at each waypoint, against the model's
+    /// torque and position limits, and how much slower it would have to run. Exits with 1
+    /// when it is infeasible.
+    #[arg(long, value_name = "FILE")]
+    pub trajectory: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]

@@ -81,6 +81,17 @@ pub enum Error {
     /// A `--trajectory` file is wrong (file:line:col).
     #[error(transparent)]
     Trajectory(#[from] fj::trajectory_file::TrajectoryFileError),
+    /// `fj check --trajectory` could not evaluate the trajectory.
+    #[error("--trajectory: {0}")]
+    Feasibility(#[from] fjsim::feasibility::FeasibilityError),
+    /// `fj check --trajectory`: the trajectory is over a limit (the
+    /// report's last line says which and what would help).
+    #[error("`{}` is infeasible for `{model}`: {why}", file.display())]
+    Infeasible {
+        file: PathBuf,
+        model: String,
+        why: String,
+    },
     /// A sensor option or `--velocity fd` without `--rate`.
     #[error(
         "--encoder-counts, --noise and --velocity fd model a sampled-data controller: give --rate too"

@@ -78,6 +78,11 @@ pub(crate) fn base_gains(
 fn check(args: CheckArgs) -> Result<(), Error> {
     let p = Pipeline::from_file(&model_path(&args.model))?;
     out!("{}", ChecksPassed::of(&p));
+    // A wrong file is refused before the gain analysis runs.
+    let trajectory = match &args.trajectory {
+        Some(path) => Some((path, fj::trajectory_file::read_csv(path, p.model.n)?)),
+        None => None,
+    };
     let base = base_gains(
         &args.model,
         args.preset.as_deref(),
@@ -112,7 +117,52 @@ fn check(args: CheckArgs) -> Result<(), Error> {
         let cost = fjsim::drive::friction_cost(&model, &gains, d, rate_hz, compensation)?;
         outln!("\n{cost}");
     }
+    if let Some((path, w)) = trajectory {
+        check_trajectory(&args.model, &p, path, &w, options.rate_hz)?;
+    }
     Ok(())
+}
+
+/// `fj check --trajectory`: the trajectory's report, and an error when it
+/// is infeasible.
+fn check_trajectory(
+    model: &str,
+    p: &Pipeline,
+    path: &std::path::Path,
+    w: &fjsim::waypoints::WaypointReference,
+    rate_hz: Option<f64>,
+) -> Result<(), Error> {
+    use fjsim::feasibility::{self, Verdict};
+    let plant = fj::lookup::compiled_model(model)
+        .map_or_else(|| fjsim::interpreted::plant_from_pipeline(p), |m| m.plant);
+    let options = feasibility::CheckOptions {
+        rate_hz: rate_hz.unwrap_or(feasibility::DEFAULT_RATE_HZ),
+        ..feasibility::CheckOptions::default()
+    };
+    let limits = feasibility::Limits::of_model(&p.model);
+    let names: Vec<String> = p
+        .model
+        .chain
+        .as_ref()
+        .and_then(|c| c.urdf.as_ref())
+        .map(|u| u.joints.iter().map(|j| j.name.clone()).collect())
+        .unwrap_or_default();
+    let report = feasibility::check_trajectory(&*plant, w, &limits, &options)?.with_names(&names);
+    out!("\ntrajectory {}: {report}", path.display());
+    let why = match report.verdict {
+        Verdict::Feasible => return Ok(()),
+        Verdict::SlowDown { factor } => {
+            format!("over a torque limit; {factor:.3} times slower it is within them")
+        }
+        Verdict::PositionLimit { .. } => "outside a position limit, at any speed".to_string(),
+        Verdict::Gravity { .. } => "over a torque limit even at rest".to_string(),
+        Verdict::BeyondCap { cap, .. } => format!("over a torque limit even {cap} times slower"),
+    };
+    Err(Error::Infeasible {
+        file: path.to_path_buf(),
+        model: p.model.name.clone(),
+        why,
+    })
 }
 
 fn mismatch(args: MismatchArgs) -> Result<(), Error> {

@@ -34,8 +34,8 @@
 //! the trajectory's speed. `s` is at most 1 s (a reference at rest: H is
 //! then a polynomial of degree ≤ 4 in s, which the stencils differentiate
 //! exactly). Measured against num-dual's exact derivatives of the Panda's
-//! D, C, g along a sinusoid (`tests.rs`): τ̇ to 5e-12 and τ̈ to 6e-10 of
-//! their largest values, u to 4e-13.
+//! D, C, g along a sinusoid per joint (`tests.rs`): τ̇ to 4.6e-12 and τ̈
+//! to 4.8e-10 of their largest values, u to 3.0e-13 (N·m per N·m).
 
 use crate::{Plant, Sample};
 
@@ -144,16 +144,11 @@ impl<'a> InverseDynamics<'a> {
         self.plant.inertia(&self.q, &mut self.d);
         self.plant.coriolis(&self.q, &self.v, &mut self.c);
         self.plant.gravity(&self.q, &mut self.g);
-        let out = &mut self.h[out_index];
-        for i in 0..n {
-            let row = i * n..(i + 1) * n;
-            let da: f64 = self.d[row.clone()]
-                .iter()
-                .zip(&self.a)
-                .map(|(d, a)| d * a)
-                .sum();
-            let cv: f64 = self.c[row].iter().zip(&self.v).map(|(c, v)| c * v).sum();
-            out[i] = da + cv + self.g[i];
+        let rows = self.d.chunks_exact(n).zip(self.c.chunks_exact(n));
+        for ((out, (d, c)), g) in self.h[out_index].iter_mut().zip(rows).zip(&self.g) {
+            let da: f64 = d.iter().zip(&self.a).map(|(d, a)| d * a).sum();
+            let cv: f64 = c.iter().zip(&self.v).map(|(c, v)| c * v).sum();
+            *out = da + cv + g;
         }
     }
 

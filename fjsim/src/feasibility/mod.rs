@@ -33,7 +33,7 @@
 //! boundary between an infeasible and a feasible factor, which for the
 //! usual path (inertial torque dominating, a₂) is the smallest one.
 
-mod inverse;
+pub mod inverse;
 mod report;
 #[cfg(test)]
 mod tests;

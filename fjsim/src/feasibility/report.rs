@@ -74,7 +74,7 @@ impl fmt::Display for TrajectoryCheck {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "trajectory: {} waypoints, t = {} to {} s; motor torque u of the flexible-joint inverse \
+            "{} waypoints, t = {} to {} s; the motor torque u of the flexible-joint inverse \
              dynamics (eqs 1-2) at {} times (every 1/{} s and at each waypoint):",
             self.waypoints,
             time(self.span.0),
@@ -92,7 +92,7 @@ impl fmt::Display for TrajectoryCheck {
             .max(5);
         writeln!(
             f,
-            "  {:<width$} {:>12} {:>9} {:>10} {:>9} {:>12} {:>13}   {}",
+            "  {:<width$} {:>12} {:>9} {:>10} {:>9} {:>12} {:>13}   q min .. max rad",
             "joint",
             "peak |u| N·m",
             "at t s",
@@ -100,7 +100,6 @@ impl fmt::Display for TrajectoryCheck {
             "of limit",
             "|dq| rad/s",
             "|ddq| rad/s²",
-            "q min .. max rad"
         )?;
         for (j, jc) in self.joints.iter().enumerate() {
             let (limit, share) = match (jc.torque_limit, jc.torque_ratio) {

@@ -49,9 +49,10 @@ fn one_link_by_hand() {
             *w = w.max((g - e).abs() / (1.0 + e.abs()));
         }
     }
-    // Measured: 4e-11, 3e-9 and 5e-13 relative (τ̈'s rounding, ε / JET_STEP²).
+    // Relative to 1 + |value|; measured 9.6e-13, 1.5e-10 (τ̈'s rounding,
+    // ε / JET_STEP²) and 5.1e-12.
     assert!(
-        worst[0] < 1e-9 && worst[1] < 1e-7 && worst[2] < 1e-10,
+        worst[0] < 1e-11 && worst[1] < 3e-9 && worst[2] < 1e-10,
         "{worst:?}"
     );
 }
@@ -68,7 +69,17 @@ fn panda_against_num_dual() {
         .plant;
     let amp = [0.4, 0.3, 0.5, 0.4, 0.6, 0.5, 0.7];
     let omega = [2.0, 3.0, 2.5, 3.5, 4.0, 5.0, 6.0];
-    let offset = [0.0, -0.7854, 0.0, -2.3562, 0.0, 1.5708, 0.7854];
+    // Franka's "ready" pose.
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    let offset = [
+        0.0,
+        -FRAC_PI_4,
+        0.0,
+        -3.0 * FRAC_PI_4,
+        0.0,
+        FRAC_PI_2,
+        FRAC_PI_4,
+    ];
     let (k, jm, b) = (m::STIFFNESS, m::ACTUATOR_INERTIA, m::ACTUATOR_DAMPING);
     let (mut worst, mut scale) = ([0.0f64; 4], [0.0f64; 4]);
     for step in 0..100 {
@@ -106,8 +117,8 @@ fn panda_against_num_dual() {
     }
     let rel: Vec<f64> = worst.iter().zip(&scale).map(|(w, s)| w / s).collect();
     // Relative to each quantity's largest magnitude over the run (22 N·m,
-    // 37 N·m/s, 257 N·m/s², 25 N·m); measured 3.7e-16, 4.8e-12, 5.5e-10,
-    // 3.4e-13.
+    // 37 N·m/s, 257 N·m/s², 25 N·m); measured 3.2e-16, 4.6e-12, 4.8e-10,
+    // 3.0e-13.
     assert!(
         rel[0] < 1e-14 && rel[1] < 1e-10 && rel[2] < 1e-8 && rel[3] < 1e-11,
         "{rel:?} (scales {scale:?})"
