@@ -194,6 +194,17 @@ fn a_position_limit_is_not_fixed_by_slowing_down() {
         stdout.contains("the model gives no torque limits"),
         "{stdout}"
     );
+
+    // The model file, interpreted through the generator's graph, gives the
+    // compiled model's report.
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/models/two_link.toml");
+    let mut args = vec!["check", file, "--trajectory", p];
+    args.extend(QUICK);
+    let (ok, interpreted, _) = fj(&args);
+    let section = |s: &str| s.split_once("\ntrajectory ").map(|(_, t)| t.to_string());
+    assert!(!ok);
+    assert!(section(&stdout).is_some(), "{stdout}");
+    assert_eq!(section(&interpreted), section(&stdout), "{interpreted}");
 }
 
 #[test]

@@ -52,9 +52,11 @@ pub const MAX_FACTOR: f64 = 100.0;
 /// The resolution of the slow-down factor.
 pub const FACTOR_STEP: f64 = 1e-3;
 
-/// The most grid times one evaluation of a trajectory may have; a search
-/// stops at the factor that would pass it.
-pub const MAX_SAMPLES: usize = 20_000_000;
+/// The most grid times one evaluation of a trajectory may have (a 10 s
+/// trajectory at 1 kHz slowed 100 times has 10⁶; each time costs five
+/// evaluations of D, C and g, some 30 µs for the Panda in the test
+/// profile); a search stops at the factor that would pass it.
+pub const MAX_SAMPLES: usize = 5_000_000;
 
 /// The limits a trajectory is checked against, one entry per joint in each.
 #[derive(Clone, Debug, Default, PartialEq)]
