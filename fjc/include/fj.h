@@ -199,6 +199,20 @@ typedef enum FjStatus {
    * one ([`fj_controller_step`] with prediction on).
    */
   FJ_STATUS_PREDICTION_FAILED = 17,
+  /**
+   * Fewer than two waypoints ([`fj_trajectory_create`]).
+   */
+  FJ_STATUS_TOO_FEW_WAYPOINTS = 18,
+  /**
+   * A waypoint's time, position, velocity or acceleration is NaN or
+   * infinite ([`fj_trajectory_create`]; the last error names which).
+   */
+  FJ_STATUS_NON_FINITE_WAYPOINT = 19,
+  /**
+   * The waypoint times do not increase strictly: unsorted, or two
+   * equal ([`fj_trajectory_create`]; the last error names where).
+   */
+  FJ_STATUS_TIMES_NOT_INCREASING = 20,
 } FjStatus;
 
 /**
@@ -218,6 +232,14 @@ typedef struct FjModel FjModel;
  * Made by [`fj_plant_create`], freed by [`fj_plant_destroy`].
  */
 typedef struct FjPlant FjPlant;
+
+/**
+ * A reference trajectory through waypoints, continuous to its fourth
+ * derivative. Made by [`fj_trajectory_create`], freed by
+ * [`fj_trajectory_destroy`]. Never changed once made: any number of
+ * threads may sample one handle at the same time.
+ */
+typedef struct FjTrajectory FjTrajectory;
 
 #ifdef __cplusplus
 extern "C" {
@@ -611,6 +633,96 @@ enum FjStatus fj_plant_set_drive(struct FjPlant *plant,
                                  const double *link_viscous,
                                  size_t n,
                                  double friction_velocity);
+
+/**
+ * Makes the trajectory of `joints` joints through `count` waypoints and
+ * writes the handle to `*out` (unchanged on error): waypoint k at time
+ * `times[k]` (s, strictly increasing) has the positions
+ * `positions[k·joints + i]` (joint i, rad), and, when the array is not
+ * NULL, the velocities `velocities[k·joints + i]` and accelerations
+ * `accelerations[k·joints + i]`. Where not given, the velocity and the
+ * acceleration are zero at the first and last waypoint (the arm starts
+ * and ends at rest) and, between, those of the parabola through the
+ * waypoint and its two neighbours; jerk and snap are zero at every
+ * waypoint. Between two waypoints the reference is the polynomial of
+ * degree 9 that matches those five values at both, so it is continuous
+ * to the fourth derivative, as the control law needs.
+ *
+ * The data is copied (the caller's arrays may be freed afterwards) and
+ * checked: `FJ_STATUS_TOO_FEW_WAYPOINTS` for count < 2,
+ * `FJ_STATUS_NON_FINITE_WAYPOINT` for a NaN or infinite value,
+ * `FJ_STATUS_TIMES_NOT_INCREASING` for times that are unsorted or
+ * repeated — [`fj_last_error`] names the waypoint
+ * and the array —, `FJ_STATUS_BAD_ARGUMENT` for joints = 0,
+ * `FJ_STATUS_BAD_POINTER` for a NULL `times`, `positions` or `out` or a
+ * misaligned array, `FJ_STATUS_LENGTH` for data that does not fit in
+ * memory. Allocates: call it when a plan arrives, not in the control
+ * loop.
+ *
+ * # Safety
+ * `times` is NULL or readable for `count` doubles; `positions` NULL or
+ * readable for `count·joints` doubles, and each of `velocities` and
+ * `accelerations` as well; `out` NULL or writable.
+ */
+enum FjStatus fj_trajectory_create(size_t joints,
+                                   size_t count,
+                                   const double *times,
+                                   const double *positions,
+                                   const double *velocities,
+                                   const double *accelerations,
+                                   struct FjTrajectory **out);
+
+/**
+ * Frees a trajectory. NULL is ignored.
+ *
+ * # Safety
+ * `trajectory` is NULL or a live handle from [`fj_trajectory_create`],
+ * not used again afterwards (by any thread).
+ */
+void fj_trajectory_destroy(struct FjTrajectory *trajectory);
+
+/**
+ * Samples the trajectory at time `t` (s): q1d and its first four time
+ * derivatives into `reference` (`len` = 5·N doubles, `reference[k·N + i]`
+ * the k-th derivative of joint i), the sample [`fj_controller_reset`] and
+ * [`fj_controller_step`] take. Before the first waypoint it holds the
+ * first position, after the last the last, with zero derivatives. No
+ * allocation, no lock: safe in the control loop and from several threads
+ * at once. `FJ_STATUS_BAD_ARGUMENT` for a NaN or infinite `t`,
+ * `FJ_STATUS_LENGTH` for `len` ≠ 5·N; on error `reference` is unchanged.
+ *
+ * # Safety
+ * `trajectory` is NULL or a live handle; `reference` NULL or writable for
+ * `len` doubles.
+ */
+enum FjStatus fj_trajectory_sample(const struct FjTrajectory *trajectory,
+                                   double t,
+                                   double *reference,
+                                   size_t len);
+
+/**
+ * N, the trajectory's joints; 0 for a NULL handle.
+ *
+ * # Safety
+ * `trajectory` is NULL or a live handle.
+ */
+size_t fj_trajectory_joints(const struct FjTrajectory *trajectory);
+
+/**
+ * The first waypoint's time, s; NaN for a NULL handle.
+ *
+ * # Safety
+ * `trajectory` is NULL or a live handle.
+ */
+double fj_trajectory_start(const struct FjTrajectory *trajectory);
+
+/**
+ * The last waypoint's time, s; NaN for a NULL handle.
+ *
+ * # Safety
+ * `trajectory` is NULL or a live handle.
+ */
+double fj_trajectory_end(const struct FjTrajectory *trajectory);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -26,18 +26,28 @@
 //!   flexible-joint dynamics (eqs 1–2) as fjsim integrates them (RK4, the
 //!   torque held over the step), to close a loop in a test;
 //!   [`fj_plant_set_drive`] adds a drive's friction and actuation delay.
+//! - **Trajectories**: [`fj_trajectory_create`] copies a planner's
+//!   waypoints (times, positions, and velocities and accelerations where
+//!   given) into a handle; [`fj_trajectory_sample`] gives the reference
+//!   through them, continuous to q1d⁽⁴⁾ (`fjctrl::waypoints`: degree-9
+//!   segments), as the 5·N sample [`fj_controller_step`] takes, without
+//!   allocating.
 //!
 //! Layouts: per-joint arrays have N entries; gains are `6·N` doubles,
 //! `gains[k·N + i]` is gain k (`FJ_GAIN_*`: λ1, kd, l1, k1, k2, l2) of
 //! joint i; a reference sample is `5·N` doubles, `r[k·N + i]` the k-th time
-//! derivative of q1d of joint i (q1d, q̇1d, q̈1d, q1d⁽³⁾, q1d⁽⁴⁾).
+//! derivative of q1d of joint i (q1d, q̇1d, q̈1d, q1d⁽³⁾, q1d⁽⁴⁾); waypoint
+//! arrays are `count·N` doubles, `positions[k·N + i]` joint i at waypoint k.
 //!
 //! Errors: every function that can fail returns an [`FjStatus`]; on failure
 //! nothing changes — neither the handle (observers, gains, limits) nor the
 //! caller's output buffers — and [`fj_last_error`] describes it. The
 //! last error is **thread-local** (like `errno`): it is the message of the
 //! latest failed call on the calling thread, a static string, so setting it
-//! allocates nothing. Pointers are checked for NULL and alignment, lengths
+//! allocates nothing. A set-up call whose message names where the input is
+//! wrong (a waypoint's index) makes that text once and keeps it for the
+//! life of the process, as static as the others (at most 256 such texts;
+//! past that, the message without the index). Pointers are checked for NULL and alignment, lengths
 //! against N, numbers for finiteness; a panic would be caught at the
 //! boundary ([`FjStatus::Panic`]) but none is expected: the code indexes
 //! only within lengths it has checked and never unwraps.
@@ -56,11 +66,11 @@
 //! lengths and numbers, the flat layouts, the statuses and the last error.
 //! By responsibility: `status` (statuses, last error, the panic guard),
 //! `slices` (pointers to checked slices, the flat layouts), `model`,
-//! `controller` and `plant` (the functions on each handle).
+//! `controller`, `plant` and `trajectory` (the functions on each handle).
 
 // cbindgen writes the functions of the header in the order it reads the
 // modules, so they stay in this order (rustfmt keeps blank-line groups):
-// statuses, models, controllers, plants.
+// statuses, models, controllers, plants, trajectories.
 mod status;
 
 mod slices;
@@ -71,10 +81,13 @@ mod controller;
 
 mod plant;
 
+mod trajectory;
+
 pub use controller::*;
 pub use model::*;
 pub use plant::*;
 pub use status::*;
+pub use trajectory::*;
 
 /// Index of λ1 in a gains array (the filtered-error slope, r1 = ė1 + λ1 e1).
 pub const FJ_GAIN_LAMBDA1: u32 = 0;

@@ -1,10 +1,13 @@
 //! The statuses of the C ABI, the thread's last error and the guard that
-//! turns a refusal (or a caught panic) into both, and the statuses of the
-//! controller's refusals ([`fjctrl::dynamic::Error`]).
+//! turns a refusal (or a caught panic) into both, the statuses of the
+//! controller's refusals ([`fjctrl::dynamic::Error`]), and the messages
+//! made at run time that name where a set-up call's input is wrong.
 
 use core::ffi::{CStr, c_char, c_int};
 use std::cell::Cell;
+use std::ffi::CString;
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::{Mutex, PoisonError};
 
 use fjcore::DriveError;
 use fjctrl::StepError;
@@ -14,7 +17,7 @@ use fjctrl::dynamic;
 #[cfg(doc)]
 use crate::{
     fj_controller_max_dt, fj_controller_reset, fj_controller_set_drive, fj_controller_step,
-    fj_model_at, fj_plant_set_drive, fj_plant_step,
+    fj_model_at, fj_plant_set_drive, fj_plant_step, fj_trajectory_create,
 };
 
 /// The result of a call. `FJ_STATUS_OK` is 0; every other value is an
@@ -68,6 +71,14 @@ pub enum FjStatus {
     /// where the model's D(q1) is not positive definite, or a non-finite
     /// one ([`fj_controller_step`] with prediction on).
     PredictionFailed = 17,
+    /// Fewer than two waypoints ([`fj_trajectory_create`]).
+    TooFewWaypoints = 18,
+    /// A waypoint's time, position, velocity or acceleration is NaN or
+    /// infinite ([`fj_trajectory_create`]; the last error names which).
+    NonFiniteWaypoint = 19,
+    /// The waypoint times do not increase strictly: unsorted, or two
+    /// equal ([`fj_trajectory_create`]; the last error names where).
+    TimesNotIncreasing = 20,
 }
 
 /// A refused call: its status and the message [`fj_last_error`] gives.
@@ -88,6 +99,38 @@ thread_local! {
 
 pub(crate) fn set_last_error(message: &'static CStr) {
     LAST_ERROR.set(message);
+}
+
+/// The messages made at run time by [`detailed`], each distinct text once:
+/// kept for the life of the process, so that [`fj_last_error`] can hand
+/// them out as it does the static ones.
+static DETAILED: Mutex<Vec<&'static CStr>> = Mutex::new(Vec::new());
+
+/// At most this many distinct run-time messages are kept (some tens of
+/// kilobytes); past that a failure reports its fixed message.
+pub(crate) const DETAILED_MAX: usize = 256;
+
+/// A refusal whose message names where (a waypoint's index, an array):
+/// `text` made into a message that lives as long as the process, or
+/// `fallback` when the table of such messages is full. It allocates (the
+/// first time a text is seen), so it serves set-up calls, not the
+/// real-time ones, whose messages are all static.
+pub(crate) fn detailed(status: FjStatus, text: &str, fallback: &'static CStr) -> Failure {
+    let Ok(text) = CString::new(text) else {
+        return Failure::new(status, fallback);
+    };
+    // A panic while the table is held cannot leave it half-written (a push
+    // is the only change), so a poisoned lock is still a good table.
+    let mut table = DETAILED.lock().unwrap_or_else(PoisonError::into_inner);
+    if let Some(&known) = table.iter().find(|m| **m == text.as_c_str()) {
+        return Failure::new(status, known);
+    }
+    if table.len() >= DETAILED_MAX {
+        return Failure::new(status, fallback);
+    }
+    let made: &'static CStr = Box::leak(text.into_boxed_c_str());
+    table.push(made);
+    Failure::new(status, made)
 }
 
 const PANIC_MESSAGE: &CStr =
@@ -226,6 +269,9 @@ pub extern "C" fn fj_status_message(status: c_int) -> *const c_char {
         15 => c"internal error: a panic was caught",
         16 => c"a drive value (delay or friction) is out of range",
         17 => c"the prediction over the loop delay failed",
+        18 => c"a trajectory needs at least two waypoints",
+        19 => c"a waypoint value is NaN or infinite",
+        20 => c"the waypoint times do not increase strictly",
         _ => c"unknown status",
     };
     text.as_ptr()
@@ -252,5 +298,33 @@ mod tests {
         assert_eq!(status, FjStatus::Panic);
         assert_eq!(LAST_ERROR.get(), PANIC_MESSAGE);
         assert_eq!(guard_value(7, || panic!("deliberate")), 7);
+    }
+
+    /// A run-time message is made once per distinct text, and once the
+    /// table is full a failure falls back to its fixed message.
+    #[test]
+    fn detailed_messages_are_kept_once_each_and_bounded() {
+        let a = detailed(FjStatus::BadArgument, "waypoint 3: a test", c"fixed");
+        let b = detailed(FjStatus::BadArgument, "waypoint 3: a test", c"fixed");
+        assert!(core::ptr::eq(a.message, b.message));
+        assert_eq!(a.message, c"waypoint 3: a test");
+        assert_eq!(
+            detailed(FjStatus::Ok, "a NUL\0 inside", c"fixed").message,
+            c"fixed"
+        );
+        for i in 0..DETAILED_MAX {
+            let _ = detailed(FjStatus::BadArgument, &format!("filler {i}"), c"fixed");
+        }
+        let late = detailed(FjStatus::BadArgument, "one text too many", c"fixed");
+        assert_eq!(
+            (late.status, late.message),
+            (FjStatus::BadArgument, c"fixed")
+        );
+        assert!(DETAILED.lock().map_or(0, |t| t.len()) <= DETAILED_MAX);
+        // A text already kept is still found when the table is full.
+        assert_eq!(
+            detailed(FjStatus::BadArgument, "waypoint 3: a test", c"fixed").message,
+            c"waypoint 3: a test"
+        );
     }
 }
