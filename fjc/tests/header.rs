@@ -5,7 +5,10 @@
 //! - `tests/c/abi_check.c` compiles as strict C11 against that header,
 //!   links the staticlib cargo built for this test run and passes its
 //!   checks on every compiled-in model (so a model file added to `models/`
-//!   is exercised from C too), and the header compiles as C++17.
+//!   is exercised from C too), and the header compiles as C++17;
+//! - `tests/c/trajectory_check.c` does the same for the trajectory handle:
+//!   samples against values computed in C another way, bad input, and
+//!   two_link tracking a trajectory.
 //!
 //! The header holds no model names: the ABI dispatches on the model at run
 //! time, so adding a model never changes it.
@@ -76,14 +79,16 @@ fn staticlib() -> PathBuf {
     panic!("libfjc.a not found next to {}", exe.display());
 }
 
-#[test]
-fn c_program_compiles_against_the_header_links_and_runs() {
-    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("abi_check");
+/// Compiles `tests/c/<name>.c` as strict C11 against the header, links
+/// the staticlib, runs it and checks that it prints `<name>: ok`.
+fn c_program_passes(name: &str) {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let source = crate_dir().join(format!("tests/c/{name}.c"));
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let build = Command::new(&cc)
         .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I"])
         .arg(crate_dir().join("include"))
-        .arg(crate_dir().join("tests/c/abi_check.c"))
+        .arg(&source)
         .arg(staticlib())
         .args(["-lpthread", "-ldl", "-lm", "-o"])
         .arg(&out)
@@ -91,17 +96,30 @@ fn c_program_compiles_against_the_header_links_and_runs() {
         .unwrap_or_else(|e| panic!("cannot run the C compiler `{cc}`: {e}"));
     assert!(
         build.status.success(),
-        "compiling tests/c/abi_check.c against include/fj.h failed:\n{}",
+        "compiling tests/c/{name}.c against include/fj.h failed:\n{}",
         String::from_utf8_lossy(&build.stderr)
     );
-    let run = Command::new(&out).output().expect("run abi_check");
+    let run = Command::new(&out)
+        .output()
+        .unwrap_or_else(|e| panic!("run {name}: {e}"));
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(
         run.status.success(),
-        "abi_check failed:\n{stdout}\n{}",
+        "{name} failed:\n{stdout}\n{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    assert!(stdout.contains("abi_check: ok"), "{stdout}");
+    assert!(stdout.contains(&format!("{name}: ok")), "{stdout}");
+    eprint!("{stdout}");
+}
+
+#[test]
+fn c_program_compiles_against_the_header_links_and_runs() {
+    c_program_passes("abi_check");
+}
+
+#[test]
+fn c_trajectory_program_compiles_links_and_runs() {
+    c_program_passes("trajectory_check");
 }
 
 #[test]
