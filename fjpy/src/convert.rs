@@ -80,6 +80,58 @@ pub fn vector(obj: &Bound<'_, PyAny>, n: usize, what: &str, broadcast: bool) -> 
     Ok(v)
 }
 
+/// A 1-D sequence of finite floats of any length (`sequence_of` says what
+/// it holds, for the message: "one per waypoint").
+pub fn sequence(obj: &Bound<'_, PyAny>, what: &str, sequence_of: &str) -> PyResult<Vec<f64>> {
+    let a = as_f64_array(obj, what)?;
+    let shape: Vec<usize> = a.getattr("shape")?.extract()?;
+    if shape.len() != 1 {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected a 1-D sequence of numbers ({sequence_of}), got an array of \
+             shape {shape:?}"
+        )));
+    }
+    let v: Vec<f64> = a.call_method0("tolist")?.extract()?;
+    finite(&v, what)?;
+    Ok(v)
+}
+
+/// A 2-D array of `rows` rows of finite floats, row-major, and its column
+/// count (`columns` when given, else any ≥ 1). `shape` names the
+/// dimensions for the message, e.g. "(K, N): one row per waypoint time,
+/// one column per joint".
+pub fn table(
+    obj: &Bound<'_, PyAny>,
+    rows: usize,
+    columns: Option<usize>,
+    what: &str,
+    shape_text: &str,
+) -> PyResult<(Vec<f64>, usize)> {
+    let a = as_f64_array(obj, what)?;
+    let shape: Vec<usize> = a.getattr("shape")?.extract()?;
+    let expected = match columns {
+        Some(c) => format!("({rows}, {c})"),
+        None => format!("({rows}, N)"),
+    };
+    let fits = matches!(shape[..], [r, c] if r == rows && c >= 1 && columns.is_none_or(|n| n == c));
+    if !fits {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected shape {expected} {shape_text}, got {shape:?}"
+        )));
+    }
+    let cols = shape[1];
+    let v: Vec<f64> = a.call_method0("ravel")?.call_method0("tolist")?.extract()?;
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{what}[{}, {}] = {} is not finite",
+            i / cols,
+            i % cols,
+            v[i]
+        )));
+    }
+    Ok((v, cols))
+}
+
 /// A reference sample: 5 rows of `n` finite floats (q1d, q̇1d, q̈1d,
 /// q1d⁽³⁾, q1d⁽⁴⁾), as a 5×n array or a sequence of 5 sequences.
 pub fn reference(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Reference> {

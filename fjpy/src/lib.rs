@@ -15,7 +15,12 @@
 //! - `fj.simulate(model, rate=None, duration=None, …)`: the model's
 //!   scenario by `fjsim`, returned as numpy arrays; `delay=`,
 //!   `friction=`, `compensation=` put a real drive in the loop as `fj
-//!   simulate --delay --friction --compensation` do.
+//!   simulate --delay --friction --compensation` do; `trajectory=` tracks
+//!   an `fj.Trajectory` instead of the scenario, as `--trajectory` does.
+//! - `fj.Trajectory(times, positions, velocities=None,
+//!   accelerations=None)`: a planner's waypoints as a reference continuous
+//!   to q1d⁽⁴⁾ ([`fjctrl::waypoints`]); `sample(t)` gives the (5, n) array
+//!   `reference=` takes, `sample_many(ts)` a (len(ts), 5, n) stack.
 //!
 //! Every bad input (NaN, a wrong length, dt ≤ 0, an unknown model or gain)
 //! raises `ValueError` with a message naming the argument; nothing here
@@ -27,6 +32,7 @@ mod controller;
 mod convert;
 mod drive;
 mod simulate;
+mod trajectory;
 
 pyo3::create_exception!(
     fj,
@@ -49,6 +55,7 @@ fn fj_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_class::<controller::PyController>()?;
+    m.add_class::<trajectory::PyTrajectory>()?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -14,10 +14,12 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use fjsim::drive::{CompensationMode, DriveSetting, set_compensation, with_settings};
+use fjsim::waypoints::WaypointReference;
 use fjsim::{Integrator, Mode, SimConfig, SimError, Summary, Trajectory, compiled};
 
 use crate::SimulationError;
 use crate::controller::unknown_model;
+use crate::trajectory::PyTrajectory;
 use crate::{convert, drive};
 
 /// What a run needs, read from the Python arguments (all `Send`: the run
@@ -37,6 +39,8 @@ struct Run {
     ideal_drive: bool,
     compensation: CompensationMode,
     friction_feedforward: bool,
+    /// The reference through waypoints that replaces the scenario's.
+    waypoints: Option<WaypointReference>,
 }
 
 /// How a run ended, without the GIL.
@@ -47,9 +51,15 @@ enum Outcome {
 }
 
 fn run(r: Run) -> Outcome {
-    let Some(model) = compiled::model(&r.model) else {
+    let Some(mut model) = compiled::model(&r.model) else {
         return Outcome::Refused(format!("unknown model {:?}", r.model));
     };
+    if let Some(w) = r.waypoints {
+        model = match model.with_waypoints(w) {
+            Ok(m) => m,
+            Err(e) => return Outcome::Refused(format!("trajectory: {e}")),
+        };
+    }
     let mut cfg = SimConfig::new(&model);
     if let Some(d) = r.duration {
         cfg.duration = d;
@@ -129,6 +139,12 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
 /// drive); `friction_feedforward` (default True) adds the drive's motor
 /// Coulomb friction at the motor-velocity estimate to u.
 ///
+/// `trajectory`: an `fj.Trajectory` of the model's joint count, tracked
+/// instead of the scenario's reference (as `fj simulate --trajectory`
+/// does): the run starts at rest on its first waypoint, the springs
+/// preloaded against gravity there, and `duration` defaults to 1 s past
+/// the last waypoint.
+///
 /// Raises ValueError for an unknown model or a bad argument, and
 /// fj.SimulationError (a RuntimeError) when the run diverges or the
 /// integrator fails.
@@ -138,6 +154,7 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
     torque_limits = None, output_step = 0.01, integrator = "dp", rtol = 1e-8,
     atol = 1e-10, dt = 1e-4, delay = None, measurement_delay = None, friction = None,
     ideal_drive = false, compensation = "predict", friction_feedforward = true,
+    trajectory = None,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
@@ -159,6 +176,7 @@ pub fn simulate<'py>(
     ideal_drive: bool,
     compensation: &str,
     friction_feedforward: bool,
+    trajectory: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let arm = fjctrl::dynamic::arm(model).ok_or_else(|| unknown_model(model))?;
     let n = arm.joints();
@@ -190,6 +208,10 @@ pub fn simulate<'py>(
     };
     let drive = drive::settings(delay, measurement_delay, friction, n)?;
     let compensation = drive::compensation_mode(compensation)?;
+    let waypoints = trajectory
+        .filter(|t| !t.is_none())
+        .map(|t| waypoints_of(t, model, n))
+        .transpose()?;
     let job = Run {
         model: model.to_owned(),
         rate,
@@ -202,6 +224,7 @@ pub fn simulate<'py>(
         ideal_drive,
         compensation,
         friction_feedforward,
+        waypoints,
     };
     let outcome = py
         .detach(|| catch_unwind(AssertUnwindSafe(|| run(job))))
@@ -238,6 +261,27 @@ pub fn simulate<'py>(
     d.set_item("samples", tr.stats.samples)?;
     d.set_item("saturated", tr.stats.saturated)?;
     Ok(d)
+}
+
+/// `trajectory=`: an `fj.Trajectory` of `n` joints, its waypoints copied
+/// for the run (which happens without the GIL).
+fn waypoints_of(obj: &Bound<'_, PyAny>, model: &str, n: usize) -> PyResult<WaypointReference> {
+    let t = obj.cast::<PyTrajectory>().map_err(|_| {
+        PyValueError::new_err(format!(
+            "trajectory: expected an fj.Trajectory, got {}",
+            obj.get_type()
+                .name()
+                .map_or_else(|_| "an object".to_owned(), |n| n.to_string())
+        ))
+    })?;
+    let w = t.get().waypoints();
+    if w.joints() != n {
+        return Err(PyValueError::new_err(format!(
+            "trajectory: it has {} joints, the model {model:?} has {n}",
+            w.joints()
+        )));
+    }
+    Ok(w.clone())
 }
 
 /// [`Summary`] as a dict: the norms over joints as floats, the per-joint
