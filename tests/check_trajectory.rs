@@ -79,7 +79,7 @@ fn a_too_fast_panda_path_gets_a_tight_slow_down_factor() {
     assert!(!ok, "an infeasible trajectory exits non-zero:\n{stdout}");
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(
-        stderr.contains("is infeasible for `panda`: over a torque limit"),
+        stderr.contains("is infeasible for `panda`: over a torque or motion limit"),
         "{stderr}"
     );
     assert!(
@@ -104,15 +104,19 @@ fn a_too_fast_panda_path_gets_a_tight_slow_down_factor() {
         "within the position limits:\n{stdout}"
     );
 
+    // Franka's velocity, acceleration and jerk limits ask more: the path
+    // is 3.14 times too fast for them, more than its torque asks.
+    let ratio = figure(&stdout, "  ! motion limits", "the path is");
+    assert!((ratio - 3.139).abs() < 0.005, "{ratio}\n{stdout}");
+
     let last = stdout.lines().last().unwrap_or_default();
     let c: f64 = last
         .strip_prefix("infeasible: slow it down by a factor c = ")
         .and_then(|r| r.split_whitespace().next())
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("no factor on the last line:\n{stdout}"));
-    // Measured 1.959 (joint 5 from 281 % down to its limit: the torque
-    // falls faster than 1/c, slower than 1/c², gravity staying).
-    assert!((c - 1.959).abs() < 0.005, "{c}\n{stdout}");
+    // The motion limits' ratio rounded up to the search's 0.001.
+    assert!(c >= ratio && c - ratio < 1.5e-3, "{c} vs {ratio}\n{stdout}");
 
     // The same path with its times × c is accepted.
     let slow = write_panda(&dir, "slow.csv", c);
@@ -123,11 +127,8 @@ fn a_too_fast_panda_path_gets_a_tight_slow_down_factor() {
     assert!(ok, "{stdout}\n{stderr}");
     assert_eq!(stdout.lines().last(), Some("feasible"), "{stdout}");
     assert!(!stdout.contains("  ! "), "{stdout}");
-    // Joint 5 is the one at its limit there: 12.00 of 12 N·m.
     assert!(
-        stdout
-            .lines()
-            .any(|l| l.starts_with("  joint 5 (q_4)        12.00 ")),
+        stdout.contains("motion limits ([limits] velocity, acceleration, jerk): within them"),
         "{stdout}"
     );
 
@@ -139,15 +140,37 @@ fn a_too_fast_panda_path_gets_a_tight_slow_down_factor() {
         "/models/panda.toml"
     )))
     .unwrap();
-    let limits = feasibility::Limits::of_model(&model);
+    let all = feasibility::Limits::of_model(&model);
     let options = feasibility::CheckOptions::default();
-    let at = |c: f64| {
+    let at = |c: f64, limits: &feasibility::Limits| {
         let path = write_panda(&dir, "trial.csv", c);
         let w = fj::trajectory_file::read_csv(&path, 7).unwrap();
-        feasibility::check_trajectory(&*plant, &w, &limits, &options).unwrap()
+        feasibility::check_trajectory(&*plant, &w, limits, &options).unwrap()
     };
-    assert_eq!(at(c).verdict, Verdict::Feasible);
-    let tighter = at(0.97 * c);
+    assert_eq!(at(c, &all).verdict, Verdict::Feasible);
+    assert!(matches!(
+        at(0.97 * c, &all).verdict,
+        Verdict::SlowDown { .. }
+    ));
+    // The torque limits alone: measured 1.959 (joint 5 from 281 % down to
+    // its limit: the torque falls faster than 1/c, slower than 1/c²,
+    // gravity staying).
+    let torque = feasibility::Limits {
+        motion: None,
+        ..all.clone()
+    };
+    let Verdict::SlowDown { factor: c } = at(1.0, &torque).verdict else {
+        panic!("the torque limits alone are passed too")
+    };
+    assert!((c - 1.959).abs() < 0.005, "{c}");
+    let exact = at(c, &torque);
+    assert_eq!(exact.verdict, Verdict::Feasible);
+    // Joint 5 is the one at its limit there: 12.00 of 12 N·m.
+    assert!(
+        (exact.joints[4].torque.value.abs() - 12.0).abs() < 0.01,
+        "{exact}"
+    );
+    let tighter = at(0.97 * c, &torque);
     assert!(
         matches!(tighter.verdict, Verdict::SlowDown { .. }),
         "{tighter}"

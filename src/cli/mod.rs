@@ -152,7 +152,10 @@ fn check_trajectory(
     let why = match report.verdict {
         Verdict::Feasible => return Ok(()),
         Verdict::SlowDown { factor } => {
-            format!("over a torque limit; {factor:.3} times slower it is within them")
+            format!("over a torque or motion limit; {factor:.3} times slower it is within them")
+        }
+        Verdict::MotionBeyondCap { ratio, .. } => {
+            format!("{ratio:.3} times too fast for its motion limits")
         }
         Verdict::PositionLimit { .. } => "outside a position limit, at any speed".to_string(),
         Verdict::Gravity { .. } => "over a torque limit even at rest".to_string(),

@@ -27,6 +27,13 @@
 //!   (0.001), each trial a new scaled reference on its own grid of control
 //!   periods. The factor reported is feasible and `c − 0.001` is not.
 //!
+//! With motion limits (`[limits] velocity`, `acceleration`, `jerk`) the
+//! path's limit ratio r ([`fjctrl::waypoints::WaypointSlices::limit_ratio`])
+//! is exact under this scaling: the path keeps them from c = r on. So the
+//! search's lower end is r when r > 1, and a path within its torque limits
+//! but too fast for its motion limits gets the factor r (rounded up to
+//! [`FACTOR_STEP`]) if its torque stays within them there.
+//!
 //! At one point of the path the torque is a polynomial in 1/c
 //! (`u = g + a₁/c + a₂/c² + a₃/c³ + a₄/c⁴`, the odd terms from B and from
 //! τ̇), so feasibility need not be monotone in c: the bisection finds a
@@ -65,6 +72,9 @@ pub struct Limits {
     pub torque: Option<Vec<f64>>,
     /// lower_i ≤ q_i ≤ upper_i, rad (`[limits] lower`, `upper`).
     pub position: Option<(Vec<f64>, Vec<f64>)>,
+    /// |q̇_i|, |q̈_i|, |q_i⁽³⁾| bounds (`[limits] velocity`, `acceleration`,
+    /// `jerk`).
+    pub motion: Option<Vec<fjctrl::waypoints::JointLimits>>,
 }
 
 impl Limits {
@@ -76,6 +86,15 @@ impl Limits {
                 .limits
                 .as_ref()
                 .map(|l| (l.lower.clone(), l.upper.clone())),
+            motion: m.motion_limits.as_ref().map(|l| {
+                (0..l.velocity.len())
+                    .map(|i| fjctrl::waypoints::JointLimits {
+                        velocity: l.velocity[i],
+                        acceleration: l.acceleration[i],
+                        jerk: l.jerk[i],
+                    })
+                    .collect()
+            }),
         }
     }
 }
@@ -209,8 +228,8 @@ pub struct JointCheck {
 pub enum Verdict {
     /// Within every limit the model gives.
     Feasible,
-    /// Over a torque limit; the path run `factor` times slower is within
-    /// them (and `factor − FACTOR_STEP` times slower is not).
+    /// Over a torque or motion limit; the path run `factor` times slower
+    /// is within them (and `factor − FACTOR_STEP` times slower is not).
     SlowDown {
         /// The slow-down factor c (times × c from the first waypoint).
         factor: f64,
@@ -232,6 +251,14 @@ pub enum Verdict {
         torque: f64,
         /// The joint's limit, N·m.
         limit: f64,
+    },
+    /// Still over its motion limits `cap` times slower (the search's cap):
+    /// the path's motion-limit ratio is above it.
+    MotionBeyondCap {
+        /// The largest factor the search may try.
+        cap: f64,
+        /// The path's motion-limit ratio.
+        ratio: f64,
     },
     /// Still over a torque limit `cap` times slower (the search's cap).
     BeyondCap {
@@ -270,6 +297,9 @@ pub struct TrajectoryCheck {
     pub joints: Vec<JointCheck>,
     /// Scaled trajectories evaluated by the slow-down search.
     pub trials: usize,
+    /// The path's motion-limit ratio (module docs), when the model has
+    /// motion limits: above 1, it is that many times too fast for them.
+    pub motion_ratio: Option<f64>,
     /// The answer.
     pub verdict: Verdict,
 }
@@ -323,6 +353,16 @@ fn validate(n: usize, limits: &Limits, options: &CheckOptions) -> Result<(), Fea
             found: lo.len().min(hi.len()),
             expected: n,
             rule: "with lower < upper",
+        });
+    }
+    if let Some(m) = &limits.motion
+        && (m.len() != n || m.iter().enumerate().any(|(j, l)| l.validate(j).is_err()))
+    {
+        return Err(FeasibilityError::Limit {
+            what: "motion limits",
+            found: m.len(),
+            expected: n,
+            rule: "> 0",
         });
     }
     Ok(())
@@ -499,6 +539,10 @@ pub fn check_trajectory(
         samples,
         joints,
         trials: 0,
+        motion_ratio: limits
+            .motion
+            .as_ref()
+            .and_then(|m| Some(w.slices()?.limit_ratio(m))),
         verdict: Verdict::Feasible,
     };
     (check.verdict, check.trials) = verdict(&mut inv, w, limits, options, &check, over)?;
@@ -530,9 +574,10 @@ fn verdict(
     if let Some((joint, violation)) = position {
         return Ok((Verdict::PositionLimit { joint, violation }, 0));
     }
-    let Some(over) = over else {
+    let motion = check.motion_ratio.filter(|r| *r > 1.0);
+    if over.is_none() && motion.is_none() {
         return Ok((Verdict::Feasible, 0));
-    };
+    }
     let gravity = check
         .joints
         .iter()
@@ -549,21 +594,42 @@ fn verdict(
         };
         return Ok((verdict, 0));
     }
-    search(inv, w, limits, options, check.samples, over)
+    search(
+        inv,
+        w,
+        limits,
+        options,
+        check.samples,
+        over,
+        motion.unwrap_or(1.0),
+    )
 }
 
 /// The slow-down search (module docs): factors in units of
-/// [`FACTOR_STEP`]; the trajectory's own (factor 1) is over a limit at
-/// `over`. Returns the verdict and the scaled trajectories evaluated.
+/// [`FACTOR_STEP`]; the trajectory's own (factor 1) is over a torque limit
+/// at `over`, if anywhere, and any factor below `motion` (≥ 1) over a
+/// motion limit. Returns the verdict and the scaled trajectories
+/// evaluated.
 fn search(
     inv: &mut InverseDynamics<'_>,
     w: &WaypointReference,
     limits: &Limits,
     options: &CheckOptions,
     samples: usize,
-    over: Over,
+    over: Option<Over>,
+    motion: f64,
 ) -> Result<(Verdict, usize), FeasibilityError> {
     let unit = (1.0 / FACTOR_STEP).round() as u64;
+    // Below the motion ratio every factor is infeasible: the search's
+    // infeasible end starts just below it (factor 1 when it is 1).
+    let slowest_too_fast = ((motion * unit as f64).ceil() as u64)
+        .saturating_sub(1)
+        .max(unit);
+    let first = if motion > 1.0 {
+        slowest_too_fast + 1
+    } else {
+        2 * unit
+    };
     // The cap, and no further than MAX_SAMPLES grid times.
     let by_samples = MAX_SAMPLES as f64 / samples.max(1) as f64;
     let cap = ((options.max_factor.min(by_samples) * unit as f64).floor() as u64).max(unit);
@@ -575,24 +641,28 @@ fn search(
             .map_err(|_| FeasibilityError::Options("the slow-down factor made times collide"))?;
         Ok(scan(inv, &scaled, limits, options.rate_hz, true)?.2)
     };
-    // Doubling from 1 until feasible: lo is over a limit, hi is not.
-    let (mut lo, mut last) = (unit, over);
+    // Doubling until feasible: lo is over a limit, hi is not.
+    let (mut lo, mut last) = (slowest_too_fast, over);
+    let mut next = first.min(cap);
     let mut hi = loop {
-        let next = (lo * 2).min(cap);
-        if next == lo {
-            let (joint, t, torque) = last;
-            let verdict = Verdict::BeyondCap {
-                cap: lo as f64 / unit as f64,
-                joint,
-                t,
-                torque,
+        if next <= lo {
+            let cap = lo as f64 / unit as f64;
+            let verdict = match last {
+                Some((joint, t, torque)) => Verdict::BeyondCap {
+                    cap,
+                    joint,
+                    t,
+                    torque,
+                },
+                None => Verdict::MotionBeyondCap { cap, ratio: motion },
             };
             return Ok((verdict, trials));
         }
         match trial(next)? {
             None => break next,
-            Some(o) => (lo, last) = (next, o),
+            Some(o) => (lo, last) = (next, Some(o)),
         }
+        next = (lo * 2).min(cap);
     };
     while hi - lo > 1 {
         let mid = lo + (hi - lo) / 2;

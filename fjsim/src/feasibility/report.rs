@@ -137,6 +137,18 @@ impl fmt::Display for TrajectoryCheck {
                 "  the model gives no position limits ([limits] lower, upper): positions are not compared"
             )?;
         }
+        match self.motion_ratio {
+            Some(r) if r > 1.0 => writeln!(
+                f,
+                "  ! motion limits ([limits] velocity, acceleration, jerk): the path is {r:.3} times \
+                 too fast for them (limit ratio {r:.3}; `fj simulate --retime` times it to them)"
+            )?,
+            Some(r) => writeln!(
+                f,
+                "  motion limits ([limits] velocity, acceleration, jerk): within them (limit ratio {r:.3})"
+            )?,
+            None => {}
+        }
         match self.verdict {
             Verdict::Feasible => writeln!(f, "feasible"),
             Verdict::SlowDown { factor } => writeln!(
@@ -167,6 +179,12 @@ impl fmt::Display for TrajectoryCheck {
                 time(t),
                 num(torque),
                 num(limit)
+            ),
+            Verdict::MotionBeyondCap { cap, ratio } => writeln!(
+                f,
+                "infeasible: {ratio:.3} times too fast for its motion limits, beyond the search's \
+                 cap of c = {}",
+                num(cap)
             ),
             Verdict::BeyondCap {
                 cap,

@@ -196,6 +196,7 @@ fn slow_down_factor_is_tight() {
     let limits = Limits {
         torque: Some(vec![0.5 * peak]),
         position: None,
+        ..Limits::default()
     };
     let check = check_trajectory(&*m.plant, &w, &limits, &CheckOptions::default()).unwrap();
     let Verdict::SlowDown { factor } = check.verdict else {
@@ -236,6 +237,7 @@ fn what_no_slow_down_fixes() {
     let position = Limits {
         torque: None,
         position: Some((vec![-1.0], vec![1.2])),
+        ..Limits::default()
     };
     let check = check_trajectory(&*m.plant, &w, &position, &CheckOptions::default()).unwrap();
     let Verdict::PositionLimit {
@@ -254,6 +256,7 @@ fn what_no_slow_down_fixes() {
     let gravity = Limits {
         torque: Some(vec![4.5]),
         position: None,
+        ..Limits::default()
     };
     let check = check_trajectory(&*m.plant, &w, &gravity, &CheckOptions::default()).unwrap();
     let Verdict::Gravity {
@@ -275,6 +278,7 @@ fn the_search_has_a_cap() {
     let limits = Limits {
         torque: Some(vec![4.3]),
         position: None,
+        ..Limits::default()
     };
     let options = CheckOptions {
         max_factor: 3.0,
@@ -314,6 +318,7 @@ fn bad_inputs_are_errors() {
     let short = Limits {
         torque: Some(vec![1.0]),
         position: None,
+        ..Limits::default()
     };
     assert!(matches!(
         run(&two, &short, &o),
@@ -326,6 +331,7 @@ fn bad_inputs_are_errors() {
     let crossed = Limits {
         torque: None,
         position: Some((vec![0.0, 1.0], vec![1.0, 0.0])),
+        ..Limits::default()
     };
     assert!(run(&two, &crossed, &o).is_err());
     for rate_hz in [0.0, -1.0, f64::NAN, f64::INFINITY] {
@@ -338,4 +344,50 @@ fn bad_inputs_are_errors() {
     let o = CheckOptions { rate_hz: 1e12, ..o };
     let e = run(&two, &Limits::default(), &o).unwrap_err();
     assert!(matches!(e, FeasibilityError::TooManySamples { .. }), "{e}");
+}
+
+#[test]
+fn a_path_too_fast_for_its_motion_limits_gets_their_ratio_as_factor() {
+    // One link, no torque limit: only the motion limits decide, and the
+    // limit ratio is exact under uniform slowing, so the factor is the
+    // ratio rounded up to the search's resolution.
+    let m = crate::compiled::model("one_link").expect("one_link is compiled in");
+    let w =
+        WaypointReference::new(1, vec![0.0, 0.2, 0.4], vec![0.0, 1.0, 0.0], None, None).unwrap();
+    let motion = vec![fjctrl::waypoints::JointLimits {
+        velocity: 2.0,
+        acceleration: 40.0,
+        jerk: 2000.0,
+    }];
+    let ratio = w.slices().unwrap().limit_ratio(&motion);
+    assert!(ratio > 1.0, "{ratio}");
+    let limits = Limits {
+        motion: Some(motion.clone()),
+        ..Limits::default()
+    };
+    let check = check_trajectory(&*m.plant, &w, &limits, &CheckOptions::default()).unwrap();
+    assert_eq!(check.motion_ratio, Some(ratio));
+    let Verdict::SlowDown { factor } = check.verdict else {
+        panic!("{:?}", check.verdict)
+    };
+    assert!(
+        factor >= ratio && factor < ratio + FACTOR_STEP + 1e-12,
+        "{factor} vs {ratio}"
+    );
+    let slowed = w.time_scaled(factor).unwrap();
+    assert!(slowed.slices().unwrap().limit_ratio(&motion) <= 1.0);
+    // Within them: feasible, with the ratio reported.
+    let slow = w.time_scaled(2.0 * ratio).unwrap();
+    let check = check_trajectory(&*m.plant, &slow, &limits, &CheckOptions::default()).unwrap();
+    assert!(check.verdict.is_feasible());
+    assert!((check.motion_ratio.unwrap() - 0.5).abs() < 1e-9);
+    // Bad motion limits are refused.
+    let bad = Limits {
+        motion: Some(vec![fjctrl::waypoints::JointLimits {
+            velocity: 0.0,
+            ..motion[0]
+        }]),
+        ..Limits::default()
+    };
+    assert!(check_trajectory(&*m.plant, &w, &bad, &CheckOptions::default()).is_err());
 }
