@@ -87,6 +87,14 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
         let mut w = fj::trajectory_file::read(path, model.plant.n())?;
         if args.retime {
             w = retimed(&args.model, w)?;
+        } else if let Ok(Some(limits)) = motion_limits(&args.model)
+            && let Some(r) = w.slices().map(|s| s.limit_ratio(&limits))
+            && r > 1.0
+        {
+            outln!(
+                "note: the trajectory is {r:.3} times too fast for the model's velocity, acceleration \
+                 and jerk limits (`--retime` times it to them)"
+            );
         }
         let (count, start, end) = (
             w.times().len(),
@@ -319,26 +327,24 @@ fn check_hint(args: &SimulateArgs, cfg: &SimConfig, mismatched: bool) -> String 
     hint
 }
 
+/// The model file's `[limits] velocity`, `acceleration` and `jerk`, per
+/// joint, if it gives them.
+fn motion_limits(model: &str) -> Result<Option<Vec<fjctrl::waypoints::JointLimits>>, Error> {
+    let m = fjgen::model::load(&model_path(model)).map_err(fjgen::generate::Error::from)?;
+    Ok(fjsim::feasibility::Limits::of_model(&m).motion)
+}
+
 /// The trajectory `w` with its times picked from the model file's
 /// `[limits] velocity`, `acceleration` and `jerk`.
 fn retimed(
     model: &str,
     w: fjsim::waypoints::WaypointReference,
 ) -> Result<fjsim::waypoints::WaypointReference, Error> {
-    let file = model_path(model);
-    let m = fjgen::model::load(&file).map_err(fjgen::generate::Error::from)?;
-    let Some(l) = m.motion_limits else {
+    let Some(limits) = motion_limits(model)? else {
         return Err(Error::NoMotionLimits {
             model: model.to_owned(),
         });
     };
-    let limits: Vec<fjctrl::waypoints::JointLimits> = (0..l.velocity.len())
-        .map(|i| fjctrl::waypoints::JointLimits {
-            velocity: l.velocity[i],
-            acceleration: l.acceleration[i],
-            jerk: l.jerk[i],
-        })
-        .collect();
     let before = w.slices().map_or(f64::NAN, |s| s.limit_ratio(&limits));
     let retimed = w
         .retimed(&limits)
