@@ -4,13 +4,12 @@
 //! samples them — the C⁴ reference (degree-9 segments) with its first four
 //! derivatives, in the layout [`fj_controller_step`] takes.
 //!
-//! The handle owns one block of doubles (times, then positions, then the
-//! velocities and accelerations when given) and a `WaypointSlices` over
-//! it, checked once when made, so that a sample is a binary search and one
-//! polynomial per joint: no allocation, no check of the data again.
+//! The handle owns copies of the caller's arrays, checked once when it is
+//! made, and samples them through [`WaypointSlices::new_unchecked`], so a
+//! sample is a binary search and one polynomial per joint: no allocation,
+//! no check of the data again.
 
 use core::ffi::CStr;
-use core::ptr::NonNull;
 
 use fjctrl::waypoints::{WaypointError, WaypointSlices};
 
@@ -28,64 +27,33 @@ use crate::{fj_controller_reset, fj_controller_step, fj_last_error};
 /// [`fj_trajectory_destroy`]. Never changed once made: any number of
 /// threads may sample one handle at the same time.
 pub struct FjTrajectory {
-    /// The waypoints, over `storage`'s doubles: the `'static` is this
-    /// handle's life, and [`FjTrajectory::slices`] lends it for no longer.
-    slices: WaypointSlices<'static>,
-    /// Owns those doubles; freed after `slices`' last use.
-    #[expect(dead_code, reason = "read only by its Drop, which frees the doubles")]
-    storage: Storage,
+    joints: usize,
+    times: Vec<f64>,
+    positions: Vec<f64>,
+    velocities: Option<Vec<f64>>,
+    accelerations: Option<Vec<f64>>,
 }
 
 impl FjTrajectory {
-    /// The waypoints, for as long as the handle is borrowed.
+    /// The waypoints, checked when the handle was made.
     fn slices(&self) -> WaypointSlices<'_> {
-        self.slices
+        WaypointSlices::new_unchecked(
+            self.joints,
+            &self.times,
+            &self.positions,
+            self.velocities.as_deref(),
+            self.accelerations.as_deref(),
+        )
     }
 }
 
-/// The doubles of a trajectory, from `Box::into_raw` and freed on drop.
-/// Kept as a raw pointer rather than a `Box` so that moving the handle
-/// does not assert unique access to doubles its slices borrow.
-struct Storage(NonNull<[f64]>);
-
-impl Storage {
-    /// Copies `parts`, one after the other, into one block; `None` when it
-    /// cannot be allocated.
-    fn copy_of(parts: &[&[f64]]) -> Option<Storage> {
-        let len = parts.iter().map(|p| p.len()).sum();
-        let mut v = Vec::new();
-        v.try_reserve_exact(len).ok()?;
-        for p in parts {
-            v.extend_from_slice(p);
-        }
-        NonNull::new(Box::into_raw(v.into_boxed_slice())).map(Storage)
-    }
-
-    /// The doubles, for as long as the caller keeps `self` alive.
-    ///
-    /// # Safety
-    /// The returned slice is not used after `self` is dropped.
-    unsafe fn doubles(&self) -> &'static [f64] {
-        // SAFETY: from a boxed slice, not freed before `self` is dropped,
-        // never written: by this function's contract the borrow ends first.
-        unsafe { self.0.as_ref() }
-    }
+/// A copy of `values`; `None` when it cannot be allocated.
+fn copy_of(values: &[f64]) -> Option<Vec<f64>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(values.len()).ok()?;
+    v.extend_from_slice(values);
+    Some(v)
 }
-
-impl Drop for Storage {
-    fn drop(&mut self) {
-        // SAFETY: from `Box::into_raw` of a boxed slice in `copy_of`,
-        // freed only here, once.
-        drop(unsafe { Box::from_raw(self.0.as_ptr()) });
-    }
-}
-
-/// The copy does not split as it was made (not expected: its length is
-/// the sum of the parts').
-const COPY_LAYOUT: Failure = Failure::new(
-    FjStatus::Panic,
-    c"internal error: the copy of the waypoints has another length than its parts (a bug in fjc; please report it)",
-);
 
 /// The status and message of waypoints [`WaypointSlices::new`] refused:
 /// the message is the error's text, which names the waypoint and the array.
@@ -223,24 +191,16 @@ pub unsafe extern "C" fn fj_trajectory_create(
         // Checked on the caller's arrays first: a refusal allocates nothing
         // (but its message, the first time).
         WaypointSlices::new(joints, t, q, v, a).map_err(waypoint_failure)?;
-        let parts = [Some(t), Some(q), v, a];
-        let storage = Storage::copy_of(&parts.into_iter().flatten().collect::<Vec<_>>())
-            .ok_or(length(c"cannot allocate the copy of the waypoints"))?;
-        // SAFETY: the slices live in the handle beside `storage`, which
-        // frees the doubles only when the handle is dropped.
-        let all = unsafe { storage.doubles() };
-        let (t, rest) = all.split_at_checked(count).ok_or(COPY_LAYOUT)?;
-        let (q, rest) = rest.split_at_checked(values).ok_or(COPY_LAYOUT)?;
-        let (v, rest) = match v {
-            Some(_) => {
-                let (v, rest) = rest.split_at_checked(values).ok_or(COPY_LAYOUT)?;
-                (Some(v), rest)
-            }
-            None => (None, rest),
+        let no_memory = || length(c"cannot allocate the copy of the waypoints");
+        let copy = |x: &[f64]| copy_of(x).ok_or_else(no_memory);
+        let trajectory = FjTrajectory {
+            joints,
+            times: copy(t)?,
+            positions: copy(q)?,
+            velocities: v.map(copy).transpose()?,
+            accelerations: a.map(copy).transpose()?,
         };
-        let a = a.map(|_| rest);
-        let slices = WaypointSlices::new(joints, t, q, v, a).map_err(waypoint_failure)?;
-        let handle = Box::into_raw(Box::new(FjTrajectory { slices, storage }));
+        let handle = Box::into_raw(Box::new(trajectory));
         // SAFETY: non-null and aligned (checked above), writable by contract.
         unsafe { out.write(handle) };
         Ok(())

@@ -276,19 +276,40 @@ impl<'a> WaypointSlices<'a> {
         })
     }
 
+    /// The trajectory over data that [`WaypointSlices::new`] accepted
+    /// before (a copy kept by a handle, say), without checking it again:
+    /// O(1) instead of a pass over the data. Data `new` would refuse gives
+    /// unspecified numbers (NaN among them), never a panic.
+    pub fn new_unchecked(
+        n: usize,
+        times: &'a [f64],
+        positions: &'a [f64],
+        velocities: Option<&'a [f64]>,
+        accelerations: Option<&'a [f64]>,
+    ) -> Self {
+        WaypointSlices {
+            n,
+            times,
+            positions,
+            velocities,
+            accelerations,
+        }
+    }
+
     /// Joints.
     pub fn joints(&self) -> usize {
         self.n
     }
 
-    /// The first waypoint's time, s.
+    /// The first waypoint's time, s (NaN for data `new` did not check
+    /// that has none).
     pub fn start(&self) -> f64 {
-        self.times[0]
+        self.times.first().copied().unwrap_or(f64::NAN)
     }
 
-    /// The last waypoint's time, s.
+    /// The last waypoint's time, s (NaN as for [`WaypointSlices::start`]).
     pub fn end(&self) -> f64 {
-        self.times[self.times.len() - 1]
+        self.times.last().copied().unwrap_or(f64::NAN)
     }
 
     /// Waypoints.
@@ -304,20 +325,26 @@ impl<'a> WaypointSlices<'a> {
     /// Joint `j`'s reference and its four derivatives at `t` (zeros for a
     /// joint past `n`).
     pub fn sample_joint(&self, t: f64, j: usize) -> [f64; 5] {
-        let last = self.times.len() - 1;
         if j >= self.n {
             return [0.0; 5];
         }
+        let (Some(&first), Some(&end)) = (self.times.first(), self.times.last()) else {
+            return [f64::NAN; 5];
+        };
+        let last = self.times.len() - 1;
         // Outside the waypoints (and for a NaN time): the end held at rest.
-        if t.is_nan() || t < self.times[0] {
-            return [self.positions[j], 0.0, 0.0, 0.0, 0.0];
+        if t.is_nan() || t < first {
+            return [self.position(0, j), 0.0, 0.0, 0.0, 0.0];
         }
-        if t >= self.times[last] {
-            return [self.positions[last * self.n + j], 0.0, 0.0, 0.0, 0.0];
+        if t >= end {
+            return [self.position(last, j), 0.0, 0.0, 0.0, 0.0];
         }
-        // The segment [t_k, t_(k+1)) holding t: t_0 ≤ t < t_last here.
-        let k = self.times.partition_point(|&tk| tk <= t) - 1;
-        let (t0, t1) = (self.times[k], self.times[k + 1]);
+        // The segment [t_k, t_(k+1)) holding t: t_0 ≤ t < t_last here (the
+        // clamp only matters for data `new` did not check).
+        let k = (self.times.partition_point(|&tk| tk <= t))
+            .saturating_sub(1)
+            .min(last.saturating_sub(1));
+        let (t0, t1) = (self.time(k), self.time(k + 1));
         let h = t1 - t0;
         let c = segment(&self.knot(k, j), &self.knot(k + 1, j), h);
         let d = evaluate(&c, (t - t0) / h);
@@ -330,30 +357,42 @@ impl<'a> WaypointSlices<'a> {
         ]
     }
 
+    /// `times[k]`, NaN past the end.
+    fn time(&self, k: usize) -> f64 {
+        self.times.get(k).copied().unwrap_or(f64::NAN)
+    }
+
+    /// Waypoint k's position of joint j, NaN past the end.
+    fn position(&self, k: usize, j: usize) -> f64 {
+        entry(Some(self.positions), k * self.n + j).unwrap_or(f64::NAN)
+    }
+
     /// Position and derivatives 1..4 of joint `j` at knot `k` (see the
     /// module docs).
     fn knot(&self, k: usize, j: usize) -> [f64; 5] {
-        let (n, last) = (self.n, self.times.len() - 1);
-        let at = |s: &[f64], k: usize| s[k * n + j];
-        let q = at(self.positions, k);
-        let given = |s: Option<&[f64]>| s.map(|s| at(s, k));
-        let (v, a) = if k == 0 || k == last {
-            (
-                given(self.velocities).unwrap_or(0.0),
-                given(self.accelerations).unwrap_or(0.0),
-            )
+        let last = self.times.len().saturating_sub(1);
+        let q = self.position(k, j);
+        let i = k * self.n + j;
+        let (given_v, given_a) = (entry(self.velocities, i), entry(self.accelerations, i));
+        let (v, a) = if k == 0 || k >= last {
+            (given_v.unwrap_or(0.0), given_a.unwrap_or(0.0))
         } else {
-            let h0 = self.times[k] - self.times[k - 1];
-            let h1 = self.times[k + 1] - self.times[k];
-            let m0 = (q - at(self.positions, k - 1)) / h0;
-            let m1 = (at(self.positions, k + 1) - q) / h1;
+            let h0 = self.time(k) - self.time(k - 1);
+            let h1 = self.time(k + 1) - self.time(k);
+            let m0 = (q - self.position(k - 1, j)) / h0;
+            let m1 = (self.position(k + 1, j) - q) / h1;
             (
-                given(self.velocities).unwrap_or((h1 * m0 + h0 * m1) / (h0 + h1)),
-                given(self.accelerations).unwrap_or(2.0 * (m1 - m0) / (h0 + h1)),
+                given_v.unwrap_or((h1 * m0 + h0 * m1) / (h0 + h1)),
+                given_a.unwrap_or(2.0 * (m1 - m0) / (h0 + h1)),
             )
         };
         [q, v, a, 0.0, 0.0]
     }
+}
+
+/// Entry `i` of `s`, when `s` is given and holds it.
+fn entry(s: Option<&[f64]>, i: usize) -> Option<f64> {
+    s.and_then(|s| s.get(i)).copied()
 }
 
 /// The ten coefficients (ascending powers of τ) of the degree-9 polynomial

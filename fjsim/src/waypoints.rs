@@ -60,16 +60,15 @@ impl WaypointReference {
     }
 
     /// The trajectory over this data (checked when it was made, so always
-    /// `Some`).
+    /// `Some`, and not checked again: sampling costs no pass over it).
     pub fn slices(&self) -> Option<WaypointSlices<'_>> {
-        WaypointSlices::new(
+        Some(WaypointSlices::new_unchecked(
             self.n,
             &self.times,
             &self.positions,
             self.velocities.as_deref(),
             self.accelerations.as_deref(),
-        )
-        .ok()
+        ))
     }
 
     /// Joints.

@@ -262,3 +262,45 @@ fn bad_waypoints_get_their_error_and_no_panic() {
         assert!(e.contains("waypoint 2") && e.contains("waypoint 1"), "{e}");
     }
 }
+
+#[test]
+fn unchecked_data_gives_the_same_numbers_when_valid_and_never_panics_when_not() {
+    let flat = POSITIONS.as_flattened();
+    let checked = WaypointSlices::new(2, &TIMES, flat, None, None).unwrap();
+    let unchecked = WaypointSlices::new_unchecked(2, &TIMES, flat, None, None);
+    for i in 0..=400 {
+        let t = -0.2 + i as f64 * 0.01;
+        for j in 0..3 {
+            assert_eq!(
+                checked.sample_joint(t, j).map(f64::to_bits),
+                unchecked.sample_joint(t, j).map(f64::to_bits)
+            );
+        }
+    }
+    // Data `new` refuses: empty, one waypoint, short positions, unsorted
+    // times, velocities too short, a NaN time.
+    let unsorted = [0.0, 2.0, 1.0, 3.0];
+    let nan = [0.0, f64::NAN, 1.0];
+    type Case<'a> = (&'a [f64], &'a [f64], Option<&'a [f64]>);
+    let cases: [Case; 6] = [
+        (&[], &[], None),
+        (&[1.0], &[0.5, 0.5], None),
+        (&TIMES, &flat[..3], None),
+        (&unsorted, &flat[..8], None),
+        (&TIMES, flat, Some(&[1.0])),
+        (&nan, &flat[..6], None),
+    ];
+    for (times, positions, velocities) in cases {
+        let w = WaypointSlices::new_unchecked(2, times, positions, velocities, None);
+        for i in 0..=80 {
+            let t = -0.5 + i as f64 * 0.05;
+            let _ = (
+                w.sample_joint(t, 0),
+                w.sample_joint(t, 1),
+                w.start(),
+                w.end(),
+            );
+        }
+        let _ = w.sample_joint(f64::NAN, 0);
+    }
+}
