@@ -107,6 +107,12 @@ fn waypoint_failure(e: WaypointError) -> Failure {
             FjStatus::TimesNotIncreasing,
             c"the waypoint times do not increase strictly",
         ),
+        // Only the time scaling from limits gives it, which the C ABI does
+        // not offer; a bad limit is an argument out of range.
+        WaypointError::BadLimit { .. } => (
+            FjStatus::BadArgument,
+            c"a velocity, acceleration or jerk limit is not a finite number > 0",
+        ),
     };
     detailed(status, &e.to_string(), fallback)
 }
