@@ -113,6 +113,18 @@
 #define FJ_CONST_INITIAL_X2 10
 
 /**
+ * The shortest segment a filter plans by default, s: how much it smooths
+ * at least (`fjctrl::reference_filter::DEFAULT_MIN_DURATION`).
+ */
+#define FJ_REFERENCE_FILTER_DEFAULT_MIN_DURATION 0.05
+
+/**
+ * The longest segment a filter plans by default, s
+ * (`fjctrl::reference_filter::DEFAULT_MAX_DURATION`).
+ */
+#define FJ_REFERENCE_FILTER_DEFAULT_MAX_DURATION 60.0
+
+/**
  * The result of a call. `FJ_STATUS_OK` is 0; every other value is an
  * error whose details [`fj_last_error`] gives.
  */
@@ -210,7 +222,9 @@ typedef enum FjStatus {
   FJ_STATUS_NON_FINITE_WAYPOINT = 19,
   /**
    * The waypoint times do not increase strictly: unsorted, or two
-   * equal ([`fj_trajectory_create`]; the last error names where).
+   * equal ([`fj_trajectory_create`]; the last error names where). Also
+   * a set-point's time before the last set-point's
+   * ([`fj_reference_filter_set_point`]).
    */
   FJ_STATUS_TIMES_NOT_INCREASING = 20,
 } FjStatus;
@@ -232,6 +246,16 @@ typedef struct FjModel FjModel;
  * Made by [`fj_plant_create`], freed by [`fj_plant_destroy`].
  */
 typedef struct FjPlant FjPlant;
+
+/**
+ * A reference filter of N joints: set-points in, the reference q1d with
+ * its first four derivatives out. Made by [`fj_reference_filter_create`],
+ * freed by [`fj_reference_filter_destroy`]. Sampling only reads it (any
+ * number of threads may sample at once); a set-point changes it, so a
+ * caller that takes set-points on one thread and samples on another
+ * holds a lock across both calls.
+ */
+typedef struct FjReferenceFilter FjReferenceFilter;
 
 /**
  * A reference trajectory through waypoints, continuous to its fourth
@@ -723,6 +747,135 @@ double fj_trajectory_start(const struct FjTrajectory *trajectory);
  * `trajectory` is NULL or a live handle.
  */
 double fj_trajectory_end(const struct FjTrajectory *trajectory);
+
+/**
+ * Makes a filter of `joints` joints at rest at `start[i]` (rad), which it
+ * holds until the first set-point, and writes the handle to `*out`
+ * (unchanged on error). Joint i keeps |q̇1d| ≤ `velocity_limits[i]`
+ * (rad/s), |q̈1d| ≤ `acceleration_limits[i]` (rad/s²) and |q1d⁽³⁾| ≤
+ * `jerk_limits[i]` (rad/s³); each set-point is reached by a segment of
+ * `min_duration` to `max_duration` seconds
+ * (`FJ_REFERENCE_FILTER_DEFAULT_MIN_DURATION`, 0.05 s, and
+ * `FJ_REFERENCE_FILTER_DEFAULT_MAX_DURATION`, 60 s, are the defaults):
+ * the shortest duration is how much the filter smooths at least.
+ *
+ * `FJ_STATUS_BAD_ARGUMENT` for joints = 0, a limit that is not a finite
+ * number > 0, or durations not `0 < min ≤ max ≤ 2^20·min`;
+ * `FJ_STATUS_NON_FINITE_REFERENCE` for a NaN or infinite start —
+ * [`fj_last_error`] names the joint and the field —;
+ * `FJ_STATUS_BAD_POINTER` for a NULL or misaligned array or `out`;
+ * `FJ_STATUS_LENGTH` for a joint count whose state does not fit in
+ * memory. Allocates (the state, once): call it at set-up, not in the
+ * control loop.
+ *
+ * # Safety
+ * `start` and the three limit arrays are NULL or readable for `joints`
+ * doubles each; `out` NULL or writable.
+ */
+enum FjStatus fj_reference_filter_create(size_t joints,
+                                         const double *start,
+                                         const double *velocity_limits,
+                                         const double *acceleration_limits,
+                                         const double *jerk_limits,
+                                         double min_duration,
+                                         double max_duration,
+                                         struct FjReferenceFilter **out);
+
+/**
+ * Frees a filter. NULL is ignored.
+ *
+ * # Safety
+ * `filter` is NULL or a live handle from [`fj_reference_filter_create`],
+ * not used again afterwards (by any thread).
+ */
+void fj_reference_filter_destroy(struct FjReferenceFilter *filter);
+
+/**
+ * A set-point: re-plans from the reference at time `t` (s) to `target`
+ * (`len` = N doubles, rad) at rest, so that the reference stays
+ * continuous to its fourth derivative however the set-points jump, and
+ * within the limits (see [`fj_reference_filter_within_limits`] for when
+ * no plan fits). Set-point times must not decrease (an equal time
+ * re-plans from the same state). No allocation, no panic: safe in the
+ * control loop (a plan costs at most 46 checks of 33 points per joint).
+ *
+ * `FJ_STATUS_TIMES_NOT_INCREASING` for a `t` before the last set-point's,
+ * `FJ_STATUS_BAD_ARGUMENT` for a NaN or infinite `t` or a target so far
+ * away that the segment overflows, `FJ_STATUS_NON_FINITE_REFERENCE` for a
+ * NaN or infinite target, `FJ_STATUS_LENGTH` for `len` ≠ N,
+ * `FJ_STATUS_BAD_POINTER` for a NULL or misaligned handle or target. The
+ * messages are static (this call allocates nothing, so they do not name
+ * the joint); on error the filter is unchanged.
+ *
+ * # Safety
+ * `filter` is NULL or a live handle that no other thread uses during the
+ * call; `target` NULL or readable for `len` doubles.
+ */
+enum FjStatus fj_reference_filter_set_point(struct FjReferenceFilter *filter,
+                                            double t,
+                                            const double *target,
+                                            size_t len);
+
+/**
+ * Samples the filter at time `t` (s): q1d and its first four time
+ * derivatives into `reference` (`len` = 5·N doubles, `reference[k·N + i]`
+ * the k-th derivative of joint i), the sample [`fj_controller_reset`] and
+ * [`fj_controller_step`] take. Before the last set-point's time it gives
+ * the state at that time; before the first set-point and once the plan
+ * has arrived, the target (the start before any) at rest. No allocation,
+ * no lock. `FJ_STATUS_BAD_ARGUMENT` for a NaN or infinite `t`,
+ * `FJ_STATUS_LENGTH` for `len` ≠ 5·N, `FJ_STATUS_BAD_POINTER` for a NULL
+ * or misaligned handle or array; on error `reference` is unchanged.
+ *
+ * # Safety
+ * `filter` is NULL or a live handle that no thread changes during the
+ * call; `reference` NULL or writable for `len` doubles.
+ */
+enum FjStatus fj_reference_filter_sample(const struct FjReferenceFilter *filter,
+                                         double t,
+                                         double *reference,
+                                         size_t len);
+
+/**
+ * N, the filter's joints; 0 for a NULL handle.
+ *
+ * # Safety
+ * `filter` is NULL or a live handle.
+ */
+size_t fj_reference_filter_joints(const struct FjReferenceFilter *filter);
+
+/**
+ * Whether the current plan passed the filter's check of the limits
+ * (true before the first set-point). False when no plan to the last
+ * target fits the limits — a target that jumps while the reference moves
+ * near its limits, a step longer than `max_duration` — and the filter
+ * took the one with the smallest excess, which
+ * [`fj_reference_filter_peak_ratio`] gives. False for a NULL handle.
+ *
+ * # Safety
+ * `filter` is NULL or a live handle.
+ */
+bool fj_reference_filter_within_limits(const struct FjReferenceFilter *filter);
+
+/**
+ * The largest of |q̇1d|/velocity, |q̈1d|/acceleration and
+ * |q1d⁽³⁾|/jerk over all joints that the check found on the current plan:
+ * at most 1 (to rounding) when [`fj_reference_filter_within_limits`] is
+ * true, 0 before the first set-point; NaN for a NULL handle.
+ *
+ * # Safety
+ * `filter` is NULL or a live handle.
+ */
+double fj_reference_filter_peak_ratio(const struct FjReferenceFilter *filter);
+
+/**
+ * When the current plan reaches the last target and the hold at rest
+ * begins, s: −∞ before the first set-point, NaN for a NULL handle.
+ *
+ * # Safety
+ * `filter` is NULL or a live handle.
+ */
+double fj_reference_filter_arrival(const struct FjReferenceFilter *filter);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -32,12 +32,20 @@
 //!   through them, continuous to q1d⁽⁴⁾ (`fjctrl::waypoints`: degree-9
 //!   segments), as the 5·N sample [`fj_controller_step`] takes, without
 //!   allocating.
+//! - **Reference filters**: [`fj_reference_filter_create`] allocates the
+//!   handle once, at rest at a start, with per-joint velocity,
+//!   acceleration and jerk limits; [`fj_reference_filter_set_point`] takes
+//!   streamed set-points (irregular, with steps) and
+//!   [`fj_reference_filter_sample`] gives a reference continuous to
+//!   q1d⁽⁴⁾ within those limits (`fjctrl::reference_filter`), as the 5·N
+//!   sample [`fj_controller_step`] takes; neither allocates.
 //!
 //! Layouts: per-joint arrays have N entries; gains are `6·N` doubles,
 //! `gains[k·N + i]` is gain k (`FJ_GAIN_*`: λ1, kd, l1, k1, k2, l2) of
 //! joint i; a reference sample is `5·N` doubles, `r[k·N + i]` the k-th time
 //! derivative of q1d of joint i (q1d, q̇1d, q̈1d, q1d⁽³⁾, q1d⁽⁴⁾); waypoint
-//! arrays are `count·N` doubles, `positions[k·N + i]` joint i at waypoint k.
+//! arrays are `count·N` doubles, `positions[k·N + i]` joint i at waypoint k;
+//! a filter's start, limits and set-point targets are N doubles each.
 //!
 //! Errors: every function that can fail returns an [`FjStatus`]; on failure
 //! nothing changes — neither the handle (observers, gains, limits) nor the
@@ -45,9 +53,11 @@
 //! last error is **thread-local** (like `errno`): it is the message of the
 //! latest failed call on the calling thread, a static string, so setting it
 //! allocates nothing. A set-up call whose message names where the input is
-//! wrong (a waypoint's index) makes that text once and keeps it for the
-//! life of the process, as static as the others (at most 256 such texts;
-//! past that, the message without the index). Pointers are checked for NULL and alignment, lengths
+//! wrong (a waypoint's index, a filter limit's joint) makes that text once
+//! and keeps it for the life of the process, as static as the others (at
+//! most 256 such texts; past that, the message without the index); the
+//! calls of the control loop (a step, a sample, a filter's set-point) have
+//! static messages only. Pointers are checked for NULL and alignment, lengths
 //! against N, numbers for finiteness; a panic would be caught at the
 //! boundary ([`FjStatus::Panic`]) but none is expected: the code indexes
 //! only within lengths it has checked and never unwraps.
@@ -66,11 +76,12 @@
 //! lengths and numbers, the flat layouts, the statuses and the last error.
 //! By responsibility: `status` (statuses, last error, the panic guard),
 //! `slices` (pointers to checked slices, the flat layouts), `model`,
-//! `controller`, `plant` and `trajectory` (the functions on each handle).
+//! `controller`, `plant`, `trajectory` and `reference_filter` (the
+//! functions on each handle).
 
 // cbindgen writes the functions of the header in the order it reads the
 // modules, so they stay in this order (rustfmt keeps blank-line groups):
-// statuses, models, controllers, plants, trajectories.
+// statuses, models, controllers, plants, trajectories, reference filters.
 mod status;
 
 mod slices;
@@ -83,9 +94,12 @@ mod plant;
 
 mod trajectory;
 
+mod reference_filter;
+
 pub use controller::*;
 pub use model::*;
 pub use plant::*;
+pub use reference_filter::*;
 pub use status::*;
 pub use trajectory::*;
 

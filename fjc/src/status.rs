@@ -17,7 +17,8 @@ use fjctrl::dynamic;
 #[cfg(doc)]
 use crate::{
     fj_controller_max_dt, fj_controller_reset, fj_controller_set_drive, fj_controller_step,
-    fj_model_at, fj_plant_set_drive, fj_plant_step, fj_trajectory_create,
+    fj_model_at, fj_plant_set_drive, fj_plant_step, fj_reference_filter_set_point,
+    fj_trajectory_create,
 };
 
 /// The result of a call. `FJ_STATUS_OK` is 0; every other value is an
@@ -77,7 +78,9 @@ pub enum FjStatus {
     /// infinite ([`fj_trajectory_create`]; the last error names which).
     NonFiniteWaypoint = 19,
     /// The waypoint times do not increase strictly: unsorted, or two
-    /// equal ([`fj_trajectory_create`]; the last error names where).
+    /// equal ([`fj_trajectory_create`]; the last error names where). Also
+    /// a set-point's time before the last set-point's
+    /// ([`fj_reference_filter_set_point`]).
     TimesNotIncreasing = 20,
 }
 
@@ -271,7 +274,7 @@ pub extern "C" fn fj_status_message(status: c_int) -> *const c_char {
         17 => c"the prediction over the loop delay failed",
         18 => c"a trajectory needs at least two waypoints",
         19 => c"a waypoint value is NaN or infinite",
-        20 => c"the waypoint times do not increase strictly",
+        20 => c"the times do not increase (waypoints: strictly; set-points: not backwards)",
         _ => c"unknown status",
     };
     text.as_ptr()

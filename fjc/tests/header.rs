@@ -8,7 +8,11 @@
 //!   is exercised from C too), and the header compiles as C++17;
 //! - `tests/c/trajectory_check.c` does the same for the trajectory handle:
 //!   samples against values computed in C another way, bad input, and
-//!   two_link tracking a trajectory.
+//!   two_link tracking a trajectory;
+//! - `tests/c/reference_filter_check.c` for the reference filter handle: a
+//!   step within the limits to the target at rest, a re-plan without a
+//!   jump, bad input that changes nothing, and two_link tracking the
+//!   filtered reference of a set-point stream at 100 Hz.
 //!
 //! The header holds no model names: the ABI dispatches on the model at run
 //! time, so adding a model never changes it.
@@ -120,6 +124,11 @@ fn c_program_compiles_against_the_header_links_and_runs() {
 #[test]
 fn c_trajectory_program_compiles_links_and_runs() {
     c_program_passes("trajectory_check");
+}
+
+#[test]
+fn c_reference_filter_program_compiles_links_and_runs() {
+    c_program_passes("reference_filter_check");
 }
 
 #[test]
