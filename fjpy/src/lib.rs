@@ -21,6 +21,13 @@
 //!   accelerations=None)`: a planner's waypoints as a reference continuous
 //!   to q1d⁽⁴⁾ ([`fjctrl::waypoints`]); `sample(t)` gives the (5, n) array
 //!   `reference=` takes, `sample_many(ts)` a (len(ts), 5, n) stack.
+//! - `fj.ReferenceFilter(start, velocity, acceleration, jerk,
+//!   min_duration=0.05, max_duration=60.0)`: streamed set-points
+//!   (`set_point(t, target)`, irregular, with steps) as a reference
+//!   continuous to q1d⁽⁴⁾ within per-joint velocity, acceleration and jerk
+//!   limits ([`fjctrl::reference_filter`]); `sample(t)` gives the same
+//!   (5, n) array, `within_limits` and `peak_ratio` how the plan's check
+//!   went.
 //!
 //! Every bad input (NaN, a wrong length, dt ≤ 0, an unknown model or gain)
 //! raises `ValueError` with a message naming the argument; nothing here
@@ -31,6 +38,7 @@ use pyo3::prelude::*;
 mod controller;
 mod convert;
 mod drive;
+mod reference_filter;
 mod simulate;
 mod trajectory;
 
@@ -56,6 +64,7 @@ fn fj_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_class::<controller::PyController>()?;
     m.add_class::<trajectory::PyTrajectory>()?;
+    m.add_class::<reference_filter::PyReferenceFilter>()?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
