@@ -1,5 +1,5 @@
 //! A planner's trajectory from a file: a ROS JointTrajectory as JSON
-//! ([`ros`], for a `.json` file) or CSV. CSV has one waypoint per row, `t` then
+//! ([`parse_json`], for a `.json` file) or CSV. CSV has one waypoint per row, `t` then
 //! one position per joint (`t,q_0,…,q_(n−1)`), comma separated. Blank lines
 //! and lines starting with `#` are skipped; the first other line may be a
 //! header (its first field is not a number). Positions only: velocities
