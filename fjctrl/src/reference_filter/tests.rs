@@ -362,6 +362,8 @@ fn errors_say_what_is_wrong_and_change_nothing() {
         assert_eq!(f.set_point(t, target), Err(error), "t = {t}, {target:?}");
         assert_eq!(f, snapshot);
     }
+    // Messages need `alloc` to be compared; the no_std test run skips them.
+    #[cfg(feature = "std")]
     assert_eq!(
         FilterError::TimeBackwards {
             time: 0.5,
@@ -382,6 +384,7 @@ fn errors_say_what_is_wrong_and_change_nothing() {
                 matches!(error, FilterError::Limit { joint: 2, field: f, .. } if f == field),
                 "{error:?}"
             );
+            #[cfg(feature = "std")]
             assert!(
                 error
                     .to_string()
