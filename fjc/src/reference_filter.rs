@@ -18,7 +18,7 @@ use fjctrl::reference_filter::{
 };
 
 use crate::FJ_REFERENCE_DERIVATIVES;
-use crate::slices::{free_handle, input, output, rows_mut};
+use crate::slices::{free_handle, input, output, write_reference};
 use crate::status::{
     Failure, FjStatus, bad_pointer, detailed, guard, guard_value, length, set_last_error,
 };
@@ -334,14 +334,11 @@ pub unsafe extern "C" fn fj_reference_filter_sample(
                 c"the reference filter's time t is NaN or infinite",
             ));
         }
-        let mut rows = rows_mut::<5>(out, n);
-        for (j, joint) in f.joints.iter().enumerate() {
-            for (row, value) in rows.iter_mut().zip(joint.sample(&f.timing, t)) {
-                if let Some(slot) = row.get_mut(j) {
-                    *slot = value;
-                }
-            }
-        }
+        write_reference(out, n, |j| {
+            f.joints
+                .get(j)
+                .map_or([0.0; 5], |joint| joint.sample(&f.timing, t))
+        });
         Ok(())
     })
 }

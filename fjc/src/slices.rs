@@ -151,6 +151,19 @@ pub(crate) fn rows_mut<const K: usize>(flat: &mut [f64], n: usize) -> [&mut [f64
     core::array::from_fn(|_| chunks.next().unwrap_or(&mut []))
 }
 
+/// Writes joint j's `sample(j)` (q1d and its four derivatives) into the
+/// flat reference `out` of `n` joints, `out[k·n + j]`.
+pub(crate) fn write_reference(out: &mut [f64], n: usize, sample: impl Fn(usize) -> [f64; 5]) {
+    let mut rows = rows_mut::<5>(out, n);
+    for j in 0..n {
+        for (row, value) in rows.iter_mut().zip(sample(j)) {
+            if let Some(slot) = row.get_mut(j) {
+                *slot = value;
+            }
+        }
+    }
+}
+
 /// Copies `values` into `out`, which has been checked to hold as many
 /// (a mismatch is a length error, not a panic).
 pub(crate) fn copy(out: &mut [f64], values: &[f64]) -> Result<(), Failure> {

@@ -14,7 +14,7 @@ use core::ffi::CStr;
 use fjctrl::waypoints::{WaypointError, WaypointSlices};
 
 use crate::FJ_REFERENCE_DERIVATIVES;
-use crate::slices::{free_handle, input, optional_input, output, rows_mut};
+use crate::slices::{free_handle, input, optional_input, output, write_reference};
 use crate::status::{
     Failure, FjStatus, bad_pointer, detailed, guard, guard_value, length, set_last_error,
 };
@@ -255,15 +255,7 @@ pub unsafe extern "C" fn fj_trajectory_sample(
                 c"the trajectory's time t is NaN or infinite",
             ));
         }
-        let mut rows = rows_mut::<5>(out, n);
-        for j in 0..n {
-            let d = w.sample_joint(t, j);
-            for (row, value) in rows.iter_mut().zip(d) {
-                if let Some(slot) = row.get_mut(j) {
-                    *slot = value;
-                }
-            }
-        }
+        write_reference(out, n, |j| w.sample_joint(t, j));
         Ok(())
     })
 }
