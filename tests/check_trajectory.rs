@@ -144,7 +144,7 @@ fn a_too_fast_panda_path_gets_a_tight_slow_down_factor() {
     let options = feasibility::CheckOptions::default();
     let at = |c: f64, limits: &feasibility::Limits| {
         let path = write_panda(&dir, "trial.csv", c);
-        let w = fj::trajectory_file::read_csv(&path, 7).unwrap();
+        let w = fj::trajectory_file::read(&path, 7).unwrap();
         feasibility::check_trajectory(&*plant, &w, limits, &options).unwrap()
     };
     assert_eq!(at(c, &all).verdict, Verdict::Feasible);

@@ -219,7 +219,8 @@ mod tests {
             rows::<3>(&flat, 2),
             [&[0.0, 1.0][..], &[2.0, 3.0], &[4.0, 5.0]]
         );
-        assert_eq!(rows::<2>(&[], 0), [&[][..], &[]]);
+        let empty: &[f64] = &[];
+        assert_eq!(rows::<2>(&[], 0), [empty, empty]);
         let mut out = vec![0.0; 4];
         let [a, b] = rows_mut::<2>(&mut out, 2);
         a.copy_from_slice(&[1.0, 2.0]);

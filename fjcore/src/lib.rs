@@ -21,6 +21,7 @@ mod gains;
 mod law;
 mod reference;
 mod scenario;
+mod waypoints;
 
 pub use drive::{DEFAULT_FRICTION_VELOCITY, DRIVE_FRICTION_NAMES, Drive, DriveError};
 pub use gains::{GAIN_NAMES, Gains};
@@ -31,3 +32,4 @@ pub use reference::{
     JointReference, REFERENCE_NAMES, ReferenceError, ReferenceSample, S4_ABS_BOUND,
 };
 pub use scenario::{Scenario, ScenarioError};
+pub use waypoints::{WaypointData, WaypointError, check_waypoints};

@@ -31,6 +31,13 @@ pub trait ArmModel<const N: usize> {
     const DRIVE: Option<fjcore::Drive<[f64; N]>>;
     /// The model file's default scenario.
     const SCENARIO: Scenario<N>;
+    /// The model file's `[scenario] waypoints`, when the scenario's
+    /// reference is a planner's trajectory (flat: waypoint k's value of
+    /// joint j at `k·N + j`; checked by the generator): then the scenario's
+    /// reference is the waypoint reference through them
+    /// ([`crate::waypoints::WaypointSlices`]), and `SCENARIO.reference` only
+    /// holds each joint at the first waypoint.
+    const WAYPOINTS: Option<fjcore::WaypointData<&'static [f64]>>;
     /// Whether [`ArmModel::alpha1_partials`] and [`ArmModel::alpha2_partials`]
     /// return the emitted Jacobians (the model file's `[options]
     /// explicit_partials`; by default on when they are small).
@@ -66,6 +73,32 @@ pub trait ArmModel<const N: usize> {
     /// The explicit Jacobians of α2 with respect to the arguments in
     /// [`ALPHA2_PARTIAL_ARGS`] order, if the model emits them.
     fn alpha2_partials(x: &LawInputs<f64, N>, gains: &Gains<f64, N>) -> Option<[[[f64; N]; N]; 7]>;
+
+    /// The scenario's reference and its four derivatives at `t`: the
+    /// waypoint reference through [`ArmModel::WAYPOINTS`] when the model
+    /// file gives them, else the per-joint shapes of `SCENARIO.reference`.
+    fn scenario_reference(t: f64) -> crate::reference::ReferenceSample<[f64; N]> {
+        let Some(w) = Self::WAYPOINTS else {
+            return Self::SCENARIO.reference.sample(t);
+        };
+        // Checked by the generator with the check `WaypointSlices::new`
+        // runs (`fjcore::check_waypoints`): not again at every sample.
+        let slices = crate::waypoints::WaypointSlices::new_unchecked(
+            N,
+            w.times,
+            w.positions,
+            w.velocities,
+            w.accelerations,
+        );
+        let mut out = crate::reference::ReferenceSample::from_array([[0.0; N]; 5]);
+        for j in 0..N {
+            out.set_joint(
+                j,
+                crate::reference::ReferenceSample::from_array(slices.sample_joint(t, j)),
+            );
+        }
+        out
+    }
 }
 
 pub use fjcore::{ALPHA1_PARTIAL_ARGS, ALPHA2_PARTIAL_ARGS};
@@ -146,6 +179,7 @@ macro_rules! impl_arm_model {
             const TORQUE_LIMITS: Option<[f64; N]> = TORQUE_LIMITS;
             const DRIVE: Option<fjcore::Drive<[f64; N]>> = DRIVE;
             const SCENARIO: $crate::Scenario<N> = SCENARIO;
+            const WAYPOINTS: Option<fjcore::WaypointData<&'static [f64]>> = WAYPOINTS;
             const EXPLICIT_PARTIALS: bool = EXPLICIT_PARTIALS;
             #[inline]
             fn control(

@@ -38,6 +38,7 @@ use crate::reference::ReferenceSample;
 
 pub mod timing;
 
+pub use fjcore::WaypointError;
 pub use timing::{JointLimits, time_scale};
 
 /// Coefficients of the degree-9 segment on `τ ∈ [0, 1]` above the Taylor
@@ -51,76 +52,6 @@ const INV: [[f64; 5]; 5] = [
     [-315.0, 155.0, -32.5, 3.5, -1.0 / 6.0],
     [70.0, -35.0, 7.5, -5.0 / 6.0, 1.0 / 24.0],
 ];
-
-/// Why waypoints are refused.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum WaypointError {
-    /// Fewer than two waypoints.
-    TooFew {
-        /// Waypoints given.
-        found: usize,
-    },
-    /// `velocities` or `accelerations` has another length than `times`, or
-    /// `positions` has.
-    Length {
-        /// `"positions"`, `"velocities"` or `"accelerations"`.
-        field: &'static str,
-        /// Entries found.
-        found: usize,
-        /// Entries expected (one per time).
-        expected: usize,
-    },
-    /// A value is NaN or infinite.
-    NotFinite {
-        /// `"times"`, `"positions"`, `"velocities"` or `"accelerations"`.
-        field: &'static str,
-        /// Waypoint index, 0-based.
-        index: usize,
-    },
-    /// `times[index]` is not after `times[index − 1]` (unsorted, or a
-    /// segment of zero length).
-    NotIncreasing {
-        /// Waypoint index, 0-based.
-        index: usize,
-    },
-    /// A time-scaling limit is not finite and positive.
-    BadLimit {
-        /// Joint index, 0-based.
-        joint: usize,
-        /// `"velocity"`, `"acceleration"` or `"jerk"`.
-        field: &'static str,
-    },
-}
-
-impl core::fmt::Display for WaypointError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match *self {
-            WaypointError::TooFew { found } => {
-                write!(f, "a trajectory needs at least 2 waypoints, found {found}")
-            }
-            WaypointError::Length {
-                field,
-                found,
-                expected,
-            } => write!(
-                f,
-                "{field} has {found} entries, expected {expected} (one per waypoint time)"
-            ),
-            WaypointError::NotFinite { field, index } => {
-                write!(f, "waypoint {index}: {field} is not a finite number")
-            }
-            WaypointError::NotIncreasing { index } => write!(
-                f,
-                "waypoint {index}: its time is not after waypoint {}'s (times must increase strictly)",
-                index.saturating_sub(1)
-            ),
-            WaypointError::BadLimit { joint, field } => write!(
-                f,
-                "joint {joint}: the {field} limit must be a finite number above 0"
-            ),
-        }
-    }
-}
 
 /// A C⁴ trajectory through waypoints (see the module docs), over the
 /// caller's slices, for `N` joints known at compile time.
@@ -233,40 +164,7 @@ impl<'a> WaypointSlices<'a> {
         velocities: Option<&'a [f64]>,
         accelerations: Option<&'a [f64]>,
     ) -> Result<Self, WaypointError> {
-        let count = times.len();
-        if count < 2 {
-            return Err(WaypointError::TooFew { found: count });
-        }
-        let fields = [
-            ("positions", Some(positions)),
-            ("velocities", velocities),
-            ("accelerations", accelerations),
-        ];
-        for (field, values) in fields {
-            let Some(values) = values else { continue };
-            if values.len() != count * n {
-                return Err(WaypointError::Length {
-                    field,
-                    found: values.len(),
-                    expected: count * n,
-                });
-            }
-            if let Some(i) = values.iter().position(|x| !x.is_finite()) {
-                return Err(WaypointError::NotFinite {
-                    field,
-                    index: i / n.max(1),
-                });
-            }
-        }
-        if let Some(index) = times.iter().position(|t| !t.is_finite()) {
-            return Err(WaypointError::NotFinite {
-                field: "times",
-                index,
-            });
-        }
-        if let Some(index) = (1..count).find(|&k| times[k] <= times[k - 1]) {
-            return Err(WaypointError::NotIncreasing { index });
-        }
+        fjcore::check_waypoints(n, times, positions, velocities, accelerations)?;
         Ok(WaypointSlices {
             n,
             times,

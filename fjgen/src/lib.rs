@@ -6,3 +6,4 @@ pub mod generate;
 pub mod law;
 pub mod model;
 pub mod sym;
+pub mod trajectory_file;

@@ -24,6 +24,7 @@ const CONTROL_PATH_OPS: &[(&str, usize, usize)] = &[
     ("panda", 7541, 4593),
     ("planar3", 808, 504),
     ("two_link", 386, 263),
+    ("two_link_waypoints", 386, 263),
 ];
 
 /// The same for test models that are not shipped (path under `fjgen/`):

@@ -191,7 +191,10 @@ pub fn model(name: &str) -> Option<SimModel> {
         },
         torque_limits: arm.torque_limits().map(<[f64]>::to_vec),
         drive: arm.drive().map(|d| d.map(<[f64]>::to_vec)),
-        waypoints: None,
+        waypoints: crate::waypoints::WaypointReference::of_scenario(
+            arm.joints(),
+            arm.waypoints().map(|w| w.map(<[f64]>::to_vec)),
+        ),
         set_points: None,
         interpreted: false,
     })

@@ -188,7 +188,10 @@ pub fn from_pipeline(p: &Pipeline) -> SimModel {
         scenario: m.scenario.clone(),
         torque_limits: m.torque_limits.clone(),
         drive: m.drive.clone(),
-        waypoints: None,
+        waypoints: crate::waypoints::WaypointReference::of_scenario(
+            n,
+            m.waypoints.as_ref().map(|w| w.data.clone()),
+        ),
         set_points: None,
         interpreted: true,
     }

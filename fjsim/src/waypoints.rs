@@ -45,6 +45,35 @@ impl WaypointReference {
         })
     }
 
+    /// [`WaypointReference::new`] on waypoint data (a model file's
+    /// `[scenario] waypoints`, a trajectory file).
+    ///
+    /// # Errors
+    /// As [`WaypointReference::new`].
+    pub fn from_data(
+        n: usize,
+        data: fjcore::WaypointData<Vec<f64>>,
+    ) -> Result<Self, WaypointError> {
+        Self::new(
+            n,
+            data.times,
+            data.positions,
+            data.velocities,
+            data.accelerations,
+        )
+    }
+
+    /// The scenario reference of a model whose file gives `[scenario]
+    /// waypoints` (checked by the generator, so never refused here; data
+    /// that were would give no waypoint reference, never a panic).
+    pub(crate) fn of_scenario(
+        n: usize,
+        data: Option<fjcore::WaypointData<Vec<f64>>>,
+    ) -> Option<std::sync::Arc<Self>> {
+        data.and_then(|d| Self::from_data(n, d).ok())
+            .map(std::sync::Arc::new)
+    }
+
     /// The same path with times picked from per-joint motion limits
     /// ([`fjctrl::waypoints::time_scale`]), starting at this one's first
     /// time. Positions only: given knot velocities and accelerations are

@@ -80,7 +80,7 @@ fn check(args: CheckArgs) -> Result<(), Error> {
     out!("{}", ChecksPassed::of(&p));
     // A wrong file is refused before the gain analysis runs.
     let trajectory = match &args.trajectory {
-        Some(path) => Some((path, fj::trajectory_file::read_csv(path, p.model.n)?)),
+        Some(path) => Some((path, fj::trajectory_file::read(path, p.model.n)?)),
         None => None,
     };
     let base = base_gains(

@@ -24,7 +24,6 @@ use fjcore::{ControlOutput, Drive, Gains, JointReference, LawInputs, ReferenceSa
 use crate::arm_model::ArmModel;
 use crate::controller::Controller;
 use crate::drive::Compensation;
-use crate::reference::Sample;
 use crate::step::{StepError, StepOptions};
 
 mod slices;
@@ -98,10 +97,15 @@ pub trait Arm: Sync + Send {
     fn default_gains(&self) -> Gains<&'static [f64]>;
     /// The model file's scenario.
     fn scenario(&self) -> Scenario<&'static [f64], &'static [JointReference]>;
+    /// The model file's `[scenario] waypoints` ([`ArmModel::WAYPOINTS`]), if
+    /// the scenario's reference is a planner's trajectory.
+    fn waypoints(&self) -> Option<fjcore::WaypointData<&'static [f64]>>;
     /// Whether the model emits the explicit partials of α1 and α2.
     fn explicit_partials(&self) -> bool;
-    /// The scenario's reference and its four derivatives at `t`
-    /// (`fjctrl::reference::Reference::sample`) into `out`.
+    /// The scenario's reference and its four derivatives at `t` into
+    /// `out`: the waypoint reference through [`Arm::waypoints`] when the
+    /// model file gives them ([`crate::waypoints::WaypointSlices`]), else
+    /// the per-joint shapes (`fjctrl::reference::Reference::sample`).
     ///
     /// # Errors
     /// A part of `out` without N entries.
@@ -303,6 +307,9 @@ impl<M: ArmModel<N> + Send + Sync + 'static, const N: usize> Arm for Ops<M, N> {
             reference: &s.reference.joints,
         }
     }
+    fn waypoints(&self) -> Option<fjcore::WaypointData<&'static [f64]>> {
+        M::WAYPOINTS
+    }
     fn explicit_partials(&self) -> bool {
         M::EXPLICIT_PARTIALS
     }
@@ -322,8 +329,12 @@ impl<M: ArmModel<N> + Send + Sync + 'static, const N: usize> Arm for Ops<M, N> {
                 });
             }
         }
-        for (i, joint) in M::SCENARIO.reference.joints.iter().enumerate() {
-            out.set_joint(i, joint.sample(t));
+        let r = M::scenario_reference(t);
+        for i in 0..N {
+            out.set_joint(
+                i,
+                ReferenceSample::from_array(r.as_ref().to_array().map(|part| part[i])),
+            );
         }
         Ok(())
     }

@@ -308,7 +308,7 @@ fn named_constants(model: &Model, law: &Law) -> NamedConstants {
 }
 
 /// Names of the module's own items, which a parameter constant must not take.
-const MODULE_ITEMS: [&str; 16] = [
+const MODULE_ITEMS: [&str; 17] = [
     "N",
     "EXPLICIT_PARTIALS",
     "NAME",
@@ -323,6 +323,7 @@ const MODULE_ITEMS: [&str; 16] = [
     "TORQUE_LIMITS",
     "DRIVE",
     "SCENARIO",
+    "WAYPOINTS",
     "T",
     "Model",
 ];
@@ -519,6 +520,35 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
         vector(&s.x2, &mut near),
     );
     let scenario_allow = allow_near(std::mem::take(&mut near));
+    let waypoints = match &model.waypoints {
+        Some(w) => {
+            let list = |v: &[f64], near: &mut bool| -> TokenStream {
+                let lits: Vec<TokenStream> = v.iter().map(|x| value(*x, near)).collect();
+                quote!(&[#(#lits),*])
+            };
+            let times = list(&w.data.times, &mut near);
+            let positions = list(&w.data.positions, &mut near);
+            let mut optional = |v: &Option<Vec<f64>>| match v {
+                Some(v) => {
+                    let l = list(v, &mut near);
+                    quote!(Some(#l))
+                }
+                None => quote!(None),
+            };
+            let (velocities, accelerations) = (
+                optional(&w.data.velocities),
+                optional(&w.data.accelerations),
+            );
+            quote!(Some(fjcore::WaypointData {
+                times: #times,
+                positions: #positions,
+                velocities: #velocities,
+                accelerations: #accelerations,
+            }))
+        }
+        None => quote!(None),
+    };
+    let waypoints_allow = allow_near(std::mem::take(&mut near));
     let parameters = parameter_constants(model).into_iter().map(|(upper, v)| {
         let original = model
             .parameters
@@ -569,6 +599,12 @@ fn module_constants(model: &Model, law: &Law) -> TokenStream {
             x2: #x2,
             reference: Reference { joints: [#(#refs),*] },
         };
+        /// The model file's `[scenario] waypoints`, when the scenario's
+        /// reference is a planner's trajectory (waypoint k's value of joint
+        /// j at `k·N + j`, checked by the generator); `SCENARIO.reference`
+        /// then holds each joint at the first waypoint.
+        #waypoints_allow
+        pub const WAYPOINTS: Option<fjcore::WaypointData<&'static [f64]>> = #waypoints;
     }
 }
 

@@ -371,7 +371,67 @@ pub struct RawScenario {
     pub x1: RawVector,
     #[serde(default)]
     pub x2: Option<RawVector>,
-    pub reference: Spanned<Vec<Spanned<RawReference>>>,
+    /// One reference per joint; or, instead, `waypoints`.
+    #[serde(default)]
+    pub reference: Option<Spanned<Vec<Spanned<RawReference>>>>,
+    /// A planner's trajectory: a CSV or ROS JSON file beside the model
+    /// file, or the waypoints inline.
+    #[serde(default)]
+    pub waypoints: Option<Spanned<RawWaypoints>>,
+}
+
+/// `scenario.waypoints`: a file name (CSV `t,q_0,…`, or a ROS
+/// JointTrajectory when it ends in `.json`), relative to the model file,
+/// or a list of waypoint tables.
+#[derive(Debug)]
+pub enum RawWaypoints {
+    File(String),
+    Inline(Vec<Spanned<RawWaypoint>>),
+}
+
+impl<'de> Deserialize<'de> for RawWaypoints {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawWaypoints;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(
+                    "a file name (e.g. \"waypoints.csv\") or a list of waypoints \
+                     (e.g. [{ t = 0.0, q = [0.0, 0.0] }, { t = 1.0, q = [0.5, 0.2] }])",
+                )
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawWaypoints, E> {
+                Ok(RawWaypoints::File(v.to_owned()))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<RawWaypoints, A::Error> {
+                let mut out = Vec::new();
+                while let Some(w) = seq.next_element()? {
+                    out.push(w);
+                }
+                Ok(RawWaypoints::Inline(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// One inline waypoint: its time, the joint positions and optionally
+/// velocities and accelerations (numbers or constant expressions).
+#[derive(Debug, Deserialize)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a waypoint table, e.g. { t = 0.5, q = [0.1, 0.2] } (optional `dq`, `ddq`)"
+)]
+pub struct RawWaypoint {
+    pub t: Spanned<RawEntry>,
+    pub q: RawVector,
+    #[serde(default)]
+    pub dq: Option<RawVector>,
+    #[serde(default)]
+    pub ddq: Option<RawVector>,
 }
 
 /// One entry of `scenario.reference`: every field any kind may have; which

@@ -28,7 +28,8 @@ pub use expr::{EvalError, eval_f64};
 pub use report::{locked_line, short};
 pub use types::{
     ConstExpr, Formulation, Gains, InertiaForm, LimitSource, Limits, LimitsOrigin, Model,
-    ModelOptions, ModelSpans, MotionLimits, PayloadError, Reference, Scenario, SrcExpr,
+    ModelOptions, ModelSpans, MotionLimits, PayloadError, Reference, Scenario, ScenarioWaypoints,
+    SrcExpr,
 };
 pub use urdf::{toml_key, toml_string};
 pub use validate::{PARTIALS_OFF_FROM_JOINTS, name_problem};

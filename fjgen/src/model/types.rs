@@ -108,6 +108,17 @@ pub use fjcore::JointReference as Reference;
 /// (`dq1`, `x2` zero if the file does not give them).
 pub type Scenario = fjcore::Scenario<Vec<f64>, Vec<Reference>>;
 
+/// `[scenario] waypoints`: a planner's trajectory that is the scenario's
+/// reference, checked ([`fjcore::check_waypoints`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioWaypoints {
+    /// Times, positions and the velocities and accelerations if given.
+    pub data: fjcore::WaypointData<Vec<f64>>,
+    /// The file they were read from, as written in the model file
+    /// (relative to its folder); `None` when written inline.
+    pub file: Option<String>,
+}
+
 /// How α1's `D(q) a + C(q, q̂̇1) v1 + g(q)` is built for a chain model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Formulation {
@@ -205,6 +216,10 @@ pub struct Model {
     /// `[drive]` table (the plant of eqs 1–2, as `Drive::IDEAL`).
     pub drive: Option<fjcore::Drive<Vec<f64>>>,
     pub scenario: Scenario,
+    /// `[scenario] waypoints`, when the scenario's reference is a
+    /// planner's trajectory; `scenario.reference` then holds each joint at
+    /// the first waypoint.
+    pub waypoints: Option<ScenarioWaypoints>,
     /// Generator choices (`[options]`).
     pub options: ModelOptions,
     pub spans: ModelSpans,
@@ -225,16 +240,22 @@ impl Model {
         ModelError::new(self.file.clone(), self.source.clone(), span, message, label)
     }
 
-    /// Files besides this one that the model reads (a URDF), as paths
+    /// Files besides this one that the model reads (a URDF, a waypoint
+    /// file), as paths
     /// resolved against this file's folder.
     pub fn extra_inputs(&self) -> Vec<std::path::PathBuf> {
-        match &self.chain {
-            Some(chain::Chain {
-                source: chain::ChainSource::Urdf { path },
-                ..
-            }) => vec![super::urdf::resolve(&self.file, path)],
-            _ => Vec::new(),
+        let mut files = Vec::new();
+        if let Some(chain::Chain {
+            source: chain::ChainSource::Urdf { path },
+            ..
+        }) = &self.chain
+        {
+            files.push(super::urdf::resolve(&self.file, path));
         }
+        if let Some(file) = self.waypoints.as_ref().and_then(|w| w.file.as_ref()) {
+            files.push(super::urdf::resolve(&self.file, file));
+        }
+        files
     }
 
     /// The file name as given to [`load`](super::load) or

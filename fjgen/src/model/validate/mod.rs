@@ -12,6 +12,7 @@ mod names;
 mod parameters;
 mod scenario;
 mod shapes;
+mod waypoints;
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -244,7 +245,7 @@ impl Validator<'_> {
             None => Some(None),
         };
         let scenario = self.scenario(
-            raw.scenario.get_ref(),
+            &raw.scenario,
             n,
             limits.as_ref(),
             limits_origin.position == LimitSource::Urdf,
@@ -273,6 +274,7 @@ impl Validator<'_> {
             gains: gain_spans,
         };
         let (inertia, inertia_form) = inertia?;
+        let scenario = scenario?;
         Some(Model {
             name,
             description,
@@ -293,7 +295,8 @@ impl Validator<'_> {
             limits_origin,
             motion_limits,
             drive: drive?,
-            scenario: scenario?,
+            scenario: scenario.0,
+            waypoints: scenario.1,
             options: options?,
             spans,
             file: self.file.to_owned(),

@@ -5,13 +5,13 @@ use toml::Spanned;
 
 use super::super::diag;
 use super::super::file::{self, RawReference, RawVector};
-use super::super::{Limits, Reference, Scenario};
+use super::super::{Limits, Reference, Scenario, ScenarioWaypoints};
 use super::{HelpMut, Params, Validator};
 
 impl Validator<'_> {
     /// A vector of constant numbers (numbers or constant expressions), all
     /// finite, n entries (if n is known).
-    fn numbers(
+    pub(super) fn numbers(
         &mut self,
         raw: &RawVector,
         n: Option<usize>,
@@ -27,14 +27,18 @@ impl Validator<'_> {
         self.vector_len(raw, values, n, what)
     }
 
+    /// The scenario, and its waypoints when it gives `waypoints` instead
+    /// of `reference` (the reference is then each joint held at the first
+    /// waypoint: what the waypoint reference is before it starts).
     pub(super) fn scenario(
         &mut self,
-        s: &file::RawScenario,
+        raw: &Spanned<file::RawScenario>,
         n: Option<usize>,
         limits: Option<&Limits>,
         limits_from_urdf: bool,
         params: &Params,
-    ) -> Option<Scenario> {
+    ) -> Option<(Scenario, Option<ScenarioWaypoints>)> {
+        let s = raw.get_ref();
         let mut ok = true;
         let duration = self.const_value(
             &s.duration,
@@ -80,28 +84,54 @@ impl Validator<'_> {
                 }
             }
         }
-        let refs = s.reference.get_ref();
-        let mut reference = Vec::with_capacity(refs.len());
-        for r in refs {
-            match self.reference(r, params) {
-                Some(r) => reference.push(r),
-                None => ok = false,
+        let (reference, waypoints) = match (&s.reference, &s.waypoints) {
+            (Some(refs), None) => {
+                let r = self.references(refs, n, params);
+                ok &= r.is_some();
+                (r.unwrap_or_default(), None)
             }
-        }
-        if let Some(n) = n
-            && refs.len() != n
-        {
-            ok = false;
-            self.err(
-                s.reference.span(),
-                format!(
-                    "`scenario.reference` has {} entr{}, expected {n}",
-                    refs.len(),
-                    if refs.len() == 1 { "y" } else { "ies" }
-                ),
-                format!("expected {n} references (one per joint)"),
-            );
-        }
+            (None, Some(w)) => {
+                let w = self.waypoints(w, n, params);
+                ok &= w.is_some() || n.is_none();
+                let held = w.as_ref().map_or_else(Vec::new, |w| {
+                    let n = n.unwrap_or(0);
+                    w.data
+                        .positions_at(n, 0)
+                        .iter()
+                        .map(|&value| Reference::Constant { value })
+                        .collect()
+                });
+                (held, w)
+            }
+            (Some(_), Some(w)) => {
+                ok = false;
+                self.err(
+                    w.span(),
+                    "`scenario` gives both `reference` and `waypoints`",
+                    "one of the two",
+                )
+                .with_help_mut(
+                    "`reference` is one shape per joint; `waypoints` a planner's trajectory \
+                     for the whole arm: keep one"
+                        .to_owned(),
+                );
+                (Vec::new(), None)
+            }
+            (None, None) => {
+                ok = false;
+                self.err(
+                    raw.span(),
+                    "`[scenario]` has no `reference` and no `waypoints`",
+                    "the scenario's reference is missing",
+                )
+                .with_help_mut(
+                    "add `reference = [{ kind = \"constant\", value = 0.0 }, …]` (one per joint) \
+                     or `waypoints = \"trajectory.csv\"`"
+                        .to_owned(),
+                );
+                (Vec::new(), None)
+            }
+        };
         let scenario = Scenario {
             duration: duration?.0,
             q1: q1?,
@@ -110,7 +140,40 @@ impl Validator<'_> {
             x2: x2?,
             reference,
         };
-        ok.then_some(scenario)
+        ok.then_some((scenario, waypoints))
+    }
+
+    /// `scenario.reference`: one valid reference per joint.
+    fn references(
+        &mut self,
+        refs: &Spanned<Vec<Spanned<RawReference>>>,
+        n: Option<usize>,
+        params: &Params,
+    ) -> Option<Vec<Reference>> {
+        let mut ok = true;
+        let list = refs.get_ref();
+        let mut reference = Vec::with_capacity(list.len());
+        for r in list {
+            match self.reference(r, params) {
+                Some(r) => reference.push(r),
+                None => ok = false,
+            }
+        }
+        if let Some(n) = n
+            && list.len() != n
+        {
+            ok = false;
+            self.err(
+                refs.span(),
+                format!(
+                    "`scenario.reference` has {} entr{}, expected {n}",
+                    list.len(),
+                    if list.len() == 1 { "y" } else { "ies" }
+                ),
+                format!("expected {n} references (one per joint)"),
+            );
+        }
+        ok.then_some(reference)
     }
 
     fn reference(&mut self, r: &Spanned<RawReference>, params: &Params) -> Option<Reference> {

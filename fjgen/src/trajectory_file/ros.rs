@@ -9,7 +9,7 @@
 
 use serde_json::Value;
 
-use super::{TrajectoryFileError, WaypointReference};
+use super::{TrajectoryFileError, Waypoints};
 
 /// [`super::read`] on the JSON text of `file`, for an `n`-joint arm.
 ///
@@ -18,11 +18,7 @@ use super::{TrajectoryFileError, WaypointReference};
 /// (named by its path, e.g. `points[3].positions`), lists of the wrong
 /// length, values that are not finite, velocities or accelerations given
 /// for some points only, or waypoints refused (times not increasing).
-pub fn parse_json(
-    file: &str,
-    text: &str,
-    n: usize,
-) -> Result<WaypointReference, TrajectoryFileError> {
+pub fn parse_json(file: &str, text: &str, n: usize) -> Result<Waypoints, TrajectoryFileError> {
     let fail = |message: String| TrajectoryFileError::File {
         file: file.to_string(),
         message,
@@ -89,8 +85,14 @@ pub fn parse_json(
     }
     let velocities = given.0.then_some(velocities);
     let accelerations = given.1.then_some(accelerations);
-    WaypointReference::new(n, times, positions, velocities, accelerations).map_err(|e| match e {
-        fjctrl::waypoints::WaypointError::NotIncreasing { index } => fail(format!(
+    let w = Waypoints {
+        times,
+        positions,
+        velocities,
+        accelerations,
+    };
+    w.validate(n).map(|()| w).map_err(|e| match e {
+        fjcore::WaypointError::NotIncreasing { index } => fail(format!(
             "points[{index}].time_from_start is not after points[{}]'s: times must increase strictly",
             index.saturating_sub(1)
         )),
@@ -170,8 +172,8 @@ mod tests {
     #[test]
     fn a_ros2_message_and_a_moveit_trajectory() {
         let w = parse_json("t.json", ROS2, 2).unwrap();
-        assert_eq!(w.times(), &[0.0, 0.4, 1.1]);
-        assert_eq!(w.positions(2), &[0.1, 0.2]);
+        assert_eq!(w.times, [0.0, 0.4, 1.1]);
+        assert_eq!(w.positions_at(2, 2), [0.1, 0.2]);
         let moveit = format!(r#"{{"joint_trajectory": {ROS2}}}"#);
         assert_eq!(parse_json("t.json", &moveit, 2).unwrap(), w);
     }
@@ -184,10 +186,9 @@ mod tests {
           {"positions": [2, 2], "velocities": [0, 0], "time_from_start": {"secs": 3, "nsecs": 0}}
         ]}"#;
         let w = parse_json("t.json", text, 2).unwrap();
-        assert_eq!(w.times(), &[0.0, 1.5, 3.0]);
-        // The given velocity is the knot's, not the parabola rule's.
-        let v = w.slices().unwrap().sample_joint(1.5, 0)[1];
-        assert!((v - 0.5).abs() < 1e-12, "{v}");
+        assert_eq!(w.times, [0.0, 1.5, 3.0]);
+        assert_eq!(w.velocities, Some(vec![0.0, 0.0, 0.5, 0.1, 0.0, 0.0]));
+        assert_eq!(w.accelerations, None);
     }
 
     #[test]
