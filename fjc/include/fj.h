@@ -113,6 +113,21 @@
 #define FJ_CONST_INITIAL_X2 10
 
 /**
+ * The major version of the header (`fjc/Cargo.toml`'s version).
+ */
+#define FJ_VERSION_MAJOR 0
+
+/**
+ * The minor version of the header.
+ */
+#define FJ_VERSION_MINOR 1
+
+/**
+ * The patch version of the header.
+ */
+#define FJ_VERSION_PATCH 0
+
+/**
  * The shortest segment a filter plans by default, s: how much it smooths
  * at least (`fjctrl::reference_filter::DEFAULT_MIN_DURATION`).
  */
@@ -268,6 +283,28 @@ typedef struct FjTrajectory FjTrajectory;
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+/**
+ * The library's version, "MAJOR.MINOR.PATCH" (fjc/Cargo.toml's, with a
+ * pre-release suffix if it has one). A static string: never NULL, never
+ * freed.
+ */
+const char *fj_version(void);
+
+/**
+ * The library's major version (compare with the header's `FJ_VERSION_MAJOR`).
+ */
+uint32_t fj_version_major(void);
+
+/**
+ * The library's minor version (compare with `FJ_VERSION_MINOR`).
+ */
+uint32_t fj_version_minor(void);
+
+/**
+ * The library's patch version (compare with `FJ_VERSION_PATCH`).
+ */
+uint32_t fj_version_patch(void);
 
 /**
  * A short static description of `status` (an [`FjStatus`] value); "unknown

@@ -7,6 +7,9 @@
 //! and the header (`include/fj.h`, generated from this file by cbindgen)
 //! does not change when a model file is added.
 //!
+//! - **Version**: [`fj_version`] ("MAJOR.MINOR.PATCH", fjc/Cargo.toml's)
+//!   and [`fj_version_major`] … [`fj_version_patch`], to compare with the
+//!   header's `FJ_VERSION_MAJOR` … at run time.
 //! - **Models**: [`fj_model_count`], [`fj_model_at`], [`fj_model_find`]
 //!   give a `const FjModel*` (static, never freed); [`fj_model_name`],
 //!   [`fj_model_joints`], [`fj_model_constant`] (K, J, B, limits, default
@@ -74,14 +77,17 @@
 //! [`fjctrl::dynamic`] (slices in and out, N at run time) and every plant
 //! is fjsim's; what fjc adds is the checking of the C caller's pointers,
 //! lengths and numbers, the flat layouts, the statuses and the last error.
-//! By responsibility: `status` (statuses, last error, the panic guard),
+//! By responsibility: `version`, `status` (statuses, last error, the panic guard),
 //! `slices` (pointers to checked slices, the flat layouts), `model`,
 //! `controller`, `plant`, `trajectory` and `reference_filter` (the
 //! functions on each handle).
 
 // cbindgen writes the functions of the header in the order it reads the
 // modules, so they stay in this order (rustfmt keeps blank-line groups):
-// statuses, models, controllers, plants, trajectories, reference filters.
+// the version, statuses, models, controllers, plants, trajectories,
+// reference filters.
+mod version;
+
 mod status;
 
 mod slices;
@@ -102,6 +108,7 @@ pub use plant::*;
 pub use reference_filter::*;
 pub use status::*;
 pub use trajectory::*;
+pub use version::*;
 
 /// Index of λ1 in a gains array (the filtered-error slope, r1 = ė1 + λ1 e1).
 pub const FJ_GAIN_LAMBDA1: u32 = 0;

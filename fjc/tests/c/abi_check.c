@@ -151,6 +151,15 @@ int main(void) {
     CHECK(fj_model_find(NULL, &none) == FJ_STATUS_BAD_POINTER);
     CHECK(fj_model_joints((const FjModel *)&count) == 0);
     CHECK(strcmp(fj_status_message(FJ_STATUS_OK), "ok") == 0);
+    /* The library is the version its header says. */
+    CHECK(fj_version_major() == FJ_VERSION_MAJOR && fj_version_minor() == FJ_VERSION_MINOR &&
+          fj_version_patch() == FJ_VERSION_PATCH);
+    {
+        char numbers[64];
+        snprintf(numbers, sizeof numbers, "%u.%u.%u", (unsigned)FJ_VERSION_MAJOR,
+                 (unsigned)FJ_VERSION_MINOR, (unsigned)FJ_VERSION_PATCH);
+        CHECK(fj_version() != NULL && strncmp(fj_version(), numbers, strlen(numbers)) == 0);
+    }
     for (size_t i = 0; i < count; i++) {
         check_model(fj_model_at(i));
     }
