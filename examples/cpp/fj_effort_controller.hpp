@@ -5,11 +5,17 @@
 // the "hardware" (main.cpp's plant) owns.
 //
 // Per joint j it claims two state interfaces, "<j>/position" (the link
-// encoder, q1) and "<j>/motor_position" (the motor encoder, x1), and one
-// command interface, "<j>/effort" (the torque u, link side). No velocity:
-// the paper's law estimates both velocities with its observers.
+// encoder) and "<j>/motor_position" (the motor encoder), and one command
+// interface, "<j>/effort". Each joint's JointDrive (drive.hpp; parameters
+// of the controller, as a real one would read them from ROS parameters)
+// says in what units the hardware gives them: counts, gear ratio, signs,
+// offsets, torque constant; update() converts the readings to q1 and x1
+// (rad, link side) and the law's u (N·m at the gear output) to the drive's
+// command. No velocity: the paper's law estimates both velocities with its
+// observers.
 #pragma once
 
+#include "drive.hpp"
 #include "fj.hpp"
 
 #include <cstdio>
@@ -37,14 +43,29 @@ struct CommandInterface {
 class FjEffortController {
   public:
     // ros2_control: read parameters, allocate everything. Here the model
-    // name (a ROS parameter in a real controller) and the joint names.
-    CallbackReturn on_configure(const std::string& model_name, const std::vector<std::string>& joints) {
+    // name, the joint names and each joint's drive (ROS parameters in a
+    // real controller); no drives: the interfaces carry q1, x1 in rad and
+    // take u in N·m.
+    CallbackReturn on_configure(const std::string& model_name, const std::vector<std::string>& joints,
+                                const std::vector<JointDrive>& drives = {}) {
         try {
             model_ = fj::Model(model_name);
             if (joints.size() != model_.joints()) {
                 std::fprintf(stderr, "model %s has %zu joints, %zu joint names given\n", model_name.c_str(),
                              model_.joints(), joints.size());
                 return CallbackReturn::ERROR;
+            }
+            if (!drives.empty() && drives.size() != joints.size()) {
+                std::fprintf(stderr, "model %s has %zu joints, %zu drives given\n", model_name.c_str(),
+                             model_.joints(), drives.size());
+                return CallbackReturn::ERROR;
+            }
+            for (std::size_t i = 0; i < drives.size(); i++) {
+                std::string why = drives[i].check();
+                if (!why.empty()) {
+                    std::fprintf(stderr, "drive of %s: %s\n", joints[i].c_str(), why.c_str());
+                    return CallbackReturn::ERROR;
+                }
             }
             controller_ = fj::make_controller(model_);
         } catch (const fj::Error& e) {
@@ -53,6 +74,7 @@ class FjEffortController {
         }
         joints_ = joints;
         std::size_t n = joints.size();
+        drives_ = drives.empty() ? std::vector<JointDrive>(n) : drives;
         q1_.assign(n, 0.0);
         x1_.assign(n, 0.0);
         u_.assign(n, 0.0);
@@ -112,7 +134,7 @@ class FjEffortController {
             last_status_ = s;
             return ReturnType::ERROR;
         }
-        for (std::size_t i = 0; i < command_.size(); i++) command_[i].set_value(u_[i]);
+        for (std::size_t i = 0; i < command_.size(); i++) command_[i].set_value(drives_[i].command(u_[i]));
         return ReturnType::OK;
     }
 
@@ -120,19 +142,26 @@ class FjEffortController {
     const fj::Model& model() const { return model_; }
     // The reference position of joint i sampled by the last update.
     double q1d(std::size_t i) const { return reference_[i]; }
+    // Joint i's link and motor positions (rad, link side) and the law's
+    // torque u (N·m, link side) of the last update, before the drive's
+    // conversion to its command.
+    double q1(std::size_t i) const { return q1_[i]; }
+    double x1(std::size_t i) const { return x1_[i]; }
+    double u(std::size_t i) const { return u_[i]; }
 
   private:
     void read_state() {
         std::size_t n = joints_.size();
         for (std::size_t i = 0; i < n; i++) {
-            q1_[i] = state_[i].get_value();
-            x1_[i] = state_[n + i].get_value();
+            q1_[i] = drives_[i].q1(state_[i].get_value());
+            x1_[i] = drives_[i].x1(state_[n + i].get_value());
         }
     }
 
     fj::Model model_;
     fj::ControllerPtr controller_;
     std::vector<std::string> joints_;
+    std::vector<JointDrive> drives_;
     std::vector<StateInterface> state_;
     std::vector<CommandInterface> command_;
     std::vector<double> q1_, x1_, u_, reference_;
