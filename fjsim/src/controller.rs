@@ -16,7 +16,7 @@ use std::sync::Arc;
 use crate::Gains;
 use fjcore::Drive;
 use fjctrl::drive::{self, Compensation, DelayedSettings, DriveModel, TorqueHistory};
-use fjctrl::step::{self, StepSettings};
+use fjctrl::step::{self, StepOptions, StepSettings, Stepped};
 use fjctrl::{ObserverTorque, StepError};
 
 use super::{Inputs, Law, Output, Plant, Sample, SimModel};
@@ -106,7 +106,7 @@ pub fn for_model<'a>(
 ) -> Box<dyn SampledController + 'a> {
     match model.law.controller(settings) {
         Some(c) => c,
-        None => Box::new(LawController::new(&*model.law, settings)),
+        None => Box::new(LawController::new(Arc::clone(&model.law), settings)),
     }
 }
 
@@ -131,19 +131,24 @@ pub(crate) fn zero_inputs(n: usize) -> Inputs {
 }
 
 /// Any [`Law`] stepped by [`fjctrl::step::step`]: the sampled-data
-/// controller of a model that is not compiled in.
-pub struct LawController<'a> {
-    law: &'a dyn Law,
-    gains: Gains,
-    torque_limits: Option<Vec<f64>>,
-    observer_torque: ObserverTorque,
-    drive: Drive<Vec<f64>>,
-    compensation: Compensation,
-    history: TorqueHistory<Vec<f64>>,
+/// controller of a model that is not compiled in. It is also an
+/// [`fjctrl::dynamic::ArmController`] (`crate::law_arm`), so the C ABI and
+/// the Python module can step a model interpreted from its file through
+/// the same interface as a compiled one.
+pub struct LawController {
+    pub(crate) law: Arc<dyn Law>,
+    pub(crate) gains: Gains,
+    pub(crate) torque_limits: Option<Vec<f64>>,
+    pub(crate) observer_torque: ObserverTorque,
+    pub(crate) drive: Drive<Vec<f64>>,
+    pub(crate) compensation: Compensation,
+    pub(crate) history: TorqueHistory<Vec<f64>>,
     scratch: Vec<f64>,
     link: PlantLink,
-    p1: Vec<f64>,
-    p2: Vec<f64>,
+    /// B of the law's own plant (0 without one), for [`Self::max_dt`].
+    actuator_damping: Vec<f64>,
+    pub(crate) p1: Vec<f64>,
+    pub(crate) p2: Vec<f64>,
     inputs: Inputs,
 }
 
@@ -182,11 +187,16 @@ impl drive::LinkDynamics for PlantLink {
     }
 }
 
-impl<'a> LawController<'a> {
+impl LawController {
     /// `law` with `settings`, observer states zero.
-    pub fn new(law: &'a dyn Law, settings: &ControllerSettings) -> Self {
+    pub fn new(law: Arc<dyn Law>, settings: &ControllerSettings) -> Self {
         let n = law.n();
+        let plant = law.model_plant();
+        let actuator_damping = plant
+            .as_ref()
+            .map_or_else(|| vec![0.0; n], |p| p.actuator_damping().to_vec());
         LawController {
+            actuator_damping,
             law,
             gains: settings.gains.clone(),
             torque_limits: settings.torque_limits.clone(),
@@ -201,7 +211,7 @@ impl<'a> LawController<'a> {
             },
             scratch: vec![0.0; drive::SCRATCH_PER_JOINT * n],
             link: PlantLink {
-                plant: law.model_plant(),
+                plant,
                 d: vec![0.0; n * n],
                 c: vec![0.0; n * n],
                 g: vec![0.0; n],
@@ -215,13 +225,97 @@ impl<'a> LawController<'a> {
     /// The law's inputs from the measurements, the observer states and the
     /// reference (an entry missing for some joint reads NaN, which the
     /// step refuses).
-    fn set_inputs(&mut self, q1: &[f64], x1: &[f64], r: &Sample) {
+    pub(crate) fn set_inputs(&mut self, q1: &[f64], x1: &[f64], r: &Sample) {
         let x = &mut self.inputs;
         copy_padded(&mut x.q1, q1);
         copy_padded(&mut x.x1, x1);
         x.p1.clone_from(&self.p1);
         x.p2.clone_from(&self.p2);
         set_reference(x, r);
+    }
+
+    /// The longest `dt` a real-time step accepts with the current gains
+    /// ([`step::max_dt`]; B from the law's own plant, 0 without one).
+    pub(crate) fn max_dt(&self) -> f64 {
+        step::max_dt(
+            &self.gains,
+            self.law.actuator_inertia(),
+            &self.actuator_damping,
+        )
+    }
+
+    /// One step from the inputs [`LawController::set_inputs`] wrote: the
+    /// one sampled-data step of `fjctrl` ([`step::step`], or
+    /// [`drive::delayed_step`] with a loop delay) with this law plugged
+    /// in, as `fjctrl::Controller::step_with` runs it for compiled code.
+    /// On error nothing changes.
+    pub(crate) fn step_inputs(
+        &mut self,
+        dt: f64,
+        options: StepOptions,
+    ) -> Result<Stepped<Vec<f64>>, StepError> {
+        let max_dt = (!options.allow_long_steps).then(|| self.max_dt());
+        let (law, gains) = (&*self.law, &self.gains);
+        let s = if drive::loop_delay(&self.drive) == 0.0 {
+            let settings = StepSettings {
+                dt,
+                max_dt,
+                torque_limits: self.torque_limits.as_deref(),
+                actuator_inertia: law.actuator_inertia(),
+                observer_torque: options.observer_torque,
+            };
+            let (d, feedforward) = (&self.drive, self.compensation.friction_feedforward);
+            step::step(&settings, &self.inputs, &mut self.p1, &mut self.p2, |x| {
+                let mut out = law.control(x, gains);
+                if feedforward {
+                    for (i, u) in out.u.iter_mut().enumerate() {
+                        let x2_hat = x.p2[i] + gains.l2[i] * x.x1[i];
+                        *u += drive::coulomb(d.motor_coulomb[i], x2_hat, d.friction_velocity);
+                    }
+                }
+                out
+            })?
+        } else {
+            let Some(plant) = law.model_plant() else {
+                return Err(StepError::PredictionFailed);
+            };
+            let drive_ref = self.drive.as_ref::<[f64]>();
+            let settings = DelayedSettings {
+                dt,
+                max_dt,
+                torque_limits: self.torque_limits.as_deref(),
+                model: DriveModel {
+                    stiffness: plant.stiffness(),
+                    actuator_inertia: law.actuator_inertia(),
+                    actuator_damping: plant.actuator_damping(),
+                    drive: &drive_ref,
+                },
+                compensation: self.compensation,
+            };
+            let x = self.inputs.as_ref::<[f64]>();
+            let mut inputs = zero_inputs(law.n());
+            let (mut p1, mut p2, mut history) =
+                (self.p1.clone(), self.p2.clone(), self.history.clone());
+            let s = drive::delayed_step(
+                &settings,
+                gains,
+                &x,
+                &mut p1,
+                &mut p2,
+                &mut history,
+                &mut self.scratch,
+                &mut self.link,
+                |x| {
+                    for (dst, src) in inputs_parts(&mut inputs).into_iter().zip(x.fields()) {
+                        dst.copy_from_slice(src.1);
+                    }
+                    law.control(&inputs, gains)
+                },
+            )?;
+            (self.p1, self.p2, self.history) = (p1, p2, history);
+            s
+        };
+        Ok(s)
     }
 }
 
@@ -247,7 +341,7 @@ fn copy_padded(dst: &mut [f64], src: &[f64]) {
     }
 }
 
-impl SampledController for LawController<'_> {
+impl SampledController for LawController {
     fn n(&self) -> usize {
         self.law.n()
     }
@@ -278,66 +372,11 @@ impl SampledController for LawController<'_> {
         u: &mut [f64],
     ) -> Result<bool, StepError> {
         self.set_inputs(q1, x1, r);
-        let (law, gains) = (self.law, &self.gains);
-        let s = if drive::loop_delay(&self.drive) == 0.0 {
-            let settings = StepSettings {
-                dt,
-                max_dt: None,
-                torque_limits: self.torque_limits.as_deref(),
-                actuator_inertia: self.law.actuator_inertia(),
-                observer_torque: self.observer_torque,
-            };
-            let (d, feedforward) = (&self.drive, self.compensation.friction_feedforward);
-            step::step(&settings, &self.inputs, &mut self.p1, &mut self.p2, |x| {
-                let mut out = law.control(x, gains);
-                if feedforward {
-                    for (i, u) in out.u.iter_mut().enumerate() {
-                        let x2_hat = x.p2[i] + gains.l2[i] * x.x1[i];
-                        *u += drive::coulomb(d.motor_coulomb[i], x2_hat, d.friction_velocity);
-                    }
-                }
-                out
-            })?
-        } else {
-            let Some(plant) = law.model_plant() else {
-                return Err(StepError::PredictionFailed);
-            };
-            let drive_ref = self.drive.as_ref::<[f64]>();
-            let settings = DelayedSettings {
-                dt,
-                max_dt: None,
-                torque_limits: self.torque_limits.as_deref(),
-                model: DriveModel {
-                    stiffness: plant.stiffness(),
-                    actuator_inertia: self.law.actuator_inertia(),
-                    actuator_damping: plant.actuator_damping(),
-                    drive: &drive_ref,
-                },
-                compensation: self.compensation,
-            };
-            let x = self.inputs.as_ref::<[f64]>();
-            let mut inputs = zero_inputs(law.n());
-            let (mut p1, mut p2, mut history) =
-                (self.p1.clone(), self.p2.clone(), self.history.clone());
-            let s = drive::delayed_step(
-                &settings,
-                gains,
-                &x,
-                &mut p1,
-                &mut p2,
-                &mut history,
-                &mut self.scratch,
-                &mut self.link,
-                |x| {
-                    for (dst, src) in inputs_parts(&mut inputs).into_iter().zip(x.fields()) {
-                        dst.copy_from_slice(src.1);
-                    }
-                    law.control(&inputs, gains)
-                },
-            )?;
-            (self.p1, self.p2, self.history) = (p1, p2, history);
-            s
+        let options = StepOptions {
+            observer_torque: self.observer_torque,
+            allow_long_steps: true,
         };
+        let s = self.step_inputs(dt, options)?;
         for (u, a) in u.iter_mut().zip(&s.output.u) {
             *u = *a;
         }
@@ -403,7 +442,7 @@ mod tests {
             };
             assert!(m.law.controller(&settings).is_some());
             let mut a = for_model(&m, &settings);
-            let mut b = LawController::new(&*m.law, &settings);
+            let mut b = LawController::new(Arc::clone(&m.law), &settings);
             let r0 = m.reference(0.0);
             a.reset(&m.scenario.q1, &m.scenario.x1, &r0).unwrap();
             b.reset(&m.scenario.q1, &m.scenario.x1, &r0).unwrap();
