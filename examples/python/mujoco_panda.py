@@ -242,7 +242,10 @@ def compare_dynamics(arm: FlexiblePanda, ctrl: fj.Controller, samples: int = 8, 
     (and the link-motor coupling against 0), ``qfrc_bias`` at rest against
     g(q1) and its velocity part against C(q1, q1') q1'."""
     rng = np.random.default_rng(seed)
-    lower, upper = ctrl.position_limits
+    limits = ctrl.position_limits
+    if limits is None:
+        raise ValueError(f"model {ctrl.name!r} has no position limits to sample within")
+    lower, upper = limits
     n = ctrl.n
     worst = {"D": 0.0, "J": 0.0, "coupling": 0.0, "g": 0.0, "Cv": 0.0}
     for _ in range(samples):

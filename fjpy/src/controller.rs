@@ -7,34 +7,50 @@
 //! advances it by `dt`, which is what a loop sampled at a fixed rate does
 //! (`fjsim`'s sampled loop reads the reference at t_k = k / rate).
 
-use pyo3::exceptions::PyValueError;
+use crate::errors::{InputError, StepRefused};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use fjcore::{GAIN_NAMES, Gains};
 use fjctrl::StepError;
 use fjctrl::drive::{Compensation, MAX_DELAY, loop_delay};
-use fjctrl::dynamic::{self, Arm, ArmController, Error};
+use fjctrl::dynamic::{self, ArmController, Error};
 use fjsim::drive::{CompensationMode, with_settings};
 
 use crate::convert::{self, Reference};
 use crate::drive;
+use crate::model::Source;
 
-/// A refused call as the `ValueError` Python sees, saying which call
-/// refused what.
+/// A refused call as the exception Python sees, saying which call refused
+/// what: `fj.StepRefused` when the step refused inputs of the right form
+/// (dt beyond max_dt, a law output that is not finite, a failed
+/// prediction), `fj.InputError` for a bad argument (a length, a gain, a
+/// NaN, dt ≤ 0, a torque limit or drive that does not validate).
 fn refused(call: &str, e: Error, max_dt: f64) -> PyErr {
     let extra = match e {
         Error::Step(StepError::TimeStepTooLarge) => format!(" (max_dt = {max_dt:e} s)"),
         _ => String::new(),
     };
-    PyValueError::new_err(format!(
-        "{call} refused: {e}{extra}; the state is unchanged"
-    ))
+    let message = format!("{call} refused: {e}{extra}; the state is unchanged");
+    match e {
+        Error::Step(
+            StepError::TimeStepTooLarge | StepError::NonFiniteOutput | StepError::PredictionFailed,
+        ) => StepRefused::new_err(message),
+        Error::Step(
+            StepError::NonFiniteMeasurement
+            | StepError::NonFiniteReference
+            | StepError::BadTimeStep
+            | StepError::BadTorqueLimit
+            | StepError::BadDrive,
+        )
+        | Error::Length { .. }
+        | Error::BadGain => InputError::new_err(message),
+    }
 }
 
 /// The `ValueError` for a model name that is not compiled in.
 pub fn unknown_model(name: &str) -> PyErr {
-    PyValueError::new_err(format!(
+    InputError::new_err(format!(
         "unknown model {name:?}: the compiled models are {} (a model file added to models/ \
          is compiled in when the module is rebuilt)",
         dynamic::names().join(", ")
@@ -59,7 +75,7 @@ pub fn unknown_model(name: &str) -> PyErr {
 /// `u = step(dt, q1, x1)` once per sample.
 #[pyclass(name = "Controller", module = "fj")]
 pub struct PyController {
-    arm: &'static dyn Arm,
+    arm: Source,
     ctrl: Box<dyn ArmController>,
     /// The controller's clock, s: the time of the next sample.
     t: f64,
@@ -104,10 +120,10 @@ impl PyController {
         let n = self.arm.joints();
         let settings = drive::settings(Some(delay), Some(measurement_delay), friction, n)?;
         let d = with_settings(None, n, &settings)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?
+            .map_err(|e| InputError::new_err(e.to_string()))?
             .unwrap_or_else(|| fjsim::drive::ideal(n));
         if loop_delay(&d) > MAX_DELAY as f64 {
-            return Err(PyValueError::new_err(format!(
+            return Err(InputError::new_err(format!(
                 "delay + measurement_delay = {} periods: the controller compensates at most \
                  {MAX_DELAY}",
                 loop_delay(&d)
@@ -136,7 +152,7 @@ impl PyController {
         compensation = "predict", friction_feedforward = true,
     ))]
     fn new(
-        model: &str,
+        model: &Bound<'_, PyAny>,
         gains: Option<&Bound<'_, PyAny>>,
         delay: f64,
         measurement_delay: f64,
@@ -144,14 +160,15 @@ impl PyController {
         compensation: &str,
         friction_feedforward: bool,
     ) -> PyResult<Self> {
-        let arm = dynamic::arm(model).ok_or_else(|| unknown_model(model))?;
+        let arm = Source::from_py(model)?;
         let ctrl = arm
-            .controller(None)
+            .controller()
             .map_err(|e| refused("Controller", e, 0.0))?;
+        let defaults = arm.default_gains().map(<[f64]>::to_vec);
+        let n = arm.joints();
         let mut c = PyController { arm, ctrl, t: 0.0 };
         if let Some(g) = gains.filter(|g| !g.is_none()) {
-            let defaults = arm.default_gains().map(<[f64]>::to_vec);
-            let g = convert::gains(g, arm.joints(), &defaults)?;
+            let g = convert::gains(g, n, &defaults)?;
             c.replace_gains(&g)?;
         }
         c.set_compensation(compensation)?;
@@ -216,7 +233,7 @@ impl PyController {
             CompensationMode::Predict => true,
             CompensationMode::Observer => false,
             CompensationMode::None => {
-                return Err(PyValueError::new_err(
+                return Err(InputError::new_err(
                     "compensation \"none\": a controller that assumes an ideal drive is one \
                      told none: call set_drive() (no delay, no friction) instead",
                 ));
@@ -245,7 +262,7 @@ impl PyController {
 
     /// The model's name.
     #[getter]
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         self.arm.name()
     }
 
@@ -359,7 +376,7 @@ impl PyController {
     fn gain<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
         let g = self.ctrl.gains();
         let v = g.get(name).ok_or_else(|| {
-            PyValueError::new_err(format!(
+            InputError::new_err(format!(
                 "unknown gain {name:?}: the gains are {}",
                 GAIN_NAMES.join(", ")
             ))

@@ -4,7 +4,7 @@
 //! every failure becomes a `ValueError` that names the argument; every
 //! output is a new numpy array.
 
-use pyo3::exceptions::PyValueError;
+use crate::errors::InputError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -18,7 +18,7 @@ pub type Reference = ReferenceSample<Vec<f64>>;
 fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<Bound<'py, PyAny>> {
     let np = obj.py().import("numpy")?;
     np.call_method1("asarray", (obj, "float64")).map_err(|e| {
-        PyValueError::new_err(format!(
+        InputError::new_err(format!(
             "{what}: expected numbers (a float or a sequence of floats), got {}: {e}",
             type_name(obj)
         ))
@@ -34,7 +34,7 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 fn finite(v: &[f64], what: &str) -> PyResult<()> {
     match v.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
-        Some(i) => Err(PyValueError::new_err(format!(
+        Some(i) => Err(InputError::new_err(format!(
             "{what}[{i}] = {} is not finite",
             v[i]
         ))),
@@ -46,7 +46,7 @@ pub fn scalar(x: f64, what: &str) -> PyResult<f64> {
     if x.is_finite() {
         Ok(x)
     } else {
-        Err(PyValueError::new_err(format!("{what} = {x} is not finite")))
+        Err(InputError::new_err(format!("{what} = {x} is not finite")))
     }
 }
 
@@ -60,7 +60,7 @@ pub fn vector(obj: &Bound<'_, PyAny>, n: usize, what: &str, broadcast: bool) -> 
         1 => a.call_method0("tolist")?.extract()?,
         _ => {
             let shape: Vec<usize> = a.getattr("shape")?.extract()?;
-            return Err(PyValueError::new_err(format!(
+            return Err(InputError::new_err(format!(
                 "{what}: expected {} {n} values (one per joint), got an array of shape {shape:?}",
                 if broadcast {
                     "a number or"
@@ -71,7 +71,7 @@ pub fn vector(obj: &Bound<'_, PyAny>, n: usize, what: &str, broadcast: bool) -> 
         }
     };
     if v.len() != n {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "{what} has {} values; the model has {n} joints",
             v.len()
         )));
@@ -86,7 +86,7 @@ pub fn sequence(obj: &Bound<'_, PyAny>, what: &str, sequence_of: &str) -> PyResu
     let a = as_f64_array(obj, what)?;
     let shape: Vec<usize> = a.getattr("shape")?.extract()?;
     if shape.len() != 1 {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "{what}: expected a 1-D sequence of numbers ({sequence_of}), got an array of \
              shape {shape:?}"
         )));
@@ -115,14 +115,14 @@ pub fn table(
     };
     let fits = matches!(shape[..], [r, c] if r == rows && c >= 1 && columns.is_none_or(|n| n == c));
     if !fits {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "{what}: expected shape {expected} {shape_text}, got {shape:?}"
         )));
     }
     let cols = shape[1];
     let v: Vec<f64> = a.call_method0("ravel")?.call_method0("tolist")?.extract()?;
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "{what}[{}, {}] = {} is not finite",
             i / cols,
             i % cols,
@@ -138,7 +138,7 @@ pub fn reference(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Reference> {
     let a = as_f64_array(obj, "reference")?;
     let shape: Vec<usize> = a.getattr("shape")?.extract()?;
     if shape != [5, n] {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "reference: expected shape (5, {n}) (rows q1d, q1d_dot, q1d_ddot, q1d_d3, q1d_d4; \
              one column per joint), got {shape:?}"
         )));
@@ -167,7 +167,7 @@ pub fn gains(
     base: &Gains<Vec<f64>>,
 ) -> PyResult<Gains<Vec<f64>>> {
     let dict = obj.cast::<PyDict>().map_err(|_| {
-        PyValueError::new_err(format!(
+        InputError::new_err(format!(
             "gains: expected a dict {{name: value}} with names among {}, got {}",
             GAIN_NAMES.join(", "),
             type_name(obj)
@@ -177,7 +177,7 @@ pub fn gains(
     for (key, value) in dict.iter() {
         let name: String = key
             .extract()
-            .map_err(|_| PyValueError::new_err("gains: every key must be a gain name (str)"))?;
+            .map_err(|_| InputError::new_err("gains: every key must be a gain name (str)"))?;
         let v = gain_values(&name, &value, n)?;
         if let Some(slot) = g.get_mut(&name) {
             *slot = v;
@@ -190,7 +190,7 @@ pub fn gains(
 /// values, each finite and > 0.
 pub fn gain_values(name: &str, value: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
     if !GAIN_NAMES.contains(&name) {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "unknown gain {name:?}: the gains are {}",
             GAIN_NAMES.join(", ")
         )));
@@ -198,7 +198,7 @@ pub fn gain_values(name: &str, value: &Bound<'_, PyAny>, n: usize) -> PyResult<V
     let what = format!("gain {name}");
     let v = vector(value, n, &what, true)?;
     if let Some(i) = v.iter().position(|x| *x <= 0.0) {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "{what}[{i}] = {}: gains must be > 0",
             v[i]
         )));
@@ -213,7 +213,7 @@ pub fn torque_limits(obj: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Optio
     };
     let v = vector(obj, n, "torque_limits", true)?;
     if let Some(i) = v.iter().position(|x| *x <= 0.0) {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "torque_limits[{i}] = {}: limits must be > 0 (None for no limit)",
             v[i]
         )));

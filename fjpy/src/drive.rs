@@ -4,7 +4,7 @@
 //! `--measurement-delay` and `--friction` are (`fjsim::drive`), and a
 //! drive back as a dict.
 
-use pyo3::exceptions::PyValueError;
+use crate::errors::InputError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -19,7 +19,7 @@ pub fn periods(x: f64, what: &str) -> PyResult<f64> {
     if x.is_finite() && x >= 0.0 {
         Ok(x)
     } else {
-        Err(PyValueError::new_err(format!(
+        Err(InputError::new_err(format!(
             "{what} = {x}: need a finite number of control periods ≥ 0"
         )))
     }
@@ -50,14 +50,14 @@ pub fn settings(
     };
     let known = || format!("{}, friction_velocity", DRIVE_FRICTION_NAMES.join(", "));
     let dict = friction.cast::<PyDict>().map_err(|_| {
-        PyValueError::new_err(format!(
+        InputError::new_err(format!(
             "friction: expected a dict {{name: value}} with names among {}",
             known()
         ))
     })?;
     for (key, value) in dict.iter() {
         let name: String = key.extract().map_err(|_| {
-            PyValueError::new_err(format!(
+            InputError::new_err(format!(
                 "friction: every key must be a name (str) among {}",
                 known()
             ))
@@ -66,9 +66,9 @@ pub fn settings(
         if name == "friction_velocity" {
             let v: f64 = value
                 .extract()
-                .map_err(|_| PyValueError::new_err(format!("{what}: expected a number (rad/s)")))?;
+                .map_err(|_| InputError::new_err(format!("{what}: expected a number (rad/s)")))?;
             if !(v.is_finite() && v > 0.0) {
-                return Err(PyValueError::new_err(format!(
+                return Err(InputError::new_err(format!(
                     "{what} = {v}: need a finite number > 0 (rad/s)"
                 )));
             }
@@ -76,14 +76,14 @@ pub fn settings(
             continue;
         }
         if !DRIVE_FRICTION_NAMES.contains(&name.as_str()) {
-            return Err(PyValueError::new_err(format!(
+            return Err(InputError::new_err(format!(
                 "friction: unknown name {name:?}; the names are {}",
                 known()
             )));
         }
         let values = convert::vector(&value, n, &what, true)?;
         if let Some(i) = values.iter().position(|x| *x < 0.0) {
-            return Err(PyValueError::new_err(format!(
+            return Err(InputError::new_err(format!(
                 "{what}[{i}] = {}: friction must be ≥ 0",
                 values[i]
             )));
@@ -99,7 +99,7 @@ pub fn compensation_mode(s: &str) -> PyResult<CompensationMode> {
         "predict" => Ok(CompensationMode::Predict),
         "observer" => Ok(CompensationMode::Observer),
         "none" => Ok(CompensationMode::None),
-        other => Err(PyValueError::new_err(format!(
+        other => Err(InputError::new_err(format!(
             "compensation {other:?}: one of \"predict\" (the law evaluated at the state \
              predicted one loop delay ahead), \"observer\" (observers fed the torque acting, \
              no prediction) or \"none\" (the controller assumes an ideal drive)"

@@ -4,6 +4,10 @@
 //!
 //! - `fj.models()`: the names of the models compiled into `fjctrl` (one per
 //!   `models/*.toml`; a model file added there is in the next build).
+//! - `fj.Model(name)`, `fj.Model.load(path)`: a compiled model, or a model
+//!   file that is not compiled in, its law and arm evaluated from the
+//!   generator's graph ([`fjsim::interpreted`]); either goes wherever a
+//!   model name does.
 //! - `fj.Controller(model, gains=None)`: the model's own
 //!   [`fjctrl::Controller`] — `reset(q1, x1, t=0.0)`, `step(dt, q1, x1)`
 //!   returning the torque as a numpy array — with the gains and torque
@@ -30,24 +34,22 @@
 //!   went.
 //!
 //! Every bad input (NaN, a wrong length, dt ≤ 0, an unknown model or gain)
-//! raises `ValueError` with a message naming the argument; nothing here
-//! panics on input, and the simulator runs under `catch_unwind`.
+//! raises `fj.InputError` (a `ValueError`) with a message naming the
+//! argument, a step the controller refuses `fj.StepRefused` (a
+//! `ValueError`), a run that stops `fj.SimulationError` (`errors`);
+//! nothing here panics on input, and the simulator runs under
+//! `catch_unwind`.
 
 use pyo3::prelude::*;
 
 mod controller;
 mod convert;
 mod drive;
+mod errors;
+mod model;
 mod reference_filter;
 mod simulate;
 mod trajectory;
-
-pyo3::create_exception!(
-    fj,
-    SimulationError,
-    pyo3::exceptions::PyRuntimeError,
-    "A simulation that stopped: the loop diverged or the integrator failed."
-);
 
 /// The names of the models compiled into fj, e.g. `["one_link", "panda",
 /// "planar3", "two_link"]`.
@@ -63,9 +65,19 @@ fn fj_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_class::<controller::PyController>()?;
+    m.add_class::<model::PyModel>()?;
     m.add_class::<trajectory::PyTrajectory>()?;
     m.add_class::<reference_filter::PyReferenceFilter>()?;
-    m.add("SimulationError", m.py().get_type::<SimulationError>())?;
+    m.add("InputError", m.py().get_type::<errors::InputError>())?;
+    m.add(
+        "ModelFileError",
+        m.py().get_type::<errors::ModelFileError>(),
+    )?;
+    m.add("StepRefused", m.py().get_type::<errors::StepRefused>())?;
+    m.add(
+        "SimulationError",
+        m.py().get_type::<errors::SimulationError>(),
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -8,7 +8,7 @@
 //! one [`JointFilterState`] per joint) and runs [`ReferenceFilterSlices`]
 //! over it, as the C ABI does.
 
-use pyo3::exceptions::PyValueError;
+use crate::errors::InputError;
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt};
 
@@ -46,7 +46,7 @@ fn limit(obj: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<Vec<f64>> {
     }
     let v = convert::sequence(obj, what, "a number, or one per joint")?;
     if v.len() != n {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "{what} has {} values; start has {n} joints",
             v.len()
         )));
@@ -88,7 +88,7 @@ impl PyReferenceFilter {
         let start = convert::sequence(start, "start", "one position per joint, rad")?;
         let n = start.len();
         if n == 0 {
-            return Err(PyValueError::new_err(
+            return Err(InputError::new_err(
                 "start: a reference filter needs at least one joint, got none",
             ));
         }
@@ -114,7 +114,7 @@ impl PyReferenceFilter {
             min_duration,
             max_duration,
         )
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(|e| InputError::new_err(e.to_string()))?;
         Ok(PyReferenceFilter { timing, joints })
     }
 
@@ -128,7 +128,7 @@ impl PyReferenceFilter {
         let target = convert::sequence(target, "target", "one position per joint, rad")?;
         ReferenceFilterSlices::attach(&mut self.timing, &mut self.joints)
             .set_point(t, &target)
-            .map_err(|e| PyValueError::new_err(format!("set_point(t={t}): {e}")))
+            .map_err(|e| InputError::new_err(format!("set_point(t={t}): {e}")))
     }
 
     /// The reference at `t` (s) as a (5, n) array: rows q1d, q̇1d, q̈1d,

@@ -1,4 +1,5 @@
-//! `fj.simulate`: a compiled model's scenario under its controller, by the
+//! `fj.simulate`: a model's scenario under its controller (a compiled
+//! model's `fjctrl::Controller`, or a loaded one's interpreted law), by the
 //! root crate's simulator ([`fjsim::simulate_to_stop`]), returned as
 //! numpy arrays.
 //!
@@ -9,23 +10,23 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use fjsim::drive::{CompensationMode, DriveSetting, set_compensation, with_settings};
 use fjsim::waypoints::WaypointReference;
-use fjsim::{Integrator, Mode, SimConfig, SimError, Summary, Trajectory, compiled};
+use fjsim::{Integrator, Mode, SimConfig, SimError, SimModel, Summary, Trajectory};
 
-use crate::SimulationError;
-use crate::controller::unknown_model;
+use crate::errors::{InputError, SimulationError};
+use crate::model::Source;
 use crate::trajectory::PyTrajectory;
 use crate::{convert, drive};
 
 /// What a run needs, read from the Python arguments (all `Send`: the run
 /// happens without the GIL).
 struct Run {
-    model: String,
+    model: SimModel,
     rate: Option<f64>,
     duration: Option<f64>,
     output_step: f64,
@@ -51,9 +52,7 @@ enum Outcome {
 }
 
 fn run(r: Run) -> Outcome {
-    let Some(mut model) = compiled::model(&r.model) else {
-        return Outcome::Refused(format!("unknown model {:?}", r.model));
-    };
+    let mut model = r.model;
     if let Some(w) = r.waypoints {
         model = match model.with_waypoints(w) {
             Ok(m) => m,
@@ -100,13 +99,14 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(PyValueError::new_err(format!(
+        Err(InputError::new_err(format!(
             "{what} = {x}: need a finite number > 0"
         )))
     }
 }
 
-/// Simulates a compiled model's scenario under its generated controller
+/// Simulates a model's scenario (`model`: a name from `fj.models()` or an
+/// `fj.Model`, e.g. one from `fj.Model.load`) under its generated controller
 /// with fj's own simulator (the plant of eqs 1–2) and returns a dict of
 /// numpy arrays, one row per output sample (every `output_step` s, t = 0
 /// included): `t` (rows,) and `q1`, `dq1`, `x1`, `x2`, `q1d`, `q1d_dot`,
@@ -159,7 +159,7 @@ fn positive(x: f64, what: &str) -> PyResult<f64> {
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
-    model: &str,
+    model: &Bound<'py, PyAny>,
     rate: Option<f64>,
     duration: Option<f64>,
     gains: Option<&Bound<'py, PyAny>>,
@@ -178,8 +178,14 @@ pub fn simulate<'py>(
     friction_feedforward: bool,
     trajectory: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let arm = fjctrl::dynamic::arm(model).ok_or_else(|| unknown_model(model))?;
+    let arm = Source::from_py(model)?;
     let n = arm.joints();
+    let name = arm.name().to_owned();
+    let sim_model = arm.sim_model().ok_or_else(|| {
+        InputError::new_err(format!(
+            "model {name:?}: compiled in, but not known to the simulator (a bug: please report it)"
+        ))
+    })?;
     let rate = rate.map(|r| positive(r, "rate")).transpose()?;
     let duration = duration.map(|d| positive(d, "duration")).transpose()?;
     let output_step = positive(output_step, "output_step")?;
@@ -192,7 +198,7 @@ pub fn simulate<'py>(
             dt: positive(dt, "dt")?,
         },
         other => {
-            return Err(PyValueError::new_err(format!(
+            return Err(InputError::new_err(format!(
                 "integrator {other:?}: one of \"dp\" (Dormand–Prince) or \"rk4\""
             )));
         }
@@ -210,10 +216,10 @@ pub fn simulate<'py>(
     let compensation = drive::compensation_mode(compensation)?;
     let waypoints = trajectory
         .filter(|t| !t.is_none())
-        .map(|t| waypoints_of(t, model, n))
+        .map(|t| waypoints_of(t, &name, n))
         .transpose()?;
     let job = Run {
-        model: model.to_owned(),
+        model: sim_model,
         rate,
         duration,
         output_step,
@@ -233,11 +239,11 @@ pub fn simulate<'py>(
         })?;
     let tr = match outcome {
         Outcome::Done(tr) => tr,
-        Outcome::Refused(m) => return Err(PyValueError::new_err(m)),
+        Outcome::Refused(m) => return Err(InputError::new_err(m)),
         Outcome::Stopped(m) => return Err(SimulationError::new_err(m)),
     };
     let d = PyDict::new(py);
-    d.set_item("model", model)?;
+    d.set_item("model", &name)?;
     d.set_item("rate", rate)?;
     d.set_item("t", convert::array1(py, &tr.t)?)?;
     let columns: [(&str, &Vec<Vec<f64>>); 12] = [
@@ -267,7 +273,7 @@ pub fn simulate<'py>(
 /// for the run (which happens without the GIL).
 fn waypoints_of(obj: &Bound<'_, PyAny>, model: &str, n: usize) -> PyResult<WaypointReference> {
     let t = obj.cast::<PyTrajectory>().map_err(|_| {
-        PyValueError::new_err(format!(
+        InputError::new_err(format!(
             "trajectory: expected an fj.Trajectory, got {}",
             obj.get_type()
                 .name()
@@ -276,7 +282,7 @@ fn waypoints_of(obj: &Bound<'_, PyAny>, model: &str, n: usize) -> PyResult<Waypo
     })?;
     let w = t.get().waypoints();
     if w.joints() != n {
-        return Err(PyValueError::new_err(format!(
+        return Err(InputError::new_err(format!(
             "trajectory: it has {} joints, the model {model:?} has {n}",
             w.joints()
         )));

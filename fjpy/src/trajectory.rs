@@ -10,7 +10,7 @@
 
 use std::sync::Arc;
 
-use pyo3::exceptions::PyValueError;
+use crate::errors::InputError;
 use pyo3::prelude::*;
 
 use fjctrl::waypoints::WaypointSlices;
@@ -52,7 +52,7 @@ impl PyTrajectory {
     /// refused here only by a bug).
     fn slices(&self) -> PyResult<WaypointSlices<'_>> {
         self.waypoints.slices().ok_or_else(|| {
-            PyValueError::new_err("internal error: checked waypoints refused (please report it)")
+            InputError::new_err("internal error: checked waypoints refused (please report it)")
         })
     }
 }
@@ -84,7 +84,7 @@ impl PyTrajectory {
         let times = convert::sequence(times, "times", "one per waypoint, s")?;
         let count = times.len();
         if count < 2 {
-            return Err(PyValueError::new_err(format!(
+            return Err(InputError::new_err(format!(
                 "times: a trajectory needs at least 2 waypoints, found {count}"
             )));
         }
@@ -97,7 +97,7 @@ impl PyTrajectory {
         let velocities = given(velocities, "velocities")?;
         let accelerations = given(accelerations, "accelerations")?;
         let w = WaypointReference::new(n, times, positions, velocities, accelerations)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            .map_err(|e| InputError::new_err(e.to_string()))?;
         Ok(PyTrajectory {
             waypoints: Arc::new(w),
         })
