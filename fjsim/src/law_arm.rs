@@ -228,3 +228,61 @@ impl ArmController for LawController {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::{ControllerSettings, compiled};
+
+    /// two_link's law behind this interface steps as its compiled
+    /// `fjctrl::dynamic` controller does, refuses what that one refuses
+    /// (dt beyond max_dt, a wrong length) and then changes nothing.
+    #[test]
+    fn a_law_behind_arm_controller_steps_and_refuses_as_the_compiled_one() {
+        let m = compiled::model("two_link").expect("two_link is compiled in");
+        let arm = fjctrl::dynamic::arm("two_link").expect("two_link is compiled in");
+        let mut a = arm.controller(None).expect("the file's gains are valid");
+        let settings = ControllerSettings {
+            torque_limits: m.torque_limits.clone(),
+            ..ControllerSettings::new(m.gains.clone())
+        };
+        let mut b: Box<dyn ArmController> =
+            Box::new(LawController::new(Arc::clone(&m.law), &settings));
+        assert_eq!(a.max_dt(), b.max_dt());
+        let r = m.reference(0.0);
+        let r = r.as_ref::<[f64]>();
+        let (q1, x1) = ([0.5, 0.5], [0.5, 0.52]);
+        a.reset(&q1, &x1, &r).unwrap();
+        b.reset(&q1, &x1, &r).unwrap();
+        let (mut ua, mut ub) = ([0.0; 2], [0.0; 2]);
+        for _ in 0..3 {
+            a.step(1e-3, &q1, &x1, &r, &mut ua).unwrap();
+            b.step(1e-3, &q1, &x1, &r, &mut ub).unwrap();
+            assert_eq!(ua, ub);
+            assert_eq!(a.observer_states(), b.observer_states());
+        }
+        let before = (
+            b.observer_states().0.to_vec(),
+            b.observer_states().1.to_vec(),
+        );
+        let long = 2.0 * b.max_dt();
+        assert_eq!(
+            b.step(long, &q1, &x1, &r, &mut ub),
+            Err(Error::Step(StepError::TimeStepTooLarge))
+        );
+        assert_eq!(
+            b.step(1e-3, &q1[..1], &x1, &r, &mut ub),
+            Err(Error::Length {
+                what: "q1",
+                found: 1,
+                expected: 2
+            })
+        );
+        assert_eq!(
+            (b.observer_states().0, b.observer_states().1),
+            (&before.0[..], &before.1[..])
+        );
+    }
+}
