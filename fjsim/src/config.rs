@@ -93,6 +93,22 @@ pub enum VelocitySource {
     FiniteDifference,
 }
 
+/// What a run's trajectory records in its `q1`, `x1` and `u` columns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Log {
+    /// The plant's exact q1 and x1 and the torque acting on it at the
+    /// output time (with a delayed drive, a torque sent earlier).
+    #[default]
+    Plant,
+    /// What a robot's log holds (sampled mode): q1 and x1 as the
+    /// controller read them at its last sample (quantised, noisy, lagged
+    /// by the measurement delay) and the torque it sent there (before the
+    /// drive's delay); `e1` and `r1_tilde` are formed from those q1, the
+    /// other columns stay the plant's. The input of
+    /// `fjsim::identify` when the data comes from the simulator.
+    Measured,
+}
+
 /// What to simulate and how.
 pub struct SimConfig {
     /// Simulated time, s (the last output is at the largest multiple of
@@ -128,6 +144,10 @@ pub struct SimConfig {
     pub controller_drive: Option<Drive<Vec<f64>>>,
     /// What the controller's step does about its drive.
     pub compensation: Compensation,
+    /// What a sampled run's trajectory records in `q1`, `x1` and `u`: the
+    /// plant's state and the torque acting (the default), or what a robot
+    /// logs (the readings and the torque sent).
+    pub log: Log,
     /// Called with the fraction of simulated time done (0..=1), about every
     /// 1 %, the last call with 1.0 at the final output sample.
     pub progress: Option<Box<dyn FnMut(f64)>>,
@@ -151,6 +171,7 @@ impl SimConfig {
             drive: model.drive.clone(),
             controller_drive: None,
             compensation: Compensation::default(),
+            log: Log::Plant,
             progress: None,
         }
     }
@@ -177,6 +198,7 @@ impl fmt::Debug for SimConfig {
             .field("drive", &self.drive)
             .field("controller_drive", &self.controller_drive)
             .field("compensation", &self.compensation)
+            .field("log", &self.log)
             .field("progress", &self.progress.is_some())
             .finish()
     }

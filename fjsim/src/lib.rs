@@ -32,7 +32,9 @@ pub mod controller;
 pub mod drive;
 mod dynamics;
 pub mod error;
+pub mod excite;
 pub mod feasibility;
+pub mod identify;
 pub mod integrate;
 pub mod interpreted;
 pub mod mismatch;
@@ -51,7 +53,7 @@ pub mod trajectory;
 pub mod tune;
 pub mod waypoints;
 
-pub use config::{Integrator, Mode, ObserverKind, ObserverTorque, SimConfig, VelocitySource};
+pub use config::{Integrator, Log, Mode, ObserverKind, ObserverTorque, SimConfig, VelocitySource};
 pub use continuous::closed_loop_derivative;
 pub use controller::{ControllerSettings, LawController, SampledController};
 pub use error::{DIVERGENCE_LIMIT, Divergence, Passed, Quantity, SimError, Stopped, round_time};

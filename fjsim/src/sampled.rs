@@ -16,7 +16,7 @@ use crate::Gains;
 use fjctrl::{StepError, step};
 
 use super::SimModel;
-use super::config::{Integrator, SimConfig, VelocitySource};
+use super::config::{Integrator, Log, SimConfig, VelocitySource};
 use super::controller::{self, ControllerSettings, SampledController};
 use super::dynamics::Arm;
 use super::error::{Quantity, SimError, Stop, check_finite, parts, stop};
@@ -152,6 +152,10 @@ pub(crate) fn run(
     let mut sensors = SensorModel::new(cfg.sensors);
     let (mut q_meas, mut x_meas) = (vec![0.0; n], vec![0.0; n]);
     let mut fd = FiniteDifference { last: None };
+    // `Log::Measured`: the row written holds the readings and the torque
+    // sent at the last sample in place of the plant's q1, x1 and u.
+    let mut logged = vec![0.0; 4 * n];
+    let mut u_sent = vec![0.0; n];
     let tol = 1e-9 * period.min(cfg.output_step);
     let mut t = 0.0;
     let (mut next_sample, mut next_out) = (0usize, 0usize);
@@ -230,6 +234,7 @@ pub(crate) fn run(
                 ctrl.set_observer_states(&p1, &p2);
             }
             check_finite(ts, &u_next).map_err(|e| stop(e, &[(Quantity::Torque, &u_next)]))?;
+            u_sent.copy_from_slice(&u_next);
             tr.stats.saturated += usize::from(clipped);
             // Finite differences overwrite the states at every sample: the
             // ones read are what can diverge.
@@ -253,7 +258,24 @@ pub(crate) fn run(
         }
         if is_out {
             let r = model.reference(to);
-            tr.push(to, &s, (&p1_used, &p2_used), &u, (&r1_hat, &x2_hat), &r, &g);
+            let (row, torque) = match cfg.log {
+                Log::Plant => (&s[..], &u[..]),
+                Log::Measured => {
+                    logged.copy_from_slice(&s);
+                    logged[..n].copy_from_slice(&q_meas);
+                    logged[2 * n..3 * n].copy_from_slice(&x_meas);
+                    (&logged[..], &u_sent[..])
+                }
+            };
+            tr.push(
+                to,
+                row,
+                (&p1_used, &p2_used),
+                torque,
+                (&r1_hat, &x2_hat),
+                &r,
+                &g,
+            );
             progress.at(to);
             next_out += 1;
         }

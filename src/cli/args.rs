@@ -54,6 +54,12 @@ pub enum Command {
     /// Write a commented model file to start from: the chain and limits from a URDF
     /// (or a blank DH table), with K, J, B marked "TODO" to fill in.
     New(NewArgs),
+    /// Write an excitation trajectory (CSV of waypoints) within the model's limits, rich enough
+    /// for `fj identify` to separate K, J, B, friction and delay: run it on the arm and log it.
+    Excite(super::identify::ExciteArgs),
+    /// Estimate each joint's K, J, B, Coulomb and viscous friction and the actuation delay from
+    /// a logged run (t, q1_i, x1_i, u_i), with standard errors; `--write` them into the model.
+    Identify(super::identify::IdentifyArgs),
 }
 
 #[derive(clap::Args)]
@@ -270,8 +276,32 @@ pub struct SimulateArgs {
     /// Where the payload sits, m, in the tip body's frame.
     #[arg(long, value_name = "X,Y,Z", default_value = "0,0,0", value_parser = values::point)]
     pub payload_com: [f64; 3],
+    /// What the CSV's q1_, x1_ and u_ columns hold: `plant` (the exact state and the torque
+    /// acting) or `measured` (what a robot logs: the readings at each sample, quantised and
+    /// noisy, and the torque sent before the drive's delay; what `fj identify` reads). Needs --rate.
+    #[arg(long, value_enum, default_value_t = LogArg::Plant)]
+    pub log: LogArg,
     #[command(flatten)]
     pub drive: super::drive::DriveArgs,
+}
+
+/// `fj simulate --log` ([`fjsim::Log`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogArg {
+    /// The plant's state and the torque acting.
+    #[default]
+    Plant,
+    /// The readings and the torque sent.
+    Measured,
+}
+
+impl From<LogArg> for fjsim::Log {
+    fn from(l: LogArg) -> Self {
+        match l {
+            LogArg::Plant => fjsim::Log::Plant,
+            LogArg::Measured => fjsim::Log::Measured,
+        }
+    }
 }
 
 #[derive(clap::Args)]

@@ -100,9 +100,9 @@ pub enum Error {
         model: String,
         why: String,
     },
-    /// A sensor option or `--velocity fd` without `--rate`.
+    /// A sensor option, `--velocity fd` or `--log measured` without `--rate`.
     #[error(
-        "--encoder-counts, --noise and --velocity fd model a sampled-data controller: give --rate too"
+        "--encoder-counts, --noise, --velocity fd and --log measured model a sampled-data controller: give --rate too"
     )]
     SensorsNeedRate,
     /// `--compare-velocity` without `--rate`.
@@ -112,6 +112,10 @@ pub enum Error {
     /// this first).
     #[error("fj new: give --urdf FILE or --dh standard|modified --joints N")]
     NewNeedsSource,
+    /// `fj excite` or `fj identify` refused its input (the message names
+    /// the file, line and column, or the joint).
+    #[error("{0}")]
+    Identify(String),
     /// A file or folder could not be created or written.
     #[error("cannot {action} `{}`: {source}", path.display())]
     Io {

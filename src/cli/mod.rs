@@ -5,6 +5,7 @@
 pub mod args;
 pub mod drive;
 pub mod error;
+mod identify;
 mod simulate;
 pub mod values;
 
@@ -48,6 +49,8 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Mismatch(args) => mismatch(args)?,
         Command::Tune(args) => tune(args)?,
         Command::New(args) => new(args)?,
+        Command::Excite(args) => identify::excite(args)?,
+        Command::Identify(args) => identify::identify(args)?,
     }
     Ok(())
 }

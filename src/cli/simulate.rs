@@ -64,9 +64,14 @@ fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
         seed: args.seed,
     };
     cfg.velocity = args.velocity.into();
+    cfg.log = args.log.into();
     args.drive.apply(model, &mut cfg)?;
     let sampled = matches!(cfg.mode, Mode::Sampled { .. });
-    if !sampled && (!cfg.sensors.is_exact() || cfg.velocity != VelocitySource::Observers) {
+    if !sampled
+        && (!cfg.sensors.is_exact()
+            || cfg.velocity != VelocitySource::Observers
+            || cfg.log != fjsim::Log::Plant)
+    {
         return Err(Error::SensorsNeedRate);
     }
     Ok(cfg)

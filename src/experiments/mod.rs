@@ -41,6 +41,7 @@ pub fn config_like(cfg: &SimConfig) -> SimConfig {
         drive: cfg.drive.clone(),
         controller_drive: cfg.controller_drive.clone(),
         compensation: cfg.compensation,
+        log: cfg.log,
         progress: None,
     }
 }

@@ -1,0 +1,269 @@
+//! `fj excite`: a trajectory that excites every joint enough for
+//! [`crate::identify`] to separate K, J, B, friction and the delay, within
+//! the model's position, velocity, acceleration, jerk and torque limits.
+//!
+//! The shape: per joint a Fourier series (Swevers et al.'s periodic
+//! excitation) about a centre pose, `q_i(t) = c_i + s_i w(t) Σ_k
+//! sin(h_ik ω t + φ_k) / (h_ik ω)` with `ω = 2π / period`:
+//! - **interleaved harmonics**: joint i (0-based) of n gets the harmonics
+//!   `h_ik = i + 1 + k n`, k = 0 … harmonics − 1, so no two joints share a
+//!   frequency and over a period each joint's motion is orthogonal to the
+//!   others' (the link equation's coupling through D does not alias one
+//!   joint's K onto another's);
+//! - **equal velocity per harmonic** (the `1 / h ω`): the acceleration,
+//!   which shows J, grows with frequency while the velocity, which shows B
+//!   and the Coulomb term, stays spread over all of them;
+//! - **Schroeder phases** `φ_k = −π k (k − 1) / harmonics`: a low peak for
+//!   the power, so the limits allow more excitation;
+//! - **a C⁴ envelope** w(t) (the degree-9 smoothstep over the first and
+//!   last `ramp` seconds), so the run starts and ends at rest on the
+//!   centre as `fj simulate --trajectory` and a robot expect.
+//!
+//! The scale s_i is the largest for which the joint stays within
+//! `amplitude` of its range about the centre and of its velocity,
+//! acceleration and jerk limits; then the trajectory is checked with the
+//! flexible-joint inverse dynamics ([`crate::feasibility`], what
+//! `fj check --trajectory` runs) and every scale cut by 20 % until it is
+//! feasible.
+
+use crate::Plant;
+use crate::feasibility::{self, Limits, TrajectoryCheck};
+use crate::waypoints::WaypointReference;
+
+/// How the excitation is built.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExciteOptions {
+    /// Total time, s (ramps included).
+    pub duration: f64,
+    /// The fraction (0, 1] of each joint's position range about the centre
+    /// and of its motion limits the excitation may reach, one value for
+    /// every joint or one per joint.
+    pub amplitude: Vec<f64>,
+    /// The Fourier series' base period, s.
+    pub period: f64,
+    /// Harmonics per joint.
+    pub harmonics: usize,
+    /// Ramp-in and ramp-out time, s.
+    pub ramp: f64,
+    /// Time between waypoints, s.
+    pub step: f64,
+    /// The rate the torque check runs at, Hz.
+    pub rate_hz: f64,
+}
+
+impl Default for ExciteOptions {
+    fn default() -> Self {
+        ExciteOptions {
+            duration: 20.0,
+            amplitude: vec![0.5],
+            period: 10.0,
+            harmonics: 5,
+            ramp: 1.0,
+            step: 0.01,
+            rate_hz: 1000.0,
+        }
+    }
+}
+
+/// The position amplitude used when the model has no position limits, rad.
+pub const UNLIMITED_RANGE: f64 = 0.5;
+
+/// An excitation trajectory and its check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Excitation {
+    /// The waypoints, as the CSV holds them (positions only).
+    pub waypoints: WaypointReference,
+    /// The centre pose, rad.
+    pub centre: Vec<f64>,
+    /// Each joint's harmonics (multiples of the base frequency).
+    pub harmonics: Vec<Vec<usize>>,
+    /// The base frequency, Hz.
+    pub base_hz: f64,
+    /// The scale cuts the torque check needed (each 20 %).
+    pub cuts: usize,
+    /// The inverse-dynamics check of the final trajectory.
+    pub check: TrajectoryCheck,
+}
+
+/// Why no excitation could be built.
+#[derive(Debug, thiserror::Error)]
+pub enum ExciteError {
+    /// Options out of range.
+    #[error("{0}")]
+    Options(String),
+    /// The waypoints were refused.
+    #[error("the excitation's waypoints: {0}")]
+    Waypoints(String),
+    /// The check could not run.
+    #[error("{0}")]
+    Check(#[from] feasibility::FeasibilityError),
+    /// Still infeasible after the cuts.
+    #[error(
+        "no excitation within the limits: still infeasible ({0}) after scaling it down 20 times; \
+         at rest the centre pose may already need more torque than a limit allows"
+    )]
+    Infeasible(String),
+}
+
+/// The C⁴ smoothstep on [0, 1] (zero first to fourth derivatives at both
+/// ends).
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x.powi(5) * (126.0 - 420.0 * x + 540.0 * x * x - 315.0 * x.powi(3) + 70.0 * x.powi(4))
+}
+
+/// An excitation about `centre` for the arm `plant` within `limits`
+/// (module docs).
+///
+/// # Errors
+/// Bad options or centre, waypoints refused, a check that cannot run, or
+/// no scale that is feasible.
+pub fn excite(
+    plant: &dyn Plant,
+    limits: &Limits,
+    centre: &[f64],
+    options: &ExciteOptions,
+) -> Result<Excitation, ExciteError> {
+    let n = plant.n();
+    let o = options;
+    let bad = |m: &str| Err(ExciteError::Options(m.to_owned()));
+    if centre.len() != n || centre.iter().any(|c| !c.is_finite()) {
+        return bad("the centre pose needs one finite position per joint");
+    }
+    if !(o.duration.is_finite() && o.duration > 2.0 * o.ramp && o.ramp > 0.0) {
+        return bad("the duration must be longer than the two ramps (and the ramp > 0)");
+    }
+    if !(o.step > 0.0 && o.step <= 0.1 && o.period > 0.0 && o.period.is_finite()) {
+        return bad("the waypoint step must be in (0, 0.1] s and the period > 0");
+    }
+    if o.harmonics == 0 || o.harmonics > 50 {
+        return bad("harmonics per joint must be 1 to 50");
+    }
+    let amplitude: Vec<f64> = match o.amplitude[..] {
+        [a] => vec![a; n],
+        _ if o.amplitude.len() == n => o.amplitude.clone(),
+        _ => return bad("--amplitude takes one value or one per joint"),
+    };
+    if amplitude.iter().any(|a| !(*a > 0.0 && *a <= 1.0)) {
+        return bad("an amplitude must be in (0, 1]");
+    }
+    if let Some((lo, hi)) = &limits.position
+        && let Some(i) = (0..n).find(|&i| !(lo[i] < centre[i] && centre[i] < hi[i]))
+    {
+        return Err(ExciteError::Options(format!(
+            "joint {}: the centre {} rad is not inside its position limits [{}, {}]",
+            i + 1,
+            centre[i],
+            lo[i],
+            hi[i]
+        )));
+    }
+    let w = std::f64::consts::TAU / o.period;
+    let harmonics: Vec<Vec<usize>> = (0..n)
+        .map(|i| (0..o.harmonics).map(|k| i + 1 + k * n).collect())
+        .collect();
+    let phase =
+        |k: usize| -std::f64::consts::PI * (k * k.saturating_sub(1)) as f64 / o.harmonics as f64;
+    let steps = (o.duration / o.step).round() as usize;
+    let times: Vec<f64> = (0..=steps).map(|k| k as f64 * o.step).collect();
+    let envelope = |t: f64| smoothstep(t / o.ramp) * smoothstep((o.duration - t) / o.ramp);
+    // The unscaled series and its first three derivatives (envelope
+    // included) by differences on a fine grid, for the scales.
+    let shape = |i: usize, t: f64| -> f64 {
+        envelope(t)
+            * harmonics[i]
+                .iter()
+                .enumerate()
+                .map(|(k, &h)| (h as f64 * w * t + phase(k)).sin() / (h as f64 * w))
+                .sum::<f64>()
+    };
+    let fine = 1e-3_f64.min(o.step);
+    let fine_steps = (o.duration / fine).round() as usize;
+    let mut scale = vec![f64::INFINITY; n];
+    for i in 0..n {
+        let y: Vec<f64> = (0..=fine_steps)
+            .map(|k| shape(i, k as f64 * fine))
+            .collect();
+        let peak = |d: &[f64]| d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let diff = |d: &[f64]| -> Vec<f64> { d.windows(2).map(|p| (p[1] - p[0]) / fine).collect() };
+        let (d1, ..) = (diff(&y), ());
+        let d2 = diff(&d1);
+        let d3 = diff(&d2);
+        let range = match &limits.position {
+            Some((lo, hi)) => (centre[i] - lo[i]).min(hi[i] - centre[i]),
+            None => UNLIMITED_RANGE,
+        };
+        let mut s = amplitude[i] * range / peak(&y);
+        if let Some(m) = limits.motion.as_ref().and_then(|m| m.get(i)) {
+            s = s
+                .min(amplitude[i] * m.velocity / peak(&d1))
+                .min(amplitude[i] * m.acceleration / peak(&d2))
+                .min(amplitude[i] * m.jerk / peak(&d3));
+        }
+        scale[i] = s;
+    }
+    let options = feasibility::CheckOptions {
+        rate_hz: o.rate_hz,
+        ..feasibility::CheckOptions::default()
+    };
+    let mut last = String::new();
+    for cuts in 0..20 {
+        let factor = 0.8f64.powi(cuts as i32);
+        let mut positions = Vec::with_capacity(times.len() * n);
+        for &t in &times {
+            for i in 0..n {
+                positions.push(centre[i] + factor * scale[i] * shape(i, t));
+            }
+        }
+        let wp = WaypointReference::new(n, times.clone(), positions, None, None)
+            .map_err(|e| ExciteError::Waypoints(e.to_string()))?;
+        let check = feasibility::check_trajectory(plant, &wp, limits, &options)?;
+        if check.verdict.is_feasible() {
+            return Ok(Excitation {
+                waypoints: wp,
+                centre: centre.to_vec(),
+                harmonics,
+                base_hz: 1.0 / o.period,
+                cuts,
+                check,
+            });
+        }
+        last = format!("{:?}", check.verdict);
+    }
+    Err(ExciteError::Infeasible(last))
+}
+
+impl Excitation {
+    /// The CSV `fj simulate --trajectory` reads: a header `t,q_0,…` and
+    /// one waypoint per row (shortest round-trip numbers).
+    pub fn csv(&self) -> String {
+        let n = self.waypoints.joints();
+        let mut s = String::from("t");
+        for i in 0..n {
+            s.push_str(&format!(",q_{i}"));
+        }
+        s.push('\n');
+        for (k, t) in self.waypoints.times().iter().enumerate() {
+            s.push_str(&format!("{t}"));
+            for q in self.waypoints.positions(k) {
+                s.push_str(&format!(",{q}"));
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_envelope_is_flat_at_both_ends() {
+        assert_eq!(smoothstep(0.0), 0.0);
+        assert!((smoothstep(1.0) - 1.0).abs() < 1e-12);
+        let h = 1e-3;
+        assert!(smoothstep(h) < 2e-13);
+        assert!((smoothstep(0.5) - 0.5).abs() < 1e-12);
+    }
+}
