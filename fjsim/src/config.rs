@@ -47,7 +47,8 @@ impl Default for Integrator {
 }
 
 /// Continuous-time or sampled-data control.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Mode {
     /// Plant and controller states integrated together.
     #[default]

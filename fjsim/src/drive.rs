@@ -130,9 +130,19 @@ pub struct FrictionCost {
     pub feedforward: bool,
 }
 
+impl FrictionCost {
+    /// The largest of [`FrictionCost::without`], rad.
+    pub fn without_max(&self) -> f64 {
+        self.without.iter().copied().fold(0.0, f64::max)
+    }
+    /// The largest of [`FrictionCost::with`], rad.
+    pub fn with_max(&self) -> f64 {
+        self.with.iter().copied().fold(0.0, f64::max)
+    }
+}
+
 impl std::fmt::Display for FrictionCost {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let peak = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
         writeln!(
             f,
             "friction, simulated at {} Hz over the scenario (controller told the drive, feed-forward {}):",
@@ -146,8 +156,8 @@ impl std::fmt::Display for FrictionCost {
         write!(
             f,
             "  second-half max |e1_i|: {:.4e} rad without friction, {:.4e} rad with",
-            peak(&self.without),
-            peak(&self.with)
+            self.without_max(),
+            self.with_max()
         )
     }
 }

@@ -35,6 +35,7 @@ pub mod error;
 pub mod feasibility;
 pub mod integrate;
 pub mod interpreted;
+pub mod json;
 pub mod mismatch;
 mod observer_comparison;
 pub mod rates;

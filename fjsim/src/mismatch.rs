@@ -7,7 +7,7 @@ use super::{Plant, SimModel};
 
 /// Scale factors of the simulated plant against the model the controller
 /// was generated from (model-mismatch runs); 1.0 everywhere is the model.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Mismatch {
     /// Scales D(q) and C(q, q̇) (link inertia).
     pub inertia: f64,

@@ -40,7 +40,7 @@ pub const ENVELOPE_WINDOW: f64 = 0.25;
 
 /// Figures of merit of one run (see the module docs: norms over joints
 /// and per-joint peaks, maxima over the output samples).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Summary {
     /// max |e1|, rad.
     pub max_e1: f64,
@@ -55,10 +55,12 @@ pub struct Summary {
     /// |x̃2| at the last sample, rad/s.
     pub final_x2_tilde: f64,
     /// Fitted exponential decay rate of |e1|, 1/s (see the module docs);
-    /// `None` when too few windows decay.
+    /// `None` when too few windows decay. JSON key `decay_rate`.
+    #[serde(rename = "decay_rate")]
     pub rate: Option<f64>,
     /// Times of the first and last envelope points of the fit, s
-    /// (`(NaN, NaN)` without a fit).
+    /// (`(NaN, NaN)` without a fit). JSON key `decay_fit_window`.
+    #[serde(rename = "decay_fit_window")]
     pub rate_window: (f64, f64),
     /// Per joint (index 0 = joint 1): max |e1_i| over all samples, rad.
     pub max_e1_joint: Vec<f64>,

@@ -257,27 +257,9 @@ impl SweepReport {
         })
     }
 
-    /// A summary table.
-    pub fn table(&self) -> String {
-        let c = &self.config;
-        let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "mismatch sweep of {}: {} runs ({CORNERS} corners of [1 − {sp}, 1 + {sp}]⁵ + {} uniform draws, seed {}), {}",
-            self.model,
-            self.runs.len(),
-            c.random_runs,
-            c.seed,
-            match c.mode {
-                Mode::Continuous => "continuous time".to_string(),
-                Mode::Sampled { rate_hz } => format!("sampled at {rate_hz} Hz"),
-            },
-            sp = c.spread,
-        );
-        let _ = writeln!(
-            s,
-            "factors on: link inertia (D, C), gravity (g), stiffness (K), actuator inertia (J), actuator damping (B)"
-        );
+    /// The figures of [`SweepReport::table`], computed once for the text
+    /// and the JSON.
+    pub fn stats(&self) -> SweepStats {
         let e1 = self.finished_e1();
         let mut rms: Vec<f64> = self
             .runs
@@ -292,33 +274,64 @@ impl SweepReport {
             .filter_map(|r| r.outcome.as_ref().ok())
             .map(|s| s.max_u)
             .fold(f64::NAN, f64::max);
+        SweepStats {
+            runs: self.runs.len(),
+            max_e1_second_half: Quantiles::of(&e1),
+            rms_e1_second_half: Quantiles::of(&rms),
+            max_u,
+            tracking: self.tracking(),
+            failed: self.failed(),
+            worst_e1_second_half: self.worst_e1_second_half(),
+            worst_run: self.worst().map(|w| w.index),
+        }
+    }
+
+    /// A summary table.
+    pub fn table(&self) -> String {
+        let c = &self.config;
+        let st = self.stats();
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "mismatch sweep of {}: {} runs ({CORNERS} corners of [1 − {sp}, 1 + {sp}]⁵ + {} uniform draws, seed {}), {}",
+            self.model,
+            st.runs,
+            c.random_runs,
+            c.seed,
+            match c.mode {
+                Mode::Continuous => "continuous time".to_string(),
+                Mode::Sampled { rate_hz } => format!("sampled at {rate_hz} Hz"),
+            },
+            sp = c.spread,
+        );
+        let _ = writeln!(
+            s,
+            "factors on: link inertia (D, C), gravity (g), stiffness (K), actuator inertia (J), actuator damping (B)"
+        );
         let _ = writeln!(
             s,
             "{:<34}{:>11}{:>11}{:>11}{:>11}",
             "", "min", "median", "p90", "max"
         );
-        for (name, v) in [
-            ("max |e1|, second half (rad)", &e1),
-            ("rms |e1|, second half (rad)", &rms),
+        for (name, q) in [
+            ("max |e1|, second half (rad)", &st.max_e1_second_half),
+            ("rms |e1|, second half (rad)", &st.rms_e1_second_half),
         ] {
             let _ = writeln!(
                 s,
                 "{:<34}{:>11.3e}{:>11.3e}{:>11.3e}{:>11.3e}",
-                name,
-                quantile(v, 0.0),
-                quantile(v, 0.5),
-                quantile(v, 0.9),
-                quantile(v, 1.0)
+                name, q.min, q.median, q.p90, q.max
             );
         }
-        let _ = writeln!(s, "{:<34}{:>11.3e}", "max |u| over all runs (N·m)", max_u);
+        let _ = writeln!(
+            s,
+            "{:<34}{:>11.3e}",
+            "max |u| over all runs (N·m)", st.max_u
+        );
         let _ = writeln!(
             s,
             "tracking (second-half max |e1| ≤ {} rad): {} of {}; stopped with an error: {}",
-            c.tracking_bound,
-            self.tracking(),
-            self.runs.len(),
-            self.failed()
+            c.tracking_bound, st.tracking, st.runs, st.failed
         );
         if let Some(w) = self.worst() {
             let m = &w.mismatch;
@@ -334,4 +347,50 @@ impl SweepReport {
         }
         s
     }
+}
+
+/// Nearest-rank quantiles of the runs that finished (NaN when none did).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Quantiles {
+    /// Smallest.
+    pub min: f64,
+    /// 50 %.
+    pub median: f64,
+    /// 90 %.
+    pub p90: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl Quantiles {
+    /// Of `v`, sorted.
+    fn of(v: &[f64]) -> Quantiles {
+        Quantiles {
+            min: quantile(v, 0.0),
+            median: quantile(v, 0.5),
+            p90: quantile(v, 0.9),
+            max: quantile(v, 1.0),
+        }
+    }
+}
+
+/// What [`SweepReport::table`] says of the runs.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SweepStats {
+    /// Runs.
+    pub runs: usize,
+    /// Second-half max |e1| of the finished runs, rad.
+    pub max_e1_second_half: Quantiles,
+    /// Second-half rms |e1| of the finished runs, rad.
+    pub rms_e1_second_half: Quantiles,
+    /// max |u| over the finished runs, N·m.
+    pub max_u: f64,
+    /// Runs within the tracking bound.
+    pub tracking: usize,
+    /// Runs that stopped with an error.
+    pub failed: usize,
+    /// [`SweepReport::worst_e1_second_half`], rad (∞ when a run failed).
+    pub worst_e1_second_half: f64,
+    /// Index of [`SweepReport::worst`].
+    pub worst_run: Option<usize>,
 }

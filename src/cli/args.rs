@@ -44,6 +44,17 @@ pub enum Command {
         /// A model name from `models/` or a path to a model file.
         model: String,
     },
+    /// Print a shell completion script (e.g. `source <(fj completions bash)`).
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print fj's man page (roff), or write one page per command into a folder.
+    Man {
+        /// Write `fj.1` and `fj-COMMAND.1` into this folder instead.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Simulate a model's scenario under its controller; print a summary, write CSV and plots.
     Simulate(Box<SimulateArgs>),
     /// Monte-Carlo sweep of plant/model mismatch (K, J, B, D, g scaled), in parallel; summary table.
@@ -94,6 +105,9 @@ pub struct CheckArgs {
     /// when it is infeasible.
     #[arg(long, value_name = "FILE")]
     pub trajectory: Option<PathBuf>,
+    /// Print one JSON document (docs/json.md) on standard output instead of the text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(clap::Args)]
@@ -141,6 +155,9 @@ pub struct TuneArgs {
     /// Interpret the model from its file even if it is compiled in.
     #[arg(long)]
     pub interpret: bool,
+    /// Print one JSON document (docs/json.md) on standard output instead of the text.
+    #[arg(long)]
+    pub json: bool,
     #[command(flatten)]
     pub drive: super::drive::DriveArgs,
 }
@@ -270,6 +287,10 @@ pub struct SimulateArgs {
     /// Where the payload sits, m, in the tip body's frame.
     #[arg(long, value_name = "X,Y,Z", default_value = "0,0,0", value_parser = values::point)]
     pub payload_com: [f64; 3],
+    /// Print one JSON document (docs/json.md) on standard output instead of the text
+    /// (not with --compare-observers or --compare-velocity).
+    #[arg(long, conflicts_with_all = ["compare_observers", "compare_velocity"])]
+    pub json: bool,
     #[command(flatten)]
     pub drive: super::drive::DriveArgs,
 }
@@ -306,6 +327,9 @@ pub struct MismatchArgs {
     /// Interpret the model from its file even if it is compiled in.
     #[arg(long)]
     pub interpret: bool,
+    /// Print one JSON document (docs/json.md) on standard output instead of the text.
+    #[arg(long)]
+    pub json: bool,
     #[command(flatten)]
     pub drive: super::drive::DriveArgs,
 }

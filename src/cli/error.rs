@@ -119,6 +119,9 @@ pub enum Error {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// A `--json` document could not be written.
+    #[error("--json: {0}")]
+    Json(String),
 }
 
 fn on_next_line(hint: &Option<String>) -> String {

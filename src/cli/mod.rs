@@ -5,6 +5,8 @@
 pub mod args;
 pub mod drive;
 pub mod error;
+mod json;
+mod shell;
 mod simulate;
 pub mod values;
 
@@ -44,6 +46,8 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         }
         Command::Check(args) => check(args)?,
         Command::Stats { model } => out!("{}", fj::report::stats(&model_path(&model))?),
+        Command::Completions { shell } => shell::completions(shell),
+        Command::Man { out } => shell::man(out.as_deref())?,
         Command::Simulate(args) => simulate::simulate(*args)?,
         Command::Mismatch(args) => mismatch(args)?,
         Command::Tune(args) => tune(args)?,
@@ -77,7 +81,10 @@ pub(crate) fn base_gains(
 
 fn check(args: CheckArgs) -> Result<(), Error> {
     let p = Pipeline::from_file(&model_path(&args.model))?;
-    out!("{}", ChecksPassed::of(&p));
+    let checks = ChecksPassed::of(&p);
+    if !args.json {
+        out!("{checks}");
+    }
     // A wrong file is refused before the gain analysis runs.
     let trajectory = match &args.trajectory {
         Some(path) => Some((path, fj::trajectory_file::read_csv(path, p.model.n)?)),
@@ -109,30 +116,55 @@ fn check(args: CheckArgs) -> Result<(), Error> {
     let compensation = fjctrl::drive::Compensation::default();
     let report =
         fjsim::check::check_with_drive(&p, &gains, &options, drive.as_ref(), compensation)?;
-    out!("{report}");
+    if !args.json {
+        out!("{report}");
+    }
+    let mut friction_cost = None;
     if let (Some(d), Some(rate_hz)) = (drive.as_ref(), options.rate_hz)
         && !d.is_frictionless()
     {
         let model = sim_model(&args.model, false)?;
         let cost = fjsim::drive::friction_cost(&model, &gains, d, rate_hz, compensation)?;
-        outln!("\n{cost}");
+        if !args.json {
+            outln!("\n{cost}");
+        }
+        friction_cost = Some(cost);
     }
-    if let Some((path, w)) = trajectory {
-        check_trajectory(&args.model, &p, path, &w, options.rate_hz)?;
+    let trajectory = match trajectory {
+        Some((path, w)) => Some((
+            path,
+            check_trajectory(&args.model, &p, &w, options.rate_hz)?,
+        )),
+        None => None,
+    };
+    if args.json {
+        json::print(&json::CheckDocument {
+            model_checks: json::ModelChecks::of(&checks),
+            analysis: &report,
+            friction_cost: friction_cost.as_ref(),
+            trajectory: trajectory.as_ref().map(|(path, t)| json::TrajectoryPart {
+                file: path.display().to_string(),
+                feasible: t.verdict.is_feasible(),
+                check: t,
+            }),
+        })?;
+    } else if let Some((path, t)) = &trajectory {
+        out!("\ntrajectory {}: {t}", path.display());
     }
-    Ok(())
+    match trajectory {
+        Some((path, t)) => infeasible(&p, path, &t),
+        None => Ok(()),
+    }
 }
 
-/// `fj check --trajectory`: the trajectory's report, and an error when it
-/// is infeasible.
+/// `fj check --trajectory`: the trajectory's report.
 fn check_trajectory(
     model: &str,
     p: &Pipeline,
-    path: &std::path::Path,
     w: &fjsim::waypoints::WaypointReference,
     rate_hz: Option<f64>,
-) -> Result<(), Error> {
-    use fjsim::feasibility::{self, Verdict};
+) -> Result<fjsim::feasibility::TrajectoryCheck, Error> {
+    use fjsim::feasibility;
     let plant = fj::lookup::compiled_model(model)
         .map_or_else(|| fjsim::interpreted::plant_from_pipeline(p), |m| m.plant);
     let options = feasibility::CheckOptions {
@@ -147,8 +179,17 @@ fn check_trajectory(
         .and_then(|c| c.urdf.as_ref())
         .map(|u| u.joints.iter().map(|j| j.name.clone()).collect())
         .unwrap_or_default();
-    let report = feasibility::check_trajectory(&*plant, w, &limits, &options)?.with_names(&names);
-    out!("\ntrajectory {}: {report}", path.display());
+    Ok(feasibility::check_trajectory(&*plant, w, &limits, &options)?.with_names(&names))
+}
+
+/// The error `fj check --trajectory` exits with when the trajectory is
+/// infeasible (after its report is printed).
+fn infeasible(
+    p: &Pipeline,
+    path: &std::path::Path,
+    report: &fjsim::feasibility::TrajectoryCheck,
+) -> Result<(), Error> {
+    use fjsim::feasibility::Verdict;
     let why = match report.verdict {
         Verdict::Feasible => return Ok(()),
         Verdict::SlowDown { factor } => {
@@ -192,12 +233,19 @@ fn mismatch(args: MismatchArgs) -> Result<(), Error> {
         Ok(m)
     };
     let report = fjsim::sweep::mismatch_sweep(make, cfg)?;
+    let seconds = start.elapsed().as_secs_f64();
+    if args.json {
+        return json::print(&json::MismatchDocument {
+            report: &report,
+            threads: rayon::current_num_threads(),
+            seconds,
+        });
+    }
     out!("{}", report.table());
     outln!(
-        "{} runs on {} threads in {:.1} s",
+        "{} runs on {} threads in {seconds:.1} s",
         report.runs.len(),
         rayon::current_num_threads(),
-        start.elapsed().as_secs_f64()
     );
     Ok(())
 }
@@ -245,7 +293,10 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
     };
     let report = fjsim::tune::tune(&model, &start, &options, &progress)?;
     bar.finish_and_clear();
-    out!("{report}");
+    if !args.json {
+        out!("{report}");
+    }
+    let mut written = None;
     if args.write {
         let path = model_path(&args.model);
         if !path.exists() {
@@ -264,11 +315,23 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
                         v.sigma()
                     );
                     fjsim::tune::write::write_gains(&path, &b.gains, &comment)?;
-                    outln!("wrote the gains into {}", path.display());
+                    if args.json {
+                        eprintln!("wrote the gains into {}", path.display());
+                    } else {
+                        outln!("wrote the gains into {}", path.display());
+                    }
+                    written = Some(path.display().to_string());
                 }
             }
+            None if args.json => eprintln!("--write: nothing written (no gains work)"),
             None => outln!("--write: nothing written (no gains work)"),
         }
+    }
+    if args.json {
+        json::print(&json::TuneDocument {
+            report: &report,
+            written,
+        })?;
     }
     Ok(())
 }

@@ -16,6 +16,9 @@ use fjsim::{
 
 use super::Error;
 use super::args::SimulateArgs;
+use super::json::{
+    Clipped, DrivePart, PayloadPart, ReferencePart, Retimed, SensorsPart, SimulateDocument,
+};
 use super::values::{GainSetting, MismatchSetting};
 
 /// A progress line on standard error when it is a terminal and the run
@@ -73,6 +76,8 @@ fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
 }
 
 pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
+    let json = args.json;
+    let mut doc = SimulateDocument::default();
     let mismatch = MismatchSetting::combine(&args.mismatch).map_err(Error::Mismatch)?;
     let mut model = sim_model(&args.model, args.interpret)?;
     if let Some(mass) = args.payload {
@@ -81,20 +86,41 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
             com: args.payload_com,
         };
         model = with_payload(model, &model_path(&args.model), payload)?;
-        outln!("plant carries {payload}; the controller does not know");
+        if !json {
+            outln!("plant carries {payload}; the controller does not know");
+        }
+        doc.payload = Some(PayloadPart {
+            mass,
+            com: args.payload_com,
+        });
     }
     if let Some(path) = &args.trajectory {
         let mut w = fj::trajectory_file::read(path, model.plant.n())?;
+        let mut limit_ratio = None;
+        let mut retimed_doc = None;
         if args.retime {
-            w = retimed(&args.model, w)?;
+            let (r, figures) = retimed(&args.model, w)?;
+            w = r;
+            if !json {
+                outln!(
+                    "retimed to the model's velocity, acceleration and jerk limits: {:.3} s instead of {:.3} s \
+                     (the file's timing has limit ratio {:.3}; above 1 it is faster than the limits allow)",
+                    figures.span_after,
+                    figures.span_before,
+                    figures.limit_ratio_before,
+                );
+            }
+            retimed_doc = Some(figures);
         } else if let Ok(Some(limits)) = motion_limits(&args.model)
             && let Some(r) = w.slices().map(|s| s.limit_ratio(&limits))
-            && r > 1.0
         {
-            outln!(
-                "note: the trajectory is {r:.3} times too fast for the model's velocity, acceleration \
-                 and jerk limits (`--retime` times it to them)"
-            );
+            limit_ratio = Some(r);
+            if r > 1.0 && !json {
+                outln!(
+                    "note: the trajectory is {r:.3} times too fast for the model's velocity, acceleration \
+                     and jerk limits (`--retime` times it to them)"
+                );
+            }
         }
         let (count, start, end) = (
             w.times().len(),
@@ -107,12 +133,23 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
                 message,
             }
         })?;
-        outln!(
-            "reference: {count} waypoints from {} ({start} s to {end} s), continuous to q1d⁽⁴⁾; \
-             the run starts at rest on the first and holds the last for {} s",
-            path.display(),
-            fjsim::waypoints::HOLD_AFTER
-        );
+        if !json {
+            outln!(
+                "reference: {count} waypoints from {} ({start} s to {end} s), continuous to q1d⁽⁴⁾; \
+                 the run starts at rest on the first and holds the last for {} s",
+                path.display(),
+                fjsim::waypoints::HOLD_AFTER
+            );
+        }
+        doc.reference = Some(ReferencePart {
+            file: path.display().to_string(),
+            waypoints: count,
+            start,
+            end,
+            hold_after: fjsim::waypoints::HOLD_AFTER,
+            limit_ratio,
+            retimed: retimed_doc,
+        });
     }
     let model = model.with_mismatch(mismatch);
     let how = if model.interpreted {
@@ -120,9 +157,17 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     } else {
         "compiled into fjctrl"
     };
-    outln!("model {} ({} joints), {how}", model.name, model.plant.n());
+    if !json {
+        outln!("model {} ({} joints), {how}", model.name, model.plant.n());
+    }
+    doc.model.clone_from(&model.name);
+    doc.joints = model.plant.n();
+    doc.interpreted = model.interpreted;
     if mismatch != Mismatch::default() {
-        outln!("plant mismatch against the controller's model: {mismatch:?}");
+        if !json {
+            outln!("plant mismatch against the controller's model: {mismatch:?}");
+        }
+        doc.mismatch = Some(mismatch);
     }
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
@@ -146,53 +191,79 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
         return Ok(());
     }
     let mode = describe_mode(cfg.mode);
+    doc.mode = cfg.mode;
+    doc.duration = cfg.duration;
     let se = cfg.sensors;
     if !se.is_exact() {
-        outln!(
-            "sensors: {}, noise σ = {} rad (seed {})",
-            match (se.encoder_counts, se.motor_encoder_counts) {
-                (None, None) => "exact positions".to_string(),
-                (Some(c), None) => format!(
-                    "{c} counts/rev encoders on q1 and x1 (step {:.3e} rad)",
-                    std::f64::consts::TAU / c
-                ),
-                (c, Some(m)) => format!(
-                    "{} on q1, {m} counts/rev of x1 on the motor (step {:.3e} rad)",
-                    c.map_or("exact".to_string(), |c| format!("{c} counts/rev")),
-                    std::f64::consts::TAU / m
-                ),
-            },
-            se.noise_std,
-            se.seed
-        );
+        if !json {
+            outln!(
+                "sensors: {}, noise σ = {} rad (seed {})",
+                match (se.encoder_counts, se.motor_encoder_counts) {
+                    (None, None) => "exact positions".to_string(),
+                    (Some(c), None) => format!(
+                        "{c} counts/rev encoders on q1 and x1 (step {:.3e} rad)",
+                        std::f64::consts::TAU / c
+                    ),
+                    (c, Some(m)) => format!(
+                        "{} on q1, {m} counts/rev of x1 on the motor (step {:.3e} rad)",
+                        c.map_or("exact".to_string(), |c| format!("{c} counts/rev")),
+                        std::f64::consts::TAU / m
+                    ),
+                },
+                se.noise_std,
+                se.seed
+            );
+        }
+        doc.sensors = Some(SensorsPart {
+            encoder_counts: se.encoder_counts,
+            motor_encoder_counts: se.motor_encoder_counts,
+            noise_std: se.noise_std,
+            seed: se.seed,
+        });
     }
     if let Some(d) = &cfg.drive {
-        let told = match cfg.controller_drive() {
+        let (told, controller) = match cfg.controller_drive() {
             Some(c) if c == d => match cfg.compensation.predict {
-                true => "knows it and predicts over the delay",
-                false => "knows it, no prediction",
+                true => ("knows it and predicts over the delay", "predicts"),
+                false => ("knows it, no prediction", "knows"),
             },
-            _ => "assumes an ideal drive",
+            _ => ("assumes an ideal drive", "ideal"),
         };
-        let ff = if cfg.compensation.friction_feedforward && !d.is_frictionless() {
+        let feedforward = cfg.compensation.friction_feedforward && !d.is_frictionless();
+        let ff = if feedforward {
             ", friction feed-forward"
         } else {
             ""
         };
-        outln!(
-            "drive: {}; the controller {told}{ff}",
-            fjsim::drive::describe(d)
-        );
+        if !json {
+            outln!(
+                "drive: {}; the controller {told}{ff}",
+                fjsim::drive::describe(d)
+            );
+        }
+        doc.drive = Some(DrivePart {
+            description: fjsim::drive::describe(d),
+            controller,
+            friction_feedforward: feedforward,
+        });
     }
+    doc.observer_torque = match cfg.observer_torque {
+        ObserverTorque::Applied => "applied",
+        ObserverTorque::Commanded => "commanded",
+        ObserverTorque::AppliedKeepingV => "applied_keeping_v",
+    };
     if let Some(lim) = &cfg.torque_limits {
-        outln!(
-            "torque limits {lim:?} N·m, actuator observer fed the {} torque",
-            match cfg.observer_torque {
-                ObserverTorque::Applied => "applied (v left out while clipped)",
-                ObserverTorque::Commanded => "commanded",
-                ObserverTorque::AppliedKeepingV => "applied, v kept (diverges)",
-            }
-        );
+        if !json {
+            outln!(
+                "torque limits {lim:?} N·m, actuator observer fed the {} torque",
+                match cfg.observer_torque {
+                    ObserverTorque::Applied => "applied (v left out while clipped)",
+                    ObserverTorque::Commanded => "commanded",
+                    ObserverTorque::AppliedKeepingV => "applied, v kept (diverges)",
+                }
+            );
+        }
+        doc.torque_limits = Some(lim.clone());
     }
     if args.compare_velocity {
         let comparison = compare_velocity(&model, &cfg, &progress)
@@ -219,32 +290,50 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     };
     let stopped = result.is_err();
     let t_end = tr.t.last().copied().unwrap_or(0.0);
+    doc.output_samples = tr.len();
+    doc.t_end = t_end;
+    doc.stopped = stopped;
     if stopped {
-        outln!(
-            "{mode}: stopped early; {} output samples recorded over {t_end:.3} s",
-            tr.len()
-        );
+        if !json {
+            outln!(
+                "{mode}: stopped early; {} output samples recorded over {t_end:.3} s",
+                tr.len()
+            );
+        }
     } else {
-        outln!("{mode}, {} output samples over {t_end:.3} s", tr.len());
-        out!("{}", Summary::of(tr).table());
+        let summary = Summary::of(tr);
+        if !json {
+            outln!("{mode}, {} output samples over {t_end:.3} s", tr.len());
+            out!("{}", summary.table());
+        }
+        doc.summary = Some(summary);
     }
     if tr.stats.saturated > 0 {
-        outln!(
-            "torque limited at {} of {} law evaluations",
-            tr.stats.saturated,
-            if tr.stats.samples > 0 {
-                tr.stats.samples
-            } else {
-                tr.len()
-            }
-        );
+        let of = if tr.stats.samples > 0 {
+            tr.stats.samples
+        } else {
+            tr.len()
+        };
+        if !json {
+            outln!(
+                "torque limited at {} of {of} law evaluations",
+                tr.stats.saturated
+            );
+        }
+        doc.torque_limited = Some(Clipped {
+            clipped: tr.stats.saturated,
+            of,
+        });
     }
     if let Some(dir) = &args.out {
         let csv = dir.join(format!("{}.csv", model.name));
         let file = std::fs::File::create(&csv).map_err(Error::io("write", &csv))?;
         tr.write_csv(&mut std::io::BufWriter::new(file))
             .map_err(Error::io("write", &csv))?;
-        outln!("wrote {}", csv.display());
+        if !json {
+            outln!("wrote {}", csv.display());
+        }
+        doc.written.push(csv.display().to_string());
         let note = match (stopped, model.interpreted) {
             (true, true) => Some(format!(
                 "interpreted model; stopped at t = {t_end:.3} s (see the message)"
@@ -254,21 +343,31 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
             (false, false) => None,
         };
         for p in fj::figures::write_run_figures(dir, &model.name, tr, note.as_deref())? {
-            outln!("wrote {}", p.display());
+            if !json {
+                outln!("wrote {}", p.display());
+            }
+            doc.written.push(p.display().to_string());
         }
-        if stopped {
+        if stopped && !json {
             outln!(
                 "(the CSV and figures end at t = {t_end:.3} s, the last output sample before the stop)"
             );
         }
     }
-    match result {
+    let result = match result {
         Ok(_) => Ok(()),
         Err(stopped) => Err(Error::Stopped {
             hint: stopped.divergence.is_some().then_some(hint),
             stopped,
         }),
+    };
+    if json {
+        if let Err(e) = &result {
+            doc.error = Some(e.to_string());
+        }
+        super::json::print(&doc)?;
     }
+    result
 }
 
 /// What to run to see whether these gains can work: `fj check` with the
@@ -335,11 +434,12 @@ fn motion_limits(model: &str) -> Result<Option<Vec<fjctrl::waypoints::JointLimit
 }
 
 /// The trajectory `w` with its times picked from the model file's
-/// `[limits] velocity`, `acceleration` and `jerk`.
+/// `[limits] velocity`, `acceleration` and `jerk`, and its spans before and
+/// after.
 fn retimed(
     model: &str,
     w: fjsim::waypoints::WaypointReference,
-) -> Result<fjsim::waypoints::WaypointReference, Error> {
+) -> Result<(fjsim::waypoints::WaypointReference, Retimed), Error> {
     let Some(limits) = motion_limits(model)? else {
         return Err(Error::NoMotionLimits {
             model: model.to_owned(),
@@ -352,11 +452,10 @@ fn retimed(
     let span = |w: &fjsim::waypoints::WaypointReference| {
         w.times().last().copied().unwrap_or(0.0) - w.times()[0]
     };
-    outln!(
-        "retimed to the model's velocity, acceleration and jerk limits: {:.3} s instead of {:.3} s \
-         (the file's timing has limit ratio {before:.3}; above 1 it is faster than the limits allow)",
-        span(&retimed),
-        span(&w),
-    );
-    Ok(retimed)
+    let figures = Retimed {
+        span_before: span(&w),
+        span_after: span(&retimed),
+        limit_ratio_before: before,
+    };
+    Ok((retimed, figures))
 }

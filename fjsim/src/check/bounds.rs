@@ -49,7 +49,7 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 /// The constants of P1, P2, A1, A2 and β1, μ1.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Bounds {
     /// The box sampled: lower joint limits.
     pub lower: Vec<f64>,

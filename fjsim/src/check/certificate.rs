@@ -34,7 +34,7 @@ impl Condition {
 }
 
 /// The paper's sufficient conditions with the sampled bounds.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Certificate {
     /// γ of (15).
     pub gamma: f64,

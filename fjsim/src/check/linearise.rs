@@ -11,7 +11,7 @@ use super::{CheckError, norm};
 use crate::{SimModel, closed_loop_derivative};
 
 /// The linearisation at one time.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct FrozenTime {
     /// s.
     pub t: f64,
@@ -37,7 +37,8 @@ pub struct Linearisation {
 }
 
 /// The verdict of the linearisation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Verdict {
     /// Some max Re λ > 0 beyond the finite-difference error.
     Unstable,

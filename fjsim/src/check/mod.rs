@@ -79,7 +79,7 @@ pub use sensitivity::{GainSensitivity, Sensitivities, sensitivities};
 pub const GAMMA: f64 = 1.0;
 
 /// How hard to look.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct CheckOptions {
     /// Random samples per sampled bound (at least 4; N/2 for the growth indicator).
     pub samples: usize,

@@ -300,20 +300,16 @@ which way to move the gains (each scaled on every joint; change per unit ln g, i
             None => writeln!(f, "  {:<8} {:>22}", g.gain, g4(g.max_re))?,
         }
     }
-    let ranked = s.ranked(sampled);
-    let moves: Vec<String> = ranked
+    let moves: Vec<String> = s
+        .moves(gains, sampled)
         .iter()
-        .map(|(gain, raise, _)| {
-            let now = gains
-                .get(gain)
-                .and_then(|v| v.first())
-                .copied()
-                .unwrap_or(f64::NAN);
-            let to = if *raise { now * 2.0 } else { now / 2.0 };
+        .map(|m| {
             format!(
-                "{} {gain} (e.g. --gain {gain}={})",
-                if *raise { "raise" } else { "lower" },
-                g4(to)
+                "{} {} (e.g. --gain {}={})",
+                if m.raise { "raise" } else { "lower" },
+                m.gain,
+                m.gain,
+                g4(m.suggested)
             )
         })
         .collect();

@@ -12,7 +12,7 @@ use super::linearise::{JACOBIAN_STEP, Verdict, central_differences, operating_po
 use crate::{ControllerSettings, LoopSettings, SimModel, sampled_map_with};
 
 /// The frozen-time linearisation of one period of the sampled-data loop.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct SampledTime {
     /// Sample time, s.
     pub t: f64,

@@ -19,7 +19,7 @@ use crate::{Gains, SimModel};
 pub const LOG_STEP: f64 = 0.05;
 
 /// How the worst modes move with one gain.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct GainSensitivity {
     /// The gain ([`GAIN_NAMES`]), scaled on every joint.
     pub gain: &'static str,
@@ -30,7 +30,7 @@ pub struct GainSensitivity {
 }
 
 /// The sensitivities of every gain, and the times they were taken at.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Sensitivities {
     /// The continuous loop's worst time.
     pub t: f64,
@@ -56,6 +56,46 @@ impl Sensitivities {
             .collect();
         v.sort_by(|a, b| b.2.abs().total_cmp(&a.2.abs()));
         v
+    }
+}
+
+/// One way forward: a gain to move, which way, and a value to try.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct GainMove {
+    /// The gain ([`GAIN_NAMES`]).
+    pub gain: &'static str,
+    /// True when raising it helps.
+    pub raise: bool,
+    /// Its sensitivity ([`Sensitivities::ranked`]).
+    pub effect: f64,
+    /// Its value now (the first joint's).
+    pub now: f64,
+    /// A value to try: twice `now` when raising, half when lowering.
+    pub suggested: f64,
+}
+
+impl Sensitivities {
+    /// [`Sensitivities::ranked`] as moves from `gains`: what `fj check`
+    /// prints as its way forward.
+    pub fn moves(&self, gains: &Gains, by_radius: bool) -> Vec<GainMove> {
+        self.ranked(by_radius)
+            .into_iter()
+            .map(|(gain, raise, effect)| {
+                let now = gains
+                    .get(gain)
+                    .and_then(|v| v.first())
+                    .copied()
+                    .unwrap_or(f64::NAN);
+                let suggested = if raise { now * 2.0 } else { now / 2.0 };
+                GainMove {
+                    gain,
+                    raise,
+                    effect,
+                    now,
+                    suggested,
+                }
+            })
+            .collect()
     }
 }
 

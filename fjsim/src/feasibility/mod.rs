@@ -169,7 +169,7 @@ pub enum FeasibilityError {
 }
 
 /// The largest magnitude of a quantity over the grid, and where.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Peak {
     /// The value there (signed), in the quantity's unit.
     pub value: f64,
@@ -186,7 +186,7 @@ impl Peak {
 }
 
 /// Where a joint leaves its position limits.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct PositionViolation {
     /// The position furthest outside, rad.
     pub value: f64,
@@ -199,7 +199,7 @@ pub struct PositionViolation {
 }
 
 /// What the check found for one joint at the trajectory's own times.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct JointCheck {
     /// The largest |u| (eq 2), N·m.
     pub torque: Peak,
@@ -224,7 +224,8 @@ pub struct JointCheck {
 }
 
 /// Whether the trajectory can be run, and if not what would help.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Verdict {
     /// Within every limit the model gives.
     Feasible,
@@ -281,7 +282,7 @@ impl Verdict {
 }
 
 /// `fj check --trajectory`'s result.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct TrajectoryCheck {
     /// One name per joint, for the report (`joint 1`, … unless set).
     pub names: Vec<String>,

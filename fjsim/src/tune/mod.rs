@@ -31,9 +31,11 @@
 //! Deterministic for a seed and an evaluation budget; the optional
 //! wall-clock budget (`--budget`) cuts the search wherever it is.
 
+pub mod constraints;
 pub mod evaluate;
 pub mod guess;
 pub mod joints;
+mod json;
 pub mod report;
 pub mod search;
 pub mod write;

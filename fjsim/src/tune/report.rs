@@ -6,9 +6,7 @@ use std::fmt::{self, Write as _};
 
 use fjcore::GAIN_NAMES;
 
-use super::evaluate::{
-    CORNER_MARGIN_FRACTION, Evaluation, MAX_EULER_FACTOR, MAX_SATURATED, RunCheck, TRACKING_BOUND,
-};
+use super::evaluate::{Evaluation, MAX_EULER_FACTOR, MAX_SATURATED, RunCheck, TRACKING_BOUND};
 use super::{Candidate, RateResult, TimeScales, TuneReport, Verification};
 use crate::Gains;
 use crate::sweep::draw;
@@ -115,10 +113,6 @@ fn write_found(
 }
 
 fn write_verification(f: &mut fmt::Formatter<'_>, v: &Verification, r: &TuneReport) -> fmt::Result {
-    let rho_max = (-v.margin / v.rate_hz).exp();
-    let rho_corner = (-CORNER_MARGIN_FRACTION * v.margin / v.rate_hz).exp();
-    let w = v.sampled.worst();
-    let c = v.continuous.worst();
     writeln!(
         f,
         "constraints at {} Hz (checked again with the rounded gains):",
@@ -129,105 +123,28 @@ fn write_verification(f: &mut fmt::Formatter<'_>, v: &Verification, r: &TuneRepo
         "  {:<58} {:>12} {:>12} {:>4}",
         "constraint", "value", "limit", "met"
     )?;
-    let row = |f: &mut fmt::Formatter<'_>, what: String, value: String, limit: String, ok: bool| {
-        writeln!(f, "  {what:<58} {value:>12} {limit:>12} {:>4}", yes(ok))
-    };
-    row(
-        f,
-        "observer Euler factor max(l1, l2 + B/J) · dt".into(),
-        format!("{:.4}", v.euler),
-        format!("≤ {MAX_EULER_FACTOR}"),
-        v.euler <= MAX_EULER_FACTOR,
-    )?;
-    row(
-        f,
-        format!(
-            "sampled radius, worst of {} times (t = {:.2} s)",
-            v.sampled.times.len(),
-            w.t
-        ),
-        format!("{:.6}", w.radius),
-        format!("≤ {rho_max:.6}"),
-        w.radius <= rho_max && v.sampled.verdict() == crate::check::Verdict::Stable,
-    )?;
-    row(
-        f,
-        format!("continuous slowest mode max Re λ (t = {:.2} s), 1/s", c.t),
-        format!("{:.4}", c.max_re),
-        format!("≤ {:.4}", -v.margin),
-        c.max_re <= -v.margin && v.continuous.verdict() == crate::check::Verdict::Stable,
-    )?;
-    if let Some((rho, corner)) = v.corner {
-        row(
-            f,
-            format!(
-                "sampled radius at ±{:.0} % mismatch, worst of 32 corners × 5 times",
-                100.0 * r.options.mismatch
-            ),
-            format!("{rho:.6}"),
-            format!("≤ {rho_corner:.6}"),
-            rho <= rho_corner,
-        )?;
+    for c in v.constraints(r.options.mismatch) {
+        let limit = format!(
+            "{} {}",
+            if c.strict { "<" } else { "≤" },
+            c.limit_format.show(c.limit)
+        );
         writeln!(
             f,
-            "      (worst corner: {})",
-            factors(corner, r.options.mismatch)
+            "  {:<58} {:>12} {limit:>12} {:>4}",
+            c.what,
+            c.value_format.show(c.value),
+            yes(c.met)
         )?;
-    }
-    row(
-        f,
-        "scenario at the rate: torque clipped, fraction of samples".into(),
-        format!("{:.4}", v.run.saturated_fraction()),
-        format!("≤ {MAX_SATURATED}"),
-        v.run.error.is_none() && v.run.saturated_fraction() <= MAX_SATURATED,
-    )?;
-    if let Some(cap) = &v.torque_cap {
-        let worst = v
-            .run
-            .max_u_joint
-            .iter()
-            .zip(cap)
-            .map(|(u, c)| u / c)
-            .fold(0.0, f64::max);
-        row(
-            f,
-            "no torque limits: peak |u_i| / the starting gains' peak, worst".into(),
-            format!("{worst:.4}"),
-            "≤ 1".into(),
-            worst <= 1.0,
-        )?;
-    }
-    row(
-        f,
-        "scenario at the rate: max |e1_i| over the last quarter, rad".into(),
-        format!("{:.4e}", v.run.late_e1()),
-        format!("< {TRACKING_BOUND}"),
-        v.run.error.is_none() && v.run.late_e1() < TRACKING_BOUND,
-    )?;
-    if !v.corner_runs.is_empty() {
-        let worst = v
-            .corner_runs
-            .iter()
-            .map(|(_, run)| {
-                if run.error.is_some() {
-                    f64::INFINITY
-                } else {
-                    run.late_e1()
-                }
-            })
-            .fold(0.0, f64::max);
-        let failing = v.failing_corner_runs();
-        row(
-            f,
-            format!(
-                "scenario at every corner: worst last-quarter max |e1_i| ({} of {} hold)",
-                v.corner_runs.len() - failing.len(),
-                v.corner_runs.len()
-            ),
-            format!("{worst:.4e}"),
-            format!("< {TRACKING_BOUND}"),
-            failing.is_empty(),
-        )?;
+        if c.key == "corner_radius"
+            && let Some((_, corner)) = v.corner
+        {
+            writeln!(
+                f,
+                "      (worst corner: {})",
+                factors(corner, r.options.mismatch)
+            )?;
+        }
     }
     writeln!(
         f,
@@ -376,20 +293,26 @@ fn write_joints(
     Ok(())
 }
 
+/// Why the best gain set at `at` does not work, in words (`None` when
+/// nothing was evaluated).
+pub(crate) fn closest_why(r: &TuneReport, at: &RateResult) -> Option<String> {
+    let b = at.best.as_ref()?;
+    Some(if b.evaluation.feasible() && at.verification.is_none() {
+        "the search found it feasible; its full check could not be evaluated".to_string()
+    } else {
+        failed_group(
+            &b.evaluation,
+            at.rate_hz,
+            r.options.margin,
+            r.options.mismatch,
+        )
+    })
+}
+
 fn write_cause(f: &mut fmt::Formatter<'_>, r: &TuneReport, at: &RateResult) -> fmt::Result {
     let s: &TimeScales = &r.scales;
     let (j, hz) = s.fastest_link_mode();
-    if let Some(b) = &at.best {
-        let why = if b.evaluation.feasible() && at.verification.is_none() {
-            "the search found it feasible; its full check could not be evaluated".to_string()
-        } else {
-            failed_group(
-                &b.evaluation,
-                at.rate_hz,
-                r.options.margin,
-                r.options.mismatch,
-            )
-        };
+    if let Some(why) = closest_why(r, at) {
         writeln!(f, "  closest gain set: {why}")?;
     }
     writeln!(
@@ -419,6 +342,23 @@ fn write_cause(f: &mut fmt::Formatter<'_>, r: &TuneReport, at: &RateResult) -> f
     Ok(())
 }
 
+impl TuneReport {
+    /// Gain sets evaluated at every rate tried.
+    pub fn evaluations(&self) -> usize {
+        std::iter::once(&self.requested)
+            .chain(&self.fallbacks)
+            .map(|r| r.evaluations)
+            .sum()
+    }
+    /// The wall-clock budget cut the search at some rate (the result is
+    /// then not reproducible).
+    pub fn cut_by_budget(&self) -> bool {
+        std::iter::once(&self.requested)
+            .chain(&self.fallbacks)
+            .any(|r| r.stopped_by_time)
+    }
+}
+
 impl fmt::Display for TuneReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let o = &self.options;
@@ -446,13 +386,8 @@ impl fmt::Display for TuneReport {
                 }
             )?;
         }
-        let evaluations: usize = std::iter::once(&self.requested)
-            .chain(&self.fallbacks)
-            .map(|r| r.evaluations)
-            .sum();
-        let cut = std::iter::once(&self.requested)
-            .chain(&self.fallbacks)
-            .any(|r| r.stopped_by_time);
+        let evaluations = self.evaluations();
+        let cut = self.cut_by_budget();
         writeln!(
             f,
             "{evaluations} gain sets evaluated in {:.1} s on {} threads{}",
