@@ -37,6 +37,7 @@ pub mod feasibility;
 pub mod identify;
 pub mod integrate;
 pub mod interpreted;
+pub mod json;
 mod law_arm;
 pub mod mismatch;
 mod observer_comparison;
