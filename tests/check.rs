@@ -3,7 +3,6 @@
 //! and the command line.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use fjctrl::Sample;
 use fjgen::generate::Pipeline;
@@ -13,6 +12,9 @@ use fjsim::check::{self, CheckOptions, Report, Verdict};
 use fjsim::interpreted;
 use nalgebra::DMatrix;
 use num_dual::Dual64;
+
+mod support;
+use support::fj;
 
 fn model_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("models/{name}.toml"))
@@ -428,18 +430,6 @@ fn bad_requests_are_errors_not_panics() {
         ..options()
     };
     assert!(check::check(&p, &g, &no_times).is_err());
-}
-
-fn fj(args: &[&str]) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_fj"))
-        .args(args)
-        .output()
-        .expect("fj runs");
-    (
-        o.status.success(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
 }
 
 #[test]

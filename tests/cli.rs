@@ -2,29 +2,14 @@
 //! and the interpreted path against the compiled one.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use fjsim::{SimConfig, compiled, interpreted, simulate};
 
-fn out_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("cli")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch folder");
-    d
-}
+mod support;
+use support::fj;
 
-fn fj(args: &[&str]) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_fj"))
-        .args(args)
-        .output()
-        .expect("fj runs");
-    (
-        o.status.success(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+fn out_dir(name: &str) -> PathBuf {
+    support::scratch("cli", name)
 }
 
 /// A PNG: signature, IHDR size, and more than a trivial number of bytes.

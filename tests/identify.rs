@@ -5,27 +5,12 @@
 //! off and written back into it; and the errors bad data gets.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod support;
+use support::fj;
 
 fn out_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("identify")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch folder");
-    d
-}
-
-fn fj(args: &[&str]) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_fj"))
-        .args(args)
-        .output()
-        .expect("fj runs");
-    (
-        o.status.success(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    support::scratch("identify", name)
 }
 
 fn models() -> PathBuf {

@@ -12,30 +12,14 @@
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use serde_json::Value;
 
-fn out_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("json")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch folder");
-    d
-}
+mod support;
+use support::fj;
 
-/// Runs fj: (exit code 0, stdout, stderr).
-fn fj(args: &[&str]) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_fj"))
-        .args(args)
-        .output()
-        .expect("fj runs");
-    (
-        o.status.success(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+fn out_dir(name: &str) -> PathBuf {
+    support::scratch("json", name)
 }
 
 /// Standard output parsed as one JSON document (serde_json refuses

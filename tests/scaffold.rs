@@ -12,6 +12,9 @@ use std::process::Command;
 
 use fjgen::generate::{Options, Pipeline};
 
+mod support;
+use support::fj;
+
 /// The independent numerical CRBA/RNEA that fjgen's tests check the
 /// symbolic D and g against.
 #[path = "../fjgen/tests/support/numeric.rs"]
@@ -27,24 +30,7 @@ fn hand_urdf() -> PathBuf {
 
 /// A fresh scratch folder.
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("scaffold")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch folder");
-    d
-}
-
-fn fj(args: &[&str]) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_fj"))
-        .args(args)
-        .output()
-        .expect("fj runs");
-    (
-        o.status.success(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    support::scratch("scaffold", name)
 }
 
 /// `fj new <name> --urdf <hand URDF> --out <dir>`; the file written.

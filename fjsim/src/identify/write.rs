@@ -5,10 +5,11 @@
 
 use std::path::Path;
 
-use toml_edit::{Array, DocumentMut, Item, Table, Value};
+use toml_edit::{Array, Item, Table, Value};
 
 use super::Identification;
 pub use crate::tune::write::WriteError;
+use crate::tune::write::{mark, parse, rewrite, set};
 
 /// Significant digits kept in the file: the estimates are good to a few
 /// tenths of a percent at best.
@@ -54,22 +55,6 @@ fn significant(e: super::Estimate) -> f64 {
     }
 }
 
-/// Sets `key` in `table` to `new`, keeping the key's place and the
-/// comment after the old value.
-fn set(table: &mut Table, key: &str, mut new: Value) {
-    match table.get_mut(key) {
-        Some(item) => {
-            if let Some(old) = item.as_value() {
-                *new.decor_mut() = old.decor().clone();
-            }
-            *item = Item::Value(new);
-        }
-        None => {
-            table.insert(key, Item::Value(new));
-        }
-    }
-}
-
 /// `source` (a model file's text) with `[dynamics] stiffness`,
 /// `actuator_inertia`, `actuator_damping` (each joint's estimate where the
 /// data determines it, [`super::JointIdentification::resolved`], else the
@@ -86,10 +71,7 @@ pub fn with_identified(
     comment: &str,
     path: &str,
 ) -> Result<String, WriteError> {
-    let mut doc: DocumentMut = source.parse().map_err(|e| WriteError::Parse {
-        path: path.to_string(),
-        source: Box::new(e),
-    })?;
+    let mut doc = parse(source, path)?;
     let per = |f: &dyn Fn(&super::JointIdentification) -> f64| -> Vec<f64> {
         id.joints.iter().map(f).collect()
     };
@@ -140,23 +122,7 @@ pub fn with_identified(
         "link_viscous",
         value(&per(&|j| significant(j.link_viscous))),
     );
-    let decor = drive.decor_mut();
-    let prefix = decor
-        .prefix()
-        .and_then(|p| p.as_str())
-        .unwrap_or("")
-        .to_string();
-    let kept: String = prefix
-        .lines()
-        .filter(|l| !l.trim_start().starts_with("# fj identify"))
-        .map(|l| format!("{l}\n"))
-        .collect();
-    let kept = if kept.is_empty() {
-        "\n".to_string()
-    } else {
-        kept
-    };
-    decor.set_prefix(format!("{kept}# {comment}\n"));
+    mark(drive, "# fj identify", comment);
     Ok(doc.to_string())
 }
 
@@ -165,12 +131,7 @@ pub fn with_identified(
 /// # Errors
 /// The file cannot be read, parsed or written.
 pub fn write_identified(path: &Path, id: &Identification, comment: &str) -> Result<(), WriteError> {
-    let shown = path.display().to_string();
-    let io = |source| WriteError::Io {
-        path: shown.clone(),
-        source,
-    };
-    let source = std::fs::read_to_string(path).map_err(io)?;
-    let text = with_identified(&source, id, comment, &shown)?;
-    std::fs::write(path, text).map_err(io)
+    rewrite(path, |source, shown| {
+        with_identified(source, id, comment, shown)
+    })
 }

@@ -52,10 +52,7 @@ pub fn with_gains(
     comment: &str,
     path: &str,
 ) -> Result<String, WriteError> {
-    let mut doc: DocumentMut = source.parse().map_err(|e| WriteError::Parse {
-        path: path.to_string(),
-        source: Box::new(e),
-    })?;
+    let mut doc = parse(source, path)?;
     if !doc.contains_key("gains") {
         doc.insert("gains", Item::Table(Table::new()));
     }
@@ -65,21 +62,42 @@ pub fn with_gains(
         .ok_or_else(|| WriteError::NotATable(path.to_string()))?;
     for name in GAIN_NAMES {
         let Some(v) = gains.get(name) else { continue };
-        let mut new = value(v);
-        match table.get_mut(name) {
-            // In place: the key keeps its position and the comments above
-            // it, the value the comment after it.
-            Some(item) => {
-                if let Some(old) = item.as_value() {
-                    *new.decor_mut() = old.decor().clone();
-                }
-                *item = Item::Value(new);
+        set(table, name, value(v));
+    }
+    mark(table, "# fj tune", comment);
+    table.decor_mut().set_suffix("");
+    Ok(doc.to_string())
+}
+
+/// `source` parsed for editing.
+pub(crate) fn parse(source: &str, path: &str) -> Result<DocumentMut, WriteError> {
+    source.parse().map_err(|e| WriteError::Parse {
+        path: path.to_string(),
+        source: Box::new(e),
+    })
+}
+
+/// Sets `key` in `table` to `new` in place: the key keeps its position and
+/// the comments above it, the value the comment after it.
+pub(crate) fn set(table: &mut Table, key: &str, mut new: Value) {
+    match table.get_mut(key) {
+        Some(item) => {
+            if let Some(old) = item.as_value() {
+                *new.decor_mut() = old.decor().clone();
             }
-            None => {
-                table.insert(name, Item::Value(new));
-            }
+            *item = Item::Value(new);
+        }
+        None => {
+            table.insert(key, Item::Value(new));
         }
     }
+}
+
+/// Puts `# comment` on the line above `table`'s header in place of an
+/// earlier comment of the same tool (lines starting with `marker`), every
+/// other comment above it kept; a blank line before it unless the table
+/// starts the file.
+pub(crate) fn mark(table: &mut Table, marker: &str, comment: &str) {
     let decor = table.decor_mut();
     let prefix = decor
         .prefix()
@@ -88,7 +106,7 @@ pub fn with_gains(
         .to_string();
     let kept: String = prefix
         .lines()
-        .filter(|l| !l.trim_start().starts_with("# fj tune"))
+        .filter(|l| !l.trim_start().starts_with(marker))
         .map(|l| format!("{l}\n"))
         .collect();
     let kept = if kept.is_empty() && !prefix.is_empty() {
@@ -97,8 +115,22 @@ pub fn with_gains(
         kept
     };
     decor.set_prefix(format!("{kept}# {comment}\n"));
-    decor.set_suffix("");
-    Ok(doc.to_string())
+}
+
+/// Rewrites the file at `path` as `edit` returns it from its text and
+/// the name to show in errors.
+pub(crate) fn rewrite(
+    path: &Path,
+    edit: impl FnOnce(&str, &str) -> Result<String, WriteError>,
+) -> Result<(), WriteError> {
+    let shown = path.display().to_string();
+    let io = |source| WriteError::Io {
+        path: shown.clone(),
+        source,
+    };
+    let source = std::fs::read_to_string(path).map_err(io)?;
+    let text = edit(&source, &shown)?;
+    std::fs::write(path, text).map_err(io)
 }
 
 /// Writes `gains` into the model file at `path` ([`with_gains`]).
@@ -106,14 +138,9 @@ pub fn with_gains(
 /// # Errors
 /// The file cannot be read, parsed or written.
 pub fn write_gains(path: &Path, gains: &Gains, comment: &str) -> Result<(), WriteError> {
-    let shown = path.display().to_string();
-    let io = |source| WriteError::Io {
-        path: shown.clone(),
-        source,
-    };
-    let source = std::fs::read_to_string(path).map_err(io)?;
-    let text = with_gains(&source, gains, comment, &shown)?;
-    std::fs::write(path, text).map_err(io)
+    rewrite(path, |source, shown| {
+        with_gains(source, gains, comment, shown)
+    })
 }
 
 #[cfg(test)]
