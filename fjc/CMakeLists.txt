@@ -12,17 +12,18 @@
 #   cmake --build target/fjc-cmake
 #   cmake --install target/fjc-cmake --prefix /opt/fj
 #
-# The version is fjc/Cargo.toml's, read here (one place for it: fj_version()
-# returns the same). The models compiled in are the files in models/ when
+# The version is the workspace's (`[workspace.package] version` in the
+# top-level Cargo.toml, which every crate inherits), read here: one place
+# for it, and fj_version() returns the same. The models compiled in are the files in models/ when
 # cargo builds. FJ_CARGO_TARGET_DIR picks cargo's target directory (the
 # workspace's target/ by default); with -DFJ_CARGO=OFF nothing is built and
 # the libraries already in FJ_CARGO_TARGET_DIR/release are installed.
 cmake_minimum_required(VERSION 3.16)
 
-file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/Cargo.toml" fj_version_line
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/../Cargo.toml" fj_version_line
      REGEX "^version = \"[0-9]+\\.[0-9]+\\.[0-9]+\"$" LIMIT_COUNT 1)
 if(NOT fj_version_line MATCHES "\"([0-9]+)\\.([0-9]+)\\.([0-9]+)\"")
-  message(FATAL_ERROR "fjc/Cargo.toml: no line 'version = \"MAJOR.MINOR.PATCH\"'")
+  message(FATAL_ERROR "Cargo.toml ([workspace.package]): no line 'version = \"MAJOR.MINOR.PATCH\"'")
 endif()
 set(fj_major ${CMAKE_MATCH_1})
 set(fj_minor ${CMAKE_MATCH_2})

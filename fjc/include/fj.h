@@ -113,7 +113,7 @@
 #define FJ_CONST_INITIAL_X2 10
 
 /**
- * The major version of the header (`fjc/Cargo.toml`'s version).
+ * The major version of the header (the workspace's version).
  */
 #define FJ_VERSION_MAJOR 0
 
@@ -285,7 +285,7 @@ extern "C" {
 #endif // __cplusplus
 
 /**
- * The library's version, "MAJOR.MINOR.PATCH" (fjc/Cargo.toml's, with a
+ * The library's version, "MAJOR.MINOR.PATCH" (the workspace's, with a
  * pre-release suffix if it has one). A static string: never NULL, never
  * freed.
  */

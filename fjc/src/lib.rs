@@ -7,7 +7,7 @@
 //! and the header (`include/fj.h`, generated from this file by cbindgen)
 //! does not change when a model file is added.
 //!
-//! - **Version**: [`fj_version`] ("MAJOR.MINOR.PATCH", fjc/Cargo.toml's)
+//! - **Version**: [`fj_version`] ("MAJOR.MINOR.PATCH", the workspace's version)
 //!   and [`fj_version_major`] … [`fj_version_patch`], to compare with the
 //!   header's `FJ_VERSION_MAJOR` … at run time.
 //! - **Models**: [`fj_model_count`], [`fj_model_at`], [`fj_model_find`]

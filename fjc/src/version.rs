@@ -1,4 +1,5 @@
-//! The library's version, from one place: the `version` of `fjc/Cargo.toml`.
+//! The library's version, from one place: the workspace's `version` (`[workspace.package]` of the top-level
+//! `Cargo.toml`, which `fjc/Cargo.toml` inherits).
 //!
 //! [`fj_version`] gives it as text and [`fj_version_major`],
 //! [`fj_version_minor`], [`fj_version_patch`] as numbers, so a C or C++
@@ -7,12 +8,12 @@
 //! constants are literals (cbindgen writes only literals); the assertions
 //! below fail the build when they differ from Cargo.toml, so a version bump
 //! is one edit there and one here, never a silent drift. The CMake package
-//! (`fjc/CMakeLists.txt`) reads the same line of Cargo.toml for
+//! (`fjc/CMakeLists.txt`) reads the same line of the top-level Cargo.toml for
 //! `fjConfigVersion.cmake`, `fj.pc` and the shared library's SONAME.
 
 use core::ffi::{CStr, c_char};
 
-/// The major version of the header (`fjc/Cargo.toml`'s version).
+/// The major version of the header (the workspace's version).
 pub const FJ_VERSION_MAJOR: u32 = 0;
 /// The minor version of the header.
 pub const FJ_VERSION_MINOR: u32 = 1;
@@ -39,7 +40,7 @@ const _: () = assert!(
     decimal(env!("CARGO_PKG_VERSION_MAJOR")) == FJ_VERSION_MAJOR
         && decimal(env!("CARGO_PKG_VERSION_MINOR")) == FJ_VERSION_MINOR
         && decimal(env!("CARGO_PKG_VERSION_PATCH")) == FJ_VERSION_PATCH,
-    "FJ_VERSION_* in fjc/src/version.rs differ from fjc/Cargo.toml's version: update them"
+    "FJ_VERSION_* in fjc/src/version.rs differ from the workspace's version (Cargo.toml): update them"
 );
 
 /// The version as NUL-terminated text, made at compile time.
@@ -49,7 +50,7 @@ const VERSION: &CStr =
         Err(_) => panic!("the crate version holds a NUL byte"),
     };
 
-/// The library's version, "MAJOR.MINOR.PATCH" (fjc/Cargo.toml's, with a
+/// The library's version, "MAJOR.MINOR.PATCH" (the workspace's, with a
 /// pre-release suffix if it has one). A static string: never NULL, never
 /// freed.
 #[unsafe(no_mangle)]
