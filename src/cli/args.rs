@@ -286,6 +286,12 @@ pub struct SimulateArgs {
     /// Run both velocity sources under the same sensors and print both summaries.
     #[arg(long)]
     pub compare_velocity: bool,
+    /// Run MODEL's controller on another model's arm: its D, C, g, K, J, B and `[drive]` are
+    /// the plant's (same joint count); the scenario, gains and limits stay MODEL's. E.g. the
+    /// controller of an identified model on the arm as it truly is.
+    /// A `--payload` is carried by this arm.
+    #[arg(long, value_name = "PLANT_MODEL")]
+    pub plant: Option<String>,
     /// The plant carries a payload of this many kg the controller does not know about
     /// (a point mass merged into the tip body; arms given as a DH table or URDF only).
     #[arg(long, value_name = "KG", value_parser = values::mass)]

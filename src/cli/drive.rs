@@ -93,21 +93,30 @@ impl DriveArgs {
     }
 
     /// Sets `cfg`'s drive (the model file's, changed by the options) and
-    /// what its controller does about it.
-    pub fn apply(&self, model: &SimModel, cfg: &mut SimConfig) -> Result<(), Error> {
+    /// what its controller does about it. With `plant` (`fj simulate
+    /// --plant`) the arm's drive is that model file's and the controller is
+    /// told its own model file's, each changed by the options.
+    pub fn apply(
+        &self,
+        model: &SimModel,
+        plant: Option<&SimModel>,
+        cfg: &mut SimConfig,
+    ) -> Result<(), Error> {
         let n = model.plant.n();
-        let base = if self.ideal_drive {
-            None
-        } else {
-            model.drive.as_ref()
+        let file = |m: &SimModel| -> Result<_, Error> {
+            let base = if self.ideal_drive {
+                None
+            } else {
+                m.drive.as_ref()
+            };
+            with_settings(base, n, &self.settings()).map_err(Error::Sim)
         };
-        cfg.drive = with_settings(base, n, &self.settings()).map_err(Error::Sim)?;
-        set_compensation(
-            cfg,
-            n,
-            self.compensation.into(),
-            !self.no_friction_feedforward,
-        );
+        cfg.drive = file(plant.unwrap_or(model))?;
+        let mode = self.compensation.into();
+        set_compensation(cfg, n, mode, !self.no_friction_feedforward);
+        if plant.is_some() && mode != CompensationMode::None {
+            cfg.controller_drive = Some(file(model)?.unwrap_or_else(|| fjsim::drive::ideal(n)));
+        }
         Ok(())
     }
 }

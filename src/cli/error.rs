@@ -47,6 +47,16 @@ pub enum Error {
         stopped: Box<Stopped>,
         hint: Option<String>,
     },
+    /// `--plant` names an arm with another joint count.
+    #[error(
+        "--plant {plant}: its arm has {plant_joints} joints, the controller's model `{model}` has {joints}"
+    )]
+    PlantJoints {
+        plant: String,
+        plant_joints: usize,
+        model: String,
+        joints: usize,
+    },
     /// The payload could not be attached to the plant.
     #[error("--payload: {0}")]
     Payload(fjgen::model::PayloadError),

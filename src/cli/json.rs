@@ -92,6 +92,8 @@ pub struct MismatchDocument<'a> {
 #[derive(Serialize, Default)]
 pub struct SimulateDocument {
     pub model: String,
+    /// `--plant`: the model whose arm ran under `model`'s controller.
+    pub plant: Option<String>,
     pub joints: usize,
     /// Interpreted from the model file (else compiled into fjctrl).
     pub interpreted: bool,
@@ -172,8 +174,10 @@ pub struct SensorsPart {
 #[derive(Serialize)]
 pub struct DrivePart {
     pub description: String,
-    /// `predicts` (knows the drive, predicts over the delay), `knows` (no
-    /// prediction) or `ideal` (assumes an ideal drive).
+    /// `predicts` (told a drive, predicts over the delay), `knows` (told,
+    /// no prediction) or `ideal` (assumes an ideal drive). The drive it is
+    /// told is the plant's, except under `--plant`, where it is its own
+    /// model file's.
     pub controller: &'static str,
     pub friction_feedforward: bool,
 }

@@ -39,8 +39,27 @@ fn progress(label: &str) -> Option<Progress> {
     }))
 }
 
+/// `fj simulate --plant`: the other model, whose arm must have the
+/// controller's joint count.
+fn plant_model(model: &SimModel, plant: &str, interpret: bool) -> Result<SimModel, Error> {
+    let p = sim_model(plant, interpret)?;
+    if p.plant.n() != model.plant.n() {
+        return Err(Error::PlantJoints {
+            plant: plant.to_string(),
+            plant_joints: p.plant.n(),
+            model: model.name.clone(),
+            joints: model.plant.n(),
+        });
+    }
+    Ok(p)
+}
+
 /// The run's configuration from the model's defaults and the options.
-fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
+fn config(
+    model: &SimModel,
+    plant: Option<&SimModel>,
+    args: &SimulateArgs,
+) -> Result<SimConfig, Error> {
     let mut cfg = SimConfig::new(model);
     if let Some(d) = args.duration {
         cfg.duration = d;
@@ -68,7 +87,7 @@ fn config(model: &SimModel, args: &SimulateArgs) -> Result<SimConfig, Error> {
     };
     cfg.velocity = args.velocity.into();
     cfg.log = args.log.into();
-    args.drive.apply(model, &mut cfg)?;
+    args.drive.apply(model, plant, &mut cfg)?;
     let sampled = matches!(cfg.mode, Mode::Sampled { .. });
     if !sampled
         && (!cfg.sensors.is_exact()
@@ -85,12 +104,19 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     let mut doc = SimulateDocument::default();
     let mismatch = MismatchSetting::combine(&args.mismatch).map_err(Error::Mismatch)?;
     let mut model = sim_model(&args.model, args.interpret)?;
+    let mut plant = match &args.plant {
+        None => None,
+        Some(p) => Some(plant_model(&model, p, args.interpret)?),
+    };
     if let Some(mass) = args.payload {
         let payload = Payload {
             mass,
             com: args.payload_com,
         };
-        model = with_payload(model, &model_path(&args.model), payload)?;
+        match (&args.plant, plant.take()) {
+            (Some(p), Some(m)) => plant = Some(with_payload(m, &model_path(p), payload)?),
+            _ => model = with_payload(model, &model_path(&args.model), payload)?,
+        }
         if !json {
             outln!("plant carries {payload}; the controller does not know");
         }
@@ -156,6 +182,9 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
             retimed: retimed_doc,
         });
     }
+    if let Some(p) = &plant {
+        model.plant = p.plant.clone();
+    }
     let model = model.with_mismatch(mismatch);
     let how = if model.interpreted {
         "interpreted from the model file through the generator's graph (slower than compiled code)"
@@ -164,8 +193,21 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     };
     if !json {
         outln!("model {} ({} joints), {how}", model.name, model.plant.n());
+        if let (Some(file), Some(p)) = (&args.plant, &plant) {
+            let how = if p.interpreted {
+                "interpreted"
+            } else {
+                "compiled"
+            };
+            outln!(
+                "plant: the arm of {file} ({how}: its D, C, g, K, J, B and [drive]) under the \
+                 controller of {}",
+                args.model
+            );
+        }
     }
     doc.model.clone_from(&model.name);
+    doc.plant.clone_from(&args.plant);
     doc.joints = model.plant.n();
     doc.interpreted = model.interpreted;
     if mismatch != Mismatch::default() {
@@ -177,7 +219,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
     }
-    let cfg = config(&model, &args)?;
+    let cfg = config(&model, plant.as_ref(), &args)?;
     if args.compare_observers {
         // Fig. 4 is at one kd for every joint: the paper's, or the user's.
         let kd = match args.gains.iter().any(|g| g.name() == "kd") {
@@ -227,12 +269,19 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Error> {
         });
     }
     if let Some(d) = &cfg.drive {
+        let ideal = fjsim::drive::ideal(model.plant.n());
         let (told, controller) = match cfg.controller_drive() {
-            Some(c) if c == d => match cfg.compensation.predict {
-                true => ("knows it and predicts over the delay", "predicts"),
-                false => ("knows it, no prediction", "knows"),
-            },
-            _ => ("assumes an ideal drive", "ideal"),
+            Some(c) if c != &ideal => {
+                let told = match c == d {
+                    true => "knows it".to_string(),
+                    false => format!("is told {}", fjsim::drive::describe(c)),
+                };
+                match cfg.compensation.predict {
+                    true => (format!("{told} and predicts over the delay"), "predicts"),
+                    false => (format!("{told}, no prediction"), "knows"),
+                }
+            }
+            _ => ("assumes an ideal drive".to_string(), "ideal"),
         };
         let feedforward = cfg.compensation.friction_feedforward && !d.is_frictionless();
         let ff = if feedforward {
