@@ -82,9 +82,19 @@ fn panda_drive_is_identified_from_an_excited_run_and_written_into_a_model_30_per
         "20",
         "--out",
         excite.to_str().unwrap(),
+        "--encoder-counts",
+        "2^17",
     ]);
     assert!(ok, "{stderr}");
     assert!(stdout.contains("Fourier series"), "{stdout}");
+    // Before the run, `fj excite` warns of the one joint whose K the
+    // identification below leaves unresolved, and of no other.
+    let warned: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.contains("note: joint") && l.contains("will likely not resolve its K"))
+        .collect();
+    assert_eq!(warned.len(), 1, "{stdout}");
+    assert!(warned[0].contains("note: joint 7:"), "{stdout}");
     // What `fj excite` wrote is within the limits for `fj check` too.
     let (ok, stdout, stderr) = fj(&[
         "check",

@@ -83,6 +83,11 @@ pub struct Excitation {
     pub cuts: usize,
     /// The inverse-dynamics check of the final trajectory.
     pub check: TrajectoryCheck,
+    /// Per joint, the spring deflection `x1 − q1 = K⁻¹ τ` (eq 1) the
+    /// trajectory asks for, rad: its RMS about its mean over the run,
+    /// the part of the deflection that shows K in the motor equation
+    /// ([`Excitation::deflection_note`]).
+    pub deflection_rms: Vec<f64>,
 }
 
 /// Why no excitation could be built.
@@ -219,6 +224,7 @@ pub fn excite(
             .map_err(|e| ExciteError::Waypoints(e.to_string()))?;
         let check = feasibility::check_trajectory(plant, &wp, limits, &options)?;
         if check.verdict.is_feasible() {
+            let deflection_rms = deflection_rms(plant, &wp);
             return Ok(Excitation {
                 waypoints: wp,
                 centre: centre.to_vec(),
@@ -226,6 +232,7 @@ pub fn excite(
                 base_hz: 1.0 / o.period,
                 cuts,
                 check,
+                deflection_rms,
             });
         }
         last = format!("{:?}", check.verdict);
@@ -233,7 +240,66 @@ pub fn excite(
     Err(ExciteError::Infeasible(last))
 }
 
+/// Per joint, the RMS about its mean of the spring deflection `K⁻¹ τ`
+/// along `wp`, τ by the inverse dynamics at the waypoint times.
+fn deflection_rms(plant: &dyn Plant, wp: &WaypointReference) -> Vec<f64> {
+    let n = plant.n();
+    let Some(slices) = wp.slices() else {
+        return vec![f64::NAN; n];
+    };
+    let k = plant.stiffness();
+    let mut inverse = feasibility::InverseDynamics::new(plant);
+    let mut r = crate::Sample::default().map(|_: Vec<f64>| vec![0.0; n]);
+    let mut out = feasibility::InverseSample::zeros(n);
+    let (mut sum, mut sum2) = (vec![0.0; n], vec![0.0; n]);
+    let times = wp.times();
+    for &t in times {
+        for j in 0..n {
+            r.set_joint(
+                j,
+                fjcore::ReferenceSample::from_array(slices.sample_joint(t, j)),
+            );
+        }
+        inverse.eval(&r, &mut out);
+        for j in 0..n {
+            let d = out.tau[j] / k[j];
+            sum[j] += d;
+            sum2[j] += d * d;
+        }
+    }
+    let m = times.len() as f64;
+    (0..n)
+        .map(|j| (sum2[j] / m - (sum[j] / m).powi(2)).max(0.0).sqrt())
+        .collect()
+}
+
+/// Below this many encoder steps of RMS spring deflection, `fj identify`
+/// is not expected to resolve a joint's K: its deflection is then mostly
+/// quantisation. Measured on the Panda's 20 s excitation under 2^17-count
+/// encoders and 1e-5 rad noise (`tests/identify.rs`): joint 5 at 0.56
+/// steps gave K to 0.2 %, joint 7 at 0.15 steps left it 5 % uncertain and
+/// flagged; the threshold sits between them.
+pub const DEFLECTION_STEPS: f64 = 0.3;
+
 impl Excitation {
+    /// For joint `j` under encoders of `counts` per turn on q1 and x1,
+    /// a warning when its RMS spring deflection is below
+    /// [`DEFLECTION_STEPS`] encoder steps, else `None`.
+    pub fn deflection_note(&self, j: usize, counts: f64) -> Option<String> {
+        let step = std::f64::consts::TAU / counts;
+        let d = *self.deflection_rms.get(j)?;
+        (d < DEFLECTION_STEPS * step).then(|| {
+            format!(
+                "joint {}: its spring deflects by {d:.2e} rad RMS, {:.2} of an encoder step \
+                 ({step:.2e} rad at {counts} counts per turn): `fj identify` will likely not resolve \
+                 its K from this run (a longer run, more of its acceleration limit, or finer \
+                 encoders help)",
+                j + 1,
+                d / step
+            )
+        })
+    }
+
     /// The CSV `fj simulate --trajectory` reads: a header `t,q_0,…` and
     /// one waypoint per row (shortest round-trip numbers).
     pub fn csv(&self) -> String {

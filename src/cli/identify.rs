@@ -40,6 +40,11 @@ pub struct ExciteArgs {
     /// Write the CSV of waypoints here (default: standard output).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// The encoders the run will be logged with, counts per revolution of q1 and x1
+    /// (`2^17`): warns of a joint whose spring deflection is below one step, whose K
+    /// `fj identify` will likely not resolve.
+    #[arg(long, value_name = "COUNTS", value_parser = super::values::encoder_counts)]
+    pub encoder_counts: Option<f64>,
     /// Interpret the model from its file even if it is compiled in.
     #[arg(long)]
     pub interpret: bool,
@@ -107,7 +112,8 @@ pub fn excite(args: ExciteArgs) -> Result<(), Error> {
     ));
     for (i, j) in ex.check.joints.iter().enumerate() {
         say(format!(
-            "  joint {}: {:.3} to {:.3} rad, |q̇| ≤ {:.3} rad/s, |q̈| ≤ {:.3} rad/s², |u| ≤ {:.2} N·m{}",
+            "  joint {}: {:.3} to {:.3} rad, |q̇| ≤ {:.3} rad/s, |q̈| ≤ {:.3} rad/s², |u| ≤ {:.2} N·m{}, \
+             spring x1 − q1 varies by {:.2e} rad RMS",
             i + 1,
             j.position_range.0.value,
             j.position_range.1.value,
@@ -115,8 +121,16 @@ pub fn excite(args: ExciteArgs) -> Result<(), Error> {
             j.acceleration.value.abs(),
             j.torque.value.abs(),
             j.torque_limit
-                .map_or(String::new(), |l| format!(" (limit {l})"))
+                .map_or(String::new(), |l| format!(" (limit {l})")),
+            ex.deflection_rms[i]
         ));
+    }
+    if let Some(counts) = args.encoder_counts {
+        for i in 0..ex.deflection_rms.len() {
+            if let Some(note) = ex.deflection_note(i, counts) {
+                say(format!("  note: {note}"));
+            }
+        }
     }
     if ex.cuts > 0 {
         say(format!(
