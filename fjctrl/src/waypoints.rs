@@ -18,7 +18,27 @@
 //!   `v_k = (h_k m_(k−1) + h_(k−1) m_k) / (h_(k−1) + h_k)` and
 //!   `a_k = 2 (m_k − m_(k−1)) / (h_(k−1) + h_k)`, with `h` the segment
 //!   lengths and `m` the segment slopes;
-//! - jerk and snap are zero.
+//! - jerk and snap are zero at the first and last knot and where no
+//!   accelerations are given; where they are, those of the parabola
+//!   through the given accelerations of the knot and its two neighbours
+//!   (the same formulas, with accelerations for positions).
+//!
+//! Jerk and snap matter for dense waypoints. Held at zero at every knot,
+//! each segment must make its whole change of acceleration with a jerk
+//! that starts and ends at zero, and the snap, which the law feeds into
+//! the torque (eq 28 through α2's derivatives), swings by about 8 q⁽³⁾/h
+//! between knots h apart; estimating the velocity and acceleration from
+//! positions alone adds more. On `0.1 sin(π t)` sampled every 10 ms
+//! (true snap 9.7 rad/s⁴) the snap's largest error is 1.6·10⁴ from
+//! positions alone, 2.5·10³ with the exact velocities and accelerations
+//! given and jerk and snap zero, and 0.41 with them given and jerk and
+//! snap estimated as here. So a planner's dense samples should come with
+//! velocities and accelerations (`fj excite` writes them). From positions
+//! alone, the parabola through the estimated accelerations does not help
+//! (1.8·10⁴: the velocity estimate's error dominates); the quartic through
+//! five knots would (3.1), but is not used: it couples each segment to
+//! two neighbours on each side, which the time scaling's segment-by-segment
+//! sweeps ([`timing`]) do not settle.
 //!
 //! So the trajectory reproduces a quadratic motion exactly, and between
 //! knots it may overshoot where the waypoints turn sharply (a parabola's
@@ -272,20 +292,33 @@ impl<'a> WaypointSlices<'a> {
         let q = self.position(k, j);
         let i = k * self.n + j;
         let (given_v, given_a) = (entry(self.velocities, i), entry(self.accelerations, i));
-        let (v, a) = if k == 0 || k >= last {
-            (given_v.unwrap_or(0.0), given_a.unwrap_or(0.0))
-        } else {
-            let h0 = self.time(k) - self.time(k - 1);
-            let h1 = self.time(k + 1) - self.time(k);
-            let m0 = (q - self.position(k - 1, j)) / h0;
-            let m1 = (self.position(k + 1, j) - q) / h1;
-            (
-                given_v.unwrap_or((h1 * m0 + h0 * m1) / (h0 + h1)),
-                given_a.unwrap_or(2.0 * (m1 - m0) / (h0 + h1)),
-            )
+        if k == 0 || k >= last {
+            return [q, given_v.unwrap_or(0.0), given_a.unwrap_or(0.0), 0.0, 0.0];
+        }
+        let t = [self.time(k - 1), self.time(k), self.time(k + 1)];
+        let (v, a) = parabola(t, [self.position(k - 1, j), q, self.position(k + 1, j)]);
+        let (v, a) = (given_v.unwrap_or(v), given_a.unwrap_or(a));
+        // Jerk and snap from the given accelerations (given at every knot
+        // or at none), else zero (module docs).
+        let (jerk, snap) = match self.accelerations {
+            Some(acc) => {
+                let at = |k: usize| acc.get(k * self.n + j).copied().unwrap_or(f64::NAN);
+                parabola(t, [at(k - 1), a, at(k + 1)])
+            }
+            None => (0.0, 0.0),
         };
-        [q, v, a, 0.0, 0.0]
+        [q, v, a, jerk, snap]
     }
+}
+
+/// The first and second derivative at `t[1]` of the parabola through
+/// `(t[i], y[i])`: `(h1 m0 + h0 m1) / (h0 + h1)` and
+/// `2 (m1 − m0) / (h0 + h1)`, with `h` the two intervals and `m` the two
+/// slopes.
+fn parabola(t: [f64; 3], y: [f64; 3]) -> (f64, f64) {
+    let (h0, h1) = (t[1] - t[0], t[2] - t[1]);
+    let (m0, m1) = ((y[1] - y[0]) / h0, (y[2] - y[1]) / h1);
+    ((h1 * m0 + h0 * m1) / (h0 + h1), 2.0 * (m1 - m0) / (h0 + h1))
 }
 
 /// Entry `i` of `s`, when `s` is given and holds it.

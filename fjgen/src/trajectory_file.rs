@@ -2,9 +2,13 @@
 //! ([`parse_json`], for a `.json` file) or CSV. CSV has one waypoint per row, `t` then
 //! one position per joint (`t,q_0,…,q_(n−1)`), comma separated. Blank lines
 //! and lines starting with `#` are skipped; the first other line may be a
-//! header (its first field is not a number). Positions only: velocities
-//! and accelerations at the knots come from the waypoint reference's rule
-//! (`fjctrl::waypoints`). The model file's `[scenario] waypoints`, `fj
+//! header (its first field is not a number). A row may also give each
+//! joint's velocity, or its velocity and acceleration, after the positions
+//! (`t,q_0,…,dq_0,…` or `t,q_0,…,dq_0,…,ddq_0,…`: 2n + 1 or 3n + 1
+//! columns, the same in every row); what is not given comes from the
+//! waypoint reference's rule (`fjctrl::waypoints`). Dense waypoints (a
+//! planner's 100 Hz samples) should give them: the rule's estimates from
+//! positions alone make the reference's snap ripple between knots. The model file's `[scenario] waypoints`, `fj
 //! simulate --trajectory` and `fj check --trajectory` read files here.
 //!
 //! Every problem is reported as `file:line:col: what`; the data is checked
@@ -106,6 +110,9 @@ pub fn parse_csv(file: &str, text: &str, n: usize) -> Result<Waypoints, Trajecto
     };
     // Per data row: its line and its time as written, for the messages.
     let (mut times, mut positions, mut rows) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut velocities, mut accelerations) = (Vec::new(), Vec::new());
+    // Columns per row, fixed by the first row (header or data).
+    let mut width = None;
     let mut first = true;
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
@@ -122,14 +129,23 @@ pub fn parse_csv(file: &str, text: &str, n: usize) -> Result<Waypoints, Trajecto
         }
         let header = first && fields[0].1.parse::<f64>().is_err();
         first = false;
-        if fields.len() != n + 1 {
+        let expected = *width.get_or_insert(fields.len());
+        if fields.len() != expected || ![n + 1, 2 * n + 1, 3 * n + 1].contains(&expected) {
             return Err(at(
                 line,
                 1,
                 format!(
-                    "{} columns, expected {} (t, then one position per joint of the {n}-joint arm)",
+                    "{} columns, expected {} (t, then one position per joint of the {n}-joint arm; \
+                     or {} with velocities, {} with velocities and accelerations){}",
                     fields.len(),
-                    n + 1
+                    n + 1,
+                    2 * n + 1,
+                    3 * n + 1,
+                    if fields.len() != expected {
+                        format!(" and as many as the first row's {expected}")
+                    } else {
+                        String::new()
+                    }
                 ),
             ));
         }
@@ -142,26 +158,33 @@ pub fn parse_csv(file: &str, text: &str, n: usize) -> Result<Waypoints, Trajecto
                 .ok()
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| {
-                    let what = if k == 0 {
-                        "the time".to_string()
-                    } else {
-                        format!("joint {}'s position", k - 1)
+                    let what = match (k, (k.max(1) - 1) / n.max(1)) {
+                        (0, _) => "the time".to_string(),
+                        (_, 0) => format!("joint {}'s position", k - 1),
+                        (_, 1) => format!("joint {}'s velocity", k - 1 - n),
+                        _ => format!("joint {}'s acceleration", k - 1 - 2 * n),
                     };
                     at(line, *col, format!("`{f}` is not a finite number ({what})"))
                 })?;
-            if k == 0 {
-                times.push(value);
-            } else {
-                positions.push(value);
+            match (k, (k.max(1) - 1) / n.max(1)) {
+                (0, _) => times.push(value),
+                (_, 0) => positions.push(value),
+                (_, 1) => velocities.push(value),
+                _ => accelerations.push(value),
             }
         }
         rows.push((line, fields[0].1));
     }
+    let (velocities, accelerations) = match width {
+        Some(w) if w == 2 * n + 1 => (Some(velocities), None),
+        Some(w) if w == 3 * n + 1 => (Some(velocities), Some(accelerations)),
+        _ => (None, None),
+    };
     let w = Waypoints {
         times,
         positions,
-        velocities: None,
-        accelerations: None,
+        velocities,
+        accelerations,
     };
     w.validate(n).map(|()| w).map_err(|e| match e {
         WaypointError::NotIncreasing { index } => {
@@ -199,9 +222,34 @@ mod tests {
     }
 
     #[test]
+    fn velocities_and_accelerations_after_the_positions() {
+        let w = parse_csv("t.csv", "t,q_0,q_1,dq_0,dq_1\n0,0,1,0,0\n1,2,3,4,5\n", 2).unwrap();
+        assert_eq!(w.velocities.as_deref(), Some(&[0.0, 0.0, 4.0, 5.0][..]));
+        assert_eq!(w.accelerations, None);
+        let w = parse_csv("t.csv", "0,0,0,0\n1,2,3,4\n", 1).unwrap();
+        assert_eq!(w.positions, [0.0, 2.0]);
+        assert_eq!(w.velocities.as_deref(), Some(&[0.0, 3.0][..]));
+        assert_eq!(w.accelerations.as_deref(), Some(&[0.0, 4.0][..]));
+    }
+
+    #[test]
     fn bad_files_say_where_and_what() {
         let cases = [
             ("0,0\n1,1,2\n", "t.csv:1:1: 2 columns, expected 3"),
+            (
+                "0,0,0\n1,1,2,3,4\n",
+                "t.csv:2:1: 5 columns, expected 3 (t, then one position per joint of the 2-joint \
+                 arm; or 5 with velocities, 7 with velocities and accelerations) and as many as \
+                 the first row's 3",
+            ),
+            (
+                "0,0,0,0,0,0,0\n1,1,2,3,4,5,z\n",
+                "t.csv:2:13: `z` is not a finite number (joint 1's acceleration)",
+            ),
+            (
+                "0,0,0,0,0\n1,1,2,y,4\n",
+                "t.csv:2:7: `y` is not a finite number (joint 0's velocity)",
+            ),
             (
                 "0,0,0\n1,x,2\n",
                 "t.csv:2:3: `x` is not a finite number (joint 0's position)",

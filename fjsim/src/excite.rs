@@ -112,9 +112,31 @@ pub enum ExciteError {
 
 /// The C⁴ smoothstep on [0, 1] (zero first to fourth derivatives at both
 /// ends).
+#[cfg(test)]
 fn smoothstep(x: f64) -> f64 {
-    let x = x.clamp(0.0, 1.0);
-    x.powi(5) * (126.0 - 420.0 * x + 540.0 * x * x - 315.0 * x.powi(3) + 70.0 * x.powi(4))
+    smoothstep_rates(x)[0]
+}
+
+/// The smoothstep `126 x⁵ − 420 x⁶ + 540 x⁷ − 315 x⁸ + 70 x⁹` and its
+/// first two derivatives in x, held at 0 and 1 outside [0, 1].
+fn smoothstep_rates(x: f64) -> [f64; 3] {
+    if x <= 0.0 {
+        return [0.0; 3];
+    }
+    if x >= 1.0 {
+        return [1.0, 0.0, 0.0];
+    }
+    let p = |c: &[f64], lowest: i32| -> f64 {
+        c.iter()
+            .enumerate()
+            .map(|(k, c)| c * x.powi(lowest + k as i32))
+            .sum()
+    };
+    [
+        p(&[126.0, -420.0, 540.0, -315.0, 70.0], 5),
+        p(&[630.0, -2520.0, 3780.0, -2520.0, 630.0], 4),
+        p(&[2520.0, -12600.0, 22680.0, -17640.0, 5040.0], 3),
+    ]
 }
 
 /// An excitation about `centre` for the arm `plant` within `limits`
@@ -171,17 +193,38 @@ pub fn excite(
         |k: usize| -std::f64::consts::PI * (k * k.saturating_sub(1)) as f64 / o.harmonics as f64;
     let steps = (o.duration / o.step).round() as usize;
     let times: Vec<f64> = (0..=steps).map(|k| k as f64 * o.step).collect();
-    let envelope = |t: f64| smoothstep(t / o.ramp) * smoothstep((o.duration - t) / o.ramp);
-    // The unscaled series and its first three derivatives (envelope
-    // included) by differences on a fine grid, for the scales.
-    let shape = |i: usize, t: f64| -> f64 {
-        envelope(t)
-            * harmonics[i]
-                .iter()
-                .enumerate()
-                .map(|(k, &h)| (h as f64 * w * t + phase(k)).sin() / (h as f64 * w))
-                .sum::<f64>()
+    // The series (envelope w(t) included, unscaled) and its first two
+    // time derivatives, exactly: the CSV gives them at each waypoint, so
+    // that the waypoint reference between these dense knots keeps the
+    // series' jerk and snap (`fjctrl::waypoints`).
+    let rates = |i: usize, t: f64| -> [f64; 3] {
+        let (a, b) = (
+            smoothstep_rates(t / o.ramp),
+            smoothstep_rates((o.duration - t) / o.ramp),
+        );
+        let r = o.ramp;
+        let e = [
+            a[0] * b[0],
+            (a[1] * b[0] - a[0] * b[1]) / r,
+            (a[2] * b[0] - 2.0 * a[1] * b[1] + a[0] * b[2]) / (r * r),
+        ];
+        let mut f = [0.0; 3];
+        for (k, &h) in harmonics[i].iter().enumerate() {
+            let hw = h as f64 * w;
+            let (sin, cos) = (hw * t + phase(k)).sin_cos();
+            f[0] += sin / hw;
+            f[1] += cos;
+            f[2] -= hw * sin;
+        }
+        [
+            e[0] * f[0],
+            e[1] * f[0] + e[0] * f[1],
+            e[2] * f[0] + 2.0 * e[1] * f[1] + e[0] * f[2],
+        ]
     };
+    // The unscaled series' first three derivatives (envelope included)
+    // by differences on a fine grid, for the scales.
+    let shape = |i: usize, t: f64| rates(i, t)[0];
     let fine = 1e-3_f64.min(o.step);
     let fine_steps = (o.duration / fine).round() as usize;
     let mut scale = vec![f64::INFINITY; n];
@@ -215,13 +258,24 @@ pub fn excite(
     for cuts in 0..20 {
         let factor = 0.8f64.powi(cuts as i32);
         let mut positions = Vec::with_capacity(times.len() * n);
+        let mut velocities = Vec::with_capacity(times.len() * n);
+        let mut accelerations = Vec::with_capacity(times.len() * n);
         for &t in &times {
             for i in 0..n {
-                positions.push(centre[i] + factor * scale[i] * shape(i, t));
+                let [q, dq, ddq] = rates(i, t).map(|d| factor * scale[i] * d);
+                positions.push(centre[i] + q);
+                velocities.push(dq);
+                accelerations.push(ddq);
             }
         }
-        let wp = WaypointReference::new(n, times.clone(), positions, None, None)
-            .map_err(|e| ExciteError::Waypoints(e.to_string()))?;
+        let wp = WaypointReference::new(
+            n,
+            times.clone(),
+            positions,
+            Some(velocities),
+            Some(accelerations),
+        )
+        .map_err(|e| ExciteError::Waypoints(e.to_string()))?;
         let check = feasibility::check_trajectory(plant, &wp, limits, &options)?;
         if check.verdict.is_feasible() {
             let deflection_rms = deflection_rms(plant, &wp);
@@ -300,19 +354,29 @@ impl Excitation {
         })
     }
 
-    /// The CSV `fj simulate --trajectory` reads: a header `t,q_0,…` and
-    /// one waypoint per row (shortest round-trip numbers).
+    /// The CSV `fj simulate --trajectory` reads: a header
+    /// `t,q_0,…,dq_0,…,ddq_0,…` and one waypoint per row, its exact
+    /// velocities and accelerations after its positions (shortest
+    /// round-trip numbers).
     pub fn csv(&self) -> String {
-        let n = self.waypoints.joints();
+        let w = &self.waypoints;
+        let n = w.joints();
         let mut s = String::from("t");
-        for i in 0..n {
-            s.push_str(&format!(",q_{i}"));
+        for prefix in ["q", "dq", "ddq"] {
+            for i in 0..n {
+                s.push_str(&format!(",{prefix}_{i}"));
+            }
         }
         s.push('\n');
-        for (k, t) in self.waypoints.times().iter().enumerate() {
+        for (k, t) in w.times().iter().enumerate() {
             s.push_str(&format!("{t}"));
-            for q in self.waypoints.positions(k) {
-                s.push_str(&format!(",{q}"));
+            let parts = [
+                w.positions(k),
+                w.velocities(k).unwrap_or(&[]),
+                w.accelerations(k).unwrap_or(&[]),
+            ];
+            for v in parts.iter().flat_map(|p| p.iter()) {
+                s.push_str(&format!(",{v}"));
             }
             s.push('\n');
         }
@@ -323,6 +387,47 @@ impl Excitation {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_smoothsteps_rates_are_its_derivatives() {
+        let h = 1e-6;
+        for k in 1..20 {
+            let x = k as f64 / 20.0;
+            let [_, d1, d2] = smoothstep_rates(x);
+            let n1 = (smoothstep(x + h) - smoothstep(x - h)) / (2.0 * h);
+            let n2 = (smoothstep_rates(x + h)[1] - smoothstep_rates(x - h)[1]) / (2.0 * h);
+            assert!((d1 - n1).abs() < 1e-6, "x = {x}: {d1} vs {n1}");
+            assert!((d2 - n2).abs() < 1e-5, "x = {x}: {d2} vs {n2}");
+        }
+    }
+
+    #[test]
+    fn the_written_velocities_and_accelerations_are_the_positions_rates() {
+        let plant = crate::compiled::model("two_link").expect("compiled").plant;
+        let limits = Limits::default();
+        let ex = excite(&*plant, &limits, &[0.1, 0.2], &ExciteOptions::default()).unwrap();
+        let w = &ex.waypoints;
+        let h = w.times()[1] - w.times()[0];
+        // Central differences of the written positions against the
+        // written rates, inside the run (O(h²) apart).
+        for k in (5..w.times().len() - 5).step_by(97) {
+            for j in 0..2 {
+                let q = |k: usize| w.positions(k)[j];
+                let v = (q(k + 1) - q(k - 1)) / (2.0 * h);
+                let a = (q(k + 1) - 2.0 * q(k) + q(k - 1)) / (h * h);
+                let (wv, wa) = (w.velocities(k).unwrap()[j], w.accelerations(k).unwrap()[j]);
+                assert!(
+                    (v - wv).abs() < 1e-3 * (1.0 + wv.abs()),
+                    "k {k}: {v} vs {wv}"
+                );
+                assert!(
+                    (a - wa).abs() < 1e-2 * (1.0 + wa.abs()),
+                    "k {k}: {a} vs {wa}"
+                );
+            }
+        }
+        assert!(ex.csv().starts_with("t,q_0,q_1,dq_0,dq_1,ddq_0,ddq_1\n"));
+    }
 
     #[test]
     fn the_envelope_is_flat_at_both_ends() {

@@ -166,6 +166,18 @@ impl WaypointReference {
             .get(k * self.n..(k + 1) * self.n)
             .unwrap_or(&[])
     }
+
+    /// Velocities of waypoint `k`, when given.
+    pub fn velocities(&self, k: usize) -> Option<&[f64]> {
+        self.velocities.as_ref()?.get(k * self.n..(k + 1) * self.n)
+    }
+
+    /// Accelerations of waypoint `k`, when given.
+    pub fn accelerations(&self, k: usize) -> Option<&[f64]> {
+        self.accelerations
+            .as_ref()?
+            .get(k * self.n..(k + 1) * self.n)
+    }
 }
 
 /// Seconds a waypoint run goes on after the last waypoint, holding it.

@@ -304,3 +304,41 @@ fn unchecked_data_gives_the_same_numbers_when_valid_and_never_panics_when_not() 
         let _ = w.sample_joint(f64::NAN, 0);
     }
 }
+
+/// Dense samples of `0.1 sin(π t)` every 10 ms: with their velocities and
+/// accelerations given, the snap between knots follows the true one
+/// (jerk and snap at the knots from the given accelerations); from the
+/// positions alone it swings by thousands (module docs).
+#[test]
+fn dense_samples_with_accelerations_keep_the_snap() {
+    use core::f64::consts::PI;
+    const N: usize = 101;
+    let times: [f64; N] = core::array::from_fn(|k| k as f64 * 0.01);
+    let f = |t: f64, d: i32| {
+        let (s, c) = libm::sincos(PI * t);
+        let w = PI.powi(d);
+        0.1 * w
+            * match d.rem_euclid(4) {
+                0 => s,
+                1 => c,
+                2 => -s,
+                _ => -c,
+            }
+    };
+    let positions = times.map(|t| [f(t, 0)]);
+    let v = times.map(|t| [f(t, 1)]);
+    let a = times.map(|t| [f(t, 2)]);
+    let given = Waypoints::new(&times, &positions, Some(&v), Some(&a)).unwrap();
+    let alone = Waypoints::new(&times, &positions, None, None).unwrap();
+    let (mut err_given, mut err_alone) = (0.0f64, 0.0f64);
+    // Away from the ends, where the run starts and stops at rest.
+    for k in 200..800 {
+        let t = k as f64 * 1e-3 + 3.7e-4;
+        let truth = f(t, 4);
+        err_given = err_given.max((given.sample(t).q1d_d4[0] - truth).abs());
+        err_alone = err_alone.max((alone.sample(t).q1d_d4[0] - truth).abs());
+    }
+    let snap = 0.1 * PI.powi(4);
+    assert!(err_given < 0.1 * snap, "snap error {err_given} of {snap}");
+    assert!(err_alone > 100.0 * snap, "positions alone: {err_alone}");
+}
