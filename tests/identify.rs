@@ -275,3 +275,91 @@ fn bad_data_is_refused_naming_the_column_and_line() {
         assert!(stderr.contains(expect), "{name}: {stderr}");
     }
 }
+
+/// The chain on the one-joint arm of the paper, whose soft spring
+/// (K = 100) makes a dense excitation's snap matter: `fj excite` writes
+/// its velocities and accelerations, so the torque the run takes stays
+/// near the inverse dynamics' (from positions alone it reached 1.4·10⁴
+/// N·m); and `--write` keeps `[dynamics]` arrays for one joint.
+#[test]
+fn one_link_is_identified_and_written_as_arrays() {
+    let dir = out_dir("one_link");
+    let d = dir.to_str().unwrap();
+    let excite = dir.join("excite.csv");
+    let (ok, stdout, stderr) = fj(&["excite", "one_link", "--out", excite.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("spring x1 − q1 varies by"), "{stdout}");
+    let header = std::fs::read_to_string(&excite).unwrap();
+    assert!(
+        header.starts_with("t,q_0,dq_0,ddq_0\n"),
+        "{}",
+        &header[..40]
+    );
+    let (ok, stdout, stderr) = fj(&[
+        "simulate",
+        "one_link",
+        "--rate",
+        "1000",
+        "--output-step",
+        "0.001",
+        "--trajectory",
+        excite.to_str().unwrap(),
+        "--encoder-counts",
+        "2^17",
+        "--noise",
+        "1e-5",
+        "--delay",
+        "1",
+        "--friction",
+        "motor_coulomb=0.5",
+        "--log",
+        "measured",
+        "--json",
+        "--out",
+        d,
+    ]);
+    assert!(ok, "{stdout}\n{stderr}");
+    let run: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let max_u = run["summary"]["max_u"].as_f64().unwrap();
+    assert!(max_u < 50.0, "max |u| {max_u} N·m");
+
+    let text = std::fs::read_to_string(models().join("one_link.toml")).unwrap();
+    let off = text
+        .replace("stiffness = [100.0]", "stiffness = [130.0]")
+        .replace("actuator_inertia = [1.0]", "actuator_inertia = [0.7]")
+        .replace("actuator_damping = [1.0]", "actuator_damping = [1.3]");
+    assert_ne!(off, text);
+    let model = dir.join("one_link_off.toml");
+    std::fs::write(&model, off).unwrap();
+    let (ok, stdout, stderr) = fj(&[
+        "identify",
+        model.to_str().unwrap(),
+        "--data",
+        dir.join("one_link.csv").to_str().unwrap(),
+        "--json",
+        "--write",
+    ]);
+    assert!(ok, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let rel = |path: &[&str], truth: f64| (array(&v, path)[0] - truth).abs() / truth;
+    assert!(rel(&["stiffness", "value"], 100.0) < 0.03, "{v}");
+    assert!(rel(&["actuator_inertia", "value"], 1.0) < 0.03, "{v}");
+    assert!(rel(&["actuator_damping", "value"], 1.0) < 0.1, "{v}");
+    assert!(rel(&["friction", "coulomb", "value"], 0.5) < 0.1, "{v}");
+    assert_eq!(v["delay"]["common"].as_f64(), Some(1.0));
+    let written = std::fs::read_to_string(&model).unwrap();
+    for key in ["stiffness", "actuator_inertia", "actuator_damping"] {
+        assert!(
+            written.contains(&format!("{key} = [")),
+            "{key} is not an array: {written}"
+        );
+    }
+    let (ok, stdout, stderr) = fj(&[
+        "check",
+        model.to_str().unwrap(),
+        "--rate",
+        "none",
+        "--no-delay-margin",
+    ]);
+    assert!(ok, "{stdout}\n{stderr}");
+}

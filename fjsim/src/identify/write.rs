@@ -22,12 +22,20 @@ fn rounded(v: f64) -> f64 {
     (v * f).round() / f
 }
 
+/// `values` rounded: one number when every joint has the same, else an
+/// array (the `[drive]` forms).
 fn value(values: &[f64]) -> Value {
     let values: Vec<f64> = values.iter().map(|v| rounded(*v)).collect();
     match values.split_first() {
         Some((first, rest)) if rest.iter().all(|v| v == first) => Value::from(*first),
-        _ => Value::Array(values.iter().copied().collect::<Array>()),
+        _ => array(&values),
     }
+}
+
+/// `values` rounded as an array, one entry per joint: what `[dynamics]`
+/// takes (one number for every joint is a `[drive]` form only).
+fn array(values: &[f64]) -> Value {
+    Value::Array(values.iter().map(|v| rounded(*v)).collect::<Array>())
 }
 
 /// The numbers an item holds, one per joint (a number for every joint,
@@ -97,7 +105,7 @@ pub fn with_identified(
                 }
             }
         }
-        set(dynamics, key, value(&new));
+        set(dynamics, key, array(&new));
     }
     if !doc.contains_key("drive") {
         doc.insert("drive", Item::Table(Table::new()));
