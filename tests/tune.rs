@@ -57,6 +57,49 @@ fn planar3_gets_1khz_gains_from_the_kd15_set_that_fails() {
     assert!(text.contains("[gains]\nlambda1 = "), "{text}");
 }
 
+/// Gains tuned for a drive with one period of delay stay stable when the
+/// plant's delay is a quarter period longer than the controller is told
+/// (`DELAY_SLACK`), and `fj check`'s delay margin of them, told one
+/// period, is past it. Without that constraint the Panda's gains tuned
+/// for `--delay 1` had a told margin of 1.02 periods.
+#[test]
+fn gains_tuned_for_a_delay_keep_a_margin_past_it() {
+    let model = sim_model("two_link", false).unwrap();
+    let drive =
+        fjsim::drive::with_settings(None, 2, &[fjsim::drive::DriveSetting::Delay(1.0)]).unwrap();
+    let options = TuneOptions {
+        evaluations: 30,
+        mismatch: 0.0,
+        fallback: false,
+        drive: drive.clone(),
+        ..TuneOptions::default()
+    };
+    let report = tune(&model, &model.gains, &options, &quiet).unwrap();
+    assert!(report.requested.works(), "{report}");
+    let v = report.requested.verification.as_ref().unwrap();
+    let (slack, _) = v
+        .delay_slack
+        .expect("a delayed drive is checked past its delay");
+    assert!(slack < 1.0, "{report}");
+    let keys: Vec<&str> = v.constraints(0.0).iter().map(|c| c.key).collect();
+    assert!(keys.contains(&"delay_slack_radius"), "{keys:?}");
+    let gains = &report.requested.best.as_ref().unwrap().gains;
+    let margin = fjsim::check::delay_margin(
+        &model,
+        gains,
+        drive.as_ref(),
+        fjctrl::drive::Compensation::default(),
+        1000.0,
+        5,
+    )
+    .unwrap();
+    let p = margin.periods.expect("stable at its told delay");
+    assert!(
+        p >= 1.0 + fjsim::tune::DELAY_SLACK,
+        "told margin {p} periods"
+    );
+}
+
 #[test]
 fn one_seed_one_result() {
     let model = sim_model("one_link", false).unwrap();

@@ -3,7 +3,9 @@
 //! the `constraints` of its JSON (docs/json.md), from one computation.
 
 use super::Verification;
-use super::evaluate::{CORNER_MARGIN_FRACTION, MAX_EULER_FACTOR, MAX_SATURATED, TRACKING_BOUND};
+use super::evaluate::{
+    CORNER_MARGIN_FRACTION, DELAY_SLACK, MAX_EULER_FACTOR, MAX_SATURATED, TRACKING_BOUND,
+};
 use crate::check::Verdict;
 
 /// How the text prints a number.
@@ -32,7 +34,8 @@ impl Format {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Constraint {
     /// A stable name: `euler_factor`, `sampled_radius`,
-    /// `continuous_max_re` (1/s), `corner_radius`, `clipped_fraction`,
+    /// `continuous_max_re` (1/s), `delay_slack_radius` (a delayed drive
+    /// only), `corner_radius`, `clipped_fraction`,
     /// `peak_torque_ratio`, `late_e1` (rad), `corner_late_e1` (rad).
     pub key: &'static str,
     /// The row as the text says it.
@@ -108,6 +111,20 @@ impl Verification {
                 Format::Fixed(4),
             ),
         ];
+        if let Some((rho, t)) = self.delay_slack {
+            rows.push(row(
+                "delay_slack_radius",
+                format!(
+                    "sampled radius with the plant's delay {DELAY_SLACK} periods past the told (t = {t:.2} s)"
+                ),
+                rho,
+                1.0,
+                true,
+                rho < 1.0,
+                Format::Fixed(6),
+                Format::Plain,
+            ));
+        }
         if let Some((rho, _)) = self.corner {
             rows.push(row(
                 "corner_radius",

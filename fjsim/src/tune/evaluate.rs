@@ -28,6 +28,13 @@ pub const TRACKING_BOUND: f64 = 0.05;
 /// margin.
 pub const CORNER_MARGIN_FRACTION: f64 = 0.2;
 
+/// Periods by which the plant's loop delay may exceed the one the
+/// controller is told and a gain set tuned for a delayed drive still be
+/// stable: its sampled loop is also linearised with the plant's delay this
+/// much longer (a drive's delay varies within a period; gains tuned for a
+/// told delay of one period, without this, were found unstable at 1.03).
+pub const DELAY_SLACK: f64 = 0.25;
+
 /// What a simulated run of the scenario showed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunCheck {
@@ -84,6 +91,9 @@ pub struct Evaluation {
     pub run: Option<RunCheck>,
     /// The same at the corners whose runs are checked, with the corner.
     pub corner_runs: Vec<(usize, RunCheck)>,
+    /// With a delayed drive: the worst radius with the plant's loop delay
+    /// [`DELAY_SLACK`] periods longer than told, and its time.
+    pub slack_radius: Option<(f64, f64)>,
     /// Why the analysis failed for these gains, if it did.
     pub error: Option<String>,
     /// How far the constraints of the first group that fails are from
@@ -225,6 +235,17 @@ impl<'a> Judge<'a> {
         crate::LoopSettings::told(gains, self.drive.as_ref(), self.compensation)
     }
 
+    /// With a delayed drive, the same loop with the plant's delay
+    /// [`DELAY_SLACK`] periods longer than the controller is told; `None`
+    /// for a drive without delay.
+    pub fn slack_settings(&self, gains: &Gains) -> Option<crate::LoopSettings> {
+        let mut s = self.loop_settings(gains);
+        (s.plant_delay > 0.0).then(|| {
+            s.plant_delay += DELAY_SLACK;
+            s
+        })
+    }
+
     /// Deficit of a radius against a required decay rate, in units of the
     /// margin: `max(0, required + rate · ln ρ) / margin`.
     fn deficit(&self, radius: f64, required: f64) -> f64 {
@@ -249,13 +270,22 @@ impl<'a> Judge<'a> {
         gains: &Gains,
         times: &[f64],
     ) -> Result<(f64, f64), CheckError> {
+        self.worst_radius_with(model, &self.loop_settings(gains), times)
+    }
+
+    /// [`Judge::worst_radius`] of the loop `settings`.
+    pub fn worst_radius_with(
+        &self,
+        model: &SimModel,
+        settings: &crate::LoopSettings,
+        times: &[f64],
+    ) -> Result<(f64, f64), CheckError> {
         let radii: Vec<Result<(f64, f64), CheckError>> = times
             .par_iter()
             .map(|&t| {
-                let settings = self.loop_settings(gains);
                 sampled_radius_with(
                     model,
-                    &settings,
+                    settings,
                     t,
                     self.period(),
                     self.substeps,
@@ -383,6 +413,7 @@ impl<'a> Judge<'a> {
             corner: None,
             run: None,
             corner_runs: Vec::new(),
+            slack_radius: None,
             error: None,
             violation: 0.0,
             failed_group: None,
@@ -442,8 +473,15 @@ impl<'a> Judge<'a> {
     fn nominal(&self, gains: &Gains, e: &mut Evaluation) -> Result<(), CheckError> {
         let radius = self.worst_radius(self.model, gains, &self.times)?;
         let max_re = self.worst_max_re(gains)?;
-        let violation =
-            self.deficit(radius.0, self.margin) + (max_re.0 + self.margin).max(0.0) / self.margin;
+        let slack = match self.slack_settings(gains) {
+            Some(s) => Some(self.worst_radius_with(self.model, &s, &self.times)?),
+            None => None,
+        };
+        // Past the told delay, stable is enough: deficit against rate 0.
+        let violation = self.deficit(radius.0, self.margin)
+            + (max_re.0 + self.margin).max(0.0) / self.margin
+            + slack.map_or(0.0, |r| self.deficit(r.0, 0.0));
+        e.slack_radius = slack;
         if violation > 0.0 {
             e.fail(1, violation);
         }

@@ -47,7 +47,7 @@ use rayon::prelude::*;
 use crate::check::{CheckError, Linearisation, SampledLinearisation, Verdict};
 use crate::check::{linearise, linearise_sampled_with};
 use crate::{Gains, SimModel};
-pub use evaluate::{Evaluation, Judge, RunCheck};
+pub use evaluate::{DELAY_SLACK, Evaluation, Judge, RunCheck};
 pub use guess::{TimeScales, first_guess};
 pub use search::{Candidate, Progress};
 
@@ -155,6 +155,10 @@ pub struct Verification {
     /// Without torque limits, the peak torque per joint the nominal run may
     /// ask: the starting gains' own.
     pub torque_cap: Option<Vec<f64>>,
+    /// With a delayed drive: the worst radius over [`VERIFY_TIMES`] times
+    /// with the plant's loop delay [`evaluate::DELAY_SLACK`] periods longer
+    /// than told, and its time; below 1 to work.
+    pub delay_slack: Option<(f64, f64)>,
 }
 
 impl Verification {
@@ -188,6 +192,7 @@ impl Verification {
             && self.run.holds()
             && evaluate::cap_violation(&self.run, self.torque_cap.as_deref()) == 0.0
             && self.failing_corner_runs().is_empty()
+            && self.delay_slack.is_none_or(|(r, _)| r < 1.0)
     }
 }
 
@@ -558,6 +563,13 @@ pub fn verify(
     let all: Vec<usize> = (0..judge.corners.len()).collect();
     let times = evaluate::spaced(model.scenario.duration, VERIFY_CORNER_TIMES);
     let corner = judge.worst_corner(gains, &all, &times).ok()?;
+    let delay_slack = match judge.slack_settings(gains) {
+        Some(s) => {
+            let times = evaluate::spaced(model.scenario.duration, VERIFY_TIMES);
+            Some(judge.worst_radius_with(model, &s, &times).ok()?)
+        }
+        None => None,
+    };
     let duration = model.scenario.duration;
     let run = judge.run(model, gains, duration);
     let corner_runs: Vec<(usize, RunCheck)> = judge
@@ -576,5 +588,6 @@ pub fn verify(
         margin: options.margin,
         euler: judge.euler_factor(gains),
         torque_cap: judge.torque_cap.clone(),
+        delay_slack,
     })
 }
