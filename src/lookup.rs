@@ -45,9 +45,21 @@ pub fn model_path(model: &str) -> PathBuf {
 /// The model to simulate: compiled if `model` names a compiled model (and
 /// `interpret` is off), otherwise interpreted from its file through the
 /// generator's graph.
+///
+/// A compiled model whose file has changed since the build (`fj identify
+/// --write` and `fj tune --write` change K, J, B, `[drive]` and `[gains]`)
+/// is not used: the file is interpreted instead, and a note on standard
+/// error says so and that `cargo build` compiles the new values in.
 pub fn sim_model(model: &str, interpret: bool) -> Result<SimModel, LookupError> {
     if !interpret && let Some(m) = compiled_model(model) {
-        return Ok(m);
+        match changed_since_build(&m, &model_path(model)) {
+            None => return Ok(m),
+            Some(what) => eprintln!(
+                "note: {} differs from the {model} compiled in ({what}): using the file, \
+                 interpreted (`cargo build` compiles it in)",
+                model_path(model).display()
+            ),
+        }
     }
     let path = model_path(model);
     if !path.exists() {
@@ -65,4 +77,33 @@ pub fn compiled_model(model: &str) -> Option<SimModel> {
         return None;
     }
     compiled::model(model)
+}
+
+/// What of `file` differs from the compiled model `m`: its K, J, B,
+/// gains, torque limits or drive (what `--write` changes); `None` when
+/// they agree or the file cannot be read (then the compiled model is all
+/// there is). The generated constants are written round-trip exact, so
+/// equal values compare equal.
+fn changed_since_build(m: &SimModel, file: &Path) -> Option<&'static str> {
+    if !file.exists() {
+        return None;
+    }
+    let f = fjgen::model::load(file).ok()?;
+    let values = |v: &[fjgen::model::ConstExpr]| v.iter().map(|c| c.value).collect::<Vec<f64>>();
+    let p = &m.plant;
+    if values(&f.stiffness) != p.stiffness() {
+        Some("stiffness")
+    } else if values(&f.actuator_inertia) != p.actuator_inertia() {
+        Some("actuator_inertia")
+    } else if values(&f.actuator_damping) != p.actuator_damping() {
+        Some("actuator_damping")
+    } else if f.gains != m.gains {
+        Some("[gains]")
+    } else if f.torque_limits != m.torque_limits {
+        Some("[limits] torque")
+    } else if f.drive != m.drive {
+        Some("[drive]")
+    } else {
+        None
+    }
 }

@@ -590,3 +590,48 @@ fn simulate_reads_a_ros_joint_trajectory_and_retimes_it_to_the_models_limits() {
         "{stderr}"
     );
 }
+
+/// A compiled model whose file changed since the build (as `fj identify
+/// --write` changes K) is not used stale: `fj simulate two_link` run
+/// beside a `models/two_link.toml` with another K interprets that file,
+/// says so, and gives that arm's run; the unchanged file keeps the
+/// compiled model.
+#[test]
+fn a_model_file_changed_since_the_build_is_used_not_the_stale_compiled_one() {
+    let dir = support::scratch("cli", "stale");
+    std::fs::create_dir_all(dir.join("models")).unwrap();
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/two_link.toml"))
+            .unwrap();
+    let run = |text: &str| {
+        std::fs::write(dir.join("models/two_link.toml"), text).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_fj"))
+            .args(["simulate", "two_link", "--duration", "1"])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        (
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (out, err) = run(&text);
+    assert!(out.contains("compiled into fjctrl"), "{out}");
+    assert!(!err.contains("differs"), "{err}");
+    let stiffer = text.replace("stiffness = [10.0, 5.0]", "stiffness = [12.0, 5.0]");
+    assert_ne!(stiffer, text);
+    let (out2, err) = run(&stiffer);
+    assert!(
+        err.contains("differs from the two_link compiled in (stiffness): using the file"),
+        "{err}"
+    );
+    assert!(out2.contains("interpreted from the model file"), "{out2}");
+    let max_e1 = |o: &str| {
+        o.lines()
+            .find(|l| l.starts_with("max |e1|, second half"))
+            .unwrap_or_else(|| panic!("{o}"))
+            .to_string()
+    };
+    assert_ne!(max_e1(&out), max_e1(&out2));
+}
