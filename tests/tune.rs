@@ -4,6 +4,8 @@
 //! refuses bad options without panicking.
 
 use fj::lookup::sim_model;
+
+mod support;
 use fjsim::tune::{TuneError, TuneOptions, tune};
 use fjsim::{Gains, Mode, SimConfig, SimModel, Summary, simulate};
 
@@ -325,4 +327,101 @@ fn a_ur5_like_arm_gets_1khz_gains_joint_by_joint() {
     let tr = simulate(&model, &mut cfg).expect("the tuned gains simulate");
     let e = Summary::of(&tr).max_e1_second_half;
     assert!(e < 1e-4, "second-half max |e1| = {e:e} rad\n{report}");
+}
+
+/// The README's path for a real arm, on the paper's one-link arm, with the
+/// true arm simulated: `fj excite` → a run at 1 kHz under 2^17-count
+/// encoders, 1e-5 rad noise, one period of delay and 0.5 N·m motor
+/// Coulomb (`--log measured`) → `fj identify --write` into a file with K,
+/// J, B 30 % off → `fj tune --write` on it, and on the true model with
+/// the true drive. Measured (release): both searches end at the same
+/// gains, so those gains track the true arm exactly as well (6.15e-6 rad,
+/// 1.00×); the identified model's whole controller (its K, J, B and
+/// friction as identified) on the true arm tracks to 1.31e-5 rad (2.14×).
+#[test]
+#[ignore = "half a minute in release; .ci/run runs it"]
+fn gains_tuned_on_an_identified_model_track_the_true_arm_as_the_true_models() {
+    use support::fj;
+    let dir = support::scratch("tune", "identified");
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/models/one_link.toml"))
+            .unwrap();
+    let truth = format!("{text}\n[drive]\ndelay = 1.0\nmotor_coulomb = 0.5\n");
+    std::fs::write(path("true.toml"), &truth).unwrap();
+    let off = text
+        .replace("stiffness = [100.0]", "stiffness = [130.0]")
+        .replace("actuator_inertia = [1.0]", "actuator_inertia = [0.7]")
+        .replace("actuator_damping = [1.0]", "actuator_damping = [1.3]");
+    assert_ne!(off, text);
+    std::fs::write(path("identified.toml"), off).unwrap();
+    let ok = |args: &[&str]| {
+        let (ok, out, err) = fj(args);
+        assert!(ok, "fj {args:?}: {out}\n{err}");
+        out
+    };
+    ok(&["excite", "one_link", "--out", &path("excite.csv")]);
+    ok(&[
+        "simulate",
+        "one_link",
+        "--rate",
+        "1000",
+        "--output-step",
+        "0.001",
+        "--trajectory",
+        &path("excite.csv"),
+        "--encoder-counts",
+        "2^17",
+        "--noise",
+        "1e-5",
+        "--delay",
+        "1",
+        "--friction",
+        "motor_coulomb=0.5",
+        "--log",
+        "measured",
+        "--out",
+        &path("run"),
+    ]);
+    ok(&[
+        "identify",
+        &path("identified.toml"),
+        "--data",
+        &path("run/one_link.csv"),
+        "--write",
+    ]);
+    for file in ["true.toml", "identified.toml"] {
+        ok(&["tune", &path(file), "--rate", "1000", "--write"]);
+    }
+    let gains = |file: &str| {
+        let t = std::fs::read_to_string(path(file)).unwrap();
+        let at = t.find("[gains]").unwrap();
+        t[at..at + t[at..].find("\n\n").unwrap()].to_string()
+    };
+    // The true model's controller with the identified model's gains.
+    let (true_gains, identified_gains) = (gains("true.toml"), gains("identified.toml"));
+    std::fs::write(
+        path("true_with_identified_gains.toml"),
+        std::fs::read_to_string(path("true.toml"))
+            .unwrap()
+            .replace(&true_gains, &identified_gains),
+    )
+    .unwrap();
+    let e1 = |args: &[&str]| -> f64 {
+        let mut all = vec!["simulate", "--rate", "1000", "--json"];
+        all.extend_from_slice(args);
+        let v: serde_json::Value = serde_json::from_str(&ok(&all)).unwrap();
+        v["summary"]["max_e1_second_half"].as_f64().unwrap()
+    };
+    let baseline = e1(&[&path("true.toml")]);
+    let gains_only = e1(&[&path("true_with_identified_gains.toml")]);
+    let whole = e1(&[&path("identified.toml"), "--plant", &path("true.toml")]);
+    eprintln!(
+        "true {baseline:e}, identified gains {gains_only:e}, identified controller {whole:e}"
+    );
+    assert!(baseline < 1e-4, "{baseline}");
+    assert!(gains_only <= 2.0 * baseline, "{gains_only} vs {baseline}");
+    // The whole identified controller: measured 2.14× (the model's own
+    // error, not the gains'); asserted as a bound on regressions.
+    assert!(whole <= 3.0 * baseline, "{whole} vs {baseline}");
 }
