@@ -189,3 +189,68 @@ fn every_shipped_gain_set_has_a_delay_margin() {
         }
     }
 }
+
+/// The Panda's `[presets.real_drive]` (the tuned gains with λ1 = 90) at
+/// 1 kHz under each drive effect of a real arm alone and all together,
+/// the controller told its drive. Measured, second-half max |e1_i| over
+/// the joints (`fj simulate panda --rate 1000 --gains real_drive …`):
+///
+/// | plant adds | real_drive | shipped `[gains]` |
+/// |---|---|---|
+/// | one period of delay | 1.41e-6 | 2.36e-6 |
+/// | 0.5 N·m motor Coulomb | 1.18e-6 | 1.91e-6 |
+/// | `--mismatch inertia=1.2` | 1.31e-5 (joint 3) | 2.21e-5 |
+/// | 2^17-count encoders, x1's behind a 100:1 gear | 1.78e-5 (joint 7) | 2.08e-5 |
+/// | all four | 5.90e-5 | 5.91e-5 |
+///
+/// The encoder figure sits at the link encoder's resolution (half a step
+/// of 2^17 counts is 2.4e-5 rad).
+#[test]
+fn panda_real_drive_gains_hold_each_effect_of_a_real_arm() {
+    use fjsim::{Mismatch, Sensors};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let file = fjgen::model::load(&root.join("panda.toml")).unwrap();
+    let gains = file
+        .presets
+        .iter()
+        .find(|(name, _)| name == "real_drive")
+        .map(|(_, g)| g.clone())
+        .expect("panda.toml has [presets.real_drive]");
+    let encoders = Sensors {
+        encoder_counts: Some(131_072.0),
+        motor_encoder_counts: Some(131_072.0 * 100.0),
+        noise_std: 0.0,
+        seed: 1,
+    };
+    let inertia = Mismatch {
+        inertia: 1.2,
+        ..Mismatch::default()
+    };
+    let run = |settings: &[DriveSetting], sensors: Option<&Sensors>, mismatch: Mismatch| {
+        let m = shipped("panda").with_mismatch(mismatch);
+        let mut cfg = SimConfig::new(&m);
+        cfg.gains = gains.clone();
+        cfg.mode = Mode::Sampled { rate_hz: 1000.0 };
+        cfg.drive = with_settings(None, m.plant.n(), settings).unwrap();
+        set_compensation(&mut cfg, m.plant.n(), CompensationMode::Predict, true);
+        if let Some(s) = sensors {
+            cfg.sensors = *s;
+        }
+        let s = Summary::of(&simulate(&m, &mut cfg).unwrap());
+        eprintln!(
+            "{settings:?} {sensors:?} {mismatch:?}: {:?}",
+            s.max_e1_second_half_joint
+        );
+        s.max_e1_second_half_joint
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
+    };
+    let none = Mismatch::default();
+    assert!(run(&delay(1.0), None, none) < 2e-5);
+    assert!(run(&[coulomb(0.5)], None, none) < 2e-5);
+    assert!(run(&[], None, inertia) < 2e-5);
+    assert!(run(&[], Some(&encoders), none) < 2e-5);
+    let all = [DriveSetting::Delay(1.0), coulomb(0.5)];
+    assert!(run(&all, Some(&encoders), inertia) < 1e-4);
+}
