@@ -456,7 +456,7 @@ fn gain_presets_by_name() {
     let (ok, _, err) = fj(&["check", "panda", "--gains", "tuned"]);
     assert!(!ok);
     assert!(
-        err.contains("`panda` has no preset `tuned` (presets: paper)"),
+        err.contains("`panda` has no preset `tuned` (presets: paper, real_drive)"),
         "{err}"
     );
     let (ok, _, err) = fj(&["simulate", "fjgen/tests/models/four_r.toml", "--gains", "x"]);
