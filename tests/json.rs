@@ -220,7 +220,15 @@ fn tune_json_keys_and_the_gains_of_the_text() {
         ]
     );
     assert!(rows.iter().all(|r| r["met"] == true), "{rows:?}");
-    assert_keys("tune", &[&d], include_str!("json_keys/tune.txt"));
+    // The tracking stage's keys, under 2^17-count encoders.
+    args.extend(["--track", "12", "--encoder-counts", "2^17"]);
+    let (ok, out, err) = fj(&args);
+    assert!(ok, "{err}");
+    let t = document(&args, &out);
+    assert_eq!(t["options"]["track_evaluations"], 12, "{t}");
+    let stage = &t["requested"]["track"];
+    assert!(stage["from_score"].as_f64().is_some(), "{stage}");
+    assert_keys("tune", &[&d, &t], include_str!("json_keys/tune.txt"));
 }
 
 #[test]

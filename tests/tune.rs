@@ -102,6 +102,59 @@ fn gains_tuned_for_a_delay_keep_a_margin_past_it() {
     );
 }
 
+/// The tracking stage (`--track`): from the decay search's verified gains
+/// it finds gains that track the scenario better with the controller
+/// reading 2^17-count encoders with 1e-5 rad of noise, they meet every
+/// constraint in full and keep half the decay search's σ, and the figure it
+/// reports is what the simulator gives those gains on its own.
+#[test]
+fn the_tracking_stage_tracks_better_under_the_encoders_it_is_told() {
+    let model = sim_model("one_link", false).unwrap();
+    let sensors = fjsim::Sensors {
+        encoder_counts: Some(131_072.0),
+        noise_std: 1e-5,
+        seed: 1,
+        ..fjsim::Sensors::default()
+    };
+    let options = TuneOptions {
+        evaluations: 30,
+        fallback: false,
+        track: Some(fjsim::tune::track::Track {
+            evaluations: 20,
+            sensors,
+        }),
+        ..TuneOptions::default()
+    };
+    let report = tune(&model, &model.gains, &options, &quiet).unwrap();
+    let stage = report.requested.track.as_ref().expect("the stage ran");
+    assert!(stage.adopted, "{report}");
+    assert!(report.requested.works(), "{report}");
+    let (from, best) = (&stage.from, &report.requested.best.as_ref().unwrap().gains);
+    assert_ne!(from, best);
+    // Outside fj tune: the same scenario, drive and sensors.
+    let sensed = |gains: &Gains| {
+        let mut cfg = SimConfig::new(&model);
+        cfg.mode = Mode::Sampled { rate_hz: 1000.0 };
+        cfg.gains = gains.clone();
+        cfg.sensors = sensors;
+        let tr = simulate(&model, &mut cfg).expect("the gains simulate");
+        Summary::of(&tr).max_e1_second_half_joint[0]
+    };
+    let (before, after) = (sensed(from), sensed(best));
+    assert_eq!(
+        after,
+        fjsim::tune::track::score(stage.best_run.as_ref().unwrap())
+    );
+    assert_eq!(before, fjsim::tune::track::score(&stage.from_run));
+    assert!(after < 0.95 * before, "{after:e} vs {before:e}\n{report}");
+    let v = report.requested.verification.as_ref().unwrap();
+    assert!(
+        v.sigma() >= fjsim::tune::track::SIGMA_FRACTION * stage.from_sigma,
+        "{report}"
+    );
+    assert!(report.to_string().contains("tracking stage (--track 20)"));
+}
+
 #[test]
 fn one_seed_one_result() {
     let model = sim_model("one_link", false).unwrap();

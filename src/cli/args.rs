@@ -155,6 +155,21 @@ pub struct TuneArgs {
     /// Do not try faster rates when no gains work at `--rate`.
     #[arg(long)]
     pub no_fallback: bool,
+    /// After the decay search, search this many more gain sets for the smallest second-half
+    /// max |e1_i| of the scenario under the drive and the sensors below (the tracking stage;
+    /// every constraint still holds). Off when not given.
+    #[arg(long, value_name = "EVALUATIONS")]
+    pub track: Option<usize>,
+    /// The tracking stage's encoders on both q1 and x1, counts per revolution (`2^17`).
+    #[arg(long, value_name = "COUNTS", value_parser = values::encoder_counts, requires = "track")]
+    pub encoder_counts: Option<f64>,
+    /// The tracking stage's motor encoders on x1, counts per revolution of x1 (`2^17*100`;
+    /// default: --encoder-counts).
+    #[arg(long, value_name = "COUNTS", value_parser = values::encoder_counts, requires = "track")]
+    pub motor_encoder_counts: Option<f64>,
+    /// The tracking stage's Gaussian noise on each position reading, rad (seeded by --seed).
+    #[arg(long, default_value_t = 0.0, value_name = "STD", value_parser = values::std_dev, requires = "track")]
+    pub noise: f64,
     /// Write the gains found into the model file's `[gains]` (comments kept).
     #[arg(long)]
     pub write: bool,

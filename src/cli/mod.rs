@@ -273,6 +273,15 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
         fallback: !args.no_fallback,
         drive: args.drive.drive(&model)?,
         compensation: args.drive.compensation(),
+        track: args.track.map(|evaluations| fjsim::tune::track::Track {
+            evaluations,
+            sensors: fjsim::Sensors {
+                encoder_counts: args.encoder_counts,
+                motor_encoder_counts: args.motor_encoder_counts,
+                noise_std: args.noise,
+                seed: args.seed,
+            },
+        }),
         ..fjsim::tune::TuneOptions::default()
     };
     let delay = options
@@ -308,7 +317,7 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
         match report.working() {
             Some(r) => {
                 if let (Some(b), Some(v)) = (&r.best, &r.verification) {
-                    let comment = format!(
+                    let mut comment = format!(
                         "fj tune --rate {} --delay {delay} --mismatch {} --seed {} --evaluations {}: tuned for a loop delay of {delay} periods; sampled radius {:.6}, σ = {:.3} 1/s",
                         r.rate_hz,
                         options.mismatch,
@@ -317,6 +326,20 @@ fn tune(args: TuneArgs) -> Result<(), Error> {
                         v.sampled.worst().radius,
                         v.sigma()
                     );
+                    if let (Some(t), Some(stage)) = (&options.track, &r.track) {
+                        let run = stage.best_run.as_ref().filter(|_| stage.adopted);
+                        comment.push_str(&format!(
+                            "; --track {} reading {}: second-half max |e1_i| {:.3e} rad{}",
+                            t.evaluations,
+                            fjsim::tune::report::describe_sensors(&t.sensors),
+                            fjsim::tune::track::score(run.unwrap_or(&stage.from_run)),
+                            if run.is_some() {
+                                ""
+                            } else {
+                                " (the decay search's gains: no better found)"
+                            }
+                        ));
+                    }
                     fjsim::tune::write::write_gains(&path, &b.gains, &comment)?;
                     if args.json {
                         eprintln!("wrote the gains into {}", path.display());

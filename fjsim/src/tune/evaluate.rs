@@ -52,6 +52,9 @@ pub struct RunCheck {
     pub max_e1_joint: Vec<f64>,
     /// max |e1_i| over the last quarter of the run per joint, rad.
     pub late_e1_joint: Vec<f64>,
+    /// max |e1_i| over the second half of the run per joint, rad (the
+    /// figure `fj simulate` reports).
+    pub half_e1_joint: Vec<f64>,
     /// The run's summary, when it finished.
     pub summary: Option<Summary>,
 }
@@ -60,6 +63,10 @@ impl RunCheck {
     /// Fraction of samples at which the torque was clipped.
     pub fn saturated_fraction(&self) -> f64 {
         self.saturated as f64 / self.samples.max(1) as f64
+    }
+    /// Largest max |e1_i| of the second half, rad.
+    pub fn half_e1(&self) -> f64 {
+        self.half_e1_joint.iter().fold(0.0, |a, &b| a.max(b))
     }
     /// Largest max |e1_i| of the last quarter, rad.
     pub fn late_e1(&self) -> f64 {
@@ -352,8 +359,19 @@ impl<'a> Judge<'a> {
     }
 
     /// Simulates `model`'s scenario for `duration` s at the rate, torque
-    /// limited, with `gains`.
+    /// limited, with `gains`, reading exact positions.
     pub fn run(&self, model: &SimModel, gains: &Gains, duration: f64) -> RunCheck {
+        self.run_sensed(model, gains, duration, crate::Sensors::default())
+    }
+
+    /// [`Judge::run`] with the controller reading `sensors`.
+    pub fn run_sensed(
+        &self,
+        model: &SimModel,
+        gains: &Gains,
+        duration: f64,
+        sensors: crate::Sensors,
+    ) -> RunCheck {
         let n = model.plant.n();
         let mut cfg = SimConfig::new(model);
         cfg.mode = Mode::Sampled {
@@ -365,6 +383,7 @@ impl<'a> Judge<'a> {
         cfg.drive = self.drive.clone();
         cfg.controller_drive = None;
         cfg.compensation = self.compensation;
+        cfg.sensors = sensors;
         match simulate(model, &mut cfg) {
             Ok(tr) => {
                 let late_from = tr.t.last().copied().unwrap_or(0.0) * 0.75;
@@ -385,6 +404,7 @@ impl<'a> Judge<'a> {
                     max_u_joint: summary.max_u_joint.clone(),
                     max_e1_joint: summary.max_e1_joint.clone(),
                     late_e1_joint: late,
+                    half_e1_joint: summary.max_e1_second_half_joint.clone(),
                     summary: Some(summary),
                 }
             }
@@ -396,6 +416,7 @@ impl<'a> Judge<'a> {
                 max_u_joint: Vec::new(),
                 max_e1_joint: Vec::new(),
                 late_e1_joint: Vec::new(),
+                half_e1_joint: Vec::new(),
                 summary: None,
             },
         }

@@ -53,7 +53,7 @@ fn corner_runs(v: &[(usize, RunCheck)]) -> Vec<CornerRun<'_>> {
 
 impl Serialize for RunCheck {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut st = s.serialize_struct("RunCheck", 11)?;
+        let mut st = s.serialize_struct("RunCheck", 13)?;
         st.serialize_field("duration", &self.duration)?;
         st.serialize_field("error", &self.error)?;
         st.serialize_field("samples", &self.samples)?;
@@ -63,6 +63,8 @@ impl Serialize for RunCheck {
         st.serialize_field("max_e1_joint", &self.max_e1_joint)?;
         st.serialize_field("late_e1_joint", &self.late_e1_joint)?;
         st.serialize_field("late_e1", &self.late_e1())?;
+        st.serialize_field("half_e1_joint", &self.half_e1_joint)?;
+        st.serialize_field("half_e1", &self.half_e1())?;
         st.serialize_field("holds", &self.holds())?;
         st.serialize_field("summary", &self.summary)?;
         st.end()
@@ -195,6 +197,36 @@ impl Serialize for VerificationJson<'_> {
     }
 }
 
+/// The tracking stage of a rate.
+struct TrackJson<'a> {
+    t: &'a super::track::TrackStage,
+}
+
+impl Serialize for TrackJson<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let t = self.t;
+        let mut st = s.serialize_struct("TrackStage", 11)?;
+        st.serialize_field("evaluations", &t.evaluations)?;
+        st.serialize_field("adopted", &t.adopted)?;
+        st.serialize_field("from", &GainsJson(&t.from))?;
+        st.serialize_field("from_sigma", &t.from_sigma)?;
+        st.serialize_field("from_score", &super::track::score(&t.from_run))?;
+        st.serialize_field("from_run", &t.from_run)?;
+        st.serialize_field("best", &t.best.as_ref().map(|b| GainsJson(&b.gains)))?;
+        st.serialize_field(
+            "best_sigma",
+            &t.verification.as_ref().map(Verification::sigma),
+        )?;
+        st.serialize_field(
+            "best_works",
+            &t.verification.as_ref().map(Verification::works),
+        )?;
+        st.serialize_field("best_score", &t.best_run.as_ref().map(super::track::score))?;
+        st.serialize_field("best_run", &t.best_run)?;
+        st.end()
+    }
+}
+
 /// A [`RateResult`] in its report (for the words of its cause).
 struct RateJson<'a> {
     r: &'a TuneReport,
@@ -205,7 +237,7 @@ impl Serialize for RateJson<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let at = self.at;
         let works = at.works();
-        let mut st = s.serialize_struct("RateResult", 10)?;
+        let mut st = s.serialize_struct("RateResult", 11)?;
         st.serialize_field("rate_hz", &at.rate_hz)?;
         st.serialize_field("works", &works)?;
         st.serialize_field("evaluations", &at.evaluations)?;
@@ -222,6 +254,7 @@ impl Serialize for RateJson<'_> {
         st.serialize_field("joints", &at.joints)?;
         st.serialize_field("joints_error", &at.joints_error)?;
         st.serialize_field("restarted_from_hz", &at.restarted_from_hz)?;
+        st.serialize_field("track", &at.track.as_ref().map(|t| TrackJson { t }))?;
         st.end()
     }
 }
@@ -243,6 +276,8 @@ impl Serialize for TuneReport {
             drive: Option<String>,
             predict: bool,
             friction_feedforward: bool,
+            track_evaluations: Option<usize>,
+            track_sensors: Option<String>,
         }
         let o = &self.options;
         let options = Options {
@@ -259,6 +294,8 @@ impl Serialize for TuneReport {
             drive: o.drive.as_ref().map(crate::drive::describe),
             predict: o.compensation.predict,
             friction_feedforward: o.compensation.friction_feedforward,
+            track_evaluations: o.track.map(|t| t.evaluations),
+            track_sensors: o.track.map(|t| super::report::describe_sensors(&t.sensors)),
         };
         let working = self.working();
         let gains = working.and_then(|w| w.best.as_ref()).map(|b| &b.gains);

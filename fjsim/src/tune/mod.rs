@@ -38,6 +38,7 @@ pub mod joints;
 mod json;
 pub mod report;
 pub mod search;
+pub mod track;
 pub mod write;
 
 use std::time::{Duration, Instant};
@@ -82,6 +83,8 @@ pub struct TuneOptions {
     pub drive: Option<fjcore::Drive<Vec<f64>>>,
     /// What the controller does about the drive (it is told `drive`).
     pub compensation: fjctrl::drive::Compensation,
+    /// The tracking stage after the decay search ([`track`]); `None`: off.
+    pub track: Option<track::Track>,
 }
 
 impl TuneOptions {
@@ -107,6 +110,7 @@ impl Default for TuneOptions {
             fallback: true,
             drive: None,
             compensation: fjctrl::drive::Compensation::default(),
+            track: None,
         }
     }
 }
@@ -218,6 +222,8 @@ pub struct RateResult {
     /// The faster rate whose working gains this rate's search restarted
     /// from, when that restart is what worked.
     pub restarted_from_hz: Option<f64>,
+    /// The tracking stage, when asked for and run at this rate.
+    pub track: Option<track::TrackStage>,
 }
 
 impl RateResult {
@@ -314,6 +320,29 @@ pub fn tune(
     if options.times == 0 {
         return bad("need at least one linearisation time".into());
     }
+    if let Some(t) = &options.track {
+        if t.evaluations < 2 * search::DIMENSIONS {
+            return bad(format!(
+                "--track {}: need at least {} gain sets",
+                t.evaluations,
+                2 * search::DIMENSIONS
+            ));
+        }
+        let se = &t.sensors;
+        if [se.encoder_counts, se.motor_encoder_counts]
+            .into_iter()
+            .flatten()
+            .any(|c| !(c.is_finite() && c >= 1.0))
+        {
+            return bad("encoder counts per revolution: need ≥ 1".into());
+        }
+        if !(se.noise_std.is_finite() && se.noise_std >= 0.0) {
+            return bad(format!(
+                "--noise {}: need a standard deviation ≥ 0",
+                se.noise_std
+            ));
+        }
+    }
     let n = model.plant.n();
     if !start.is_valid(n) {
         return bad(format!(
@@ -383,6 +412,25 @@ pub fn tune(
             } else {
                 requested.evaluations += again.evaluations;
             }
+        }
+    }
+    if let Some(t) = &options.track
+        && deadline.is_none_or(|d| Instant::now() < d)
+    {
+        let working = if requested.works() {
+            Some(&mut requested)
+        } else {
+            fallbacks.iter_mut().find(|r| r.works())
+        };
+        if let Some(at) = working {
+            let mut o = options.clone();
+            o.rate_hz = at.rate_hz;
+            // The corner runs the stage checks cover the whole scenario,
+            // as the verification's do: the stage moves towards gains that
+            // hold a 2 s run at a corner but not the whole one.
+            let mut judge = judge_at(model, &o, caps);
+            judge.run_duration = model.scenario.duration;
+            track::track(model, &judge, at, &o, t, deadline, progress);
         }
     }
     Ok(TuneReport {
@@ -509,21 +557,7 @@ fn search_from(
             break;
         }
         let v = verify(model, judge, &b.gains, options);
-        let (radius_failing, runs_failing): (Vec<usize>, Vec<usize>) = match &v {
-            Some(v) if !v.works() => (
-                v.corner
-                    .filter(|(r, _)| !v.corner_radius_ok(*r))
-                    .map(|c| c.1)
-                    .into_iter()
-                    .filter(|c| !active.contains(c))
-                    .collect(),
-                v.failing_corner_runs()
-                    .into_iter()
-                    .filter(|c| !run_corners.contains(c))
-                    .collect(),
-            ),
-            _ => (Vec::new(), Vec::new()),
-        };
+        let (radius_failing, runs_failing) = newly_failing(v.as_ref(), &active, &run_corners);
         best = Some(b);
         verification = v;
         if radius_failing.is_empty() && runs_failing.is_empty() {
@@ -541,6 +575,31 @@ fn search_from(
         joints: None,
         joints_error: None,
         restarted_from_hz: None,
+        track: None,
+    }
+}
+
+/// The corners at which the verification `v` fails that the search did not
+/// check: (radius, runs), each not yet in `active` / `run_corners`.
+pub(crate) fn newly_failing(
+    v: Option<&Verification>,
+    active: &[usize],
+    run_corners: &[usize],
+) -> (Vec<usize>, Vec<usize>) {
+    match v {
+        Some(v) if !v.works() => (
+            v.corner
+                .filter(|(r, _)| !v.corner_radius_ok(*r))
+                .map(|c| c.1)
+                .into_iter()
+                .filter(|c| !active.contains(c))
+                .collect(),
+            v.failing_corner_runs()
+                .into_iter()
+                .filter(|c| !run_corners.contains(c))
+                .collect(),
+        ),
+        _ => (Vec::new(), Vec::new()),
     }
 }
 

@@ -89,6 +89,76 @@ fn write_run(f: &mut fmt::Formatter<'_>, run: &RunCheck, limits: Option<&[f64]>)
     )
 }
 
+/// What the controller reads, in words.
+pub fn describe_sensors(s: &crate::Sensors) -> String {
+    if s.is_exact() {
+        return "exact positions".to_string();
+    }
+    let mut parts = Vec::new();
+    match (s.encoder_counts, s.motor_encoder_counts) {
+        (Some(l), Some(m)) => parts.push(format!("{l} counts per rev on q1, {m} on x1")),
+        (Some(l), None) => parts.push(format!("{l} counts per rev on q1 and x1")),
+        (None, Some(m)) => parts.push(format!("exact q1, {m} counts per rev on x1")),
+        (None, None) => {}
+    }
+    if s.noise_std > 0.0 {
+        parts.push(format!("noise {:e} rad (seed {})", s.noise_std, s.seed));
+    }
+    parts.join(", ")
+}
+
+/// The tracking stage at `at`, when it ran.
+fn write_track(f: &mut fmt::Formatter<'_>, at: &RateResult, r: &TuneReport) -> fmt::Result {
+    let (Some(stage), Some(t)) = (&at.track, &r.options.track) else {
+        return Ok(());
+    };
+    writeln!(
+        f,
+        "tracking stage (--track {}): {} gain sets; the scenario's second-half max |e1_i| at {} Hz \
+         under the drive, the controller reading {}:",
+        t.evaluations,
+        stage.evaluations,
+        at.rate_hz,
+        describe_sensors(&t.sensors)
+    )?;
+    let line = |run: &RunCheck| match &run.error {
+        Some(e) => format!("the run stopped: {e}"),
+        None => format!("{:.4e} rad", super::track::score(run)),
+    };
+    writeln!(
+        f,
+        "  the decay search's gains: {} (σ = {:.3} 1/s)",
+        line(&stage.from_run),
+        stage.from_sigma
+    )?;
+    let floor = super::track::SIGMA_FRACTION * stage.from_sigma;
+    match (&stage.best, &stage.best_run) {
+        (Some(b), Some(run)) => {
+            let kept = "kept the decay search's";
+            let (sigma, verdict) = match &stage.verification {
+                Some(v) if stage.adopted => (v.sigma(), "verified in full: adopted".to_string()),
+                Some(v) if !v.works() => (v.sigma(), format!("its full check fails: {kept}")),
+                Some(v) if v.sigma() < floor => (
+                    v.sigma(),
+                    format!("checked in full it keeps less than {floor:.3} 1/s: {kept}"),
+                ),
+                Some(v) => (v.sigma(), format!("no better once rounded: {kept}")),
+                None => (
+                    b.evaluation.sigma,
+                    format!("its full check could not be evaluated: {kept}"),
+                ),
+            };
+            writeln!(
+                f,
+                "  the stage's best:         {} (σ = {sigma:.3} 1/s), {verdict}",
+                line(run)
+            )?;
+        }
+        _ => writeln!(f, "  the stage found no better gain set")?,
+    }
+    writeln!(f)
+}
+
 /// Gains that work at `rate_hz`: the comment line saying how they were
 /// made, the `[gains]` block, and their verification.
 fn write_found(
@@ -406,6 +476,7 @@ impl fmt::Display for TuneReport {
             &self.requested.best,
         ) {
             write_joints(f, &self.requested, o.margin, o.mismatch)?;
+            write_track(f, &self.requested, self)?;
             return write_found(f, self, o.rate_hz, v, b);
         }
         writeln!(
@@ -440,6 +511,7 @@ impl fmt::Display for TuneReport {
                     w.rate_hz
                 )?;
                 write_joints(f, w, o.margin, o.mismatch)?;
+                write_track(f, w, self)?;
                 write_found(f, self, w.rate_hz, v, b)
             }
             None if self.fallbacks.is_empty() => writeln!(f, "(faster rates not tried)"),

@@ -30,6 +30,10 @@ pub const THETA_BOUND: f64 = 6.0;
 /// every evaluated cost.
 const OUT_OF_BUDGET: f64 = 1e9;
 
+/// The largest cost of a feasible gain set under a second objective:
+/// below every infeasible one's (> 1).
+const OBJECTIVE_CEILING: f64 = 0.99;
+
 /// Nelder–Mead iterations per start.
 const ITERATIONS_PER_START: u64 = 60;
 
@@ -83,6 +87,21 @@ pub struct Progress {
     pub sigma: Option<f64>,
 }
 
+/// A second objective for gain sets that meet every constraint: their
+/// cost, below 1 (the cost of every gain set that fails one), in place of
+/// `−σ / rate` ([`super::track`]).
+pub type Objective<'a> = &'a (dyn Fn(&Gains) -> f64 + Sync);
+
+/// A second objective and the least σ, 1/s, a gain set must keep for it to
+/// count (below it the gain set costs as one failing a constraint).
+#[derive(Clone, Copy)]
+pub struct Second<'a> {
+    /// The cost of a feasible gain set.
+    pub objective: Objective<'a>,
+    /// The least decay rate, 1/s.
+    pub sigma_floor: f64,
+}
+
 /// One search over the log-multipliers of `base`.
 pub struct Search<'a> {
     judge: &'a Judge<'a>,
@@ -90,6 +109,7 @@ pub struct Search<'a> {
     budget: usize,
     deadline: Option<Instant>,
     progress: &'a (dyn Fn(Progress) + Sync),
+    objective: Option<Second<'a>>,
     state: Mutex<State>,
 }
 
@@ -129,12 +149,20 @@ impl<'a> Search<'a> {
             budget,
             deadline,
             progress,
+            objective: None,
             state: Mutex::new(State {
                 active,
                 run_corners,
                 ..State::default()
             }),
         }
+    }
+
+    /// The same search minimising `second`'s objective over the gain sets
+    /// that meet every constraint and keep its σ floor.
+    pub fn with_objective(mut self, second: Second<'a>) -> Self {
+        self.objective = Some(second);
+        self
     }
 
     fn state(&self) -> std::sync::MutexGuard<'_, State> {
@@ -159,7 +187,9 @@ impl<'a> Search<'a> {
         let rate = self.judge.rate_hz;
         let mut evaluation = self.judge.evaluate(&gains, &active, &run_corners);
         let mut cost = evaluation.cost(rate, limits);
-        let improves = {
+        // With a second objective every feasible gain set may become the
+        // best, whatever its σ.
+        let improves = self.objective.is_some() || {
             let s = self.state();
             s.best.as_ref().is_none_or(|b| cost < b.cost)
         };
@@ -189,6 +219,16 @@ impl<'a> Search<'a> {
                     cost = evaluation.cost(rate, limits);
                 }
             }
+        }
+        if let Some(second) = self.objective
+            && evaluation.feasible()
+        {
+            cost = if evaluation.sigma >= second.sigma_floor {
+                (second.objective)(&gains).min(OBJECTIVE_CEILING)
+            } else {
+                let short = (second.sigma_floor - evaluation.sigma) / second.sigma_floor;
+                1.0 + short
+            };
         }
         let mut s = self.state();
         if s.best.as_ref().is_none_or(|b| cost < b.cost) {
