@@ -109,32 +109,10 @@ fn panda_drive_is_identified_from_an_excited_run_and_written_into_a_model_30_per
     ]);
     assert!(ok, "{stdout}\n{stderr}");
 
-    let (ok, stdout, stderr) = fj(&[
-        "simulate",
-        "panda",
-        "--rate",
-        "1000",
-        "--output-step",
-        "0.001",
-        "--integrator",
-        "rk4",
-        "--dt",
-        "2.5e-4",
-        "--trajectory",
-        excite.to_str().unwrap(),
-        "--encoder-counts",
-        "2^17",
-        "--noise",
-        "1e-5",
-        "--delay",
-        "1",
-        "--friction",
-        "motor_coulomb=0.5",
-        "--log",
-        "measured",
-        "--out",
-        d,
-    ]);
+    let mut args = vec!["simulate", "panda", "--integrator", "rk4", "--dt", "2.5e-4"];
+    args.extend_from_slice(support::MEASURED_RUN);
+    args.extend(["--trajectory", excite.to_str().unwrap(), "--out", d]);
+    let (ok, stdout, stderr) = fj(&args);
     assert!(ok, "{stdout}\n{stderr}");
     let run = dir.join("panda.csv");
 
@@ -295,29 +273,10 @@ fn one_link_is_identified_and_written_as_arrays() {
         "{}",
         &header[..40]
     );
-    let (ok, stdout, stderr) = fj(&[
-        "simulate",
-        "one_link",
-        "--rate",
-        "1000",
-        "--output-step",
-        "0.001",
-        "--trajectory",
-        excite.to_str().unwrap(),
-        "--encoder-counts",
-        "2^17",
-        "--noise",
-        "1e-5",
-        "--delay",
-        "1",
-        "--friction",
-        "motor_coulomb=0.5",
-        "--log",
-        "measured",
-        "--json",
-        "--out",
-        d,
-    ]);
+    let mut args = vec!["simulate", "one_link", "--json"];
+    args.extend_from_slice(support::MEASURED_RUN);
+    args.extend(["--trajectory", excite.to_str().unwrap(), "--out", d]);
+    let (ok, stdout, stderr) = fj(&args);
     assert!(ok, "{stdout}\n{stderr}");
     let run: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let max_u = run["summary"]["max_u"].as_f64().unwrap();

@@ -414,28 +414,11 @@ fn gains_tuned_on_an_identified_model_track_the_true_arm_as_the_true_models() {
         out
     };
     ok(&["excite", "one_link", "--out", &path("excite.csv")]);
-    ok(&[
-        "simulate",
-        "one_link",
-        "--rate",
-        "1000",
-        "--output-step",
-        "0.001",
-        "--trajectory",
-        &path("excite.csv"),
-        "--encoder-counts",
-        "2^17",
-        "--noise",
-        "1e-5",
-        "--delay",
-        "1",
-        "--friction",
-        "motor_coulomb=0.5",
-        "--log",
-        "measured",
-        "--out",
-        &path("run"),
-    ]);
+    let (excite, run) = (path("excite.csv"), path("run"));
+    let mut args = vec!["simulate", "one_link"];
+    args.extend_from_slice(support::MEASURED_RUN);
+    args.extend(["--trajectory", &excite, "--out", &run]);
+    ok(&args);
     ok(&[
         "identify",
         &path("identified.toml"),

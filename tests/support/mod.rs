@@ -29,3 +29,24 @@ pub fn scratch(group: &str, name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).expect("scratch folder");
     d
 }
+
+/// The options of the logged run the identification tests fit, after
+/// `simulate MODEL --trajectory excite.csv`: 1 kHz, a sample every period
+/// in the log of the measured signals, 2^17-count encoders with 1e-5 rad of
+/// noise, one period of delay and 0.5 N·m of motor Coulomb friction.
+pub const MEASURED_RUN: &[&str] = &[
+    "--rate",
+    "1000",
+    "--output-step",
+    "0.001",
+    "--encoder-counts",
+    "2^17",
+    "--noise",
+    "1e-5",
+    "--delay",
+    "1",
+    "--friction",
+    "motor_coulomb=0.5",
+    "--log",
+    "measured",
+];
