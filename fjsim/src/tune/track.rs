@@ -85,27 +85,9 @@ pub fn track(
     let sigma_floor = SIGMA_FRACTION * from_sigma;
     let duration = model.scenario.duration;
     let scored = |g: &Gains| judge.run_sensed(model, g, duration, track.sensors);
-    let from_run = scored(&from.gains);
-    let reference = score(&from_run);
-    if !reference.is_finite() || reference <= 0.0 {
-        at.track = Some(TrackStage {
-            from: from.gains,
-            from_run,
-            from_sigma,
-            best: None,
-            best_run: None,
-            verification: None,
-            evaluations: 0,
-            adopted: false,
-        });
-        return;
-    }
-    // ln(score / reference): 0 at the start, below it when tracking better,
-    // and at most the search's ceiling (below every infeasible cost).
-    let objective = |g: &Gains| (score(&scored(g)) / reference).ln();
     let mut stage = TrackStage {
         from: from.gains.clone(),
-        from_run,
+        from_run: scored(&from.gains),
         from_sigma,
         best: None,
         best_run: None,
@@ -113,6 +95,14 @@ pub fn track(
         evaluations: 0,
         adopted: false,
     };
+    let reference = score(&stage.from_run);
+    if !reference.is_finite() || reference <= 0.0 {
+        at.track = Some(stage);
+        return;
+    }
+    // ln(score / reference): 0 at the start, below it when tracking better,
+    // and at most the search's ceiling (below every infeasible cost).
+    let objective = |g: &Gains| (score(&scored(g)) / reference).ln();
     // Like the decay search: a verification that fails at a corner the
     // search did not check sends it back with that corner, up to twice.
     let (mut active, mut run_corners) = (Vec::new(), Vec::new());
