@@ -310,6 +310,10 @@ fn typed_options_refuse_bad_values_and_keep_their_aliases() {
             &["simulate", "two_link", "--mismatch", "mass=1.1"][..],
             "unknown mismatch `mass`",
         ),
+        (
+            &["tune", "one_link", "--encoder-counts", "2^17"][..],
+            "required arguments were not provided:\n  --track <EVALUATIONS>",
+        ),
     ] {
         let (ok, out, err) = fj(args);
         assert!(!ok, "{args:?} must fail");

@@ -251,6 +251,33 @@ fn bad_options_are_refused_not_panicked_on() {
             torque_limits: Some(vec![1.0, 2.0]),
             ..TuneOptions::default()
         },
+        TuneOptions {
+            track: Some(fjsim::tune::track::Track {
+                evaluations: 3,
+                sensors: fjsim::Sensors::default(),
+            }),
+            ..TuneOptions::default()
+        },
+        TuneOptions {
+            track: Some(fjsim::tune::track::Track {
+                evaluations: 20,
+                sensors: fjsim::Sensors {
+                    noise_std: f64::NAN,
+                    ..fjsim::Sensors::default()
+                },
+            }),
+            ..TuneOptions::default()
+        },
+        TuneOptions {
+            track: Some(fjsim::tune::track::Track {
+                evaluations: 20,
+                sensors: fjsim::Sensors {
+                    encoder_counts: Some(0.0),
+                    ..fjsim::Sensors::default()
+                },
+            }),
+            ..TuneOptions::default()
+        },
     ];
     for o in bad {
         let r = tune(&model, &model.gains, &o, &quiet);
