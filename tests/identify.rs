@@ -139,12 +139,25 @@ fn panda_drive_is_identified_from_an_excited_run_and_written_into_a_model_30_per
         "K {k:?}\nK link {k_link:?}\nJ {j:?}\nB {b:?}\nFc {fc:?}\nK se {se:?}\ndelay {delay}"
     );
     let rel = |a: f64, t: f64| (a - t).abs() / t;
+    let k_written = array(&v, &["stiffness", "written", "value"]);
     for i in 0..7 {
-        // Joint 7's spring deflects by less than one encoder count: its K
-        // is reported as not resolved and the file's value kept (below).
+        // Joint 7's spring deflects by 0.15 of an encoder count: its motor
+        // equation's K is not resolved, and the link equation's (with the
+        // model's D, g, and the deflection as its target) is written.
         if i < 6 {
             assert!(rel(k[i], K[i]) < 0.03, "K{i} = {} (true {})", k[i], K[i]);
+            assert_eq!(k_written[i], k[i]);
+            assert_eq!(v["stiffness"]["written"]["from"][i], "motor_equation");
+        } else {
+            assert_eq!(k_written[i], k_link[i]);
+            assert_eq!(v["stiffness"]["written"]["from"][i], "link_equation");
         }
+        assert!(
+            rel(k_written[i], K[i]) < 0.03,
+            "written K{i} = {} (true {})",
+            k_written[i],
+            K[i]
+        );
         assert!(rel(j[i], J[i]) < 0.03, "J{i} = {} (true {})", j[i], J[i]);
         assert!(rel(b[i], B[i]) < 0.03, "B{i} = {} (true {})", b[i], B[i]);
         assert!(rel(fc[i], 0.5) < 0.1, "Fc{i} = {}", fc[i]);
@@ -153,6 +166,7 @@ fn panda_drive_is_identified_from_an_excited_run_and_written_into_a_model_30_per
     assert_eq!(delay, 1.0);
     let notes = v["notes"][6].to_string();
     assert!(notes.contains("K: the spring's deflection"), "{notes}");
+    assert!(notes.contains("is written instead"), "{notes}");
 
     // Written into the file, every comment kept; the file loads.
     let written = std::fs::read_to_string(&model).unwrap();
@@ -163,7 +177,7 @@ fn panda_drive_is_identified_from_an_excited_run_and_written_into_a_model_30_per
     assert!(written.contains("# a guess, 30 % high"), "{written}");
     assert!(written.contains("# fj identify:"), "{written}");
     assert!(written.contains("delay = 1.0"), "{written}");
-    // The identified K, J, B (rounded to 6 digits), joint 7's K kept.
+    // The identified K, J, B (rounded to 6 digits).
     let line = |key: &str| -> Vec<f64> {
         let l = written
             .lines()
@@ -175,11 +189,8 @@ fn panda_drive_is_identified_from_an_excited_run_and_written_into_a_model_30_per
             .collect()
     };
     let (kw, jw) = (line("stiffness"), line("actuator_inertia"));
-    for i in 0..6 {
-        assert!(rel(kw[i], k[i]) < 1e-5, "{kw:?}");
-    }
-    assert_eq!(kw[6], 5.0e3 * 1.3);
     for i in 0..7 {
+        assert!(rel(kw[i], k_written[i]) < 1e-5, "{kw:?}");
         assert!(rel(jw[i], j[i]) < 1e-5, "{jw:?}");
     }
     let (ok, stdout, stderr) = fj(&[

@@ -346,7 +346,8 @@ impl Excitation {
             format!(
                 "joint {}: its spring deflects by {d:.2e} rad RMS, {:.2} of an encoder step \
                  ({step:.2e} rad at {counts} counts per turn): `fj identify` will likely not resolve \
-                 its K from this run (a longer run, more of its acceleration limit, or finer \
+                 its K from the motor equation, only from the link equation, which relies on \
+                 the model's D and g (a longer run, more of its acceleration limit, or finer \
                  encoders help)",
                 j + 1,
                 d / step

@@ -41,8 +41,8 @@ pub struct ExciteArgs {
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// The encoders the run will be logged with, counts per revolution of q1 and x1
-    /// (`2^17`): warns of a joint whose spring deflection is below one step, whose K
-    /// `fj identify` will likely not resolve.
+    /// (`2^17`): warns of a joint whose spring deflection is below 0.3 of a step, whose K
+    /// `fj identify` will likely resolve only from the link equation (with the model's D, g).
     #[arg(long, value_name = "COUNTS", value_parser = super::values::encoder_counts)]
     pub encoder_counts: Option<f64>,
     /// Interpret the model from its file even if it is compiled in.
@@ -219,6 +219,10 @@ fn to_json(id: &Identification) -> Value {
     let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     let mut stiffness = estimates(id, |j| j.stiffness);
     stiffness["link_equation"] = estimates(id, |j| j.stiffness_link);
+    stiffness["written"] = json!({
+        "value": id.joints.iter().map(|j| j.written_stiffness().map(|(k, _)| num(k.value))).collect::<Vec<_>>(),
+        "from": id.joints.iter().map(|j| j.written_stiffness().map(|(_, link)| if link { "link_equation" } else { "motor_equation" })).collect::<Vec<_>>(),
+    });
     json!({
         "rate_hz": id.rate_hz,
         "samples": id.samples,

@@ -355,7 +355,7 @@ pub fn identify(
         motor: Option<Design>,
         link: Option<Design>,
         lu: Vec<f64>,
-        ltau: Vec<f64>,
+        ldefl: Vec<f64>,
         saturated: usize,
     }
     let mut prepared = Vec::with_capacity(n);
@@ -376,7 +376,8 @@ pub fn identify(
             &dq[i].iter().map(|w| (w / v).tanh()).collect::<Vec<_>>(),
             &c,
         );
-        let link = Design::new(&[pick(&ldefl), pick(&ldq), pick(&ltanh_q)]);
+        let ltau = pick(&smooth(&tau[i], &c));
+        let link = Design::new(&[ltau, pick(&ldq), pick(&ltanh_q)]);
         let saturated = options
             .torque_limits
             .as_ref()
@@ -397,7 +398,7 @@ pub fn identify(
             motor,
             link,
             lu: smooth(&u, &c),
-            ltau: pick(&smooth(&tau[i], &c)),
+            ldefl: pick(&ldefl),
             saturated,
         });
     }
@@ -459,22 +460,23 @@ pub fn identify(
             || none.clone(),
             |d| d.fit_compensated(&target(&p.lu, delay), &p.noise),
         );
-        let lf = p
+        let link = p
             .link
             .as_ref()
-            .map_or_else(|| none.clone(), |d| d.fit(&p.ltau));
+            .map_or_else(|| none.clone(), |d| d.fit(&p.ldefl));
+        let lf = LinkFit::of(&link);
         let mut j = JointIdentification {
             actuator_inertia: Estimate::of(&mf, 0, 1.0),
             actuator_damping: Estimate::of(&mf, 1, 1.0),
             motor_coulomb: Estimate::of(&mf, 2, 1.0),
             stiffness: Estimate::of(&mf, 3, 1.0),
-            stiffness_link: Estimate::of(&lf, 0, 1.0),
-            link_viscous: Estimate::of(&lf, 1, -1.0),
-            link_coulomb: Estimate::of(&lf, 2, -1.0),
+            stiffness_link: lf.stiffness,
+            link_viscous: lf.viscous,
+            link_coulomb: lf.coulomb,
             delay: own,
             delay_std_error: curvature_error(&nll, options.delay_step),
             motor_residual: (mf.rms_residual, mf.rms_target),
-            link_residual: (lf.rms_residual, lf.rms_target),
+            link_residual: lf.residual,
             condition: (
                 p.motor.as_ref().map_or(f64::INFINITY, Design::condition),
                 p.link.as_ref().map_or(f64::INFINITY, Design::condition),
@@ -500,6 +502,47 @@ pub fn identify(
         delay_curve: curve,
         joints,
     })
+}
+
+/// The link equation's estimates from its fit for the deflection.
+///
+/// Eq 1 with the link's friction, `K (x1 − q1) − Fl(q̇1) = τ` (τ = D q̈1 +
+/// C q̇1 + g from the model), is fitted as `x1 − q1 = τ / K + (lv / K) q̇1 +
+/// (lc / K) tanh(q̇1 / v)`: every regressor comes from the smoothed link
+/// positions alone, and the deflection's reading noise (on a stiff, light
+/// joint as large as the deflection itself) sits in the target, where it
+/// costs precision, not bias. Fitted the other way round (τ on the
+/// deflection) that noise attenuated the Panda's joint 7 K by 26 % (a
+/// deflection of 0.15 encoder counts RMS).
+struct LinkFit {
+    stiffness: Estimate,
+    viscous: Estimate,
+    coulomb: Estimate,
+    /// (RMS residual, RMS target) in N·m: the deflection's, times K.
+    residual: (f64, f64),
+}
+
+impl LinkFit {
+    fn of(fit: &regress::Fit) -> LinkFit {
+        let b = |j: usize| Estimate::of(fit, j, 1.0);
+        let inv = b(0);
+        let k = 1.0 / inv.value;
+        // Delta method: K = 1/a, l = b·K.
+        let stiffness = Estimate {
+            value: k,
+            std_error: inv.std_error * k * k,
+        };
+        let scaled = |e: Estimate| Estimate {
+            value: e.value * k,
+            std_error: (e.std_error * k).hypot(e.value * stiffness.std_error),
+        };
+        LinkFit {
+            stiffness,
+            viscous: scaled(b(1)),
+            coulomb: scaled(b(2)),
+            residual: (fit.rms_residual * k.abs(), fit.rms_target * k.abs()),
+        }
+    }
 }
 
 /// The standard error `1 / sqrt(f'')` of the minimum of a negative log

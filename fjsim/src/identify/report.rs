@@ -19,13 +19,34 @@ impl JointIdentification {
     /// deflection above the noise ([`super::DEFLECTION_NOISE`]). `fj identify
     /// --write` keeps the model file's value of one that is not.
     pub fn resolved(&self) -> [bool; 3] {
-        let ok = |e: Estimate| e.value > 0.0 && e.relative_error() <= LOOSE;
         [
-            ok(self.stiffness) && self.deflection_noise <= DEFLECTION_NOISE,
-            ok(self.actuator_inertia),
-            ok(self.actuator_damping),
+            self.written_stiffness().is_some(),
+            determined(self.actuator_inertia),
+            determined(self.actuator_damping),
         ]
     }
+
+    /// The K `fj identify --write` writes, and whether it is the link
+    /// equation's: the motor equation's where the data determines it
+    /// (needing neither D nor g); where only the deflection's noise leaves
+    /// it unresolved, the link equation's if that is determined (it needs
+    /// the model's D, C, g, but takes the deflection as its target, so the
+    /// noise costs it precision, not bias); else none (the file's value is
+    /// kept).
+    pub fn written_stiffness(&self) -> Option<(Estimate, bool)> {
+        if determined(self.stiffness) && self.deflection_noise <= DEFLECTION_NOISE {
+            Some((self.stiffness, false))
+        } else if determined(self.stiffness_link) {
+            Some((self.stiffness_link, true))
+        } else {
+            None
+        }
+    }
+}
+
+/// A positive value with a relative standard error at most [`LOOSE`].
+fn determined(e: Estimate) -> bool {
+    e.value > 0.0 && e.relative_error() <= LOOSE
 }
 
 /// The notes on one joint's estimates: parameters the data cannot
@@ -47,10 +68,20 @@ pub(super) fn notes(j: &JointIdentification, saturated: usize, samples: usize) -
         }
     }
     if j.deflection_noise > DEFLECTION_NOISE {
+        let then = match j.written_stiffness() {
+            Some((k, true)) => format!(
+                "; the link equation's K = {} ± {} is written instead (it relies on the \
+                 model's D, C and g)",
+                sig(k.value),
+                sig(k.std_error)
+            ),
+            _ => String::new(),
+        };
         notes.push(format!(
             "K: the spring's deflection x1 − q1 is small next to the readings' noise (noise {:.0} % \
-             of its mean square after filtering): K is corrected for it, but cannot be trusted to \
-             better than that (excite the joint harder, or finer encoders)",
+             of its mean square after filtering): the motor equation's K is corrected for it, but \
+             cannot be trusted to better than that (excite the joint harder, or finer \
+             encoders){then}",
             100.0 * j.deflection_noise
         ));
     }

@@ -66,10 +66,10 @@ fn significant(e: super::Estimate) -> f64 {
 /// `source` (a model file's text) with `[dynamics] stiffness`,
 /// `actuator_inertia`, `actuator_damping` (each joint's estimate where the
 /// data determines it, [`super::JointIdentification::resolved`], else the
-/// file's number) and `[drive] delay`,
-/// `motor_coulomb`, `link_coulomb`, `link_viscous` set from `id` (the
-/// motor equation's K; a friction not above twice its standard error
-/// written as 0), and `comment` (one line, without `#`) above `[drive]`.
+/// file's number; K as [`super::JointIdentification::written_stiffness`])
+/// and `[drive] delay`, `motor_coulomb`, `link_coulomb`, `link_viscous` set
+/// from `id` (a friction not above twice its standard error written as 0),
+/// and `comment` (one line, without `#`) above `[drive]`.
 ///
 /// # Errors
 /// Text that is not TOML, or `dynamics` / `drive` not tables.
@@ -88,7 +88,7 @@ pub fn with_identified(
         .and_then(Item::as_table_mut)
         .ok_or_else(|| WriteError::NotATable(format!("{path}: `dynamics`")))?;
     let estimates = [
-        per(&|j| j.stiffness.value),
+        per(&|j| j.written_stiffness().map_or(f64::NAN, |(k, _)| k.value)),
         per(&|j| j.actuator_inertia.value),
         per(&|j| j.actuator_damping.value),
     ];
