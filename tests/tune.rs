@@ -487,4 +487,22 @@ fn gains_tuned_on_an_identified_model_track_the_true_arm_as_the_true_models() {
     // The whole identified controller: measured 2.14× (the model's own
     // error, not the gains'); asserted as a bound on regressions.
     assert!(whole <= 3.0 * baseline, "{whole} vs {baseline}");
+    // Read through the encoders the run was logged with, as on the arm:
+    // measured 1.60×.
+    let sensed = ["--encoder-counts", "2^17", "--noise", "1e-5"];
+    let baseline_sensed = e1(&[&[path("true.toml").as_str()][..], &sensed].concat());
+    let whole_sensed = e1(&[
+        &[
+            path("identified.toml").as_str(),
+            "--plant",
+            path("true.toml").as_str(),
+        ][..],
+        &sensed,
+    ]
+    .concat());
+    eprintln!("under the encoders: true {baseline_sensed:e}, identified {whole_sensed:e}");
+    assert!(
+        whole_sensed <= 2.0 * baseline_sensed,
+        "{whole_sensed} vs {baseline_sensed}"
+    );
 }
