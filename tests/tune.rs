@@ -147,6 +147,9 @@ fn the_tracking_stage_tracks_better_under_the_encoders_it_is_told() {
     );
     assert_eq!(before, fjsim::tune::track::score(&stage.from_run));
     assert!(after < 0.95 * before, "{after:e} vs {before:e}\n{report}");
+    // ... and on noise seeds the search did not see.
+    let (from_mean, best_mean) = stage.validation.expect("noisy sensors are validated");
+    assert!(best_mean < from_mean, "{report}");
     let v = report.requested.verification.as_ref().unwrap();
     assert!(
         v.sigma() >= fjsim::tune::track::SIGMA_FRACTION * stage.from_sigma,

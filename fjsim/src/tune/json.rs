@@ -197,6 +197,14 @@ impl Serialize for VerificationJson<'_> {
     }
 }
 
+/// The tracking stage's check on other noise seeds.
+#[derive(serde::Serialize)]
+struct Validation {
+    seeds: u64,
+    from_mean: f64,
+    best_mean: f64,
+}
+
 /// The tracking stage of a rate.
 struct TrackJson<'a> {
     t: &'a super::track::TrackStage,
@@ -205,7 +213,7 @@ struct TrackJson<'a> {
 impl Serialize for TrackJson<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let t = self.t;
-        let mut st = s.serialize_struct("TrackStage", 11)?;
+        let mut st = s.serialize_struct("TrackStage", 12)?;
         st.serialize_field("evaluations", &t.evaluations)?;
         st.serialize_field("adopted", &t.adopted)?;
         st.serialize_field("from", &GainsJson(&t.from))?;
@@ -223,6 +231,14 @@ impl Serialize for TrackJson<'_> {
         )?;
         st.serialize_field("best_score", &t.best_run.as_ref().map(super::track::score))?;
         st.serialize_field("best_run", &t.best_run)?;
+        st.serialize_field(
+            "validation",
+            &t.validation.map(|(from_mean, best_mean)| Validation {
+                seeds: super::track::VALIDATION_SEEDS,
+                from_mean,
+                best_mean,
+            }),
+        )?;
         st.end()
     }
 }

@@ -135,8 +135,22 @@ fn write_track(f: &mut fmt::Formatter<'_>, at: &RateResult, r: &TuneReport) -> f
     match (&stage.best, &stage.best_run) {
         (Some(b), Some(run)) => {
             let kept = "kept the decay search's";
+            let validated = stage.validation.map_or(String::new(), |(a, b)| {
+                format!(
+                    "; mean over {} other noise seeds {a:.4e} → {b:.4e} rad",
+                    super::track::VALIDATION_SEEDS
+                )
+            });
             let (sigma, verdict) = match &stage.verification {
-                Some(v) if stage.adopted => (v.sigma(), "verified in full: adopted".to_string()),
+                Some(v) if stage.adopted => {
+                    (v.sigma(), format!("verified in full{validated}: adopted"))
+                }
+                Some(v) if v.works() && v.sigma() >= floor && stage.validation.is_some() => (
+                    v.sigma(),
+                    format!(
+                        "verified in full{validated}: not better there, kept the decay search's"
+                    ),
+                ),
                 Some(v) if !v.works() => (v.sigma(), format!("its full check fails: {kept}")),
                 Some(v) if v.sigma() < floor => (
                     v.sigma(),

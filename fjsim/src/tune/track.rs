@@ -7,9 +7,11 @@
 //! simulated at the rate with the drive designed for and the controller
 //! reading the given sensors (encoder counts, noise), over the gain sets
 //! that still meet every constraint of the decay search (its margin
-//! included) and keep [`SIGMA_FRACTION`] of its σ. The gains it ends at are verified in full like the decay
-//! search's; they are adopted only when they work and track better than
-//! the decay search's gains under the same sensors.
+//! included) and keep [`SIGMA_FRACTION`] of its σ. The gains it ends at
+//! are verified in full like the decay search's; they are adopted only when
+//! they work and track better than the decay search's gains under the same
+//! sensors, with noise also on [`VALIDATION_SEEDS`] noise seeds the search
+//! did not see.
 
 use super::evaluate::{Judge, RunCheck};
 use super::search::{self, Candidate, Progress};
@@ -21,6 +23,12 @@ use crate::{Gains, Sensors, SimModel};
 /// does not show (a disturbance, a start off the path) down to the bare
 /// `--margin`.
 pub const SIGMA_FRACTION: f64 = 0.5;
+
+/// Noise seeds, after the search's own, on which gains the stage found
+/// with noisy sensors must also track better: a single noise realisation
+/// moves the Panda's figure by ±10 %, and a search scored on one alone
+/// fits it.
+pub const VALIDATION_SEEDS: u64 = 3;
 
 /// What the tracking stage is asked for.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -49,8 +57,12 @@ pub struct TrackStage {
     pub verification: Option<Verification>,
     /// Gain sets evaluated.
     pub evaluations: usize,
-    /// The stage's gains replaced the decay search's: they work and track
-    /// better.
+    /// With noisy sensors: the mean score of the decay search's gains and
+    /// of the stage's best over [`VALIDATION_SEEDS`] other noise seeds.
+    pub validation: Option<(f64, f64)>,
+    /// The stage's gains replaced the decay search's: they work, keep the
+    /// σ floor and track better, on the search's noise seed and on the
+    /// validation seeds.
     pub adopted: bool,
 }
 
@@ -93,6 +105,7 @@ pub fn track(
         best_run: None,
         verification: None,
         evaluations: 0,
+        validation: None,
         adopted: false,
     };
     let reference = score(&stage.from_run);
@@ -142,6 +155,21 @@ pub fn track(
             .as_ref()
             .is_some_and(|v| v.works() && v.sigma() >= sigma_floor)
             && score(&run) < reference;
+        if stage.adopted && track.sensors.noise_std > 0.0 {
+            let mean = |g: &Gains| {
+                (1..=VALIDATION_SEEDS)
+                    .map(|k| {
+                        let mut sensors = track.sensors;
+                        sensors.seed = track.sensors.seed.wrapping_add(k);
+                        score(&judge.run_sensed(model, g, duration, sensors))
+                    })
+                    .sum::<f64>()
+                    / VALIDATION_SEEDS as f64
+            };
+            let pair = (mean(&from.gains), mean(&b.gains));
+            stage.adopted = pair.1 < pair.0;
+            stage.validation = Some(pair);
+        }
         stage.best = Some(b);
         stage.best_run = Some(run);
         stage.verification = v;
