@@ -268,19 +268,8 @@ pub(crate) fn validate(model: &SimModel, cfg: &SimConfig) -> Result<(), SimError
     }
     let sampled = matches!(cfg.mode, Mode::Sampled { .. });
     let se = &cfg.sensors;
-    for c in [se.encoder_counts, se.motor_encoder_counts]
-        .into_iter()
-        .flatten()
-    {
-        if !(c.is_finite() && c >= 1.0) {
-            return bad(format!("encoder counts per revolution = {c}: need ≥ 1"));
-        }
-    }
-    if !(se.noise_std.is_finite() && se.noise_std >= 0.0) {
-        return bad(format!(
-            "noise standard deviation = {}: need ≥ 0",
-            se.noise_std
-        ));
+    if let Err(e) = se.validate() {
+        return bad(e);
     }
     if !sampled && !se.is_exact() {
         return bad(

@@ -21,6 +21,29 @@ pub struct Sensors {
 }
 
 impl Sensors {
+    /// Encoder counts ≥ 1 and a finite noise deviation ≥ 0; else what is
+    /// wrong, in words.
+    ///
+    /// # Errors
+    /// The first value out of range.
+    pub fn validate(&self) -> Result<(), String> {
+        for c in [self.encoder_counts, self.motor_encoder_counts]
+            .into_iter()
+            .flatten()
+        {
+            if !(c.is_finite() && c >= 1.0) {
+                return Err(format!("encoder counts per revolution = {c}: need ≥ 1"));
+            }
+        }
+        if !(self.noise_std.is_finite() && self.noise_std >= 0.0) {
+            return Err(format!(
+                "noise standard deviation = {}: need ≥ 0",
+                self.noise_std
+            ));
+        }
+        Ok(())
+    }
+
     /// True when the controller reads exact positions.
     pub fn is_exact(&self) -> bool {
         self.encoder_counts.is_none()

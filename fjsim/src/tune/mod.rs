@@ -328,19 +328,8 @@ pub fn tune(
                 2 * search::DIMENSIONS
             ));
         }
-        let se = &t.sensors;
-        if [se.encoder_counts, se.motor_encoder_counts]
-            .into_iter()
-            .flatten()
-            .any(|c| !(c.is_finite() && c >= 1.0))
-        {
-            return bad("encoder counts per revolution: need ≥ 1".into());
-        }
-        if !(se.noise_std.is_finite() && se.noise_std >= 0.0) {
-            return bad(format!(
-                "--noise {}: need a standard deviation ≥ 0",
-                se.noise_std
-            ));
+        if let Err(e) = t.sensors.validate() {
+            return bad(format!("the tracking stage's sensors: {e}"));
         }
     }
     let n = model.plant.n();
